@@ -1,0 +1,44 @@
+# One entry point for users and CI. Every target installs what it needs into .venv first.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PYTHON ?= python3
+
+.PHONY: help venv test lint typecheck pytest figures data paper bench clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
+
+$(STAMP): $(ROOT)/pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "horde needs Python >= 3.11, found " + sys.version.split()[0])'
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '$(ROOT)[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)  ## create .venv and install horde with its dev extras
+
+lint: $(STAMP)  ## ruff lint and format check
+	$(VENV)/bin/ruff check $(ROOT)
+	$(VENV)/bin/ruff format --check $(ROOT)
+
+typecheck: $(STAMP)  ## mypy over horde/ and experiments/
+	cd $(ROOT) && $(VENV)/bin/mypy
+
+pytest: $(STAMP)  ## the test suite alone
+	cd $(ROOT) && $(PY) -m pytest -q
+
+test: lint typecheck pytest  ## everything CI checks: ruff, mypy, pytest
+
+include $(ROOT)/experiments/experiments.mk
+
+bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/
+	cd $(ROOT) && $(PY) -m pytest benchmarks -q --benchmark-enable --benchmark-only \
+	  --benchmark-columns=min,median,ops --benchmark-json=$(ROOT)/data/bench/bench.json -p no:cacheprovider
+
+clean:  ## remove generated data and figures (keeps .venv)
+	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/results.json $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png

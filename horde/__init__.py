@@ -1,0 +1,18 @@
+"""horde: many off-policy GQ(λ) demons learning from one robot's sensorimotor stream.
+
+Reproduces and extends Modayil, Pilarski, White, Degris & Sutton, "Off-Policy Knowledge
+Maintenance for Robots" (the seed paper, ``shared/seed/``).
+"""
+
+from __future__ import annotations
+
+import gymnasium as _gym
+
+__version__ = "0.1.0"
+
+__all__: list[str] = ["__version__"]
+
+# The wheel environment is registered on import so that gymnasium.make("horde/Wheel-v0")
+# works after ``import horde``; the entry point is loaded only when the env is made.
+if "horde/Wheel-v0" not in _gym.registry:
+    _gym.register(id="horde/Wheel-v0", entry_point="horde.wheel_env:WheelEnv")
