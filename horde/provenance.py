@@ -101,7 +101,7 @@ def run_metadata(settings: Any, seed: int | list[int] | None, **extra: Any) -> d
     }
 
 
-def atomic_write(path: Path | str, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: Path | str, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` to produce a file, then move it onto ``path`` in one step.
 
     ``write`` receives a temporary path in ``path``'s folder (same filesystem, so the final
