@@ -1,0 +1,131 @@
+"""Resumable sweeps: many (settings, seed) runs, in parallel locally or on a Slurm cluster.
+
+The unit of work is a *run*: a pure, picklable function ``run(settings, seed) -> dict`` whose
+result is written to one JSON file named after the run. A sweep is plain data, a list of
+:class:`RunSpec`. :func:`run_sweep` skips every run whose result file already exists, so an
+interrupted sweep restarts where it stopped; each file is written atomically, so an interrupted
+run leaves no half-written result.
+
+Executors:
+
+* ``"local"`` (the default): a process pool over the local cores.
+* ``"serial"``: in this process, one after another (debugging, and no pickling).
+* ``"submitit-local"``: submitit's ``LocalExecutor`` (each run a subprocess), which tests the
+  cluster path on one machine.
+* ``"slurm"``: submitit's ``AutoExecutor`` submitting one Slurm job array; pass Slurm options
+  through ``slurm_parameters`` (e.g. ``{"slurm_partition": "cpu", "timeout_min": 30}``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from horde.progress import progress
+from horde.provenance import atomic_write_json, run_metadata
+
+__all__ = ["EXECUTORS", "RunSpec", "load_results", "run_sweep"]
+
+EXECUTORS = ("local", "serial", "submitit-local", "slurm")
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9._=+-]+$")
+
+RunFunction = Callable[[Any, int], Mapping[str, Any]]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: ``run(settings, seed)``, written to ``<out_dir>/<name>.json``."""
+
+    name: str
+    settings: Any
+    seed: int
+
+    def __post_init__(self) -> None:
+        if not _SAFE_NAME.match(self.name):
+            raise ValueError(f"name must use only letters, digits and . _ = + -; got {self.name!r}")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative int; got {self.seed!r}")
+
+
+def _execute(run: RunFunction, spec: RunSpec, path: Path) -> Path:
+    """Run one spec and write its result with its metadata (this is what a worker does)."""
+    result = dict(run(spec.settings, spec.seed))
+    record = {"result": result, "metadata": run_metadata(spec.settings, spec.seed, run=spec.name)}
+    return atomic_write_json(path, record)
+
+
+def run_sweep(
+    run: RunFunction,
+    specs: Sequence[RunSpec],
+    out_dir: Path | str,
+    executor: str = "local",
+    max_workers: int | None = None,
+    slurm_parameters: Mapping[str, Any] | None = None,
+    description: str = "sweep",
+) -> list[Path]:
+    """Run every spec whose result file is missing; return all result paths, in spec order.
+
+    Args:
+        run: a module-level (picklable) function ``run(settings, seed) -> dict``.
+        specs: the runs; names must be unique.
+        out_dir: the folder of result files (created if missing).
+        executor: one of :data:`EXECUTORS`.
+        max_workers: parallel processes for ``"local"``; the number of cores by default.
+        slurm_parameters: extra ``executor.update_parameters`` for the submitit executors.
+        description: the progress bar's label.
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}; got {executor!r}")
+    if max_workers is not None and (not isinstance(max_workers, int) or max_workers < 1):
+        raise ValueError(f"max_workers must be a positive int or None; got {max_workers!r}")
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        raise ValueError(f"spec names must be unique; repeated: {dupes}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{s.name}.json" for s in specs]
+    todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not p.exists()]
+    bar = progress(total=len(specs), initial=len(specs) - len(todo), desc=description, unit="run")
+    try:
+        if executor == "serial" or not todo:
+            for spec, path in todo:
+                _execute(run, spec, path)
+                bar.update()
+        elif executor == "local":
+            workers = min(max_workers or os.cpu_count() or 1, len(todo))
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [pool.submit(_execute, run, s, p) for s, p in todo]
+                for future in as_completed(futures):
+                    future.result()
+                    bar.update()
+        else:
+            import submitit
+
+            folder = out / "_submitit"
+            ex: Any
+            if executor == "submitit-local":
+                ex = submitit.LocalExecutor(folder=folder)
+            else:
+                ex = submitit.AutoExecutor(folder=folder, cluster="slurm")
+            ex.update_parameters(**{"timeout_min": 60, **(slurm_parameters or {})})
+            jobs = ex.map_array(
+                _execute, [run] * len(todo), [s for s, _ in todo], [p for _, p in todo]
+            )
+            for job in jobs:
+                job.result()
+                bar.update()
+    finally:
+        bar.close()
+    return paths
+
+
+def load_results(paths: Sequence[Path | str]) -> list[dict[str, Any]]:
+    """The ``result`` dicts of finished runs, in order."""
+    return [json.loads(Path(p).read_text())["result"] for p in paths]

@@ -1,0 +1,67 @@
+"""Sweeps: resumable, atomic, and the same through every executor."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from horde.sweep import RunSpec, load_results, run_sweep
+
+
+def square_run(settings: dict, seed: int) -> dict:
+    """A pure run: its result depends only on (settings, seed)."""
+    return {"value": settings["scale"] * seed**2, "seed": seed}
+
+
+def failing_run(settings: dict, seed: int) -> dict:
+    if seed == settings["fail_at"]:
+        raise RuntimeError("interrupted")
+    return {"seed": seed}
+
+
+def _specs(n: int, **settings: object) -> list[RunSpec]:
+    return [RunSpec(name=f"run-seed={i}", settings=dict(settings), seed=i) for i in range(n)]
+
+
+@pytest.mark.parametrize("executor", ["serial", "local"])
+def test_sweep_writes_one_result_per_run(tmp_path: Path, executor: str) -> None:
+    paths = run_sweep(square_run, _specs(4, scale=3), tmp_path, executor=executor, max_workers=2)
+    assert [p.name for p in paths] == [f"run-seed={i}.json" for i in range(4)]
+    assert [r["value"] for r in load_results(paths)] == [0, 3, 12, 27]
+    record = json.loads(paths[1].read_text())
+    assert record["metadata"]["seed"] == 1
+    assert record["metadata"]["settings"] == {"scale": 3}
+    assert "git_commit" in record["metadata"] and "horde_version" in record["metadata"]
+
+
+def test_submitit_local_executor_gives_the_same_results(tmp_path: Path) -> None:
+    local = run_sweep(square_run, _specs(2, scale=5), tmp_path / "a", executor="serial")
+    cluster = run_sweep(square_run, _specs(2, scale=5), tmp_path / "b", executor="submitit-local")
+    assert load_results(local) == load_results(cluster)
+
+
+def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:
+    with pytest.raises(RuntimeError, match="interrupted"):
+        run_sweep(failing_run, _specs(4, fail_at=2), tmp_path, executor="serial")
+    done = sorted(p.name for p in tmp_path.glob("*.json"))
+    assert done == ["run-seed=0.json", "run-seed=1.json"]  # nothing half-written for seed 2
+    assert not list(tmp_path.glob(".*tmp*"))
+    mtime = (tmp_path / "run-seed=0.json").stat().st_mtime_ns
+    paths = run_sweep(failing_run, _specs(4, fail_at=-1), tmp_path, executor="serial")
+    assert (tmp_path / "run-seed=0.json").stat().st_mtime_ns == mtime
+    assert [r["seed"] for r in load_results(paths)] == [0, 1, 2, 3]
+
+
+def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="executor must be one of"):
+        run_sweep(square_run, _specs(1, scale=1), tmp_path, executor="cloud")
+    with pytest.raises(ValueError, match="unique"):
+        run_sweep(square_run, _specs(1, scale=1) * 2, tmp_path)
+    with pytest.raises(ValueError, match="seed must be a non-negative int"):
+        RunSpec(name="x", settings={}, seed=-1)
+    with pytest.raises(ValueError, match="name must use only"):
+        RunSpec(name="a/b", settings={}, seed=0)
+    with pytest.raises(ValueError, match="max_workers"):
+        run_sweep(square_run, _specs(1, scale=1), tmp_path, max_workers=0)
