@@ -1,0 +1,162 @@
+"""Fused numba kernel for one GQ(λ) step of every demon (private; see :mod:`horde.gq`).
+
+One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
+pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),
+pass 2 writes e_t, θ_{t+1}, w_{t+1} and accumulates ‖θ_{t+1} − θ_t‖ (1, 2, ∞) and a
+finiteness flag. Main memory sees each array read once and written once.
+
+Sparse features are scattered into a dense scratch row (O(k)) and cleared afterwards, so the
+inner loops are the dense ones; a shared sparse vector is scattered once per call. Scattering
+with ``+=`` sums repeated indices, as :class:`horde.sparse.SparseFeatures` documents.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _fill(buf, idx, val, has_val, row, sign):
+    # sign = +1 scatters the row into buf; sign = 0 clears what it wrote.
+    k = idx.shape[1]
+    if sign == 0:
+        for i in range(k):
+            buf[idx[row, i]] = 0.0
+    elif has_val:
+        for i in range(k):
+            buf[idx[row, i]] += val[row, i]
+    else:
+        for i in range(k):
+            buf[idx[row, i]] += 1.0
+
+
+@nb.njit(cache=True, fastmath=False, boundscheck=False)
+def gq_step(
+    theta,
+    w,
+    e,
+    phi,
+    phi_idx,
+    phi_val,
+    phi_sparse,
+    phi_has_val,
+    pbar,
+    pbar_idx,
+    pbar_val,
+    pbar_sparse,
+    pbar_has_val,
+    scratch,
+    params,
+    gamma_t,
+    alpha,
+    eta,
+    lam,
+    delta_out,
+    norms_out,
+):
+    """One GQ(λ) step for all demons, in place. Returns the first demon whose new weights
+    (or δ) are not finite, or -1.
+
+    phi / pbar: dense (1, n) or (D, n) when not sparse; otherwise phi_idx/phi_val (1, k) or
+    (D, k). params rows: rho, r, z, gamma_tp1, each (D,). scratch: (2, n) zeros.
+    norms_out: (D, 3) receives ‖Δθ‖_1, ‖Δθ‖_2, ‖Δθ‖_∞.
+    """
+    n_demons, n = theta.shape
+    rho = params[0]
+    r = params[1]
+    z = params[2]
+    g_tp1 = params[3]
+    sp_phi = scratch[0]
+    sp_pbar = scratch[1]
+    phi_rows = phi_idx.shape[0] if phi_sparse else phi.shape[0]
+    pbar_rows = pbar_idx.shape[0] if pbar_sparse else pbar.shape[0]
+    if phi_sparse and phi_rows == 1:
+        _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 1)
+    if pbar_sparse and pbar_rows == 1:
+        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 1)
+    bad = -1
+    for d in range(n_demons):
+        rp = 0 if phi_rows == 1 else d
+        rb = 0 if pbar_rows == 1 else d
+        if phi_sparse:
+            if phi_rows != 1:
+                _fill(sp_phi, phi_idx, phi_val, phi_has_val, rp, 1)
+            x = sp_phi
+        else:
+            x = phi[rp]
+        if pbar_sparse:
+            if pbar_rows != 1:
+                _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, rb, 1)
+            xb = sp_pbar
+        else:
+            xb = pbar[rb]
+        th = theta[d]
+        wd = w[d]
+        ed = e[d]
+        lam_d = lam[d]
+        c = gamma_t[d] * lam_d * rho[d]
+        # Pass 1: the four dot products, with e_t = φ_t + c e_{t−1} formed but not stored.
+        th_phi = 0.0
+        th_pbar = 0.0
+        w_phi = 0.0
+        w_e = 0.0
+        for j in range(n):
+            xj = x[j]
+            wj = wd[j]
+            th_phi += th[j] * xj
+            th_pbar += th[j] * xb[j]
+            w_phi += wj * xj
+            w_e += wj * (xj + c * ed[j])
+        g = g_tp1[d]
+        delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
+        a = alpha[d]
+        a_delta = a * delta
+        k_bar = a * g * (1.0 - lam_d) * w_e
+        ae = a * eta[d]
+        ae_delta = ae * delta
+        ae_wphi = ae * w_phi
+        # Pass 2: write e_t, θ_{t+1}, w_{t+1}; the flag stays 0 unless something is inf/NaN.
+        n1 = 0.0
+        n2 = 0.0
+        ninf = 0.0
+        flag = 0.0
+        for j in range(n):
+            xj = x[j]
+            en = xj + c * ed[j]
+            ed[j] = en
+            dth = a_delta * en - k_bar * xb[j]
+            tn = th[j] + dth
+            th[j] = tn
+            wn = wd[j] + (ae_delta * en - ae_wphi * xj)
+            wd[j] = wn
+            adth = abs(dth)
+            n1 += adth
+            n2 += dth * dth
+            ninf = max(ninf, adth)
+            flag += (tn - tn) + (wn - wn)
+        delta_out[d] = delta
+        norms_out[d, 0] = n1
+        norms_out[d, 1] = np.sqrt(n2)
+        norms_out[d, 2] = ninf
+        if bad < 0 and not np.isfinite(flag + delta * 0.0):
+            bad = d
+        if phi_sparse and phi_rows != 1:
+            _fill(sp_phi, phi_idx, phi_val, phi_has_val, rp, 0)
+        if pbar_sparse and pbar_rows != 1:
+            _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, rb, 0)
+    if phi_sparse and phi_rows == 1:
+        _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 0)
+    if pbar_sparse and pbar_rows == 1:
+        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+    return bad
+
+
+@nb.njit(cache=True)
+def all_finite(x):
+    """True when every entry of the 2-D array x is finite (one pass, no temporaries)."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            acc += x[i, j] - x[i, j]
+    return acc == 0.0
