@@ -1,0 +1,115 @@
+"""Fill the report's numbers from the data: ``paper/report.md.in`` → ``paper/report.md``.
+
+Every number in ``paper/`` comes from ``data/results.json``, which this module assembles from
+the experiments' own result files (``data/<experiment>/results.json``, one top-level key each).
+The template refers to values by their path in ``results.json``::
+
+    {{ fig1.wood.predicted_steps :.2f }}
+
+and to tables that are built from the data by the functions in ``experiments.tables.TABLES``::
+
+    {{ table:fig1_surfaces }}
+
+An unknown path or table is an error, never a blank. ``tests/test_report.py`` re-renders the
+report from the data and fails if the committed report differs.
+
+Run ``python -m experiments.report --help``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+
+from experiments.tables import TABLES
+from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json
+
+__all__ = ["collect_results", "render", "resolve"]
+
+_PLACEHOLDER = re.compile(r"\{\{\s*([^{}]+?)\s*\}\}")
+
+
+def resolve(results: dict[str, Any], path: str) -> Any:
+    """The value at a dotted ``path`` (``"fig1.wood.predicted_steps"``) in ``results``."""
+    node: Any = results
+    for i, part in enumerate(path.split(".")):
+        if not isinstance(node, dict) or part not in node:
+            where = ".".join(path.split(".")[:i]) or "<top>"
+            keys = sorted(node) if isinstance(node, dict) else type(node).__name__
+            raise KeyError(f"report placeholder {path!r}: no {part!r} under {where}; has {keys}")
+        node = node[part]
+    return node
+
+
+def render(template: str, results: dict[str, Any]) -> str:
+    """Replace every placeholder of ``template`` with its value from ``results``."""
+
+    def substitute(match: re.Match[str]) -> str:
+        body = match.group(1).strip()
+        if body.startswith("table:"):
+            name = body.removeprefix("table:").strip()
+            if name not in TABLES:
+                raise KeyError(f"report table {name!r} is not defined; known: {sorted(TABLES)}")
+            return TABLES[name](results)
+        path, _, spec = body.partition(":")
+        value = resolve(results, path.strip())
+        return format(value, spec.strip()) if spec.strip() else str(value)
+
+    return _PLACEHOLDER.sub(substitute, template)
+
+
+def collect_results(data_dir: Path) -> dict[str, Any]:
+    """Merge ``data/<experiment>/results.json`` files into one dict, one key per experiment."""
+    merged: dict[str, Any] = {}
+    for path in sorted(data_dir.glob("*/results.json")):
+        part = json.loads(path.read_text())
+        clash = set(part) & set(merged)
+        if clash:
+            raise ValueError(f"{path} repeats top-level keys already given: {sorted(clash)}")
+        merged.update(part)
+    return merged
+
+
+@dataclass
+class ReportSettings:
+    """Assemble data/results.json and fill the report's numbers from it."""
+
+    data_dir: Path = REPO_ROOT / "data"
+    """folder holding one sub-folder per experiment, each with a results.json"""
+    template: Path = REPO_ROOT / "paper" / "report.md.in"
+    """the report with placeholders"""
+    output: Path = REPO_ROOT / "paper" / "report.md"
+    """the filled-in report"""
+
+
+#: Experiment modules whose ``@table`` builders the report uses; imported on demand so that
+#: the report machinery itself does not depend on any one experiment.
+EXPERIMENT_MODULES: tuple[str, ...] = ()
+
+
+def import_experiment_tables() -> None:
+    """Import every experiment module so that its table builders are registered."""
+    import importlib
+
+    for module in EXPERIMENT_MODULES:
+        importlib.import_module(module)
+
+
+def main(settings: ReportSettings) -> None:
+    import_experiment_tables()
+    results = collect_results(settings.data_dir)
+    if not results:
+        raise SystemExit(f"no results under {settings.data_dir}: run `make figures` first")
+    atomic_write_json(settings.data_dir / "results.json", results)
+    text = render(settings.template.read_text(), results)
+    atomic_write(settings.output, lambda tmp: tmp.write_text(text))
+    print(f"wrote {settings.data_dir / 'results.json'} and {settings.output}")
+
+
+if __name__ == "__main__":
+    main(tyro.cli(ReportSettings))
