@@ -1,0 +1,132 @@
+"""State-action features φ(s, a) for the demons.
+
+A feature function maps an observation to the features of every action at once, because the
+horde needs both φ(s_t, a_t) and φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a) (the seed paper's
+Q^w(s, a) = wᵀφ(s, a); Maei & Sutton's φ and φ̄).
+
+Two kinds are provided:
+
+* :class:`OneHotStateAction`: a discretised state (a tuple of small integers) is one-hot
+  encoded, then crossed with the action, so exactly one of the ``n_states · n_actions``
+  features is active. The seed's representation is :func:`seed_features`: 8 velocity levels ×
+  the desired-mode bit = 16 state bits, crossed with the 2 actions = 32 features.
+* Any :class:`FeatureFunction` subclass: return a dense ``(n_actions, n_features)`` matrix, or
+  the active indices ``(n_actions, k)`` of binary features (sparse, for large hordes).
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "FeatureFunction",
+    "OneHotStateAction",
+    "seed_features",
+]
+
+
+class FeatureFunction(abc.ABC):
+    """φ(s, a) for every action of one observation.
+
+    Subclasses set ``n_features`` and ``n_actions`` and implement :meth:`active_indices`
+    (binary features, ``is_sparse = True``) or :meth:`dense` (``is_sparse = False``).
+    """
+
+    n_features: int
+    n_actions: int
+    is_sparse: bool = False
+
+    def dense(self, observation: Any) -> np.ndarray:
+        """φ(s, ·) as a float64 array of shape ``(n_actions, n_features)``."""
+        indices = self.active_indices(observation)
+        out = np.zeros((self.n_actions, self.n_features))
+        np.put_along_axis(out, indices, 1.0, axis=1)
+        return out
+
+    def active_indices(self, observation: Any) -> np.ndarray:
+        """The active feature indices of φ(s, a) for every a: int64 ``(n_actions, k)``."""
+        raise NotImplementedError(f"{type(self).__name__} has dense features only")
+
+
+class OneHotStateAction(FeatureFunction):
+    """One-hot features of a discretised state crossed with the action.
+
+    The state is a tuple of integers ``(x_1, …, x_m)`` with ``0 ≤ x_j < sizes[j]``; its index is
+    the mixed-radix number ``s = ((x_1 · sizes[2] + x_2) · sizes[3] + …)``, and φ(s, a) has the
+    single active index ``a · n_states + s``.
+
+    Args:
+        sizes: the number of values of each state component, e.g. ``(8, 2)``.
+        n_actions: the number of actions.
+        discretise: maps an observation to the state tuple; the identity if omitted (then the
+            observation must already be a tuple or array of integers).
+    """
+
+    is_sparse = True
+
+    def __init__(
+        self,
+        sizes: Sequence[int],
+        n_actions: int,
+        discretise: Callable[[Any], Sequence[int]] | None = None,
+    ) -> None:
+        sizes = tuple(sizes)
+        if not sizes or any(not isinstance(s, int | np.integer) or s < 1 for s in sizes):
+            raise ValueError(f"sizes must be a non-empty sequence of positive ints; got {sizes!r}")
+        if not isinstance(n_actions, int | np.integer) or n_actions < 1:
+            raise ValueError(f"n_actions must be a positive int; got {n_actions!r}")
+        self.sizes = tuple(int(s) for s in sizes)
+        self.n_states = int(np.prod(self.sizes))
+        self.n_actions = int(n_actions)
+        self.n_features = self.n_states * self.n_actions
+        self._discretise = discretise
+        self._action_offsets = (np.arange(self.n_actions, dtype=np.int64) * self.n_states)[:, None]
+
+    def state_index(self, observation: Any) -> int:
+        """The index s of the observation's discretised state, in ``[0, n_states)``."""
+        state = self._discretise(observation) if self._discretise is not None else observation
+        try:
+            parts = [int(x) for x in state]
+        except (TypeError, ValueError) as err:
+            raise TypeError(
+                f"observation must discretise to a sequence of {len(self.sizes)} ints; "
+                f"got {state!r}"
+            ) from err
+        if len(parts) != len(self.sizes):
+            raise ValueError(
+                f"discretised state must have {len(self.sizes)} components (sizes {self.sizes}); "
+                f"got {len(parts)}: {parts}"
+            )
+        index = 0
+        for j, (x, size) in enumerate(zip(parts, self.sizes, strict=True)):
+            if not 0 <= x < size:
+                raise ValueError(
+                    f"state component {j} must be in [0, {size}); got {x} (state {parts})"
+                )
+            index = index * size + x
+        return index
+
+    def index(self, observation: Any, action: int) -> int:
+        """The single active index of φ(s, a)."""
+        if not 0 <= int(action) < self.n_actions:
+            raise ValueError(f"action must be in [0, {self.n_actions}); got {action!r}")
+        return int(action) * self.n_states + self.state_index(observation)
+
+    def active_indices(self, observation: Any) -> np.ndarray:
+        return self._action_offsets + self.state_index(observation)
+
+
+def seed_features(discretise: Callable[[Any], Sequence[int]] | None = None) -> OneHotStateAction:
+    """The seed paper's representation: 16 state bits crossed with 2 actions (32 features).
+
+    "The robot's state is represented by a 16 bit vector, combining eight discretized velocity
+    levels for one wheel (v_wheel) with a Boolean variable m_spinning for the desired command"
+    (seed, Sec. III). The state tuple is ``(velocity_level, desired_mode)`` with
+    ``velocity_level`` in 0..7 and ``desired_mode`` in {0 = STOP, 1 = ROTATE}; the active index
+    of φ(s, a) is ``a · 16 + 2 · velocity_level + desired_mode``.
+    """
+    return OneHotStateAction((8, 2), n_actions=2, discretise=discretise)

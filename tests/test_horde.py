@@ -1,0 +1,185 @@
+"""The horde step: ρ, φ̄ per target policy, one vectorised learner, and the curiosity reward."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from horde.features import FeatureFunction, OneHotStateAction, seed_features
+from horde.gq import GQLambda
+from horde.horde import Horde
+from horde.questions import (
+    ConstantPolicy,
+    DeterministicPolicy,
+    Policy,
+    Question,
+    constant,
+    discounted_return_question,
+    stopping_time_question,
+)
+
+N_STATES, N_ACTIONS = 4, 2
+
+
+class DenseOneHot(FeatureFunction):
+    """The same features as OneHotStateAction((4,), 2), given densely."""
+
+    n_features = N_STATES * N_ACTIONS
+    n_actions = N_ACTIONS
+    is_sparse = False
+
+    def dense(self, observation: Any) -> np.ndarray:
+        out = np.zeros((N_ACTIONS, self.n_features))
+        for a in range(N_ACTIONS):
+            out[a, a * N_STATES + int(observation[0])] = 1.0
+        return out
+
+
+def _questions() -> list[Question]:
+    stop = DeterministicPolicy(0, N_ACTIONS, name="STOP")
+    uniform = ConstantPolicy([0.5, 0.5])
+    return [
+        stopping_time_question(lambda obs: obs[0] != 0),
+        discounted_return_question(lambda obs: float(obs[0]), 0.9, uniform, name="level"),
+        Question(constant(0.5), constant(2.0), constant(0.8), stop, name="mixed"),
+    ]
+
+
+def _stream(seed: int, n: int) -> list[tuple[tuple[int], int, float, tuple[int]]]:
+    rng = np.random.default_rng(seed)
+    states = rng.integers(0, N_STATES, n + 1)
+    out = []
+    for t in range(n):
+        p_rotate = 0.3 if states[t] % 2 else 0.8
+        a = int(rng.random() < p_rotate)
+        b = p_rotate if a == 1 else 1 - p_rotate
+        out.append(((int(states[t]),), a, b, (int(states[t + 1]),)))
+    return out
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_horde_step_equals_the_learner_driven_by_hand(backend: str) -> None:
+    questions = _questions()
+    horde = Horde(
+        OneHotStateAction((N_STATES,), N_ACTIONS),
+        questions,
+        alpha=0.1,
+        eta=0.5,
+        lam=0.7,
+        backend=backend,
+    )
+    ref = GQLambda(3, N_STATES * N_ACTIONS, alpha=0.1, eta=0.5, lam=0.7, backend="numpy")
+    dense = DenseOneHot()
+    for obs, a, b, nxt in _stream(0, 200):
+        theta_before = ref.theta.copy()
+        out = horde.step(obs, a, b, nxt)
+        pis = [q.policy.probabilities(obs) for q in questions]
+        pis_next = [q.policy.probabilities(nxt) for q in questions]
+        rho = np.array([p[a] / b for p in pis])
+        r = np.array([q.cumulant(obs, a, nxt) for q in questions])
+        z = np.array([q.outcome(obs, a, nxt) for q in questions])
+        g = np.array([q.continuation(obs, a, nxt) for q in questions])
+        phi_bar = np.stack([p @ dense.dense(nxt) for p in pis_next])
+        delta = ref.update(dense.dense(obs)[a], rho, r, z, g, phi_bar)
+        np.testing.assert_allclose(out.delta, delta, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out.rho, rho)
+        change = np.linalg.norm(ref.theta - theta_before, axis=1).sum()
+        assert out.curiosity == pytest.approx(change, rel=1e-9, abs=1e-15)
+    np.testing.assert_allclose(horde.theta, ref.theta, rtol=1e-10, atol=1e-12)
+
+
+def test_sparse_and_dense_features_give_the_same_horde() -> None:
+    sparse = Horde(OneHotStateAction((N_STATES,), N_ACTIONS), _questions(), 0.1, 0.5, 0.7)
+    dense = Horde(DenseOneHot(), _questions(), 0.1, 0.5, 0.7)
+    for obs, a, b, nxt in _stream(1, 100):
+        s, d = sparse.step(obs, a, b, nxt), dense.step(obs, a, b, nxt)
+        np.testing.assert_allclose(s.delta, d.delta, rtol=1e-12, atol=1e-12)
+        assert s.curiosity == pytest.approx(d.curiosity, rel=1e-9, abs=1e-15)
+    np.testing.assert_allclose(sparse.predict((2,), 0), dense.predict((2,), 0), rtol=1e-10)
+
+
+@pytest.mark.parametrize("norm", [1, 2, np.inf])
+def test_curiosity_reward_uses_the_chosen_norm(norm: float) -> None:
+    horde = Horde(DenseOneHot(), _questions(), alpha=0.2, eta=0.1, lam=0.5, norm=norm)
+    for obs, a, b, nxt in _stream(2, 20):
+        before = horde.theta.copy()
+        out = horde.step(obs, a, b, nxt)
+        expected = np.linalg.norm(horde.theta - before, ord=norm, axis=1).sum()
+        assert out.curiosity == pytest.approx(expected, rel=1e-9, abs=1e-15)
+
+
+def test_stopping_time_demon_learns_the_number_of_steps_to_stop() -> None:
+    """A wheel that drops one level per STOP step from level 3 stops in 3 steps."""
+    features = OneHotStateAction((N_STATES,), N_ACTIONS)
+    horde = Horde(features, [stopping_time_question(lambda obs: obs[0] != 0)], 0.5, 0.0, 0.0)
+    for _ in range(200):
+        for level in (3, 2, 1):
+            horde.step((level,), 0, 1.0, (level - 1,))
+    for level, steps in ((3, 3.0), (2, 2.0), (1, 1.0)):
+        assert horde.predict((level,), 0)[0] == pytest.approx(steps, rel=1e-6)
+
+
+def test_seed_features_index_the_16_bit_state_crossed_with_the_action() -> None:
+    phi = seed_features()
+    assert (phi.n_states, phi.n_features) == (16, 32)
+    assert phi.index((7, 1), 0) == 15 and phi.index((7, 1), 1) == 31
+    assert phi.index((0, 0), 1) == 16
+    assert phi.active_indices((3, 0)).tolist() == [[6], [22]]
+    with pytest.raises(ValueError, match="state component 0 must be in \\[0, 8\\)"):
+        phi.index((8, 0), 0)
+    with pytest.raises(ValueError, match="action must be in \\[0, 2\\)"):
+        phi.index((1, 0), 2)
+
+
+class BadPolicy(Policy):
+    n_actions = N_ACTIONS
+
+    def probabilities(self, observation: Any) -> np.ndarray:
+        return np.array([0.5, 0.6])
+
+
+def test_bad_horde_input_is_named() -> None:
+    features = OneHotStateAction((N_STATES,), N_ACTIONS)
+    horde = Horde(features, _questions(), 0.1, 0.0, 0.0)
+    with pytest.raises(ValueError, match="behaviour_probability must be in \\(0, 1\\]"):
+        horde.step((1,), 0, 0.0, (2,))
+    with pytest.raises(ValueError, match="behaviour_probability"):
+        horde.step((1,), 0, float("nan"), (2,))
+    with pytest.raises(ValueError, match="action must be an int in \\[0, 2\\)"):
+        horde.step((1,), 3, 0.5, (2,))
+    bad_gamma = Question(
+        constant(1.0), constant(0.0), constant(1.5), DeterministicPolicy(0, 2), name="bad"
+    )
+    with pytest.raises(ValueError, match=r"question 0 \('bad'\) gave gamma 1.5"):
+        Horde(features, [bad_gamma], 0.1).step((1,), 0, 0.5, (2,))
+    bad_policy = Question(constant(1.0), constant(0.0), constant(0.5), BadPolicy())
+    with pytest.raises(ValueError, match="must sum to 1"):
+        Horde(features, [bad_policy], 0.1).step((1,), 0, 0.5, (2,))
+    with pytest.raises(ValueError, match="must sum to 1"):
+        ConstantPolicy([0.2, 0.2])
+    with pytest.raises(ValueError, match="non-negative"):
+        ConstantPolicy([1.5, -0.5])
+    with pytest.raises(ValueError, match="norm must be"):
+        Horde(features, _questions(), 0.1, norm=3)
+    with pytest.raises(ValueError, match="at least one Question"):
+        Horde(features, [], 0.1)
+    with pytest.raises(TypeError, match=r"questions\[0\] must be a horde\.Question"):
+        Horde(features, ["q"], 0.1)  # type: ignore[list-item]
+    with pytest.raises(ValueError, match="policy over 3 actions"):
+        Horde(
+            features,
+            [Question(constant(1), constant(0), constant(0), ConstantPolicy([1, 0, 0]))],
+            0.1,
+        )
+    with pytest.raises(TypeError, match="features must be"):
+        Horde("phi", _questions(), 0.1)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="alpha"):
+        Horde(features, _questions(), alpha=0.0)
+    with pytest.raises(ValueError, match="gamma must be in \\[0, 1\\]"):
+        discounted_return_question(float, 1.2, ConstantPolicy([1.0, 0.0]))
+    with pytest.raises(ValueError, match="sizes must be"):
+        OneHotStateAction((0, 2), 2)
+    with pytest.raises(TypeError, match="cumulant must be a callable"):
+        Question(1.0, constant(0), constant(0), ConstantPolicy([1.0, 0.0]))  # type: ignore[arg-type]
