@@ -8,9 +8,39 @@ from __future__ import annotations
 
 import gymnasium as _gym
 
+from horde.features import FeatureFunction, OneHotStateAction, seed_features
+from horde.gq import GQLambda
+from horde.horde import Horde, HordeStep
+from horde.questions import (
+    ConstantPolicy,
+    DeterministicPolicy,
+    Policy,
+    Question,
+    constant,
+    discounted_return_question,
+    stopping_time_question,
+)
+from horde.sparse import SparseFeatures
+
 __version__ = "0.1.0"
 
-__all__: list[str] = ["__version__"]
+__all__ = [
+    "ConstantPolicy",
+    "DeterministicPolicy",
+    "FeatureFunction",
+    "GQLambda",
+    "Horde",
+    "HordeStep",
+    "OneHotStateAction",
+    "Policy",
+    "Question",
+    "SparseFeatures",
+    "__version__",
+    "constant",
+    "discounted_return_question",
+    "seed_features",
+    "stopping_time_question",
+]
 
 # The wheel environment is registered on import so that gymnasium.make("horde/Wheel-v0")
 # works after ``import horde``; the entry point is loaded only when the env is made.
