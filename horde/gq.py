@@ -83,7 +83,7 @@ def _check_range(name: str, x: NDArray[np.float64], lo: float, hi: float, lo_ope
     elif hi == _INF:
         what = f"finite and {'>' if lo_open else '>='} {lo:g}"
     where = f" at demon {d}" if x.ndim and x.shape[0] > 1 else ""
-    raise ValueError(f"{name} must be {what}; got {x.flat[d]!r}{where}")
+    raise ValueError(f"{name} must be {what}; got {float(x.flat[d])!r}{where}")
 
 
 def _per_demon_param(name: str, x: ArrayLike, n: int, lo: float, hi: float, lo_open: bool):
@@ -218,7 +218,7 @@ class GQLambda:
                 what = "finite" if lo == -_INF else f"in [{lo:g}, {hi:g}]"
                 if hi == _INF and lo != -_INF:
                     what = f"finite and >= {lo:g}"
-                raise ValueError(f"{name} must be {what}; got {x!r}")
+                raise ValueError(f"{name} must be {what}; got {float(x)!r}")
             self._params[row] = x
             return
         if isinstance(x, np.ndarray):
@@ -255,10 +255,9 @@ class GQLambda:
                 x = x.astype(np.float64)
             elif not x.flags.c_contiguous:
                 x = np.ascontiguousarray(x)
-            if x.ndim == 1:
-                if not np.isfinite(x.sum() * 0.0):
+            if not all_finite(x if x.ndim == 2 else x.reshape(1, -1)):
+                if x.ndim == 1:
                     raise ValueError(f"{name} must be finite; got NaN or infinity")
-            elif not all_finite(x):
                 bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
                 raise ValueError(f"{name} must be finite; got NaN or infinity at demon {bad}")
             return x
@@ -355,6 +354,11 @@ class GQLambda:
         """The reference step: the equations as numpy array expressions."""
         x = phi_t.to_dense() if isinstance(phi_t, SparseFeatures) else phi_t
         xb = phi_bar_tp1.to_dense() if isinstance(phi_bar_tp1, SparseFeatures) else phi_bar_tp1
+        # Overflow is reported as FloatingPointError by update, not as a RuntimeWarning.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._step_numpy_body(x, xb, delta)
+
+    def _step_numpy_body(self, x: NDArray, xb: NDArray, delta: NDArray) -> int:
         rho_t, r_tp1, z_tp1, gamma_tp1 = self._params
         theta, w, e = self._theta, self._w, self._e
         alpha, eta, lam = self.alpha, self.eta, self.lam

@@ -67,7 +67,7 @@ class SparseFeatures:
                     f"values must have the shape of indices {idx.shape}; got shape {val.shape}"
                 )
             val = np.ascontiguousarray(val, dtype=np.float64)
-            if val.size and not np.isfinite(val.sum() * 0.0):
+            if not np.isfinite(val).all():
                 raise ValueError("values must be finite; got NaN or infinity")
             object.__setattr__(self, "values", val)
 
