@@ -40,8 +40,10 @@ class SparseFeatures:
 
     def __post_init__(self) -> None:
         n = self.n_features
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
-            raise ValueError(f"n_features must be a positive int; got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, int | np.integer):
+            raise TypeError(f"n_features must be a positive int; got {type(n).__name__} {n!r}")
+        if n <= 0:
+            raise ValueError(f"n_features must be a positive int; got {n}")
         object.__setattr__(self, "n_features", int(n))
         idx = self.indices
         if not isinstance(idx, np.ndarray):
