@@ -33,9 +33,11 @@ Between regime changes (the friction sign, stick/slip, the coast current reachin
 (i, ω) system is linear time-invariant, and each segment is solved in closed form with a 2×2
 matrix exponential; the regime changes are found by sign checks on ``n_check`` sub-intervals
 per control period and bisection to machine precision (``horde._wheel_kernels``). No step is
-taken that must resolve L/R. Measured against ``scipy.integrate.solve_ivp`` (Radau,
-rtol 1e-11) over ROTATE/STOP sequences with inductance, the largest error at control-step
-boundaries is below 1e-6 rad/s in ω and 1e-6 A in i (``tests/test_wheel.py``).
+taken that must resolve L/R. Measured against ``scipy.integrate.solve_ivp`` (DOP853,
+rtol 1e-12, with inductance and event location) over a 60-step ROTATE/STOP sequence on four
+surfaces and both STOP modes, the largest error at control-step boundaries is ≈ 1e-11 rad/s
+in ω and ≈ 3e-10 A in i; the test asserts 1e-8 (``tests/test_wheel.py``). The wheel stops at
+exactly ω = 0 in the same control step as the reference.
 
 Sensing
 -------
