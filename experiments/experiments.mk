@@ -1,8 +1,15 @@
-# Experiment targets. `make figures` runs what is missing or out of date, then `make paper`.
-figures: $(STAMP)  ## regenerate every figure, data file and the report
-	@echo "horde: no experiments are defined yet; nothing to build."
+# Experiment targets. Each experiment owns a fragment experiments/<name>.mk that defines the
+# target `<name>` (and adds it to FIGURE_TARGETS); `make figures` runs them all, then the report.
+FIGURE_TARGETS :=
+-include $(ROOT)/experiments/fig1.mk
+-include $(ROOT)/experiments/curiosity.mk
+
+figures: $(STAMP) $(FIGURE_TARGETS)  ## regenerate every figure, data file and the report
+	@if [ -z "$(strip $(FIGURE_TARGETS))" ]; then echo "horde: no experiments are defined yet; nothing to build."; \
+	else $(MAKE) --no-print-directory paper; fi
 
 data: figures  ## alias: the data files are made together with the figures
 
-paper: $(STAMP)  ## fill the report's numbers from data/results.json
-	@echo "horde: no report yet; nothing to build."
+paper: $(STAMP)  ## fill the report's numbers from data/results.json (paper/report.md)
+	@if [ -f $(ROOT)/paper/report.md.in ]; then cd $(ROOT) && $(PY) -m experiments.report; \
+	else echo "horde: no report template yet; nothing to build."; fi

@@ -6,9 +6,13 @@ The template refers to values by their path in ``results.json``::
 
     {{ fig1.wood.predicted_steps :.2f }}
 
-and to tables that are built from the data by the functions in ``experiments.tables.TABLES``::
+to tables that are built from the data by the functions in ``experiments.tables.TABLES``::
 
     {{ table:fig1_surfaces }}
+
+and to other template files, relative to the including one (each experiment owns a section)::
+
+    {{ include:sections/fig1.md.in }}
 
 An unknown path or table is an error, never a blank. ``tests/test_report.py`` re-renders the
 report from the data and fails if the committed report differs.
@@ -46,11 +50,21 @@ def resolve(results: dict[str, Any], path: str) -> Any:
     return node
 
 
-def render(template: str, results: dict[str, Any]) -> str:
-    """Replace every placeholder of ``template`` with its value from ``results``."""
+def render(template: str, results: dict[str, Any], base: Path | None = None) -> str:
+    """Replace every placeholder of ``template`` with its value from ``results``.
+
+    ``base`` is the folder that ``include:`` paths are relative to (the template's own).
+    """
 
     def substitute(match: re.Match[str]) -> str:
         body = match.group(1).strip()
+        if body.startswith("include:"):
+            if base is None:
+                raise ValueError(f"{body!r}: include needs the template's folder (base)")
+            path = base / body.removeprefix("include:").strip()
+            if not path.exists():
+                raise FileNotFoundError(f"report include {path} does not exist")
+            return render(path.read_text(), results, path.parent).rstrip("\n")
         if body.startswith("table:"):
             name = body.removeprefix("table:").strip()
             if name not in TABLES:
@@ -106,7 +120,7 @@ def main(settings: ReportSettings) -> None:
     if not results:
         raise SystemExit(f"no results under {settings.data_dir}: run `make figures` first")
     atomic_write_json(settings.data_dir / "results.json", results)
-    text = render(settings.template.read_text(), results)
+    text = render(settings.template.read_text(), results, settings.template.parent)
     atomic_write(settings.output, lambda tmp: tmp.write_text(text))
     print(f"wrote {settings.data_dir / 'results.json'} and {settings.output}")
 

@@ -27,6 +27,14 @@ def test_unknown_placeholders_are_errors_not_blanks() -> None:
         render("{{ table:nope }}", {})
 
 
+def test_includes_are_rendered_relative_to_the_including_file(tmp_path) -> None:
+    (tmp_path / "sections").mkdir()
+    (tmp_path / "sections" / "a.md.in").write_text("A={{ x :.1f }}\n")
+    assert render("top {{ include:sections/a.md.in }} end", {"x": 2}, tmp_path) == "top A=2.0 end"
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        render("{{ include:nope.md.in }}", {}, tmp_path)
+
+
 def test_collect_results_refuses_two_experiments_writing_one_key(tmp_path) -> None:
     for name in ("a", "b"):
         (tmp_path / name).mkdir()
@@ -42,6 +50,6 @@ def test_committed_report_matches_the_data() -> None:
     import experiments.report as report
 
     report.import_experiment_tables()
-    expected = render(TEMPLATE.read_text(), json.loads(RESULTS.read_text()))
+    expected = render(TEMPLATE.read_text(), json.loads(RESULTS.read_text()), TEMPLATE.parent)
     assert REPORT.read_text() == expected, "paper/report.md is stale: run `make paper`"
     assert collect_results(RESULTS.parent) == json.loads(RESULTS.read_text())

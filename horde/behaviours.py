@@ -1,0 +1,327 @@
+"""Behaviour policies for a batch of B independent robots, with exact action probabilities.
+
+The demons learn off-policy from whatever the robot does, but they need the behaviour's exact
+probability b(a_t|s_t) of the action it took for ρ_t = π(a_t|s_t) / b(a_t|s_t). Every behaviour
+here returns those probabilities, for a whole batch at once, before the action is drawn:
+
+    p = behaviour.probabilities(state, t)          # (B, n_actions), rows sum to 1
+    a = sample_actions(p, uniforms)                # (B,)
+    ...
+    behaviour.observe(state, a, task_reward, curiosity, next_state, t)   # learners learn
+
+``state`` is an int array (B,) of discrete state indices (the seed's 16-bit state,
+``2 · velocity_level + desired_mode``, by default); ``t`` is the control step. Every behaviour
+mixes in ε of uniform exploration so that every action, STOP in particular, has probability at
+least ε / n_actions in every state (π = STOP demons need b(STOP|s) > 0 to learn everywhere).
+
+Behaviours (the seed paper's Sec. III and its curiosity proposal, Sec. II):
+
+* :class:`TaskQLearning`: ε-greedy Q-learning rewarded for following the desired mode (the
+  seed's "learned robot behaviour [that] quickly converges to the optimal policy").
+* :class:`Alternation`: ROTATE for ``half_period`` steps, then STOP for ``half_period``
+  ("rapid alternation between ROTATE and STOP" at ``half_period = 1``).
+* :class:`UniformRandom`.
+* :class:`CuriosityQLearning`: ε-greedy Q-learning on the blended reward
+  (1 − w) · task + w · r_c / scale, where r_c is the seed's curiosity reward (Eq. 1); w = 1 is
+  pure curiosity, 0 < w < 1 a blend.
+* :class:`GradientBandit`: a gradient bandit (Sutton & Barto 2018, §2.8) choosing, every
+  ``block_steps`` steps, which of several fixed behaviours to follow, rewarded by the mean
+  curiosity reward over the block.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "Alternation",
+    "Behaviour",
+    "CuriosityQLearning",
+    "GradientBandit",
+    "TaskQLearning",
+    "UniformRandom",
+    "sample_actions",
+]
+
+IntArray = NDArray[np.int64]
+FloatArray = NDArray[np.float64]
+
+
+def _check_unit(name: str, value: float, allow_zero: bool = True) -> float:
+    value = float(value)
+    ok = (0.0 <= value <= 1.0) if allow_zero else (0.0 < value <= 1.0)
+    if not ok:
+        interval = "[0, 1]" if allow_zero else "(0, 1]"
+        raise ValueError(f"{name} must be in {interval}; got {value!r}")
+    return value
+
+
+def _check_positive_int(name: str, value: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"{name} must be a positive int; got {value!r}")
+    return int(value)
+
+
+def sample_actions(probabilities: FloatArray, uniforms: FloatArray) -> IntArray:
+    """Draw one action per row of ``probabilities`` (B, n_actions) from uniforms in [0, 1)."""
+    cumulative = np.cumsum(probabilities, axis=1)
+    actions = (uniforms[:, None] >= cumulative[:, :-1]).sum(axis=1)
+    return actions.astype(np.int64)
+
+
+class Behaviour(abc.ABC):
+    """A batched behaviour policy b(·|s) over ``n_actions`` actions (2: STOP = 0, ROTATE = 1).
+
+    Attributes:
+        epsilon: the uniform-exploration share; every action has probability ≥ ε / n_actions.
+        name: a label for tables and plots.
+    """
+
+    n_actions: int = 2
+    name: str = "behaviour"
+
+    def __init__(self, epsilon: float) -> None:
+        self.epsilon = _check_unit("epsilon", epsilon)
+        self.batch_size = 0
+
+    def reset(self, batch_size: int, rng: np.random.Generator) -> None:
+        """Start B fresh robots. Learning behaviours forget what they learnt."""
+        self.batch_size = _check_positive_int("batch_size", batch_size)
+
+    def _mix(self, greedy: FloatArray) -> FloatArray:
+        return (1.0 - self.epsilon) * greedy + self.epsilon / self.n_actions
+
+    @abc.abstractmethod
+    def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        """b(·|s_t) for every robot: (B, n_actions), each row summing to 1."""
+
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
+        """Learn from one transition (a fixed behaviour ignores it)."""
+        return None
+
+
+class UniformRandom(Behaviour):
+    """Every action with probability 1 / n_actions."""
+
+    name = "random"
+
+    def __init__(self) -> None:
+        super().__init__(epsilon=1.0)
+
+    def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        return np.full((state.shape[0], self.n_actions), 1.0 / self.n_actions)
+
+
+class Alternation(Behaviour):
+    """ROTATE for ``half_period`` steps, then STOP for ``half_period`` steps, and again.
+
+    ``half_period = 1`` alternates every step (the seed's "rapid alternation"); with 50 steps at
+    10 Hz it is the 5 s / 5 s square wave itself. The phase starts with ROTATE at ``t = 0``.
+    """
+
+    def __init__(self, half_period: int, epsilon: float = 0.05) -> None:
+        super().__init__(epsilon)
+        self.half_period = _check_positive_int("half_period", half_period)
+        self.name = f"alternate_{self.half_period}"
+        self._rotate = self._mix(np.array([0.0, 1.0]))
+        self._stop = self._mix(np.array([1.0, 0.0]))
+
+    def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        row = self._rotate if (t // self.half_period) % 2 == 0 else self._stop
+        return np.broadcast_to(row, (state.shape[0], self.n_actions))
+
+
+class _EpsilonGreedyQLearning(Behaviour):
+    """Tabular ε-greedy Q-learning, one table per robot: Q has shape (B, n_states, n_actions).
+
+        Q(s_t, a_t) ← Q(s_t, a_t) + α_b [R_{t+1} + γ_b max_a Q(s_{t+1}, a) − Q(s_t, a_t)]
+
+    Greedy ties are broken uniformly, so b(·|s) is exact: (1 − ε) / |argmax| + ε / n_actions.
+    """
+
+    def __init__(
+        self, n_states: int, step_size: float, discount: float, epsilon: float, initial_value: float
+    ) -> None:
+        super().__init__(epsilon)
+        self.n_states = _check_positive_int("n_states", n_states)
+        self.step_size = _check_unit("step_size", step_size, allow_zero=False)
+        self.discount = _check_unit("discount", discount)
+        if not np.isfinite(initial_value):
+            raise ValueError(f"initial_value must be finite; got {initial_value!r}")
+        self.initial_value = float(initial_value)
+        self.q = np.zeros((0, self.n_states, self.n_actions))
+
+    def reset(self, batch_size: int, rng: np.random.Generator) -> None:
+        super().reset(batch_size, rng)
+        self.q = np.full((self.batch_size, self.n_states, self.n_actions), self.initial_value)
+        self._rows = np.arange(self.batch_size)
+
+    def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        q_s = self.q[self._rows, state]  # (B, n_actions)
+        greedy = (q_s == q_s.max(axis=1, keepdims=True)).astype(float)
+        greedy /= greedy.sum(axis=1, keepdims=True)
+        return self._mix(greedy)
+
+    @abc.abstractmethod
+    def reward(self, task_reward: FloatArray, curiosity: FloatArray) -> FloatArray:
+        """The reward this learner maximises."""
+
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
+        target = self.reward(task_reward, curiosity) + self.discount * self.q[
+            self._rows, next_state
+        ].max(axis=1)
+        q_sa = self.q[self._rows, state, action]
+        self.q[self._rows, state, action] = q_sa + self.step_size * (target - q_sa)
+
+
+class TaskQLearning(_EpsilonGreedyQLearning):
+    """The seed's task behaviour: ε-greedy Q-learning on the task reward alone."""
+
+    def __init__(
+        self,
+        n_states: int = 16,
+        step_size: float = 0.5,
+        discount: float = 0.0,
+        epsilon: float = 0.05,
+        initial_value: float = 0.0,
+    ) -> None:
+        super().__init__(n_states, step_size, discount, epsilon, initial_value)
+        self.name = "square_wave_task"
+
+    def reward(self, task_reward: FloatArray, curiosity: FloatArray) -> FloatArray:
+        return task_reward
+
+
+class CuriosityQLearning(_EpsilonGreedyQLearning):
+    """ε-greedy Q-learning on (1 − w) · task reward + w · r_c / ``curiosity_scale``.
+
+    ``weight = 1`` is the seed's curiosity-driven behaviour; ``0 < weight < 1`` its blend of
+    "external reward" and curiosity (Sec. II). ``curiosity_scale`` puts r_c on the task
+    reward's scale (both are then of order 1).
+    """
+
+    def __init__(
+        self,
+        weight: float = 1.0,
+        curiosity_scale: float = 1.0,
+        n_states: int = 16,
+        step_size: float = 0.1,
+        discount: float = 0.9,
+        epsilon: float = 0.05,
+        initial_value: float = 0.0,
+    ) -> None:
+        super().__init__(n_states, step_size, discount, epsilon, initial_value)
+        self.weight = _check_unit("weight", weight)
+        if not (np.isfinite(curiosity_scale) and curiosity_scale > 0):
+            raise ValueError(f"curiosity_scale must be finite and > 0; got {curiosity_scale!r}")
+        self.curiosity_scale = float(curiosity_scale)
+        self.name = "curiosity_q" if self.weight == 1.0 else f"blend_{self.weight:g}"
+
+    def reward(self, task_reward: FloatArray, curiosity: FloatArray) -> FloatArray:
+        return (1.0 - self.weight) * task_reward + self.weight * curiosity / self.curiosity_scale
+
+
+class GradientBandit(Behaviour):
+    """A gradient bandit over behaviour choices (Sutton & Barto 2018, §2.8).
+
+    Every ``block_steps`` steps each robot draws an arm k with probability
+    softmax(H)_k, then follows ``arms[k]`` for the block. At the block's end its reward R is
+    the mean curiosity reward over the block divided by ``reward_scale``, and
+
+        H_k ← H_k + α_H (R − R̄)(1{k = chosen} − softmax(H)_k),    R̄ ← R̄ + (R − R̄) / n,
+
+    with R̄ the running mean reward. Within a block b(·|s) is the chosen arm's, which is the
+    exact probability of the action given the behaviour's internal state (the arm), so ρ
+    stays exact.
+    """
+
+    def __init__(
+        self,
+        arms: Sequence[Behaviour],
+        block_steps: int = 100,
+        step_size: float = 0.1,
+        reward_scale: float = 1.0,
+        name: str = "curiosity_bandit",
+    ) -> None:
+        arms = list(arms)
+        if len(arms) < 2 or not all(isinstance(a, Behaviour) for a in arms):
+            raise ValueError(f"arms must hold at least two Behaviours; got {arms!r}")
+        super().__init__(epsilon=min(a.epsilon for a in arms))
+        self.arms = arms
+        self.block_steps = _check_positive_int("block_steps", block_steps)
+        if not (np.isfinite(step_size) and step_size > 0):
+            raise ValueError(f"step_size must be finite and > 0; got {step_size!r}")
+        self.step_size = float(step_size)
+        if not (np.isfinite(reward_scale) and reward_scale > 0):
+            raise ValueError(f"reward_scale must be finite and > 0; got {reward_scale!r}")
+        self.reward_scale = float(reward_scale)
+        self.name = name
+
+    def reset(self, batch_size: int, rng: np.random.Generator) -> None:
+        super().reset(batch_size, rng)
+        for arm in self.arms:
+            arm.reset(batch_size, rng)
+        self._rng = rng
+        self.preferences = np.zeros((self.batch_size, len(self.arms)))
+        self._baseline = np.zeros(self.batch_size)
+        self._blocks = 0
+        self._block_reward = np.zeros(self.batch_size)
+        self.chosen = np.zeros(self.batch_size, dtype=np.int64)
+        self._choose()
+
+    def arm_probabilities(self) -> FloatArray:
+        """softmax(H) per robot, (B, n_arms)."""
+        h = self.preferences - self.preferences.max(axis=1, keepdims=True)
+        p = np.exp(h)
+        return p / p.sum(axis=1, keepdims=True)
+
+    def _choose(self) -> None:
+        self.chosen = sample_actions(self.arm_probabilities(), self._rng.random(self.batch_size))
+
+    def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        per_arm = np.stack([arm.probabilities(state, t) for arm in self.arms], axis=1)
+        return per_arm[np.arange(self.batch_size), self.chosen]
+
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
+        for arm in self.arms:
+            arm.observe(state, action, task_reward, curiosity, next_state, t)
+        self._block_reward += curiosity
+        if (t + 1) % self.block_steps:
+            return
+        reward = self._block_reward / (self.block_steps * self.reward_scale)
+        self._blocks += 1
+        self._baseline += (reward - self._baseline) / self._blocks
+        pi = self.arm_probabilities()
+        one_hot = np.zeros_like(pi)
+        one_hot[np.arange(self.batch_size), self.chosen] = 1.0
+        self.preferences += self.step_size * (reward - self._baseline)[:, None] * (one_hot - pi)
+        self._block_reward[:] = 0.0
+        self._choose()
