@@ -2,8 +2,9 @@
 
 One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
 pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),
-pass 2 writes e_t, θ_{t+1}, w_{t+1} and accumulates ‖θ_{t+1} − θ_t‖ (1, 2, ∞) and a
-finiteness flag. Main memory sees each array read once and written once.
+pass 2 writes e_t, θ_{t+1}, w_{t+1} and a finiteness flag, and puts Δθ in a scratch row
+(in L1/L2) whose ‖·‖_1, ‖·‖_2, ‖·‖_∞ a vectorised helper takes. Main memory sees each
+array read once and written once.
 
 Sparse features are scattered into a dense scratch row (O(k)) and cleared afterwards, so the
 inner loops are the dense ones; a shared sparse vector is scattered once per call. Scattering
@@ -31,7 +32,32 @@ def _fill(buf, idx, val, has_val, row, sign):
             buf[idx[row, i]] += 1.0
 
 
-@nb.njit(cache=True, fastmath=False, boundscheck=False)
+_ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
+
+
+@nb.njit(cache=True, fastmath=True)
+def _norms(dth):
+    # ‖Δθ‖_1, ‖Δθ‖_2, ‖Δθ‖_∞ of one row. A float max reduction does not vectorise in numba,
+    # but for non-negative doubles the IEEE bit patterns sort like the values, so the ∞-norm
+    # is an integer max over the bits with the sign cleared (which does vectorise).
+    # fastmath=True applies to this function only; a NaN here is caught by the caller.
+    bits = dth.view(np.int64)
+    n1 = 0.0
+    n2 = 0.0
+    top = np.int64(0)
+    for j in range(dth.shape[0]):
+        a = abs(dth[j])
+        n1 += a
+        n2 += a * a
+        b = bits[j] & _ABS_MASK
+        top = b if b > top else top
+    bits[0] = top  # dth is scratch: reuse it to turn the bits back into a float
+    return n1, np.sqrt(n2), dth[0]
+
+
+# reassoc lets the dot products and the flag sum vectorise; no nnan/ninf, so the
+# finiteness flag (x − x is NaN exactly when x is not finite) is kept as written.
+@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
 def gq_step(
     theta,
     w,
@@ -59,7 +85,8 @@ def gq_step(
     (or δ) are not finite, or -1.
 
     phi / pbar: dense (1, n) or (D, n) when not sparse; otherwise phi_idx/phi_val (1, k) or
-    (D, k). params rows: rho, r, z, gamma_tp1, each (D,). scratch: (2, n) zeros.
+    (D, k). params rows: rho, r, z, gamma_tp1, each (D,).
+    scratch: (3, n); rows 0 and 1 zeros (for sparse scatter), row 2 receives Δθ of a row.
     norms_out: (D, 3) receives ‖Δθ‖_1, ‖Δθ‖_2, ‖Δθ‖_∞.
     """
     n_demons, n = theta.shape
@@ -117,9 +144,7 @@ def gq_step(
         ae_delta = ae * delta
         ae_wphi = ae * w_phi
         # Pass 2: write e_t, θ_{t+1}, w_{t+1}; the flag stays 0 unless something is inf/NaN.
-        n1 = 0.0
-        n2 = 0.0
-        ninf = 0.0
+        dth_row = scratch[2]
         flag = 0.0
         for j in range(n):
             xj = x[j]
@@ -130,14 +155,12 @@ def gq_step(
             th[j] = tn
             wn = wd[j] + (ae_delta * en - ae_wphi * xj)
             wd[j] = wn
-            adth = abs(dth)
-            n1 += adth
-            n2 += dth * dth
-            ninf = max(ninf, adth)
+            dth_row[j] = dth
             flag += (tn - tn) + (wn - wn)
+        n1, n2, ninf = _norms(dth_row)
         delta_out[d] = delta
         norms_out[d, 0] = n1
-        norms_out[d, 1] = np.sqrt(n2)
+        norms_out[d, 1] = n2
         norms_out[d, 2] = ninf
         if bad < 0 and not np.isfinite(flag + delta * 0.0):
             bad = d

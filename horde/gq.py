@@ -158,7 +158,7 @@ class GQLambda:
         self._gamma_t = np.zeros(d)  # γ_t: the γ_{t+1} of the previous update
         self._params = np.zeros((4, d))  # rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}
         self._norms = np.zeros((d, 3))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
-        self._scratch = np.zeros((2, self.n_features))
+        self._scratch = np.zeros((3, self.n_features))
         self.steps = 0
 
     # --- state -----------------------------------------------------------------------------

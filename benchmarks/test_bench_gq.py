@@ -1,0 +1,142 @@
+"""Speed of GQLambda.update against a per-demon numpy loop and a memory-bandwidth bound.
+
+Run with ``make bench``. For each (D demons, n features) and feature kind (dense, or sparse
+binary with 32 active), pytest-benchmark times ``update``; in the same run this module times
+
+* a straightforward numpy implementation that loops over demons (the "loop" ratio), and
+* a streaming triad ``a[:] = b + s*c`` over three arrays with as many elements as θ, w, e
+  together. A dense step must read and write θ, w and e once, 48·D·n bytes, so at the
+  triad's bandwidth (24 B/element) the fastest possible step takes 48·D·n / bandwidth.
+  The numpy triad makes temporaries, so its bandwidth is also measured with a one-pass
+  numba triad; both fractions of the bound are reported (the second is the stricter).
+
+Results go into ``benchmark.extra_info`` and a table printed at the end of the session.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numba as nb
+import numpy as np
+import pytest
+
+from horde.gq import GQLambda
+from horde.sparse import SparseFeatures
+
+SIZES = [(1, 32), (100, 1_000), (1_000, 10_000)]
+N_ACTIVE = 32
+
+
+def _best_time(fn: Callable[[], object], repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return float(best)
+
+
+def _loop_step(state: dict[str, Any], phi, rho, r, z, gamma, phi_bar) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The straightforward implementation: the equations in numpy, one demon at a time."""
+    theta, w, e, gamma_t = state["theta"], state["w"], state["e"], state["gamma_t"]
+    alpha, eta, lam = state["alpha"], state["eta"], state["lam"]
+    delta = np.empty(theta.shape[0])
+    norms = np.empty(theta.shape[0])
+    for d in range(theta.shape[0]):
+        delta[d] = r + (1 - gamma) * z + gamma * theta[d] @ phi_bar - theta[d] @ phi
+        e[d] = phi + gamma_t[d] * lam[d] * rho * e[d]
+        w_e, w_phi = w[d] @ e[d], w[d] @ phi
+        d_theta = alpha[d] * (delta[d] * e[d] - gamma * (1 - lam[d]) * w_e * phi_bar)
+        theta[d] += d_theta
+        w[d] += alpha[d] * eta[d] * (delta[d] * e[d] - w_phi * phi)
+        norms[d] = np.linalg.norm(d_theta)
+        if not (np.isfinite(theta[d]).all() and np.isfinite(w[d]).all()):
+            raise FloatingPointError(f"demon {d}")
+        gamma_t[d] = gamma
+    return delta
+
+
+@nb.njit(cache=True)
+def _one_pass_triad(a, b, c, s):  # type: ignore[no-untyped-def]
+    for i in range(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def _triad_seconds(n_elements: int, repeats: int) -> tuple[float, float]:
+    """Best seconds of a numpy and of a one-pass triad over n_elements float64 per array."""
+    a, b, c = np.zeros(n_elements), np.ones(n_elements), np.full(n_elements, 2.0)
+    _one_pass_triad(a, b, c, 0.5)  # compile / load from cache
+    t_numpy = _best_time(lambda: a.__setitem__(slice(None), b + 0.5 * c), repeats)
+    t_one_pass = _best_time(lambda: _one_pass_triad(a, b, c, 0.5), repeats)
+    return t_numpy, t_one_pass
+
+
+@pytest.mark.parametrize("features", ["dense", "sparse"])
+@pytest.mark.parametrize(("n_demons", "n_features"), SIZES, ids=[f"{d}x{n}" for d, n in SIZES])
+def test_update(
+    benchmark: Any, gq_rows: list[dict[str, Any]], n_demons: int, n_features: int, features: str
+) -> None:
+    big = n_demons * n_features >= 1_000_000
+    rng = np.random.default_rng(0)
+    # ρ = 1 and a small α keep the repeated transition from growing the weights without end.
+    alpha, eta, lam = 1e-4, 0.1, 0.9
+    gq = GQLambda(n_demons, n_features, alpha, eta, lam)
+    if features == "dense":
+        phi = rng.random(n_features) / n_features
+        phi_bar = rng.random(n_features) / n_features
+        phi_dense, phi_bar_dense = phi, phi_bar
+    else:
+        k = min(N_ACTIVE, n_features)
+        phi = SparseFeatures(rng.choice(n_features, k, replace=False), None, n_features)
+        phi_bar = SparseFeatures(rng.choice(n_features, k, replace=False), None, n_features)
+        phi_dense, phi_bar_dense = phi.to_dense(), phi_bar.to_dense()
+    args = (phi, 1.0, 1.0, 0.0, 0.9, phi_bar)
+    gq.update(*args)  # compile (or load the cache) outside the timing
+    if big:
+        benchmark.pedantic(gq.update, args=args, rounds=8, iterations=1, warmup_rounds=1)
+    else:
+        benchmark(gq.update, *args)
+    if benchmark.stats is None:  # --benchmark-disable: nothing was timed
+        return
+    t_step = float(benchmark.stats.stats.median)
+
+    state = {
+        "theta": np.zeros((n_demons, n_features)),
+        "w": np.zeros((n_demons, n_features)),
+        "e": np.zeros((n_demons, n_features)),
+        "gamma_t": np.zeros(n_demons),
+        "alpha": np.full(n_demons, alpha),
+        "eta": np.full(n_demons, eta),
+        "lam": np.full(n_demons, lam),
+    }
+    loop_args = (1.0, 1.0, 0.0, 0.9)
+
+    def loop_once() -> None:
+        _loop_step(state, phi_dense, *loop_args, phi_bar_dense)
+
+    loop_once()
+    t_loop = _best_time(loop_once, 3 if big else 200)
+
+    n_elements = n_demons * n_features
+    t_np_triad, t_1p_triad = _triad_seconds(n_elements, 5 if big else 200)
+    bound_np = 48 * n_elements / (24 * n_elements / t_np_triad)  # seconds per step at best
+    bound_1p = 48 * n_elements / (24 * n_elements / t_1p_triad)
+    row = {
+        "n_demons": n_demons,
+        "n_features": n_features,
+        "features": features,
+        "us_per_step": t_step * 1e6,
+        "steps_per_s": 1.0 / t_step,
+        "updates_per_s": n_elements / t_step,
+        "loop_us_per_step": t_loop * 1e6,
+        "speedup_vs_loop": t_loop / t_step,
+        "triad_numpy_GB_per_s": 24 * n_elements / t_np_triad / 1e9,
+        "triad_one_pass_GB_per_s": 24 * n_elements / t_1p_triad / 1e9,
+        "fraction_of_bound_numpy_triad": bound_np / t_step,
+        "fraction_of_bound_one_pass_triad": bound_1p / t_step,
+    }
+    benchmark.extra_info.update(row)
+    gq_rows.append(row)
