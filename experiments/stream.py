@@ -25,9 +25,16 @@ from numpy.typing import NDArray
 
 from horde.behaviours import Behaviour, sample_actions
 from horde.stopping import N_SEED_STATES, StoppingDemons
-from horde.wheel import SURFACES, WheelBatch, desired_mode
+from horde.wheel import SURFACES, WheelBatch, WheelState, desired_mode, rest_state
 
-__all__ = ["DemonSettings", "Phase", "StreamRecord", "WheelSettings", "run_stream"]
+__all__ = [
+    "DemonSettings",
+    "Phase",
+    "StreamRecord",
+    "WheelSettings",
+    "run_stream",
+    "situation_before",
+]
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,11 @@ class StreamRecord:
     """the velocity reading at t + 1"""
     wheel_speed: NDArray[np.float64]
     """the true wheel speed at t + 1 [rad/s]"""
+    current: NDArray[np.float64]
+    """the true motor current at t + 1 [A]"""
+    encoder_residual: NDArray[np.float64]
+    """the encoder's fractional count at t + 1; with wheel_speed and current, the wheel's whole
+    physical state, from which the simulator can measure the true stopping time of any visit"""
     stop_values: NDArray[np.float64]
     """Q(s, STOP) after the update of step t, (T, B, 16)"""
     extra: dict[str, object] = field(default_factory=dict)
@@ -131,6 +143,8 @@ def run_stream(
         task_reward=np.zeros(shape),
         ticks=np.zeros(shape, np.int64),
         wheel_speed=np.zeros(shape),
+        current=np.zeros(shape),
+        encoder_residual=np.zeros(shape),
         stop_values=np.zeros((total, batch_size, N_SEED_STATES)),
     )
     rows = np.arange(batch_size)
@@ -163,8 +177,19 @@ def run_stream(
             rec.task_reward[t] = task_reward
             rec.ticks[t] = ticks
             rec.wheel_speed[t] = info["wheel_speed"]
+            rec.current[t] = info["current"]
+            rec.encoder_residual[t] = robots.state.encoder_residual
             rec.stop_values[t] = demons.stop_values()
             level = next_level.copy()
             t += 1
         rec.surface.extend([phase.surface] * phase.steps)
     return rec
+
+
+def situation_before(rec: StreamRecord, t: int) -> WheelState:
+    """The wheel's physical state at step t, before a_t (rest at t = 0): (B,) arrays."""
+    if t == 0:
+        return rest_state(rec.level.shape[1])
+    return WheelState(
+        rec.wheel_speed[t - 1].copy(), rec.current[t - 1].copy(), rec.encoder_residual[t - 1].copy()
+    )
