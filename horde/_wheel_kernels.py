@@ -24,7 +24,8 @@ from numba import njit
 )
 N_PARAMS = 15
 
-_BISECT_ITERS = 64
+_ROOT_ITERS = 200
+_ROOT_TOL_S = 1e-13  # event-time tolerance [s]; ω̇ δt ≲ 1e-10 rad/s
 _MAX_SEGMENTS = 64
 
 
@@ -38,11 +39,11 @@ def _expm2(a11, a12, a21, a22, t):
     if d2 > 0.0:
         d = math.sqrt(d2)
         dt = d * t
-        if dt < 20.0:
+        if dt < 1.0:  # sinh(dt)/d keeps its precision where e^{dt} − e^{−dt} would cancel
             es = math.exp(s * t)
             c = es * math.cosh(dt)
             sh = es * math.sinh(dt) / d
-        else:  # e^{st} cosh(dt) would be 0 · inf; combine the exponents first
+        else:  # two exponentials; also avoids 0 · inf when e^{st} → 0 and cosh(dt) → inf
             ep = math.exp((s + d) * t)
             em = math.exp((s - d) * t)
             c = 0.5 * (ep + em)
@@ -70,6 +71,18 @@ def _slip_eval(a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, t
     gw = e21 * di0 + (e22 - 1.0) * dw0
     angle = wss * tau + ia21 * gi + ia22 * gw
     return i, w, angle
+
+
+@njit(cache=True)
+def _event_g(
+    a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau, sgn, coast, i_sign0
+):
+    """Event function: > 0 while slipping in direction sgn with (coast) current of sign i_sign0."""
+    i, w, _ = _slip_eval(a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau)
+    g = w * sgn
+    if coast:
+        g = min(g, i * i_sign0)
+    return g
 
 
 @njit(cache=True)
@@ -203,20 +216,52 @@ def _advance(i, w, rotate, p):
             )
             angle += d_angle
             break
-        # Bisect for the earliest regime change in (tau_lo, tau_hi].
+        # The earliest regime change in (tau_lo, tau_hi] is the first zero of
+        # g(τ) = min(sgn ω(τ), sgn(i₀) i(τ) if coasting); g(lo) > 0 ≥ g(hi). Illinois
+        # (regula falsi with halving) converges superlinearly; hi always keeps g ≤ 0.
         lo = tau_lo
         hi = tau_hi
-        for _k in range(_BISECT_ITERS):
-            mid = 0.5 * (lo + hi)
-            if mid <= lo or mid >= hi:
+        g_lo = _event_g(
+            a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, lo, sgn, coast, i_sign0
+        )
+        g_hi = _event_g(
+            a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, hi, sgn, coast, i_sign0
+        )
+        side = 0
+        for _k in range(_ROOT_ITERS):
+            if hi - lo <= _ROOT_TOL_S or g_hi == 0.0:
                 break
-            im, wm, _ = _slip_eval(
-                a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, mid
+            mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            if not lo < mid < hi:
+                mid = 0.5 * (lo + hi)
+            g_mid = _event_g(
+                a11,
+                a12,
+                a21,
+                a22,
+                ia11,
+                ia12,
+                ia21,
+                ia22,
+                iss,
+                wss,
+                di0,
+                dw0,
+                mid,
+                sgn,
+                coast,
+                i_sign0,
             )
-            if wm * sgn <= 0.0 or (coast and im * i_sign0 <= 0.0):
-                hi = mid
+            if g_mid <= 0.0:
+                hi, g_hi = mid, g_mid
+                if side == -1:
+                    g_lo *= 0.5
+                side = -1
             else:
-                lo = mid
+                lo, g_lo = mid, g_mid
+                if side == 1:
+                    g_hi *= 0.5
+                side = 1
         i1, w1, d_angle = _slip_eval(
             a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, hi
         )

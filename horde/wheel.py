@@ -21,23 +21,30 @@ STOP, ``coast``        H-bridge off: while i ≠ 0 the freewheel diodes clamp V 
 STOP, ``brake``        terminals shorted, V = 0: back-EMF current brakes the wheel.
 =====================  ==========================================================
 
-The default STOP is ``coast``, because the Critterbot's firmware STOP (velocity command 0 in
-the real log, ``shared/data/critterbot``) leaves the wheel to friction: in the log the
-current reads 0 whenever the command is 0 (median 0 over all command-0 steps of all three
-wheels) and the wheel takes 0.3–1 s to slow down, far longer than the ≈ J R/(N² K_t K_e)
-≈ 0.1 s a shorted (braking) motor would take.
+Coasting assumes the back-EMF stays below V_s (so the diodes never regenerate), which holds
+because no state exceeds the no-load speed V_s/(K_e N). Under coast the kinetic energy never
+increases once the drive current has decayed, and from the steady ROTATE state it never
+increases at all (the decaying current's torque stays below the friction it balanced).
+
+The default STOP is ``coast``: the Critterbot firmware's STOP is velocity command 0 with the
+H-bridge released, not a shorted motor (issue 3). The real log (``shared/data/critterbot``)
+is consistent with this: its current channel (a magnitude) reads exactly 0 on 87–94 % of the
+command-0 steps of each wheel, whereas a braking motor carries |i| = K_e N ω / R ≈ 4.5 A at
+cruise for as long as the wheel turns. The slow-down it shows (0.3–1 s from cruise) matches
+the coasting model on wood (0.58 s to ω = 0, 7 steps to a zero reading).
 
 Integration
 -----------
 Between regime changes (the friction sign, stick/slip, the coast current reaching 0) the
 (i, ω) system is linear time-invariant, and each segment is solved in closed form with a 2×2
 matrix exponential; the regime changes are found by sign checks on ``n_check`` sub-intervals
-per control period and bisection to machine precision (``horde._wheel_kernels``). No step is
-taken that must resolve L/R. Measured against ``scipy.integrate.solve_ivp`` (DOP853,
-rtol 1e-12, with inductance and event location) over a 60-step ROTATE/STOP sequence on four
-surfaces and both STOP modes, the largest error at control-step boundaries is ≈ 1e-11 rad/s
-in ω and ≈ 3e-10 A in i; the test asserts 1e-8 (``tests/test_wheel.py``). The wheel stops at
-exactly ω = 0 in the same control step as the reference.
+per control period and located by Illinois root-finding to 1e-13 s
+(``horde._wheel_kernels``). No step is taken that must resolve L/R. Measured against
+``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-12, with inductance and event location) over
+a 60-step ROTATE/STOP sequence on four surfaces and both STOP modes, the largest error at
+control-step boundaries is ≈ 1e-11 rad/s in ω and ≈ 3e-10 A in i; the test asserts 1e-8
+(``tests/test_wheel.py``). The wheel stops at exactly ω = 0 in the same control step as the
+reference.
 
 Sensing
 -------
@@ -504,6 +511,14 @@ def desired_mode(step_index: Any, rotate_steps: int = 50, stop_steps: int = 50) 
 class WheelBatch:
     """B independent wheels stepped together in place: the fast path the experiments drive.
 
+    Args:
+      surface: a name in :data:`SURFACES` or a :class:`Surface`; the same for the whole batch.
+      batch_size: B.
+      control_period: seconds per step (default 0.1); alias of ``control_period_s``.
+      noise: relative encoder noise σ (default 0); alias of ``encoder_noise``.
+      rng: a Generator or a seed for the encoder noise.
+      **overrides: further :class:`WheelParams` or :class:`Surface` fields.
+
     ``step(actions)`` runs one control period of the same compiled kernel as :func:`step` on
     preallocated arrays and returns (ticks, levels, info); arrays returned are reused by the
     next call, so copy them to keep them.
@@ -514,13 +529,18 @@ class WheelBatch:
         surface: str | Surface = "wood",
         batch_size: int = 1,
         *,
+        control_period: float | None = None,
+        noise: float | None = None,
         rng: np.random.Generator | int | None = None,
         **overrides: Any,
     ) -> None:
         if int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
         self.batch_size = int(batch_size)
-        self._overrides = dict(overrides)
+        if control_period is not None:
+            overrides["control_period_s"] = control_period
+        if noise is not None:
+            overrides["encoder_noise"] = noise
         self.params = make_params(surface, **overrides)
         self._p = _param_vector(self.params)
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
@@ -534,8 +554,14 @@ class WheelBatch:
 
     def set_surface(self, surface: str | Surface) -> None:
         """Change the surface of the whole batch; the wheels keep their state."""
-        self.params = dataclasses.replace(self.params, surface=get_surface(surface))
-        self._p = _param_vector(self.params)
+        self.set_params(dataclasses.replace(self.params, surface=get_surface(surface)))
+
+    def set_params(self, params: WheelParams) -> None:
+        """Replace all parameters of the batch; the wheels keep their state."""
+        if not isinstance(params, WheelParams):
+            raise ValueError(f"params must be a WheelParams, got {params!r}")
+        self.params = params
+        self._p = _param_vector(params)
 
     def reset(self, state: WheelState | None = None) -> None:
         """Put every wheel at ``state`` (default: at rest)."""
@@ -549,8 +575,8 @@ class WheelBatch:
     def step(self, actions: Any) -> tuple[IntArray, IntArray, dict[str, FloatArray]]:
         """One control period; returns (ticks, levels, {"wheel_speed", "current"})."""
         a = np.asarray(actions, dtype=np.int64)
-        if a.shape != (self.batch_size,):
-            a = _as_actions(actions, self.batch_size)
+        if a.shape != (self.batch_size,) or a.min() < STOP or a.max() > ROTATE:
+            a = _as_actions(actions, self.batch_size)  # broadcasts a scalar or raises
         eps = (
             self._zeros
             if self.params.encoder_noise == 0.0
@@ -621,8 +647,8 @@ def empirical_stopping_steps(
         s = WheelState(
             *(np.broadcast_to(np.asarray(f, dtype=np.float64), (n_seeds,)).copy() for f in start)
         )
-    batch = WheelBatch(params.surface, n_seeds, rng=rng, control_period_s=control_period,
-                       encoder_noise=noise, **overrides)  # fmt: skip
+    batch = WheelBatch(params.surface, n_seeds, rng=rng)
+    batch.set_params(params)
     batch.reset(s)
     counts = np.zeros(n_seeds, dtype=np.int64)
     stop = np.full(n_seeds, STOP, dtype=np.int64)
