@@ -32,6 +32,17 @@ def _fill(buf, idx, val, has_val, row, sign):
             buf[idx[row, i]] += 1.0
 
 
+# reassoc vectorises the sum; without nnan/ninf, x − x is not folded to 0.
+@nb.njit(cache=True, fastmath={"reassoc"})
+def _finite(x):
+    """True when every entry of the 2-D array x is finite (one pass, no temporaries)."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            acc += x[i, j] - x[i, j]
+    return acc == 0.0
+
+
 _ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
 
 
@@ -59,41 +70,51 @@ def _norms(dth):
 # finiteness flag (x − x is NaN exactly when x is not finite) is kept as written.
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
 def gq_step(
-    theta,
-    w,
-    e,
+    state,
     phi,
     phi_idx,
     phi_val,
-    phi_sparse,
-    phi_has_val,
     pbar,
     pbar_idx,
     pbar_val,
-    pbar_sparse,
-    pbar_has_val,
+    mode,
     scratch,
     params,
-    gamma_t,
-    alpha,
-    eta,
-    lam,
-    delta_out,
     norms_out,
+    delta_out,
 ):
-    """One GQ(λ) step for all demons, in place. Returns the first demon whose new weights
-    (or δ) are not finite, or -1.
+    """One GQ(λ) step for all demons, in place (few arguments: numba's dispatch costs ~0.1 µs
+    per argument, which matters at small sizes).
 
-    phi / pbar: dense (1, n) or (D, n) when not sparse; otherwise phi_idx/phi_val (1, k) or
-    (D, k). params rows: rho, r, z, gamma_tp1, each (D,).
-    scratch: (3, n); rows 0 and 1 zeros (for sparse scatter), row 2 receives Δθ of a row.
-    norms_out: (D, 3) receives ‖Δθ‖_1, ‖Δθ‖_2, ‖Δθ‖_∞.
+    state: (3, D, n), θ, w, e. phi / pbar: dense (1, n) or (D, n) unless sparse, else
+    phi_idx/phi_val (1, k) or (D, k). mode bits: 1 phi sparse, 2 phi has values, 4 phi_bar
+    sparse, 8 phi_bar has values. params: (8, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t,
+    α, η, λ; on success row γ_t becomes γ_{t+1}. scratch: (3, n); rows 0 and 1 zeros (for
+    sparse scatter), row 2 receives Δθ of a row. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
+
+    Returns -1, or -2 / -3 when dense phi / phi_bar is not finite (nothing changed), or the
+    first demon whose new weights (or δ) are not finite.
     """
+    theta = state[0]
+    w = state[1]
+    e = state[2]
     n_demons, n = theta.shape
+    phi_sparse = (mode & 1) != 0
+    phi_has_val = (mode & 2) != 0
+    pbar_sparse = (mode & 4) != 0
+    pbar_has_val = (mode & 8) != 0
+    if not phi_sparse and not _finite(phi):
+        return -2
+    if not pbar_sparse and not _finite(pbar):
+        return -3
     rho = params[0]
     r = params[1]
     z = params[2]
     g_tp1 = params[3]
+    gamma_t = params[4]
+    alpha = params[5]
+    eta = params[6]
+    lam = params[7]
     sp_phi = scratch[0]
     sp_pbar = scratch[1]
     phi_rows = phi_idx.shape[0] if phi_sparse else phi.shape[0]
@@ -159,9 +180,9 @@ def gq_step(
             flag += (tn - tn) + (wn - wn)
         n1, n2, ninf = _norms(dth_row)
         delta_out[d] = delta
-        norms_out[d, 0] = n1
-        norms_out[d, 1] = n2
-        norms_out[d, 2] = ninf
+        norms_out[0, d] = n1
+        norms_out[1, d] = n2
+        norms_out[2, d] = ninf
         if bad < 0 and not np.isfinite(flag + delta * 0.0):
             bad = d
         if phi_sparse and phi_rows != 1:
@@ -172,14 +193,6 @@ def gq_step(
         _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 0)
     if pbar_sparse and pbar_rows == 1:
         _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+    for d in range(n_demons):
+        gamma_t[d] = g_tp1[d]
     return bad
-
-
-@nb.njit(cache=True)
-def all_finite(x):
-    """True when every entry of the 2-D array x is finite (one pass, no temporaries)."""
-    acc = 0.0
-    for i in range(x.shape[0]):
-        for j in range(x.shape[1]):
-            acc += x[i, j] - x[i, j]
-    return acc == 0.0

@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._gq_kernels import all_finite, gq_step
+from horde._gq_kernels import _finite, gq_step
 from horde.sparse import SparseFeatures
 
 __all__ = ["GQLambda"]
@@ -145,21 +145,39 @@ class GQLambda:
         self.n_demons = _positive_int("n_demons", n_demons)
         self.n_features = _positive_int("n_features", n_features)
         d = self.n_demons
-        self.alpha = _per_demon_param("alpha", alpha, d, 0.0, _INF, True)
-        self.eta = _per_demon_param("eta", eta, d, 0.0, _INF, False)
-        self.lam = _per_demon_param("lam", lam, d, 0.0, 1.0, False)
+        alpha_ = _per_demon_param("alpha", alpha, d, 0.0, _INF, True)
+        eta_ = _per_demon_param("eta", eta, d, 0.0, _INF, False)
+        lam_ = _per_demon_param("lam", lam, d, 0.0, 1.0, False)
         if backend not in ("numba", "numpy"):
             raise ValueError(f"backend must be 'numba' or 'numpy'; got {backend!r}")
         self.backend = backend
-        shape = (d, self.n_features)
-        self._theta = np.zeros(shape)
-        self._w = np.zeros(shape)
-        self._e = np.zeros(shape)
-        self._gamma_t = np.zeros(d)  # γ_t: the γ_{t+1} of the previous update
-        self._params = np.zeros((4, d))  # rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}
-        self._norms = np.zeros((d, 3))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
+        # θ, w, e live in one (3, D, n) block so the kernel takes one argument for them.
+        self._state = np.zeros((3, d, self.n_features))
+        self._theta, self._w, self._e = self._state
+        # rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1} (this call's), γ_t (the previous call's γ_{t+1}),
+        # α, η, λ: one argument for the kernel.
+        self._params = np.zeros((8, d))
+        self._params[5], self._params[6], self._params[7] = alpha_, eta_, lam_
+        self._gamma_t = self._params[4]
+        self._call_params = self._params[:4].T  # (D, 4) view: one assignment for 4 scalars
+        self._norms = np.zeros((3, d))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
         self._scratch = np.zeros((3, self.n_features))
         self.steps = 0
+
+    @property
+    def alpha(self) -> NDArray[np.float64]:
+        """α per demon, shape (D,) (a view of the learner's parameters)."""
+        return self._params[5]
+
+    @property
+    def eta(self) -> NDArray[np.float64]:
+        """η per demon, shape (D,) (a view of the learner's parameters)."""
+        return self._params[6]
+
+    @property
+    def lam(self) -> NDArray[np.float64]:
+        """λ per demon, shape (D,) (a view of the learner's parameters)."""
+        return self._params[7]
 
     # --- state -----------------------------------------------------------------------------
     def _set_state(self, name: str, target: NDArray[np.float64], value: ArrayLike) -> None:
@@ -255,11 +273,8 @@ class GQLambda:
                 x = x.astype(np.float64)
             elif not x.flags.c_contiguous:
                 x = np.ascontiguousarray(x)
-            if not all_finite(x if x.ndim == 2 else x.reshape(1, -1)):
-                if x.ndim == 1:
-                    raise ValueError(f"{name} must be finite; got NaN or infinity")
-                bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
-                raise ValueError(f"{name} must be finite; got NaN or infinity at demon {bad}")
+            if self.backend != "numba" and not _finite(x if x.ndim == 2 else x.reshape(1, -1)):
+                _raise_not_finite(name, x)  # the numba kernel checks this itself
             return x
         if isinstance(x, SparseFeatures):
             if x.n_features != n:
@@ -301,10 +316,22 @@ class GQLambda:
             is changed).
           FloatingPointError: the step made θ, w or δ non-finite (names step and demon).
         """
-        self._scalars(0, "rho", rho, 0.0, _INF)
-        self._scalars(1, "r", r, -_INF, _INF)
-        self._scalars(2, "z", z, -_INF, _INF)
-        self._scalars(3, "gamma", gamma, 0.0, 1.0)
+        if (
+            type(rho) is float
+            and type(r) is float
+            and type(z) is float
+            and type(gamma) is float
+            and 0.0 <= rho < _INF
+            and -_INF < r < _INF
+            and -_INF < z < _INF
+            and 0.0 <= gamma <= 1.0
+        ):  # the common case, checked with plain comparisons (NaN fails them all)
+            self._call_params[...] = (rho, r, z, gamma)
+        else:
+            self._scalars(0, "rho", rho, 0.0, _INF)
+            self._scalars(1, "r", r, -_INF, _INF)
+            self._scalars(2, "z", z, -_INF, _INF)
+            self._scalars(3, "gamma", gamma, 0.0, 1.0)
         phi_t = self._features("phi", phi)
         phi_bar_tp1 = self._features("phi_bar", phi_bar)
         delta = np.empty(self.n_demons)
@@ -312,7 +339,11 @@ class GQLambda:
             bad = self._step_numba(phi_t, phi_bar_tp1, delta)
         else:
             bad = self._step_numpy(phi_t, phi_bar_tp1, delta)
-        self._gamma_t[:] = self._params[3]
+            self._gamma_t[:] = self._params[3]
+        if bad == -2 or bad == -3:
+            _raise_not_finite(
+                "phi" if bad == -2 else "phi_bar", phi_t if bad == -2 else phi_bar_tp1
+            )
         self.steps += 1
         if bad >= 0:
             raise FloatingPointError(
@@ -322,31 +353,22 @@ class GQLambda:
         return delta
 
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
-        p_dense, p_idx, p_val, p_sp, p_hv = _kernel_args(phi_t)
-        b_dense, b_idx, b_val, b_sp, b_hv = _kernel_args(phi_bar_tp1)
+        p_dense, p_idx, p_val, p_mode = _kernel_args(phi_t)
+        b_dense, b_idx, b_val, b_mode = _kernel_args(phi_bar_tp1)
         return int(
             gq_step(
-                self._theta,
-                self._w,
-                self._e,
+                self._state,
                 p_dense,
                 p_idx,
                 p_val,
-                p_sp,
-                p_hv,
                 b_dense,
                 b_idx,
                 b_val,
-                b_sp,
-                b_hv,
+                p_mode | (b_mode << 2),
                 self._scratch,
                 self._params,
-                self._gamma_t,
-                self.alpha,
-                self.eta,
-                self.lam,
-                delta,
                 self._norms,
+                delta,
             )
         )
 
@@ -359,7 +381,7 @@ class GQLambda:
             return self._step_numpy_body(x, xb, delta)
 
     def _step_numpy_body(self, x: NDArray, xb: NDArray, delta: NDArray) -> int:
-        rho_t, r_tp1, z_tp1, gamma_tp1 = self._params
+        rho_t, r_tp1, z_tp1, gamma_tp1 = self._params[:4]
         theta, w, e = self._theta, self._w, self._e
         alpha, eta, lam = self.alpha, self.eta, self.lam
         col = np.newaxis
@@ -375,9 +397,9 @@ class GQLambda:
         w += (alpha * eta)[:, col] * (delta[:, col] * e_t - w_phi[:, col] * x)
         theta += d_theta
         e[...] = e_t
-        self._norms[:, 0] = np.abs(d_theta).sum(axis=1)
-        self._norms[:, 1] = np.sqrt((d_theta * d_theta).sum(axis=1))
-        self._norms[:, 2] = np.abs(d_theta).max(axis=1)
+        self._norms[0] = np.abs(d_theta).sum(axis=1)
+        self._norms[1] = np.sqrt((d_theta * d_theta).sum(axis=1))
+        self._norms[2] = np.abs(d_theta).max(axis=1)
         finite = np.isfinite(theta).all(axis=1) & np.isfinite(w).all(axis=1)
         finite &= np.isfinite(delta)
         return -1 if finite.all() else int(np.flatnonzero(~finite)[0])
@@ -403,7 +425,7 @@ class GQLambda:
         col = {1: 0, 2: 1, _INF: 2}.get(ord)
         if col is None or isinstance(ord, bool):
             raise ValueError(f"ord must be 1, 2 or numpy.inf; got {ord!r}")
-        return self._norms[:, col].copy()
+        return self._norms[col].copy()
 
     def __repr__(self) -> str:
         return (
@@ -419,12 +441,20 @@ def _rowdot(a: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float6
     return np.einsum("dn,dn->d", a, x)
 
 
-def _kernel_args(x: Features):
-    """The kernel's (dense, indices, values, is_sparse, has_values) for a feature argument."""
+def _kernel_args(x: Features) -> tuple[NDArray, NDArray, NDArray, int]:
+    """The kernel's (dense, indices, values, mode bits) for a feature argument."""
     if isinstance(x, SparseFeatures):
         idx = x.indices if x.indices.ndim == 2 else x.indices.reshape(1, -1)
         if x.values is None:
-            return _EMPTY_DENSE, idx, _EMPTY_VAL, True, False
-        return _EMPTY_DENSE, idx, x.values.reshape(idx.shape), True, True
+            return _EMPTY_DENSE, idx, _EMPTY_VAL, 1
+        return _EMPTY_DENSE, idx, x.values.reshape(idx.shape), 3
     dense = x if x.ndim == 2 else x.reshape(1, -1)
-    return dense, _EMPTY_IDX, _EMPTY_VAL, False, False
+    return dense, _EMPTY_IDX, _EMPTY_VAL, 0
+
+
+def _raise_not_finite(name: str, x: Features) -> None:
+    assert isinstance(x, np.ndarray)
+    if x.ndim == 1:
+        raise ValueError(f"{name} must be finite; got NaN or infinity")
+    bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
+    raise ValueError(f"{name} must be finite; got NaN or infinity at demon {bad}")
