@@ -10,15 +10,21 @@ from horde.wheel import ROTATE, STOP, WheelBatch, desired_mode
 
 @pytest.mark.parametrize("batch_size", [1, 256])
 @pytest.mark.parametrize("noise", [0.0, 0.05])
-def test_bench_wheel_batch_step(benchmark, batch_size, noise):
-    batch = WheelBatch("wood", batch_size, rng=0, encoder_noise=noise)
-    # A square wave of 5-step ROTATE/STOP phases, so both regimes and stops are timed.
-    actions = [np.full(batch_size, desired_mode(k, 5, 5), dtype=np.int64) for k in range(10)]
+@pytest.mark.parametrize("half_period", [5, 50])
+def test_bench_wheel_batch_step(benchmark, batch_size, noise, half_period):
+    """One control step of B wheels under a square wave: 5 steps (a stress test where most
+    steps hold a regime change) or the seed's 50."""
+    batch = WheelBatch("wood", batch_size, rng=0, noise=noise)
+    cycle = 2 * half_period
+    actions = [
+        np.full(batch_size, desired_mode(k, half_period, half_period), dtype=np.int64)
+        for k in range(cycle)
+    ]
     batch.step(actions[0])
     counter = iter(range(10**9))
 
     def one_step():
-        return batch.step(actions[next(counter) % 10])
+        return batch.step(actions[next(counter) % cycle])
 
     benchmark(one_step)
     assert ROTATE != STOP

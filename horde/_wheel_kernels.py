@@ -130,7 +130,11 @@ def _advance(i, w, rotate, p):
     t = 0.0
     angle = 0.0
     broke_away = False
-    for _ in range(_MAX_SEGMENTS):
+    n_segments = 0
+    while True:
+        n_segments += 1
+        if n_segments > _MAX_SEGMENTS:  # a few are normal; many means chattering, never seen
+            raise RuntimeError("wheel: too many regime changes in one control period")
         rem = period - t
         if rem <= 0.0:
             break
@@ -289,6 +293,8 @@ def step_batch(i, w, residual, actions, eps, p, level_edges, ticks_out, level_ou
     period = p[P_T]
     n_edges = level_edges.shape[0]
     for k in range(i.shape[0]):
+        if actions[k] != 0 and actions[k] != 1:
+            raise ValueError("action must be STOP=0 or ROTATE=1")
         ik, wk, angle = _advance(i[k], w[k], actions[k] == 1, p)
         i[k] = ik
         w[k] = wk
