@@ -196,3 +196,113 @@ def gq_step(
     for d in range(n_demons):
         gamma_t[d] = g_tp1[d]
     return bad
+
+
+@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+def gq_step_sparse_lam0(
+    state,
+    phi_idx,
+    phi_val,
+    pbar_idx,
+    pbar_val,
+    mode,
+    prev_idx,
+    e_is_sparse,
+    zero_row,
+    params,
+    norms_out,
+    delta_out,
+):
+    """The O(k) step when every λ = 0 and φ_t, φ̄_{t+1} are sparse: then e_t = φ_t, so
+
+        θ_{t+1} = θ_t + α [δ_t φ_t − γ_{t+1} (w_tᵀφ_t) φ̄_{t+1}]
+        w_{t+1} = w_t + α η (δ_t − w_tᵀφ_t) φ_t
+
+    touch only the active indices. e (which must equal φ_t afterwards) is cleared on the
+    previous support prev_idx (or wholly, when e_is_sparse is False) and φ_t written into it.
+    zero_row: (n,) zeros, returned zeroed; Δθ is gathered there so that repeated and shared
+    indices of φ and φ̄ count once in the norms. ρ is not read: it enters only through
+    λ ρ e_{t−1}, which is 0. Arguments otherwise as in gq_step.
+    """
+    theta = state[0]
+    w = state[1]
+    e = state[2]
+    n_demons = theta.shape[0]
+    phi_has_val = (mode & 2) != 0
+    pbar_has_val = (mode & 8) != 0
+    r = params[1]
+    z = params[2]
+    g_tp1 = params[3]
+    gamma_t = params[4]
+    alpha = params[5]
+    eta = params[6]
+    k_phi = phi_idx.shape[1]
+    k_bar = pbar_idx.shape[1]
+    bad = -1
+    for d in range(n_demons):
+        rp = 0 if phi_idx.shape[0] == 1 else d
+        rb = 0 if pbar_idx.shape[0] == 1 else d
+        th = theta[d]
+        wd = w[d]
+        th_phi = 0.0
+        w_phi = 0.0
+        for i in range(k_phi):
+            j = phi_idx[rp, i]
+            v = phi_val[rp, i] if phi_has_val else 1.0
+            th_phi += th[j] * v
+            w_phi += wd[j] * v
+        th_pbar = 0.0
+        for i in range(k_bar):
+            v = pbar_val[rb, i] if pbar_has_val else 1.0
+            th_pbar += th[pbar_idx[rb, i]] * v
+        g = g_tp1[d]
+        delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
+        a = alpha[d]
+        a_delta = a * delta
+        k_corr = a * g * w_phi
+        w_step = a * eta[d] * (delta - w_phi)
+        for i in range(k_phi):
+            v = phi_val[rp, i] if phi_has_val else 1.0
+            j = phi_idx[rp, i]
+            zero_row[j] += a_delta * v
+            wd[j] += w_step * v
+        for i in range(k_bar):
+            v = pbar_val[rb, i] if pbar_has_val else 1.0
+            zero_row[pbar_idx[rb, i]] -= k_corr * v
+        # Apply Δθ once per index: a repeat finds zero_row[j] already cleared and adds 0.
+        n1 = 0.0
+        n2 = 0.0
+        ninf = 0.0
+        flag = 0.0
+        for i in range(k_phi + k_bar):
+            j = phi_idx[rp, i] if i < k_phi else pbar_idx[rb, i - k_phi]
+            dth = zero_row[j]
+            zero_row[j] = 0.0
+            tn = th[j] + dth
+            th[j] = tn
+            adth = abs(dth)
+            n1 += adth
+            n2 += dth * dth
+            ninf = max(ninf, adth)
+            flag += (tn - tn) + (wd[j] - wd[j])
+        delta_out[d] = delta
+        norms_out[0, d] = n1
+        norms_out[1, d] = np.sqrt(n2)
+        norms_out[2, d] = ninf
+        if bad < 0 and not np.isfinite(flag + delta * 0.0):
+            bad = d
+    # e_t = φ_t: clear the old support, then scatter (repeats summed).
+    if not e_is_sparse:
+        e[:, :] = 0.0
+    else:
+        for d in range(n_demons):
+            rq = 0 if prev_idx.shape[0] == 1 else d
+            for i in range(prev_idx.shape[1]):
+                e[d, prev_idx[rq, i]] = 0.0
+    for d in range(n_demons):
+        rp = 0 if phi_idx.shape[0] == 1 else d
+        for i in range(k_phi):
+            e[d, phi_idx[rp, i]] += phi_val[rp, i] if phi_has_val else 1.0
+    for d in range(n_demons):
+        gamma_t[d] = g_tp1[d]
+    return bad

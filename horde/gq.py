@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._gq_kernels import _finite, gq_step
+from horde._gq_kernels import _finite, gq_step, gq_step_sparse_lam0
 from horde.sparse import SparseFeatures
 
 __all__ = ["GQLambda"]
@@ -161,7 +161,10 @@ class GQLambda:
         self._gamma_t = self._params[4]
         self._call_params = self._params[:4].T  # (D, 4) view: one assignment for 4 scalars
         self._norms = np.zeros((3, d))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
-        self._scratch = np.zeros((3, self.n_features))
+        self._scratch = np.zeros((4, self.n_features))
+        # With λ ≡ 0 and sparse features the step is O(k) and e_t = φ_t is sparse: the
+        # indices of e's support when known (e is then zero elsewhere), else None.
+        self._e_support: NDArray[np.int64] | None = _EMPTY_IDX
         self.steps = 0
 
     @property
@@ -218,6 +221,7 @@ class GQLambda:
     @e.setter
     def e(self, value: ArrayLike) -> None:
         self._set_state("e", self._e, value)
+        self._e_support = None
 
     def reset(self) -> None:
         """Zero θ, w, e, the stored γ_t and the last Δθ norms; set ``steps`` to 0."""
@@ -226,6 +230,7 @@ class GQLambda:
         self._e.fill(0.0)
         self._gamma_t.fill(0.0)
         self._norms.fill(0.0)
+        self._e_support = _EMPTY_IDX
         self.steps = 0
 
     # --- argument checks -------------------------------------------------------------------
@@ -355,6 +360,25 @@ class GQLambda:
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
         p_dense, p_idx, p_val, p_mode = _kernel_args(phi_t)
         b_dense, b_idx, b_val, b_mode = _kernel_args(phi_bar_tp1)
+        if p_mode & b_mode & 1 and not self._params[7].any():
+            support = self._e_support
+            bad = gq_step_sparse_lam0(
+                self._state,
+                p_idx,
+                p_val,
+                b_idx,
+                b_val,
+                p_mode | (b_mode << 2),
+                _EMPTY_IDX if support is None else support,
+                support is not None,
+                self._scratch[3],
+                self._params,
+                self._norms,
+                delta,
+            )
+            self._e_support = p_idx.copy()  # the caller may reuse its index buffer
+            return int(bad)
+        self._e_support = None
         return int(
             gq_step(
                 self._state,

@@ -404,3 +404,46 @@ def test_non_finite_weights_raise_with_step_and_demon(backend: str) -> None:
     gq.update(np.zeros(2), 1.0, 0.0, 0.0, 0.5, np.zeros(2))
     with pytest.raises(FloatingPointError, match=r"step 2.*demon 1"):
         gq.update(phi, 1.0, 1e200, 0.0, 0.0, phi)  # δ e ≈ 1e400 overflows
+
+
+def test_sparse_lambda_zero_fast_path_matches_numpy() -> None:
+    """λ ≡ 0 with sparse φ and φ̄ takes the O(k) kernel; it must equal the dense reference,
+    with repeated and overlapping indices, and when dense steps and e edits come in between."""
+    rng = np.random.default_rng(11)
+    d, n, k = 3, 10, 4
+    alpha, eta = rng.random(d) * 0.1 + 0.01, rng.random(d)
+    fused = GQLambda(d, n, alpha, eta, 0.0, backend="numba")
+    ref = GQLambda(d, n, alpha, eta, 0.0, backend="numpy")
+    start = rng.normal(size=(d, n))
+    fused.theta, ref.theta = start, start
+    for t in range(80):
+        if t % 17 == 5:
+            kinds = ("dense1", "sparse1")  # a dense step makes e dense again
+        elif t % 23 == 7:
+            fused.e, ref.e = np.ones(n), np.ones(n)  # a user edit of e
+            kinds = ("sparse2", "sparse1")
+        else:
+            kinds = (
+                str(rng.choice(["sparse1", "sparse2"])),
+                str(rng.choice(["sparse1", "sparse2"])),
+            )
+        phi, pbar = _features(rng, kinds[0], d, n, k), _features(rng, kinds[1], d, n, k)
+        args = (phi, rng.random(d) * 2, rng.normal(size=d), rng.normal(size=d), rng.random(d), pbar)
+        np.testing.assert_allclose(fused.update(*args), ref.update(*args), rtol=1e-11, atol=1e-12)
+        for ord_ in (1, 2, np.inf):
+            np.testing.assert_allclose(
+                fused.last_theta_change_norm(ord_), ref.last_theta_change_norm(ord_), rtol=1e-11
+            )
+        for name in ("theta", "w", "e"):
+            np.testing.assert_allclose(
+                getattr(fused, name), getattr(ref, name), rtol=1e-11, atol=1e-12, err_msg=name
+            )
+    fused.reset()
+    assert not fused.e.any()
+
+
+def test_sparse_lambda_zero_fast_path_non_finite() -> None:
+    gq = GQLambda(1, 4, alpha=1.0, eta=0.1, lam=0.0)
+    big = SparseFeatures(np.array([1, 1]), np.array([1e200, 1e200]), 4)
+    with pytest.raises(FloatingPointError, match=r"step 1.*demon 0"):
+        gq.update(big, 1.0, 1e200, 0.0, 0.0, big)
