@@ -76,6 +76,29 @@ from numpy.typing import NDArray
 
 from horde import _wheel_kernels as _k
 
+__all__ = [
+    "LEVEL_EDGES_COUNTS_PER_S",
+    "N_LEVELS",
+    "ROTATE",
+    "STOP",
+    "STOP_MODES",
+    "SURFACES",
+    "StoppingTime",
+    "Surface",
+    "WheelBatch",
+    "WheelParams",
+    "WheelState",
+    "desired_mode",
+    "empirical_stopping_steps",
+    "encoder_ticks",
+    "get_surface",
+    "make_params",
+    "rest_state",
+    "steady_state",
+    "step",
+    "velocity_level",
+]
+
 STOP = 0
 ROTATE = 1
 
