@@ -26,12 +26,12 @@ def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> Non
     tr = terminalreporter
     tr.section("GQ(λ) horde update")
     tr.write_line(
-        f"{'D':>5} {'n':>6} {'phi':>6} {'µs/step':>10} {'steps/s':>10} {'updates/s':>10}"
+        f"{'D':>5} {'n':>6} {'phi':>11} {'µs/step':>10} {'steps/s':>10} {'updates/s':>10}"
         f" {'× loop':>7} {'bound(np)':>9} {'bound(1p)':>9}"
     )
     for r in rows:
         tr.write_line(
-            f"{r['n_demons']:>5} {r['n_features']:>6} {r['features']:>6}"
+            f"{r['n_demons']:>5} {r['n_features']:>6} {r['features']:>11}"
             f" {r['us_per_step']:>10.2f} {r['steps_per_s']:>10.3g} {r['updates_per_s']:>10.3g}"
             f" {r['speedup_vs_loop']:>7.1f} {r['fraction_of_bound_numpy_triad']:>9.2f}"
             f" {r['fraction_of_bound_one_pass_triad']:>9.2f}"

@@ -3,12 +3,16 @@
 Run with ``make bench``. For each (D demons, n features) and feature kind (dense, or sparse
 binary with 32 active), pytest-benchmark times ``update``; in the same run this module times
 
-* a straightforward numpy implementation that loops over demons (the "loop" ratio), and
+* a straightforward numpy implementation that loops over demons (the "loop" ratio; it uses
+  dense features, as a straightforward implementation would), and
 * a streaming triad ``a[:] = b + s*c`` over three arrays with as many elements as θ, w, e
   together. A dense step must read and write θ, w and e once, 48·D·n bytes, so at the
   triad's bandwidth (24 B/element) the fastest possible step takes 48·D·n / bandwidth.
   The numpy triad makes temporaries, so its bandwidth is also measured with a one-pass
   numba triad; both fractions of the bound are reported (the second is the stricter).
+
+``sparse_lam0`` has every λ = 0, where the step is O(k) per demon rather than O(n); its
+"fraction of the bound" exceeds 1 because that bound assumes a dense pass.
 
 Results go into ``benchmark.extra_info`` and a table printed at the end of the session.
 """
@@ -74,7 +78,7 @@ def _triad_seconds(n_elements: int, repeats: int) -> tuple[float, float]:
     return t_numpy, t_one_pass
 
 
-@pytest.mark.parametrize("features", ["dense", "sparse"])
+@pytest.mark.parametrize("features", ["dense", "sparse", "sparse_lam0"])
 @pytest.mark.parametrize(("n_demons", "n_features"), SIZES, ids=[f"{d}x{n}" for d, n in SIZES])
 def test_update(
     benchmark: Any, gq_rows: list[dict[str, Any]], n_demons: int, n_features: int, features: str
@@ -83,6 +87,8 @@ def test_update(
     rng = np.random.default_rng(0)
     # ρ = 1 and a small α keep the repeated transition from growing the weights without end.
     alpha, eta, lam = 1e-4, 0.1, 0.9
+    if features == "sparse_lam0":
+        lam = 0.0  # every λ = 0: GQLambda takes its O(k) sparse path
     gq = GQLambda(n_demons, n_features, alpha, eta, lam)
     if features == "dense":
         phi = rng.random(n_features) / n_features

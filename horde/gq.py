@@ -158,6 +158,7 @@ class GQLambda:
         # α, η, λ: one argument for the kernel.
         self._params = np.zeros((8, d))
         self._params[5], self._params[6], self._params[7] = alpha_, eta_, lam_
+        self._lam_all_zero = not lam_.any()  # selects the O(k) sparse step
         self._gamma_t = self._params[4]
         self._call_params = self._params[:4].T  # (D, 4) view: one assignment for 4 scalars
         self._norms = np.zeros((3, d))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
@@ -169,18 +170,18 @@ class GQLambda:
 
     @property
     def alpha(self) -> NDArray[np.float64]:
-        """α per demon, shape (D,) (a view of the learner's parameters)."""
-        return self._params[5]
+        """α per demon, shape (D,), read-only (fixed when the learner is made)."""
+        return _read_only(self._params[5])
 
     @property
     def eta(self) -> NDArray[np.float64]:
-        """η per demon, shape (D,) (a view of the learner's parameters)."""
-        return self._params[6]
+        """η per demon, shape (D,), read-only (fixed when the learner is made)."""
+        return _read_only(self._params[6])
 
     @property
     def lam(self) -> NDArray[np.float64]:
-        """λ per demon, shape (D,) (a view of the learner's parameters)."""
-        return self._params[7]
+        """λ per demon, shape (D,), read-only (fixed when the learner is made)."""
+        return _read_only(self._params[7])
 
     # --- state -----------------------------------------------------------------------------
     def _set_state(self, name: str, target: NDArray[np.float64], value: ArrayLike) -> None:
@@ -360,7 +361,7 @@ class GQLambda:
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
         p_dense, p_idx, p_val, p_mode = _kernel_args(phi_t)
         b_dense, b_idx, b_val, b_mode = _kernel_args(phi_bar_tp1)
-        if p_mode & b_mode & 1 and not self._params[7].any():
+        if p_mode & b_mode & 1 and self._lam_all_zero:
             support = self._e_support
             bad = gq_step_sparse_lam0(
                 self._state,
@@ -474,6 +475,11 @@ def _kernel_args(x: Features) -> tuple[NDArray, NDArray, NDArray, int]:
         return _EMPTY_DENSE, idx, x.values.reshape(idx.shape), 3
     dense = x if x.ndim == 2 else x.reshape(1, -1)
     return dense, _EMPTY_IDX, _EMPTY_VAL, 0
+
+
+def _read_only(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    x.flags.writeable = False
+    return x
 
 
 def _raise_not_finite(name: str, x: Features) -> None:

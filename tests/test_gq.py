@@ -447,3 +447,11 @@ def test_sparse_lambda_zero_fast_path_non_finite() -> None:
     big = SparseFeatures(np.array([1, 1]), np.array([1e200, 1e200]), 4)
     with pytest.raises(FloatingPointError, match=r"step 1.*demon 0"):
         gq.update(big, 1.0, 1e200, 0.0, 0.0, big)
+
+
+def test_hyper_parameters_are_read_only() -> None:
+    gq = GQLambda(2, 3, 0.1, 0.1, 0.0)
+    with pytest.raises(ValueError, match="read-only"):
+        gq.lam[0] = 0.5  # would silently bypass the λ ≡ 0 fast-path choice
+    with pytest.raises(AttributeError):
+        gq.alpha = np.ones(2)  # type: ignore[misc]
