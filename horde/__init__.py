@@ -21,10 +21,27 @@ from horde.questions import (
     stopping_time_question,
 )
 from horde.sparse import SparseFeatures
+from horde.stopping import StoppingDemons
+from horde.wheel import (
+    ROTATE,
+    STOP,
+    SURFACES,
+    StoppingTime,
+    Surface,
+    WheelBatch,
+    WheelParams,
+    WheelState,
+    empirical_stopping_steps,
+    make_params,
+)
+from horde.wheel_env import WheelEnv
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "ROTATE",
+    "STOP",
+    "SURFACES",
     "ConstantPolicy",
     "DeterministicPolicy",
     "FeatureFunction",
@@ -35,9 +52,18 @@ __all__ = [
     "Policy",
     "Question",
     "SparseFeatures",
+    "StoppingDemons",
+    "StoppingTime",
+    "Surface",
+    "WheelBatch",
+    "WheelEnv",
+    "WheelParams",
+    "WheelState",
     "__version__",
     "constant",
     "discounted_return_question",
+    "empirical_stopping_steps",
+    "make_params",
     "seed_features",
     "stopping_time_question",
 ]

@@ -17,10 +17,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from horde.gq import GQLambda
 from horde.sparse import SparseFeatures
+from horde.wheel import STOP
 
 __all__ = ["N_SEED_STATES", "STOP", "StoppingDemons", "seed_state"]
 
-STOP = 0
 N_SEED_STATES = 16
 _N_ACTIONS = 2
 
