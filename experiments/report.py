@@ -61,10 +61,10 @@ def render(template: str, results: dict[str, Any], base: Path | None = None) -> 
         if body.startswith("include:"):
             if base is None:
                 raise ValueError(f"{body!r}: include needs the template's folder (base)")
-            path = base / body.removeprefix("include:").strip()
-            if not path.exists():
-                raise FileNotFoundError(f"report include {path} does not exist")
-            return render(path.read_text(), results, path.parent).rstrip("\n")
+            included = base / body.removeprefix("include:").strip()
+            if not included.exists():
+                raise FileNotFoundError(f"report include {included} does not exist")
+            return render(included.read_text(), results, included.parent).rstrip("\n")
         if body.startswith("table:"):
             name = body.removeprefix("table:").strip()
             if name not in TABLES:
