@@ -39,7 +39,9 @@ The curiosity reward of the seed's Eq. 1, r_c = Σ_d ‖θ_{d,t} − θ_{d,t−1
 
 Two backends compute the same step: ``"numba"`` (default) fuses it into two passes per demon
 row over θ, w, e (:mod:`horde._gq_kernels`); ``"numpy"`` is the plain reference, written
-like the equations and tested equal to the fused one.
+like the equations and tested equal to the fused one. When every λ = 0 and both φ_t and
+φ̄_{t+1} are :class:`~horde.sparse.SparseFeatures`, e_t = φ_t and the numba step touches only
+the active indices (O(k) per demon instead of O(n)).
 
 Non-finite weights raise :class:`FloatingPointError` naming the step and demon at the step
 that produced them; the learner's arrays then hold that step's result and should be
@@ -125,12 +127,14 @@ class GQLambda:
       theta: (D, n) float64, θ, each demon's answer weights (the seed's w_d).
       w: (D, n) float64, Maei & Sutton's secondary weights.
       e: (D, n) float64, the eligibility traces e_{t−1} (the last e_t computed).
-      alpha, eta, lam: (D,) float64 arrays.
+      alpha, eta, lam: (D,) float64 arrays, read-only.
       steps: number of updates done since construction or :meth:`reset`.
 
     Assigning ``theta``, ``w`` or ``e`` copies into the learner's own C-contiguous arrays
     (any shape that broadcasts to (D, n)); in-place edits like ``learner.theta[0] = 1.0``
-    also work.
+    also work. (With λ ≡ 0 and sparse features, e_t = φ_t is rewritten only on the previous
+    and new supports, so in-place edits of ``e`` elsewhere survive; assign ``e`` instead. They
+    cannot affect learning: e_{t−1} is multiplied by λ = 0.)
     """
 
     def __init__(
