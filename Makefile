@@ -36,9 +36,11 @@ test: lint typecheck pytest  ## everything CI checks: ruff, mypy, pytest
 
 include $(ROOT)/experiments/experiments.mk
 
-bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/
+bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and paper/benchmarks.md
+	mkdir -p $(ROOT)/data/bench
 	cd $(ROOT) && $(PY) -m pytest benchmarks -q --benchmark-enable --benchmark-only \
 	  --benchmark-columns=min,median,ops --benchmark-json=$(ROOT)/data/bench/bench.json -p no:cacheprovider
+	cd $(ROOT) && $(PY) -m experiments.benchmarks
 
 clean:  ## remove generated data and figures (keeps .venv)
 	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/results.json $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png

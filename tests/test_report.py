@@ -53,3 +53,17 @@ def test_committed_report_matches_the_data() -> None:
     expected = render(TEMPLATE.read_text(), json.loads(RESULTS.read_text()), TEMPLATE.parent)
     assert REPORT.read_text() == expected, "paper/report.md is stale: run `make paper`"
     assert collect_results(RESULTS.parent) == json.loads(RESULTS.read_text())
+
+
+BENCH_SUMMARY = REPO_ROOT / "data" / "bench" / "summary.json"
+BENCH_TEMPLATE = REPO_ROOT / "paper" / "benchmarks.md.in"
+BENCH_PAGE = REPO_ROOT / "paper" / "benchmarks.md"
+
+
+def test_committed_benchmark_page_matches_its_summary() -> None:
+    assert BENCH_SUMMARY.exists() and BENCH_PAGE.exists(), "run `make bench`"
+    import experiments.benchmarks  # noqa: F401  (registers the bench tables)
+
+    summary = json.loads(BENCH_SUMMARY.read_text())
+    expected = render(BENCH_TEMPLATE.read_text(), summary, BENCH_TEMPLATE.parent)
+    assert BENCH_PAGE.read_text() == expected, "paper/benchmarks.md is stale: run `make bench`"

@@ -1,0 +1,142 @@
+"""Turn ``make bench``'s pytest-benchmark output into ``paper/benchmarks.md``.
+
+``make bench`` runs the benchmarks (``benchmarks/``) with ``--benchmark-json
+data/bench/bench.json``; this module condenses that file into ``data/bench/summary.json`` (the
+machine, and one row per case) and renders ``paper/benchmarks.md.in`` from it, so every speed
+quoted in ``paper/`` comes from a run anyone can repeat with ``make bench``. Speeds are stated
+as ratios against baselines measured in the same run (a per-demon Python loop, and the memory
+bandwidth of a triad), and with the machine they were measured on.
+
+Run ``python -m experiments.benchmarks --help``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+
+from experiments.report import render
+from experiments.tables import markdown_table, table
+from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, git_commit
+
+__all__ = ["summarise"]
+
+
+def summarise(bench: dict[str, Any]) -> dict[str, Any]:
+    """The machine and one row per benchmark case, from pytest-benchmark's JSON."""
+    machine = bench["machine_info"]
+    gq, wheel = [], []
+    for case in bench["benchmarks"]:
+        stats, extra, params = case["stats"], case["extra_info"], case.get("params") or {}
+        if case["name"].startswith("test_update"):
+            gq.append(
+                {
+                    "n_demons": extra["n_demons"],
+                    "n_features": extra["n_features"],
+                    "features": extra["features"],
+                    "us_per_step": extra["us_per_step"],
+                    "steps_per_s": extra["steps_per_s"],
+                    "updates_per_s": extra["updates_per_s"],
+                    "speedup_vs_loop": extra["speedup_vs_loop"],
+                    "fraction_of_bound_numpy_triad": extra["fraction_of_bound_numpy_triad"],
+                    "fraction_of_bound_one_pass_triad": extra["fraction_of_bound_one_pass_triad"],
+                }
+            )
+        elif case["name"].startswith("test_bench_wheel"):
+            wheel.append(
+                {
+                    "batch_size": params["batch_size"],
+                    "noise": params["noise"],
+                    "half_period": params["half_period"],
+                    "us_per_step": stats["median"] * 1e6,
+                    "wheel_steps_per_s": params["batch_size"] / stats["median"],
+                }
+            )
+    return {
+        "machine": {
+            "cpu": machine["cpu"].get("brand_raw", machine.get("processor", "unknown")),
+            "cores": machine["cpu"].get("count"),
+            "python": machine["python_version"],
+            "system": f"{machine['system']} {machine['machine']}",
+        },
+        "datetime": bench["datetime"],
+        "git_commit": git_commit(),
+        "gq": gq,
+        "wheel": sorted(wheel, key=lambda r: (r["batch_size"], r["half_period"], r["noise"])),
+    }
+
+
+@table("bench_gq")
+def _gq_table(summary: dict[str, Any]) -> str:
+    rows = [
+        [
+            f"{r['n_demons']} × {r['n_features']}",
+            r["features"],
+            f"{r['us_per_step']:.1f}",
+            f"{r['steps_per_s']:.3g}",
+            f"{r['updates_per_s']:.3g}",
+            f"{r['speedup_vs_loop']:.1f}",
+            f"{r['fraction_of_bound_numpy_triad']:.2f}",
+            f"{r['fraction_of_bound_one_pass_triad']:.2f}",
+        ]
+        for r in summary["gq"]
+    ]
+    header = [
+        "D × n",
+        "features",
+        "µs/step",
+        "horde steps/s",
+        "demon-feature updates/s",
+        "× per-demon loop",
+        "of bound (numpy triad)",
+        "of bound (one-pass triad)",
+    ]
+    return markdown_table(header, rows)
+
+
+@table("bench_wheel")
+def _wheel_table(summary: dict[str, Any]) -> str:
+    rows = [
+        [
+            str(r["batch_size"]),
+            str(r["half_period"]),
+            f"{r['noise']:g}",
+            f"{r['us_per_step']:.1f}",
+            f"{r['wheel_steps_per_s']:.3g}",
+        ]
+        for r in summary["wheel"]
+    ]
+    header = ["batch", "half period", "encoder noise", "µs per control step", "wheel-steps/s"]
+    return markdown_table(header, rows)
+
+
+@dataclass
+class BenchReportSettings:
+    """Condense data/bench/bench.json and render paper/benchmarks.md from it."""
+
+    bench_json: Path = REPO_ROOT / "data" / "bench" / "bench.json"
+    """pytest-benchmark's --benchmark-json output"""
+    summary: Path = REPO_ROOT / "data" / "bench" / "summary.json"
+    """the condensed summary (committed)"""
+    template: Path = REPO_ROOT / "paper" / "benchmarks.md.in"
+    """the page with placeholders"""
+    output: Path = REPO_ROOT / "paper" / "benchmarks.md"
+    """the filled-in page"""
+
+
+def main(settings: BenchReportSettings) -> None:
+    if not settings.bench_json.exists():
+        raise SystemExit(f"{settings.bench_json} is missing: run `make bench`")
+    summary = summarise(json.loads(settings.bench_json.read_text()))
+    atomic_write_json(settings.summary, summary)
+    text = render(settings.template.read_text(), summary, settings.template.parent)
+    atomic_write(settings.output, lambda tmp: tmp.write_text(text))
+    print(f"wrote {settings.summary} and {settings.output}")
+
+
+if __name__ == "__main__":
+    main(tyro.cli(BenchReportSettings))
