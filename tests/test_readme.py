@@ -14,7 +14,7 @@ def test_readme_example_runs_and_learns_the_stopping_time() -> None:
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert blocks, "README.md has no python example"
     example = blocks[0]
-    assert len(example.strip().splitlines()) <= 20
+    assert len(example.strip().splitlines()) <= 15
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(example, "README.md", "exec"), {})
