@@ -1,0 +1,864 @@
+"""Curiosity study (issue 5): does a learning-progress reward find faster-converging behaviour?
+
+Every behaviour drives a batch of B robots (one per seed) through wood, then suspended; each
+robot's time-to-stop demon (the seed's q = ⟨r=1, z=0, γ=1{reading≠0}, π=STOP⟩, same GQ(λ)
+settings for every behaviour) learns off-policy from it. We measure how soon the demon's
+Q(s, STOP) settles within ``band`` (5 %) of the true stopping times and stays there.
+
+Truth (the convergence target)
+------------------------------
+The seed's 16 states alias many wheel speeds (level 7 covers every reading ≥ 600 ticks/step),
+so the answer a tabular demon can hold for a state is an average over the speeds the behaviour
+brings it to. We therefore judge each robot against **its own visit-weighted physical truth**:
+for every step t at which the robot took STOP in state s during a phase, the simulator measures
+the true number of steps to a zero reading from the wheel's logged physical state (ω, i,
+encoder phase) with STOP held; truth(s) is the mean over those visits. This is what an unbiased
+(Monte-Carlo) estimator over the same features and the same data converges to, it is computed
+from physics and never from the demon, and it removes the aliasing bias that no behaviour can
+escape from the comparison of learning speed. As a behaviour-independent check we also report
+the error of Q((7, STOP), STOP) against the stopping time from steady full speed (the seed's
+Fig. 1 truth), ``error_vs_full_speed``.
+
+Measures, per robot and phase (wood from θ = 0 is "from scratch", suspended is "after the
+change"):
+
+* ``fig1_state``: the relative error |Q(s*, STOP) − truth(s*)| / truth(s*) at s* = (level 7,
+  desired mode STOP), the state Fig. 1 plots;
+* ``all_states``: the largest relative error over the states the dynamics can reach — every
+  (level, mode) with a level that the wheel passes through when it spins up from rest under
+  ROTATE or stops from full speed under STOP (:func:`reachable_states`). A reachable state the
+  robot never STOP-visited has no evidence, so its error counts as infinite.
+
+The convergence step is the first step t of the phase such that the error is ≤ ``band`` at every
+step from t to the phase's end, with at least ``min_hold_steps`` of them; otherwise the robot is
+**censored** (it did not converge within the phase). A demon whose |θ| exceeds
+``divergence_bound`` has diverged: it is censored, its error is infinite from then on, and its
+weights are reset so that the batch's arithmetic stays finite.
+
+Run ``python -m experiments.curiosity --help``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import tyro
+from numpy.typing import NDArray
+from scipy import stats
+
+from experiments.stream import DemonSettings, Phase, WheelSettings
+from experiments.tables import markdown_table, table
+from horde.behaviours import (
+    Alternation,
+    Behaviour,
+    CuriosityQLearning,
+    GradientBandit,
+    TaskQLearning,
+    UniformRandom,
+    sample_actions,
+)
+from horde.gq import GQLambda
+from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, run_metadata
+from horde.sparse import SparseFeatures
+from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
+from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
+from horde.wheel import (
+    ROTATE,
+    WheelBatch,
+    WheelState,
+    desired_mode,
+    empirical_stopping_steps,
+    make_params,
+    steady_state,
+)
+
+__all__ = [
+    "BEHAVIOURS",
+    "CONDITIONS",
+    "FIG1_STATE",
+    "RunSettings",
+    "StudySettings",
+    "convergence_step",
+    "curiosity_stream",
+    "make_behaviour",
+    "reachable_states",
+    "run",
+    "summarise",
+    "visit_truths",
+]
+
+#: The state Fig. 1 plots: velocity level 7 (full speed), desired mode STOP (= 0).
+FIG1_STATE = 2 * 7 + 0
+PHASES = ("from_scratch", "after_change")
+MEASURES = ("fig1_state", "all_states")
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+# --- the behaviours compared ----------------------------------------------------------------
+ALTERNATION_HALF_PERIODS = (1, 2, 5, 10, 25, 50)
+BLEND_WEIGHTS = (0.25, 0.5)
+
+
+def _bandit() -> Behaviour:
+    # The arms are the behaviour choices a designer would offer: the task behaviour, random,
+    # and alternation from every step up to the square wave's own period.
+    arms: list[Behaviour] = [TaskQLearning(), UniformRandom()]
+    arms += [Alternation(h) for h in (1, 5, 25)]
+    return GradientBandit(arms, block_steps=100, step_size=0.5, reward_scale=1.0)
+
+
+#: name → constructor; a run builds its behaviour from the name, so settings stay plain data.
+BEHAVIOURS: dict[str, Callable[[], Behaviour]] = {
+    "square_wave_task": TaskQLearning,
+    **{f"alternate_{h}": functools.partial(Alternation, h) for h in ALTERNATION_HALF_PERIODS},
+    "random": UniformRandom,
+    "curiosity_q": functools.partial(CuriosityQLearning, weight=1.0),
+    "curiosity_bandit": _bandit,
+    **{f"blend_{w:g}": functools.partial(CuriosityQLearning, weight=w) for w in BLEND_WEIGHTS},
+}
+
+#: Where curiosity may be fooled: "clean" (the study), "encoder_noise" (relative noise on the
+#: velocity reading keeps θ moving) and "distractors" (extra demons predicting pure noise add
+#: their never-vanishing ‖Δθ‖ to r_c).
+CONDITIONS = ("clean", "encoder_noise", "distractors")
+
+
+def make_behaviour(name: str) -> Behaviour:
+    """A fresh behaviour by its name in :data:`BEHAVIOURS`."""
+    if not isinstance(name, str):
+        raise TypeError(f"behaviour must be a str; got {type(name).__name__} {name!r}")
+    if name not in BEHAVIOURS:
+        raise ValueError(f"behaviour must be one of {sorted(BEHAVIOURS)}; got {name!r}")
+    return BEHAVIOURS[name]()
+
+
+# --- settings -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunSettings:
+    """One run: one behaviour, one condition, a batch of robots through wood then suspended."""
+
+    behaviour: str = "square_wave_task"
+    """a name in BEHAVIOURS"""
+    condition: str = "clean"
+    """one of CONDITIONS"""
+    batch_size: int = 30
+    """robots (seeds) simulated together"""
+    wood_steps: int = 6000
+    """control steps on wood, from θ = 0 (convergence "from scratch")"""
+    suspended_steps: int = 12000
+    """control steps suspended, after the change (convergence "after the change")"""
+    demon: DemonSettings = field(default_factory=DemonSettings)
+    """the time-to-stop demon's GQ(λ) settings, the same for every behaviour"""
+    wheel: WheelSettings = field(default_factory=WheelSettings)
+    """control period, square wave (encoder noise is set by the condition)"""
+    encoder_noise: float = 0.05
+    """relative encoder noise in the "encoder_noise" condition"""
+    n_distractors: int = 3
+    """noise-predicting demons per robot in the "distractors" condition"""
+    band: float = 0.05
+    """relative error band of convergence"""
+    min_hold_steps: int = 500
+    """a convergence must hold for at least this many steps before the phase ends"""
+    divergence_bound: float = 1e6
+    """|θ| above this is divergence (stopping times are tens of steps)"""
+    curve_every: int = 25
+    """keep the error curves every this many steps"""
+
+    def __post_init__(self) -> None:
+        make_behaviour(self.behaviour)  # validates the name
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
+        for name in ("batch_size", "wood_steps", "suspended_steps", "curve_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive int; got {value!r}")
+        if not isinstance(self.n_distractors, int) or self.n_distractors < 0:
+            raise ValueError(f"n_distractors must be an int >= 0; got {self.n_distractors!r}")
+        if not isinstance(self.min_hold_steps, int) or self.min_hold_steps < 1:
+            raise ValueError(f"min_hold_steps must be a positive int; got {self.min_hold_steps!r}")
+        if not 0 < self.band < 1:
+            raise ValueError(f"band must be in (0, 1); got {self.band!r}")
+        if not 0 <= self.encoder_noise < 1:
+            raise ValueError(f"encoder_noise must be in [0, 1); got {self.encoder_noise!r}")
+        if not self.divergence_bound > 0:
+            raise ValueError(f"divergence_bound must be > 0; got {self.divergence_bound!r}")
+
+    @property
+    def name(self) -> str:
+        """The run's file name: what was run."""
+        return f"{self.behaviour}-{self.condition}"
+
+    @property
+    def phases(self) -> list[Phase]:
+        return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
+
+    @property
+    def noise(self) -> float:
+        return self.encoder_noise if self.condition == "encoder_noise" else 0.0
+
+    @property
+    def distractors(self) -> int:
+        return self.n_distractors if self.condition == "distractors" else 0
+
+
+#: behaviours run in the noise conditions (the task baseline and the two curiosity learners)
+NOISE_BEHAVIOURS = ("square_wave_task", "curiosity_q", "curiosity_bandit", "blend_0.5")
+
+
+@dataclass
+class StudySettings:
+    """The curiosity study: every behaviour, clean and under noise; writes data/curiosity/."""
+
+    run: RunSettings = RunSettings()
+    """settings shared by every run (its behaviour and condition are overridden)"""
+    behaviours: tuple[str, ...] = tuple(BEHAVIOURS)
+    """behaviours compared in the clean condition"""
+    noise_behaviours: tuple[str, ...] = NOISE_BEHAVIOURS
+    """behaviours also run in the encoder_noise and distractors conditions"""
+    seed: int = 0
+    """the seed of every run (the B robots of a run get independent streams from it)"""
+    out_dir: Path = REPO_ROOT / "data" / "curiosity"
+    """where run files, tidy tables and results.json go"""
+    executor: str = "local"
+    """one of horde.sweep.EXECUTORS"""
+    max_workers: int | None = 2
+    """parallel processes for the local executor"""
+    slurm_parameters: dict[str, Any] = field(default_factory=dict)
+    """extra submitit parameters for executor="slurm" (e.g. slurm_partition)"""
+
+    def __post_init__(self) -> None:
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}; got {self.executor!r}")
+        for b in (*self.behaviours, *self.noise_behaviours):
+            make_behaviour(b)
+
+    def specs(self) -> list[RunSpec]:
+        runs = [
+            dataclasses.replace(self.run, behaviour=b, condition="clean") for b in self.behaviours
+        ]
+        runs += [
+            dataclasses.replace(self.run, behaviour=b, condition=c)
+            for c in CONDITIONS[1:]
+            for b in self.noise_behaviours
+        ]
+        return [RunSpec(name=r.name, settings=r, seed=self.seed) for r in runs]
+
+
+# --- the stream -----------------------------------------------------------------------------
+@dataclass
+class CuriosityRecord:
+    """What the study needs from a stream; arrays (T, B) unless noted."""
+
+    surface: list[str]
+    state: IntArray
+    action: IntArray
+    task_reward: FloatArray
+    curiosity: FloatArray
+    """r_c the behaviour received: the time-to-stop demon's ‖Δθ‖ plus the distractors'"""
+    stop_values: FloatArray
+    """Q(s, STOP) after step t's update, (T, B, 16)"""
+    before: WheelState
+    """the wheel's physical state before each step's action, fields (T, B)"""
+    diverged_at: IntArray
+    """(B,) the step at which the robot's demon diverged, or −1"""
+
+
+def curiosity_stream(
+    behaviour: Behaviour,
+    phases: list[Phase],
+    batch_size: int,
+    seed: int,
+    demon: DemonSettings | None = None,
+    wheel: WheelSettings | None = None,
+    n_distractors: int = 0,
+    divergence_bound: float = 1e6,
+) -> CuriosityRecord:
+    """:func:`experiments.stream.run_stream`'s loop, plus distractor demons in r_c.
+
+    With ``n_distractors = 0`` and no divergence it is the same stream as ``run_stream``, bit
+    for bit (same seeding, same order of draws; tested). Distractor k of robot b predicts
+    q = ⟨r ~ N(0, 1) i.i.d., z = 0, γ = 0, π = STOP⟩ over the same features: its answer is 0
+    everywhere, but with a constant step size its θ never stops moving, so its share of r_c
+    never vanishes: learning progress that is not learning.
+    """
+    if not phases:
+        raise ValueError("phases must hold at least one Phase; got none")
+    demon = DemonSettings() if demon is None else demon
+    wheel = WheelSettings() if wheel is None else wheel
+    sequence = np.random.SeedSequence(seed)
+    wheel_seq, behaviour_seq, action_seq, distractor_seq = sequence.spawn(4)
+    robots = WheelBatch(
+        phases[0].surface,
+        batch_size,
+        rng=np.random.default_rng(wheel_seq),
+        control_period_s=wheel.control_period_s,
+        encoder_noise=wheel.encoder_noise,
+    )
+    behaviour.reset(batch_size, np.random.default_rng(behaviour_seq))
+    action_rng = np.random.default_rng(action_seq)
+    demons = StoppingDemons(batch_size, demon.alpha, demon.eta, demon.lam)
+    n_d = batch_size * n_distractors
+    distractors = GQLambda(n_d, demons.n_features, demon.alpha, demon.eta, 0.0) if n_d else None
+    distractor_rng = np.random.default_rng(distractor_seq)
+
+    total = sum(p.steps for p in phases)
+    shape = (total, batch_size)
+    state_log = np.zeros(shape, np.int64)
+    action_log = np.zeros(shape, np.int64)
+    task_log = np.zeros(shape)
+    curiosity_log = np.zeros(shape)
+    values = np.zeros((total, batch_size, N_SEED_STATES))
+    before = WheelState(np.zeros(shape), np.zeros(shape), np.zeros(shape))
+    diverged_at = np.full(batch_size, -1, np.int64)
+    rows = np.arange(batch_size)
+    level = np.zeros(batch_size, np.int64)
+    modes = np.asarray(
+        desired_mode(np.arange(total + 1), wheel.rotate_steps, wheel.stop_steps), np.int64
+    )
+    t = 0
+    surfaces: list[str] = []
+    for phase in phases:
+        robots.set_surface(phase.surface)
+        uniforms = action_rng.random((phase.steps, batch_size))
+        for k in range(phase.steps):
+            now = robots.state
+            before.wheel_speed[t], before.current[t], before.encoder_residual[t] = now
+            state = 2 * level + modes[t]
+            probabilities = behaviour.probabilities(state, t)
+            action = sample_actions(probabilities, uniforms[k])
+            b = probabilities[rows, action]
+            ticks, next_level, _ = robots.step(action)
+            next_state = 2 * next_level + modes[t + 1]
+            task_reward = (action == modes[t]).astype(np.float64)
+            demons.update(state, action, b, ticks, next_state)
+            curiosity = demons.curiosity()
+            if distractors is not None:
+                curiosity = curiosity + _distractor_step(
+                    distractors, state, action, b, next_state, distractor_rng, n_distractors
+                )
+            theta = demons.learner.theta
+            blown = np.abs(theta).max(axis=1) > divergence_bound
+            if blown.any():
+                fresh = blown & (diverged_at < 0)
+                diverged_at[fresh] = t
+                for name in ("theta", "w", "e"):
+                    arr = getattr(demons.learner, name)
+                    arr[blown] = 0.0
+            behaviour.observe(state, action, task_reward, curiosity, next_state, t)
+            state_log[t] = state
+            action_log[t] = action
+            task_log[t] = task_reward
+            curiosity_log[t] = curiosity
+            values[t] = demons.stop_values()
+            level = next_level.copy()
+            t += 1
+        surfaces.extend([phase.surface] * phase.steps)
+    return CuriosityRecord(
+        surfaces, state_log, action_log, task_log, curiosity_log, values, before, diverged_at
+    )
+
+
+def _distractor_step(
+    learner: GQLambda,
+    state: IntArray,
+    action: IntArray,
+    b: FloatArray,
+    next_state: IntArray,
+    rng: np.random.Generator,
+    per_robot: int,
+) -> FloatArray:
+    """One update of every distractor; returns each robot's summed ‖Δθ‖, (B,)."""
+    n = learner.n_features
+    idx = np.repeat(action * N_SEED_STATES + state, per_robot)[:, None]
+    idx_bar = np.repeat(STOP * N_SEED_STATES + next_state, per_robot)[:, None]
+    rho = np.repeat((action == STOP) / b, per_robot)
+    noise = rng.standard_normal(learner.n_demons)
+    zeros = np.zeros(learner.n_demons)
+    learner.update(
+        SparseFeatures(indices=idx, values=None, n_features=n),
+        rho,
+        noise,
+        zeros,
+        zeros,
+        SparseFeatures(indices=idx_bar, values=None, n_features=n),
+    )
+    return learner.last_theta_change_norm(2).reshape(-1, per_robot).sum(axis=1)
+
+
+# --- the truth --------------------------------------------------------------------------------
+def visit_truths(
+    surface: str,
+    start: WheelState,
+    control_period_s: float = 0.1,
+    noise: float = 0.0,
+    rng: np.random.Generator | None = None,
+    max_steps: int = 2000,
+) -> IntArray:
+    """The true stopping steps from each of n wheel states (fields (n,)) with STOP held.
+
+    The count k ≥ 1 is the number of steps to the first zero reading, counting it: the return of
+    the time-to-stop question. With ``noise > 0`` each visit gets one noisy draw.
+    """
+    n = int(np.asarray(start.wheel_speed).shape[0])
+    if n == 0:
+        return np.zeros(0, np.int64)
+    wheels = WheelBatch(
+        surface,
+        n,
+        control_period=control_period_s,
+        noise=noise,
+        rng=rng or np.random.default_rng(0),
+    )
+    wheels.reset(start)
+    counts = np.zeros(n, np.int64)
+    stop = np.full(n, STOP, np.int64)
+    for k in range(1, max_steps + 1):
+        ticks, _, _ = wheels.step(stop)
+        counts[(counts == 0) & (ticks == 0)] = k
+        if np.all(counts > 0):
+            return counts
+    raise RuntimeError(f"a wheel on {surface!r} still turned after max_steps={max_steps}")
+
+
+def reachable_states(surface: str, control_period_s: float = 0.1) -> list[int]:
+    """The seed states the dynamics reach: levels seen spinning up and stopping, × both modes."""
+    params = make_params(surface, control_period_s=control_period_s)
+    levels = {0}
+    for start, action, steps in (
+        (WheelState(np.zeros(1), np.zeros(1), np.zeros(1)), ROTATE, 200),
+        (steady_state(params, 1), STOP, 2000),
+    ):
+        wheel = WheelBatch(surface, 1, control_period=control_period_s)
+        wheel.reset(start)
+        for _ in range(steps):
+            ticks, lev, _ = wheel.step(np.array([action]))
+            levels.add(int(lev[0]))
+            if action == STOP and ticks[0] == 0:
+                break
+    return sorted(2 * lev + m for lev in levels for m in (0, 1))
+
+
+def convergence_step(error: FloatArray, band: float, min_hold: int) -> IntArray:
+    """Per column of ``error`` (T, B): the first t with error ≤ band at every step from t on,
+    or −1 (censored) if there is none or it held for fewer than ``min_hold`` steps."""
+    error = np.asarray(error, dtype=np.float64)
+    if error.ndim != 2:
+        raise ValueError(f"error must have shape (T, B); got {error.shape}")
+    n = error.shape[0]
+    outside = ~(error <= band)  # NaN and inf are outside
+    any_out = outside.any(axis=0)
+    last_out = np.where(any_out, n - 1 - np.argmax(outside[::-1], axis=0), -1)
+    first_in = last_out + 1
+    return np.where(n - first_in >= min_hold, first_in, -1).astype(np.int64)
+
+
+def _median_ci(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Median over axis 1 and its distribution-free 95 % CI from order statistics."""
+    n = x.shape[1]
+    srt = np.sort(x, axis=1)
+    lo = max(int(stats.binom.ppf(0.025, n, 0.5)) - 1, 0)
+    hi = min(int(stats.binom.isf(0.025, n, 0.5)), n - 1)
+    return np.median(x, axis=1), srt[:, lo], srt[:, hi]
+
+
+def run(settings: RunSettings, seed: int) -> dict[str, Any]:
+    """One run: the behaviour's batch of robots, their convergence and error curves."""
+    behaviour = make_behaviour(settings.behaviour)
+    wheel = dataclasses.replace(settings.wheel, encoder_noise=settings.noise)
+    rec = curiosity_stream(
+        behaviour,
+        settings.phases,
+        settings.batch_size,
+        seed,
+        settings.demon,
+        wheel,
+        settings.distractors,
+        settings.divergence_bound,
+    )
+    truth_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(5)[4])
+    out: dict[str, Any] = {"behaviour": settings.behaviour, "condition": settings.condition}
+    out["diverged_at"] = rec.diverged_at.tolist()
+    start = 0
+    for label, phase in zip(PHASES, settings.phases, strict=True):
+        sl = slice(start, start + phase.steps)
+        start += phase.steps
+        out[label] = _phase_result(settings, rec, sl, phase.surface, wheel, truth_rng)
+    out["task_reward"] = rec.task_reward.mean(axis=0).tolist()
+    return out
+
+
+def _phase_result(
+    settings: RunSettings,
+    rec: CuriosityRecord,
+    sl: slice,
+    surface: str,
+    wheel: WheelSettings,
+    rng: np.random.Generator,
+) -> dict[str, Any]:
+    state, action, q = rec.state[sl], rec.action[sl], rec.stop_values[sl]
+    n_t, n_b = state.shape
+    stop_visit = action == STOP
+    where = np.nonzero(stop_visit)
+    start = WheelState(*(np.ascontiguousarray(f[sl][where]) for f in rec.before))
+    k = visit_truths(surface, start, wheel.control_period_s, wheel.encoder_noise, rng)
+    # truth[b, s]: mean true stopping steps over robot b's STOP-visits to s (NaN if none)
+    flat = where[1] * N_SEED_STATES + state[where]
+    sums = np.bincount(flat, weights=k, minlength=n_b * N_SEED_STATES)
+    counts = np.bincount(flat, minlength=n_b * N_SEED_STATES)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        truth = (sums / counts).reshape(n_b, N_SEED_STATES)
+    visits = counts.reshape(n_b, N_SEED_STATES)
+    with np.errstate(invalid="ignore"):
+        rel = np.abs(q - truth[None]) / truth[None]  # (T, B, 16)
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    diverged = (rec.diverged_at >= 0) & (rec.diverged_at < sl.stop)
+    t_abs = np.arange(sl.start, sl.stop)[:, None]
+    dead = diverged[None, :] & (t_abs >= rec.diverged_at[None, :])
+    rel[dead] = np.inf
+    reach = reachable_states(surface, wheel.control_period_s)
+    errors = {"fig1_state": rel[:, :, FIG1_STATE], "all_states": rel[:, :, reach].max(axis=2)}
+    full_speed = empirical_stopping_steps(
+        surface, n_seeds=32, noise=wheel.encoder_noise, control_period=wheel.control_period_s
+    ).mean
+    result: dict[str, Any] = {
+        "surface": surface,
+        "steps": n_t,
+        "reachable_states": reach,
+        "fig1_truth": truth[:, FIG1_STATE].tolist(),
+        "fig1_stop_visits": visits[:, FIG1_STATE].tolist(),
+        "full_speed_truth": full_speed,
+        "error_vs_full_speed": (np.abs(q[-1, :, FIG1_STATE] - full_speed) / full_speed).tolist(),
+        "unvisited_reachable": (visits[:, reach] == 0).sum(axis=1).tolist(),
+        "task_reward": rec.task_reward[sl].mean(axis=0).tolist(),
+        "curiosity_reward": rec.curiosity[sl].mean(axis=0).tolist(),
+        "stop_fraction": stop_visit.mean(axis=0).tolist(),
+    }
+    every = settings.curve_every
+    for measure, err in errors.items():
+        conv = convergence_step(err, settings.band, settings.min_hold_steps)
+        med, lo, hi = _median_ci(err[::every])
+        result[measure] = {
+            "convergence_step": [int(c) if c >= 0 else None for c in conv],
+            # never censored: the phase's mean error, each step's error clipped at 1 (100 %)
+            "mean_error": np.minimum(err, 1.0).mean(axis=0).tolist(),
+            "final_error": [_finite_or_none(e) for e in err[-1]],
+            "curve_t": list(range(0, n_t, every)),
+            "curve_median": [_finite_or_none(v) for v in med],
+            "curve_lo": [_finite_or_none(v) for v in lo],
+            "curve_hi": [_finite_or_none(v) for v in hi],
+        }
+    return result
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+# --- statistics -----------------------------------------------------------------------------
+def _mean_ci(x: Sequence[float]) -> tuple[float | None, list[float] | None]:
+    a = np.asarray(x, dtype=np.float64)
+    if a.size == 0:
+        return None, None
+    m = float(a.mean())
+    if a.size < 2 or np.all(a == a[0]):
+        return m, [m, m]
+    half = float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size))
+    return m, [m - half, m + half]
+
+
+def convergence_stats(steps: Sequence[int | None], horizon: int) -> dict[str, Any]:
+    """Mean and 95 % CI over converged robots, with censored robots counted, not averaged.
+
+    ``restricted_mean_steps`` counts a censored robot as ``horizon`` (the phase's length), so it
+    is a lower bound on the true mean that uses every robot.
+    """
+    done = [s for s in steps if s is not None]
+    mean, ci = _mean_ci(done)
+    rmean, rci = _mean_ci([s if s is not None else horizon for s in steps])
+    return {
+        "convergence_steps_mean": mean,
+        "convergence_steps_ci95": ci,
+        "n_seeds": len(steps),
+        "n_converged": len(done),
+        "n_censored": len(steps) - len(done),
+        "restricted_mean_steps": rmean,
+        "restricted_mean_ci95": rci,
+        "horizon_steps": horizon,
+    }
+
+
+def logrank(a: Sequence[int | None], b: Sequence[int | None], horizon: int) -> dict[str, Any]:
+    """Log-rank test of two behaviours' convergence times, censored robots as censored."""
+
+    def censored(x: Sequence[int | None]) -> stats.CensoredData:
+        done = [float(s) for s in x if s is not None]
+        right = [float(horizon)] * sum(s is None for s in x)
+        return stats.CensoredData(uncensored=done, right=right)
+
+    if all(s is None for s in (*a, *b)):
+        return {"statistic": None, "p_value": None, "note": "every robot censored: no test"}
+    res = stats.logrank(censored(a), censored(b))
+    return {"statistic": float(res.statistic), "p_value": float(res.pvalue)}
+
+
+def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFrame, pd.DataFrame]:
+    """results.json's content, the tidy per-seed table and the error-curve table."""
+    rows: list[dict[str, Any]] = []
+    curves: list[dict[str, Any]] = []
+    summary: dict[str, dict[str, Any]] = {}
+    for r in results:
+        key = r["behaviour"] if r["condition"] == "clean" else f"{r['behaviour']}@{r['condition']}"
+        entry: dict[str, Any] = {}
+        for measure in MEASURES:
+            per_phase = {}
+            for phase in PHASES:
+                p = r[phase]
+                s = convergence_stats(p[measure]["convergence_step"], p["steps"])
+                s["task_reward_mean"] = float(np.mean(r["task_reward"]))
+                s["task_reward_ci95"] = _mean_ci(r["task_reward"])[1]
+                s["phase_task_reward_mean"] = float(np.mean(p["task_reward"]))
+                s["mean_error_mean"], s["mean_error_ci95"] = _mean_ci(p[measure]["mean_error"])
+                finals = [e if e is not None else math.inf for e in p[measure]["final_error"]]
+                s["final_error_median"] = _finite_or_none(float(np.median(finals)))
+                per_phase[phase] = s
+                for seed, step in enumerate(p[measure]["convergence_step"]):
+                    rows.append(
+                        {
+                            "behaviour": r["behaviour"],
+                            "condition": r["condition"],
+                            "phase": phase,
+                            "surface": p["surface"],
+                            "measure": measure,
+                            "robot": seed,
+                            "converged": step is not None,
+                            "convergence_step": step,
+                            "final_error": p[measure]["final_error"][seed],
+                            "mean_error": p[measure]["mean_error"][seed],
+                            "phase_task_reward": p["task_reward"][seed],
+                            "task_reward": r["task_reward"][seed],
+                            "curiosity_reward": p["curiosity_reward"][seed],
+                            "fig1_truth": p["fig1_truth"][seed],
+                            "error_vs_full_speed": p["error_vs_full_speed"][seed],
+                            "diverged": r["diverged_at"][seed] >= 0,
+                        }
+                    )
+                c = p[measure]
+                curves += [
+                    {
+                        "behaviour": r["behaviour"],
+                        "condition": r["condition"],
+                        "phase": phase,
+                        "measure": measure,
+                        "t": t,
+                        "median": m,
+                        "lo": lo,
+                        "hi": hi,
+                    }
+                    for t, m, lo, hi in zip(
+                        c["curve_t"], c["curve_median"], c["curve_lo"], c["curve_hi"], strict=True
+                    )
+                ]
+            # the issue's shape: the after-change numbers at top level, from scratch nested
+            entry[measure] = {
+                **per_phase["after_change"],
+                "from_scratch": per_phase["from_scratch"],
+            }
+        summary[key] = entry
+    study = _study(results, summary)
+    return (
+        {"curiosity": summary, "curiosity_study": study},
+        pd.DataFrame(rows),
+        pd.DataFrame(curves),
+    )
+
+
+def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, Any]:
+    """Tests and the plain answer, computed from the data."""
+    by_name = {
+        (r["behaviour"] if r["condition"] == "clean" else f"{r['behaviour']}@{r['condition']}"): r
+        for r in results
+    }
+    clean = [r["behaviour"] for r in results if r["condition"] == "clean"]
+    alternations = [b for b in clean if b.startswith("alternate_")]
+    curious = [b for b in clean if b.startswith(("curiosity", "blend"))]
+    out: dict[str, Any] = {"tests": {}, "answer": {}, "answer_by_mean_error": {}}
+    for measure in MEASURES:
+        for phase in PHASES:
+            key = f"{measure}.{phase}"
+
+            def rm(b: str, measure: str = measure, phase: str = phase) -> float:
+                s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
+                return float(s["restricted_mean_steps"])
+
+            if not alternations or not curious or "square_wave_task" not in clean:
+                continue
+            best_alt = min(alternations, key=rm)
+            best_cur = min(curious, key=rm)
+            horizon = by_name[best_cur][phase]["steps"]
+
+            def steps(b: str, measure: str = measure, phase: str = phase) -> list[int | None]:
+                return list(by_name[b][phase][measure]["convergence_step"])
+
+            vs_alt = logrank(steps(best_cur), steps(best_alt), horizon)
+            vs_task = logrank(steps(best_cur), steps("square_wave_task"), horizon)
+
+            def err(b: str, measure: str = measure, phase: str = phase) -> list[float]:
+                return list(by_name[b][phase][measure]["mean_error"])
+
+            best_alt_err = min(alternations, key=lambda b: float(np.mean(err(b))))
+            best_cur_err = min(curious, key=lambda b: float(np.mean(err(b))))
+            mw = stats.mannwhitneyu(err(best_cur_err), err(best_alt_err))
+            mw_task = stats.mannwhitneyu(err(best_cur_err), err("square_wave_task"))
+            at_least = rm(best_cur) <= rm(best_alt)
+            significant = vs_alt["p_value"] is not None and vs_alt["p_value"] < 0.05
+            nobody = all(s is None for b in (best_cur, best_alt) for s in steps(b))
+            out["tests"][key] = {
+                "best_alternation": best_alt,
+                "best_curiosity": best_cur,
+                "best_alternation_restricted_mean": rm(best_alt),
+                "best_curiosity_restricted_mean": rm(best_cur),
+                "square_wave_restricted_mean": rm("square_wave_task"),
+                "curiosity_vs_alternation": vs_alt,
+                "curiosity_vs_square_wave": vs_task,
+                "best_alternation_by_error": best_alt_err,
+                "best_curiosity_by_error": best_cur_err,
+                "best_alternation_mean_error": float(np.mean(err(best_alt_err))),
+                "best_curiosity_mean_error": float(np.mean(err(best_cur_err))),
+                "square_wave_mean_error": float(np.mean(err("square_wave_task"))),
+                "mean_error_mannwhitney_p_vs_alternation": float(mw.pvalue),
+                "mean_error_mannwhitney_p_vs_square_wave": float(mw_task.pvalue),
+            }
+            lower = np.mean(err(best_cur_err)) <= np.mean(err(best_alt_err))
+            sig_err = mw.pvalue < 0.05
+            out["answer_by_mean_error"][key] = (
+                "yes" if lower else ("no" if sig_err else "no (the difference is not significant)")
+            )
+            if nobody:
+                verdict = "undecided: neither converged on any robot"
+            elif at_least:
+                verdict = "yes"
+            else:
+                verdict = "no" if significant else "no (the difference is not significant)"
+            out["answer"][key] = verdict
+    out["n_seeds_per_behaviour"] = len(results[0]["diverged_at"]) if results else 0
+    return out
+
+
+# --- the study ----------------------------------------------------------------------------
+def main(settings: StudySettings) -> Path:
+    """Run (or resume) every run, then write the tidy tables and results.json."""
+    specs = settings.specs()
+    paths = run_sweep(
+        run,
+        specs,
+        settings.out_dir / "runs",
+        executor=settings.executor,
+        max_workers=settings.max_workers,
+        slurm_parameters=settings.slurm_parameters,
+        description="curiosity",
+    )
+    results = load_results(paths)
+    content, per_seed, curves = summarise(results)
+    out = settings.out_dir
+    atomic_write(out / "per_seed.csv", lambda tmp: per_seed.to_csv(tmp, index=False))
+    atomic_write(out / "error_curves.csv", lambda tmp: curves.to_csv(tmp, index=False))
+    content["curiosity_study"]["metadata"] = run_metadata(
+        settings, settings.seed, runs=[s.name for s in specs]
+    )
+    return atomic_write_json(out / "results.json", content)
+
+
+# --- report tables --------------------------------------------------------------------------
+def _fmt(x: float | None, spec: str = ".0f") -> str:
+    return "—" if x is None else format(x, spec)
+
+
+def _ci(ci: list[float] | None) -> str:
+    return "—" if ci is None else f"[{ci[0]:.0f}, {ci[1]:.0f}]"
+
+
+def _mean_with_ci(s: dict[str, Any]) -> str:
+    return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
+
+
+def _convergence_table(results: dict[str, Any], measure: str, condition_filter: bool) -> str:
+    header = [
+        "behaviour",
+        "from scratch: converged",
+        "mean steps [95% CI]",
+        "after change: converged",
+        "mean steps [95% CI]",
+        "restricted mean after change",
+        "task reward",
+    ]
+    rows = []
+    for name, entry in results["curiosity"].items():
+        if ("@" in name) == condition_filter:
+            continue
+        after = entry[measure]
+        scratch = after["from_scratch"]
+        rows.append(
+            [
+                f"`{name}`",
+                f"{scratch['n_converged']}/{scratch['n_seeds']}",
+                _mean_with_ci(scratch),
+                f"{after['n_converged']}/{after['n_seeds']}",
+                _mean_with_ci(after),
+                f"{after['restricted_mean_steps']:.0f} {_ci(after['restricted_mean_ci95'])}",
+                f"{after['task_reward_mean']:.3f}",
+            ]
+        )
+    return markdown_table(header, rows)
+
+
+@table("curiosity_fig1_state")
+def fig1_state_table(results: dict[str, Any]) -> str:
+    """Convergence of Q((7, STOP), STOP) per behaviour (clean condition)."""
+    return _convergence_table(results, "fig1_state", condition_filter=True)
+
+
+@table("curiosity_all_states")
+def all_states_table(results: dict[str, Any]) -> str:
+    """Convergence over every reachable state per behaviour (clean condition)."""
+    return _convergence_table(results, "all_states", condition_filter=True)
+
+
+@table("curiosity_noise")
+def noise_table(results: dict[str, Any]) -> str:
+    """Fig. 1 state convergence under encoder noise and distractor demons."""
+    return _convergence_table(results, "fig1_state", condition_filter=False)
+
+
+@table("curiosity_tests")
+def tests_table(results: dict[str, Any]) -> str:
+    """Best curiosity behaviour against the best alternation and the square wave."""
+    header = ["measure, phase", "best curiosity", "best alternation", "log-rank p (vs alt.)",
+              "log-rank p (vs square wave)", "at least as efficient?"]  # fmt: skip
+    rows = []
+    study = results["curiosity_study"]
+    for key, t in study["tests"].items():
+        rows.append(
+            [
+                key.replace(".", ", "),
+                f"`{t['best_curiosity']}` ({t['best_curiosity_restricted_mean']:.0f})",
+                f"`{t['best_alternation']}` ({t['best_alternation_restricted_mean']:.0f})",
+                _fmt(t["curiosity_vs_alternation"]["p_value"], ".3g"),
+                _fmt(t["curiosity_vs_square_wave"]["p_value"], ".3g"),
+                study["answer"][key],
+            ]
+        )
+    return markdown_table(header, rows)
+
+
+if __name__ == "__main__":
+    print(main(tyro.cli(StudySettings)))
