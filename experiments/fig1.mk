@@ -1,0 +1,17 @@
+# Fig. 1: the time-to-stop demon on wood, then suspended (experiments/fig1.py), and its figure.
+# `make fig1` reruns the experiment when its sources change and redraws when the data changes.
+FIG1_DATA := $(ROOT)/data/fig1/results.json
+FIG1_FIGURE := $(ROOT)/figures/fig1_stopping_time.pdf
+FIG1_SOURCES := $(wildcard $(ROOT)/horde/*.py) $(wildcard $(ROOT)/experiments/fig1*.py) \
+  $(ROOT)/experiments/stream.py $(ROOT)/experiments/replay.py
+
+$(FIG1_DATA): $(STAMP) $(FIG1_SOURCES)
+	$(PY) -m experiments.fig1
+
+$(FIG1_FIGURE): $(FIG1_DATA) $(ROOT)/experiments/fig1_plot.py
+	$(PY) -m experiments.fig1_plot
+
+.PHONY: fig1
+fig1: $(FIG1_FIGURE)  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
+
+FIGURE_TARGETS += fig1

@@ -1,0 +1,475 @@
+"""Fig. 1 of the seed: a demon learns the time to stop on wood, then adapts when suspended.
+
+    python -m experiments.fig1 [--help]
+
+The robot follows the seed's learned task behaviour (ε-greedy Q-learning rewarded for following
+the 5 s / 5 s desired mode, :class:`horde.behaviours.TaskQLearning`); one GQ(λ) demon per robot
+answers q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ over the seed's 32 features, with ρ
+from the behaviour's exact probabilities and θ = 0 at the start. The run is wood, then
+suspended, for ``n_seeds`` robots at once (:func:`experiments.stream.run_stream`); every other
+surface of the wheel model is run alone for the table.
+
+Convergence criterion (stated, and checked: the run fails if it is not met)
+    Split a phase into consecutive windows of ``window_steps`` steps and average the seed-mean
+    prediction Q((level 7, STOP), STOP) over each. The demon has converged at the end of the
+    first window from which on every window mean differs from the one before by at most
+    ``tolerance`` (relative). The converged prediction is each robot's mean over the phase's
+    last window.
+
+The empirical truths (the simulator's own measurement, no learning)
+    * ``empirical_steps``: what the plotted state stands for. At every step after convergence
+      at which the robot was in (level 7, STOP) and took STOP — every step that updates
+      Q((7, STOP), STOP) — the wheel's recorded physical state (speed, current, encoder phase)
+      is restored in the simulator and STOP is held until the reading is 0
+      (:func:`horde.wheel.empirical_stopping_steps`). Their mean per robot is the every-visit
+      Monte-Carlo target of a λ = 1 demon.
+    * ``full_speed_steps``: the clean number, STOP from the steady ROTATE speed.
+    The two differ because level 7 aliases every reading ≥ 600 ticks per step: the wheel is
+    still in level 7 for a while after STOP, so later visits have fewer steps left.
+
+Outputs (``out_dir``, default ``data/fig1``): ``predictions.csv`` (tidy: step, time, surface,
+robot, predicted steps of the plotted state, every ``record_every`` steps), ``values.csv``
+(every state's Q(s, STOP) for every robot every ``snapshot_every`` steps), ``truths.csv`` (per
+surface and robot), ``log_robot0.csv.gz`` (robot 0's whole stream, every step, in the log
+format of :mod:`horde.logs` plus ρ, δ, curiosity, task reward and the prediction),
+``metadata.json`` and ``results.json`` (key ``fig1``, merged into ``data/results.json``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import tyro
+
+from experiments.replay import record_to_log
+from experiments.stream import (
+    DemonSettings,
+    Phase,
+    StreamRecord,
+    WheelSettings,
+    run_stream,
+    situation_before,
+)
+from experiments.tables import markdown_table, table
+from horde.behaviours import TaskQLearning
+from horde.logs import write_log
+from horde.progress import progress
+from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, run_metadata
+from horde.stopping import N_SEED_STATES, STOP
+from horde.wheel import SURFACES, WheelState, empirical_stopping_steps
+
+__all__ = [
+    "AGREEMENT",
+    "Fig1Settings",
+    "PhaseResult",
+    "converged_at",
+    "main",
+    "phase_result",
+    "visit_truth",
+]
+
+#: Relative agreement the issue asks for between prediction and truth.
+AGREEMENT = 0.05
+PLOTTED_LEVEL = 7
+PLOTTED_MODE = STOP
+PLOTTED_STATE = 2 * PLOTTED_LEVEL + PLOTTED_MODE
+
+
+@dataclass(frozen=True)
+class Fig1Settings:
+    """Fig. 1: the time-to-stop demon on wood, then suspended; every surface for the table."""
+
+    seed: int = 0
+    """seed of the whole run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 10 for the mean and its 95% band)"""
+    alpha: float = 0.005
+    """GQ(λ) step size α: small, because online accumulating traces bias the estimate of an
+    aliased state visited n times in a row by about −α n²/2 steps (n ≈ 9 on suspended)"""
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = 0.01
+    """the behaviour's exploration ε: STOP is greedy where the plotted state is visited; more
+    exploration interrupts STOP runs and bootstraps them from the poorly known ROTATE-mode
+    values"""
+    behaviour_step_size: float = 0.5
+    """the task Q-learner's step size"""
+    wood_steps: int = 40_000
+    """control steps on wood (10 Hz: 4000 s) before the robot is suspended"""
+    suspended_steps: int = 20_000
+    """control steps suspended"""
+    other_surface_steps: int = 60_000
+    """control steps for each other surface of the model, run alone from θ = 0"""
+    window_steps: int = 2_000
+    """the convergence criterion's window (20 periods of the desired mode)"""
+    tolerance: float = 0.005
+    """the convergence criterion's relative change between consecutive windows"""
+    encoder_noise: float = 0.0
+    """relative encoder noise of the simulated wheel"""
+    record_every: int = 100
+    """steps between rows of predictions.csv"""
+    snapshot_every: int = 1_000
+    """steps between rows of values.csv"""
+    out_dir: Path = REPO_ROOT / "data" / "fig1"
+    """where the data files are written"""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "n_seeds",
+            "wood_steps",
+            "suspended_steps",
+            "other_surface_steps",
+            "window_steps",
+            "record_every",
+            "snapshot_every",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive int; got {value!r}")
+        if self.n_seeds < 2:
+            raise ValueError(f"n_seeds must be >= 2 for a 95% band; got {self.n_seeds}")
+        for name in ("wood_steps", "suspended_steps", "other_surface_steps"):
+            if getattr(self, name) < 3 * self.window_steps:
+                raise ValueError(
+                    f"{name} must be >= 3 * window_steps = {3 * self.window_steps} for the "
+                    f"convergence criterion; got {getattr(self, name)}"
+                )
+        if not (0 < self.tolerance < 1):
+            raise ValueError(f"tolerance must be in (0, 1); got {self.tolerance!r}")
+        if not (0 <= self.epsilon <= 1):
+            raise ValueError(f"epsilon must be in [0, 1]; got {self.epsilon!r}")
+
+    def demon(self) -> DemonSettings:
+        return DemonSettings(alpha=self.alpha, eta=self.eta, lam=self.lam)
+
+    def wheel(self) -> WheelSettings:
+        return WheelSettings(encoder_noise=self.encoder_noise)
+
+    def behaviour(self) -> TaskQLearning:
+        return TaskQLearning(step_size=self.behaviour_step_size, epsilon=self.epsilon)
+
+
+def converged_at(mean_prediction: np.ndarray, window: int, tolerance: float) -> int | None:
+    """The step (within the phase) at which the convergence criterion is first met for good.
+
+    ``mean_prediction`` is the seed-mean prediction at each step of one phase. Returns the end
+    of the first window from which on consecutive window means change by ≤ ``tolerance``
+    (relative), or None if that never happens before the last window.
+    """
+    x = np.asarray(mean_prediction, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
+    n = x.shape[0] // window
+    if n < 3:
+        raise ValueError(f"need at least 3 windows of {window} steps; got {x.shape[0]} steps")
+    means = x[x.shape[0] - n * window :].reshape(n, window).mean(axis=1)
+    offset = x.shape[0] - n * window
+    # small[k]: window k + 1 is within tolerance of window k
+    small = np.abs(np.diff(means)) <= tolerance * np.abs(means[1:])
+    first = 1 if small.all() else int(np.flatnonzero(~small)[-1]) + 2
+    if first > n - 2:  # needs two consecutive small changes to count
+        return None
+    return offset + (first + 1) * window
+
+
+def visit_truth(
+    rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per robot: the mean true stopping steps over its visits to the plotted state in
+    [start, end) at which it took STOP, and the number of those visits.
+
+    Each visit's wheel is restored in the simulator and STOP is held until the reading is 0.
+    """
+    sl = slice(start, end)
+    hit = (
+        (rec.level[sl] == PLOTTED_LEVEL) & (rec.mode[sl] == PLOTTED_MODE) & (rec.action[sl] == STOP)
+    )
+    t_idx, robot = np.nonzero(hit)
+    t_idx = t_idx + start
+    fields = np.empty((3, t_idx.shape[0]))
+    for t in np.unique(t_idx):
+        situation = situation_before(rec, int(t))
+        at = t_idx == t
+        fields[0, at] = situation.wheel_speed[robot[at]]
+        fields[1, at] = situation.current[robot[at]]
+        fields[2, at] = situation.encoder_residual[robot[at]]
+    batch = rec.level.shape[1]
+    if t_idx.shape[0] == 0:
+        return np.full(batch, np.nan), np.zeros(batch, dtype=np.int64)
+    measured = empirical_stopping_steps(
+        surface,
+        WheelState(fields[0], fields[1], fields[2]),
+        n_seeds=t_idx.shape[0],
+        noise=settings.encoder_noise,
+        control_period=settings.wheel().control_period_s,
+        seed=settings.seed,
+    )
+    steps = np.asarray(measured.counts, dtype=np.float64)
+    n = np.bincount(robot, minlength=batch)
+    total = np.bincount(robot, weights=steps, minlength=batch)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return total / n, n
+
+
+@dataclass(frozen=True)
+class PhaseResult:
+    """One surface's converged prediction and truths, per robot and summarised."""
+
+    surface: str
+    start: int
+    end: int
+    converged_step: int | None
+    predicted: np.ndarray
+    empirical: np.ndarray
+    visits: np.ndarray
+    full_speed_steps: float
+
+    def summary(self) -> dict[str, Any]:
+        n = self.predicted.shape[0]
+        mean = float(self.predicted.mean())
+        half = 1.96 * float(self.predicted.std(ddof=1)) / math.sqrt(n)
+        empirical = float(np.nanmean(self.empirical))
+        rel = mean / empirical - 1.0
+        return {
+            "predicted_steps": round(mean, 4),
+            "predicted_ci95": round(half, 4),
+            "empirical_steps": round(empirical, 4),
+            "full_speed_steps": round(self.full_speed_steps, 4),
+            "relative_error": round(rel, 4),
+            "relative_error_vs_full_speed": round(mean / self.full_speed_steps - 1.0, 4),
+            "agrees": bool(abs(rel) <= AGREEMENT),
+            "n_seeds": n,
+            "visits_per_seed": round(float(self.visits.mean()), 1),
+            "converged_step": self.converged_step,
+            "converged_after_steps": (
+                None if self.converged_step is None else self.converged_step - self.start
+            ),
+            "phase_steps": self.end - self.start,
+        }
+
+
+def phase_result(
+    rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
+) -> PhaseResult:
+    """Apply the convergence criterion to one phase and measure its truths."""
+    prediction = rec.stop_values[start:end, :, PLOTTED_STATE]
+    local = converged_at(prediction.mean(axis=1), settings.window_steps, settings.tolerance)
+    converged = None if local is None else start + local
+    truth_from = converged if converged is not None else start + (end - start) // 2
+    empirical, visits = visit_truth(rec, surface, truth_from, end, settings)
+    full = empirical_stopping_steps(
+        surface,
+        n_seeds=settings.n_seeds,
+        noise=settings.encoder_noise,
+        control_period=settings.wheel().control_period_s,
+        seed=settings.seed,
+    )
+    return PhaseResult(
+        surface=surface,
+        start=start,
+        end=end,
+        converged_step=converged,
+        predicted=prediction[-settings.window_steps :].mean(axis=0),
+        empirical=empirical,
+        visits=visits,
+        full_speed_steps=full.mean,
+    )
+
+
+def _write_csv(path: Path, frame: pd.DataFrame) -> None:
+    atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.6g"))
+
+
+def _figure_data(rec: StreamRecord, settings: Fig1Settings) -> dict[str, pd.DataFrame]:
+    n_steps, batch = rec.action.shape
+    period = settings.wheel().control_period_s
+    steps = np.unique(np.r_[np.arange(0, n_steps, settings.record_every), n_steps - 1])
+    surface = np.asarray(rec.surface)
+    predictions = pd.DataFrame(
+        {
+            "step": np.repeat(steps, batch),
+            "time_s": np.repeat((steps + 1) * period, batch),
+            "surface": np.repeat(surface[steps], batch),
+            "robot": np.tile(np.arange(batch), steps.shape[0]),
+            "predicted_steps": rec.stop_values[steps, :, PLOTTED_STATE].ravel(),
+        }
+    )
+    snaps = np.unique(np.r_[np.arange(0, n_steps, settings.snapshot_every), n_steps - 1])
+    values = pd.DataFrame(
+        {
+            "step": np.repeat(snaps, batch),
+            "surface": np.repeat(surface[snaps], batch),
+            "robot": np.tile(np.arange(batch), snaps.shape[0]),
+            **{
+                f"q_level{s // 2}_mode{s % 2}": rec.stop_values[snaps, :, s].ravel()
+                for s in range(N_SEED_STATES)
+            },
+        }
+    )
+    return {"predictions.csv": predictions, "values.csv": values}
+
+
+def run_fig1(settings: Fig1Settings) -> tuple[StreamRecord, list[PhaseResult]]:
+    """The figure's run (wood, then suspended) and its two phase results."""
+    phases = [Phase("wood", settings.wood_steps), Phase("suspended", settings.suspended_steps)]
+    rec = run_stream(
+        settings.behaviour(),
+        phases,
+        batch_size=settings.n_seeds,
+        seed=settings.seed,
+        demon=settings.demon(),
+        wheel=settings.wheel(),
+    )
+    ends = np.cumsum([p.steps for p in phases])
+    results = [
+        phase_result(rec, p.surface, int(e - p.steps), int(e), settings)
+        for p, e in zip(phases, ends, strict=True)
+    ]
+    return rec, results
+
+
+def run_alone(surface: str, settings: Fig1Settings) -> PhaseResult:
+    """One surface from θ = 0, for the table."""
+    rec = run_stream(
+        settings.behaviour(),
+        [Phase(surface, settings.other_surface_steps)],
+        batch_size=settings.n_seeds,
+        seed=settings.seed,
+        demon=settings.demon(),
+        wheel=settings.wheel(),
+    )
+    return phase_result(rec, surface, 0, settings.other_surface_steps, settings)
+
+
+def main(settings: Fig1Settings) -> dict[str, Any]:
+    started = time.perf_counter()
+    others = [s for s in SURFACES if s not in ("wood", "suspended")]
+    bar = progress(total=1 + len(others), desc="fig1 runs", unit="run")
+    rec, results = run_fig1(settings)
+    bar.update()
+    frames = _figure_data(rec, settings)
+    log = record_to_log(rec, 0, settings.wheel())
+    robot0 = {
+        "level": rec.level[:, 0],
+        "rho": rec.rho[:, 0],
+        "delta": rec.delta[:, 0],
+        "curiosity": rec.curiosity[:, 0],
+        "task_reward": rec.task_reward[:, 0],
+        "predicted_steps": rec.stop_values[:, 0, PLOTTED_STATE],
+    }
+    del rec
+    for surface in others:
+        bar.set_postfix_str(surface)
+        results.append(run_alone(surface, settings))
+        bar.update()
+    bar.close()
+    by_surface = {r.surface: r for r in results}
+    not_converged = [r.surface for r in results if r.converged_step is None]
+    if not_converged:
+        raise RuntimeError(
+            f"the demon did not meet the convergence criterion on {not_converged}: lengthen the "
+            "phases (--wood-steps, --suspended-steps, --other-surface-steps)"
+        )
+    truths = pd.DataFrame(
+        [
+            {
+                "surface": r.surface,
+                "robot": i,
+                "predicted_steps": r.predicted[i],
+                "empirical_steps": r.empirical[i],
+                "visits": int(r.visits[i]),
+                "full_speed_steps": r.full_speed_steps,
+            }
+            for r in results
+            for i in range(settings.n_seeds)
+        ]
+    )
+    out = settings.out_dir
+    for name, frame in frames.items():
+        _write_csv(out / name, frame)
+    _write_csv(out / "truths.csv", truths)
+    write_log(
+        out / "log_robot0.csv.gz",
+        log,
+        extra_columns=robot0,
+        metadata={"settings": "see metadata.json", "plotted_state": "level 7, mode STOP"},
+    )
+    fig1: dict[str, Any] = {s: by_surface[s].summary() for s in SURFACES}
+    fig1["surface_change_step"] = settings.wood_steps
+    fig1["settings"] = {k: v for k, v in asdict(settings).items() if k not in ("out_dir",)}
+    fig1["agreement"] = AGREEMENT
+    atomic_write_json(
+        out / "metadata.json",
+        run_metadata(
+            settings,
+            settings.seed,
+            n_robots=settings.n_seeds,
+            runtime_s=round(time.perf_counter() - started, 1),
+            files=sorted([*frames, "truths.csv", "log_robot0.csv.gz", "results.json"]),
+        ),
+    )
+    atomic_write_json(out / "results.json", {"fig1": fig1})  # last: the make target
+    for s in SURFACES:
+        r = fig1[s]
+        print(
+            f"{s:<13} predicted {r['predicted_steps']:6.2f} ± {r['predicted_ci95']:.2f}  "
+            f"empirical {r['empirical_steps']:6.2f}  full speed {r['full_speed_steps']:5.1f}  "
+            f"error {100 * r['relative_error']:+.1f}%"
+        )
+    return fig1
+
+
+# --- report tables (from data/results.json alone) -------------------------------------------
+
+
+@table("fig1_surfaces")
+def surfaces_table(results: dict[str, Any]) -> str:
+    """Predicted vs empirical stopping time of (level 7, STOP), every surface."""
+    fig1 = results["fig1"]
+    rows = []
+    for s in SURFACES:
+        r = fig1[s]
+        rows.append(
+            [
+                s,
+                f"{r['predicted_steps']:.2f} ± {r['predicted_ci95']:.2f}",
+                f"{r['empirical_steps']:.2f}",
+                f"{100 * r['relative_error']:+.1f}%",
+                "yes" if r["agrees"] else "**no**",
+                f"{r['full_speed_steps']:.1f}",
+                f"{r['visits_per_seed']:.0f}",
+                f"{r['converged_after_steps']}",
+                f"{r['n_seeds']}",
+            ]
+        )
+    header = [
+        "surface",
+        "predicted (95% CI)",
+        "empirical at the visits",
+        "error",
+        f"within {100 * fig1['agreement']:.0f}%",
+        "from steady full speed",
+        "visits per seed",
+        "converged after (steps)",
+        "seeds",
+    ]
+    return markdown_table(header, rows)
+
+
+@table("fig1_settings")
+def settings_table(results: dict[str, Any]) -> str:
+    """The settings of the Fig. 1 run."""
+    settings = results["fig1"]["settings"]
+    return markdown_table(["setting", "value"], [[f"`{k}`", f"{v}"] for k, v in settings.items()])
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Fig1Settings))

@@ -1,0 +1,505 @@
+r"""Robot logs: a documented CSV format, the time-to-stop demon learnt from one, and the
+empirical stopping times measured from the log's own STOP segments.
+
+A user with a real robot runs the same demon over their own log (``python -m
+experiments.replay LOG.csv``); the simulator writes its runs in the same format.
+
+The log format (version 1)
+--------------------------
+A CSV file (optionally gzip-compressed, ``.csv.gz``), one row per control step, in time order.
+Lines that start with ``#`` before the header are comments (``# key: value`` metadata, e.g. the
+unit of ``velocity`` or the surface). Columns, in any order:
+
+=========================  ========  ===========================================================
+column                     required  meaning
+=========================  ========  ===========================================================
+``time_s``                 yes       time of the step [s], strictly increasing
+``velocity``               yes       the wheel velocity measured over the control period that
+                                     ends at this step, in encoder counts per second (signed;
+                                     other units: rescale, see ``edges``); a reading of 0 means
+                                     the wheel is seen to stand still
+``action``                 yes       the command sent at this step: 0 = STOP, 1 = ROTATE
+``behaviour_probability``  no        b(a_t|s_t), the probability with which the behaviour chose
+                                     ``action``, in (0, 1]; empty where unknown
+``desired_mode``           no        the environment's desired mode m_t: 0 = STOP, 1 = ROTATE;
+                                     without it every step has mode 0
+``surface``                no        a label for the floor (``wood``, ...), used to report each
+                                     stretch of the log separately
+=========================  ========  ===========================================================
+
+Other columns are allowed and ignored (the simulator adds ρ, δ, the curiosity reward and the
+demon's prediction).
+
+What the demon learns from it
+-----------------------------
+Row t gives the state s_t = 2 · level(velocity_t) + m_t (the seed's 16-bit state), the action
+a_t and b(a_t|s_t); row t + 1 gives the next reading and s_{t+1}. The demon answers
+q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ with GQ(λ)
+(:class:`horde.stopping.StoppingDemons`), so a log of T rows gives T − 1 updates. Where b
+is unknown it is estimated from the log's own counts, b̂(a|s) = (n(s, a) + 1) / (n(s) + 2)
+(Laplace's rule; see :func:`estimate_behaviour_probabilities`): ρ is then only as good as
+that estimate.
+
+Empirical stopping times from the log
+-------------------------------------
+For every step t at which STOP was sent, the log itself says how long the wheel took to stop if
+STOP was then held: the k ≥ 1 with a_t = … = a_{t+k−1} = STOP and the first zero reading at
+t + k (:func:`stopping_steps`). A STOP run that is broken by ROTATE, or by the end of the log,
+before a zero reading is *censored* and gives no time. Averaged over every STOP step in state s
+this is the every-visit Monte-Carlo estimate of Q(s, STOP), which is what a λ = 1 demon learns;
+averaged over the first step of each STOP segment only, it is the stopping time from the
+situation in which the STOP command began (:func:`empirical_stopping_times`).
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from horde.provenance import atomic_write
+from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
+from horde.wheel import LEVEL_EDGES_COUNTS_PER_S
+
+__all__ = [
+    "FORMAT_VERSION",
+    "OPTIONAL_COLUMNS",
+    "REQUIRED_COLUMNS",
+    "ReplayResult",
+    "RobotLog",
+    "StoppingTimes",
+    "empirical_stopping_times",
+    "estimate_behaviour_probabilities",
+    "learn_stopping_demon",
+    "read_log",
+    "seed_states",
+    "stopping_steps",
+    "velocity_levels",
+    "write_log",
+]
+
+FORMAT_VERSION = 1
+ROTATE = 1
+REQUIRED_COLUMNS = ("time_s", "velocity", "action")
+OPTIONAL_COLUMNS = ("behaviour_probability", "desired_mode", "surface")
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+ProbabilitySource = Literal["auto", "log", "estimate"]
+PROBABILITY_SOURCES = ("auto", "log", "estimate")
+
+
+def _first_bad(mask: NDArray[np.bool_]) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+@dataclass(frozen=True)
+class RobotLog:
+    """One robot's log, validated: every array has shape (T,).
+
+    ``behaviour_probability`` is NaN where unknown; ``desired_mode`` is None when the log has
+    no desired mode; ``surface`` is None when it has no surface labels.
+    """
+
+    time_s: FloatArray
+    velocity: FloatArray
+    action: IntArray
+    behaviour_probability: FloatArray
+    desired_mode: IntArray | None = None
+    surface: tuple[str, ...] | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.time_s)[0] if np.ndim(self.time_s) == 1 else -1
+        if n < 2:
+            raise ValueError(
+                f"time_s must be a 1-D array of at least 2 steps; got shape {np.shape(self.time_s)}"
+            )
+        arrays: dict[str, Any] = {
+            "velocity": self.velocity,
+            "action": self.action,
+            "behaviour_probability": self.behaviour_probability,
+        }
+        if self.desired_mode is not None:
+            arrays["desired_mode"] = self.desired_mode
+        for name, arr in arrays.items():
+            if np.shape(arr) != (n,):
+                raise ValueError(f"{name} must have shape ({n},) like time_s; got {np.shape(arr)}")
+        if self.surface is not None and len(self.surface) != n:
+            raise ValueError(f"surface must have {n} labels like time_s; got {len(self.surface)}")
+        t = np.asarray(self.time_s, dtype=np.float64)
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"time_s must be finite; row {_first_bad(~np.isfinite(t))} is {t}")
+        if np.any(np.diff(t) <= 0):
+            i = _first_bad(np.diff(t) <= 0) + 1
+            raise ValueError(
+                f"time_s must be strictly increasing; row {i} has {t[i]!r} after {t[i - 1]!r}"
+            )
+        v = np.asarray(self.velocity, dtype=np.float64)
+        if not np.all(np.isfinite(v)):
+            i = _first_bad(~np.isfinite(v))
+            raise ValueError(f"velocity must be finite; row {i} has {v[i]!r}")
+        a = np.asarray(self.action)
+        if a.dtype.kind not in "iu" or np.any((a != STOP) & (a != ROTATE)):
+            bad = a[(a != STOP) & (a != ROTATE)] if a.dtype.kind in "iuf" else a
+            raise ValueError(
+                f"action must be 0 (STOP) or 1 (ROTATE) integers; got dtype {a.dtype}, "
+                f"values {np.unique(bad)[:5].tolist()}"
+            )
+        b = np.asarray(self.behaviour_probability, dtype=np.float64)
+        bad_b = ~np.isnan(b) & ~((b > 0) & (b <= 1))
+        if np.any(bad_b):
+            i = _first_bad(bad_b)
+            raise ValueError(
+                f"behaviour_probability must be in (0, 1] or empty (unknown); row {i} has {b[i]!r}"
+            )
+        if self.desired_mode is not None:
+            m = np.asarray(self.desired_mode)
+            if m.dtype.kind not in "iu" or np.any((m != 0) & (m != 1)):
+                raise ValueError(
+                    f"desired_mode must be 0 (STOP) or 1 (ROTATE) integers; got dtype {m.dtype}, "
+                    f"values {np.unique(m)[:5].tolist()}"
+                )
+
+    def __len__(self) -> int:
+        return int(np.shape(self.time_s)[0])
+
+    @property
+    def has_probabilities(self) -> bool:
+        """True if every row's b(a_t|s_t) is known."""
+        return bool(np.all(~np.isnan(self.behaviour_probability)))
+
+
+def _to_int_column(name: str, values: pd.Series) -> IntArray:
+    numeric = pd.to_numeric(values, errors="coerce")
+    bad = numeric.isna().to_numpy() | (numeric.to_numpy() % 1 != 0)
+    if bad.any():
+        i = _first_bad(bad)
+        raise ValueError(f"{name} must be an integer (0 or 1) on every row; row {i} has "
+                         f"{values.iloc[i]!r}")  # fmt: skip
+    return numeric.to_numpy().astype(np.int64)
+
+
+def read_log(path: Path | str) -> RobotLog:
+    """Read and validate a log (see the module docstring for the format).
+
+    Raises:
+        FileNotFoundError: no file at ``path``.
+        ValueError: a missing column or a bad value, naming the column and the row (0-based,
+            counting data rows only).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"log {path} does not exist")
+    comments = metadata_lines(path)
+    metadata: dict[str, str] = {}
+    for line in comments:
+        key, sep, value = line[1:].partition(":")
+        if sep:
+            metadata[key.strip()] = value.strip()
+    frame = pd.read_csv(path, skiprows=len(comments), dtype=str, keep_default_na=False,
+                        na_values=[""])  # fmt: skip
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
+    if missing:
+        raise ValueError(
+            f"log {path} lacks the required column(s) {missing}; it has {list(frame.columns)}; "
+            f"required: {list(REQUIRED_COLUMNS)}, optional: {list(OPTIONAL_COLUMNS)}"
+        )
+    numeric: dict[str, FloatArray] = {}
+    for name in ("time_s", "velocity"):
+        col = pd.to_numeric(frame[name], errors="coerce")
+        if col.isna().any():
+            i = _first_bad(col.isna().to_numpy())
+            raise ValueError(f"{name} must be a number on every row; row {i} has "
+                             f"{frame[name].iloc[i]!r}")  # fmt: skip
+        numeric[name] = col.to_numpy(dtype=np.float64)
+    if "behaviour_probability" in frame.columns:
+        raw = frame["behaviour_probability"]
+        b = pd.to_numeric(raw, errors="coerce")
+        unparsable = b.isna().to_numpy() & raw.notna().to_numpy()
+        if unparsable.any():
+            i = _first_bad(unparsable)
+            raise ValueError(
+                f"behaviour_probability must be a number in (0, 1] or empty; row {i} has "
+                f"{raw.iloc[i]!r}"
+            )
+        prob = b.to_numpy(dtype=np.float64)
+    else:
+        prob = np.full(len(frame), np.nan)
+    mode = None
+    if "desired_mode" in frame.columns:
+        mode = _to_int_column("desired_mode", frame["desired_mode"])
+    surface = None
+    if "surface" in frame.columns:
+        surface = tuple(frame["surface"].fillna("").astype(str))
+    return RobotLog(
+        time_s=numeric["time_s"],
+        velocity=numeric["velocity"],
+        action=_to_int_column("action", frame["action"]),
+        behaviour_probability=prob,
+        desired_mode=mode,
+        surface=surface,
+        metadata=metadata,
+    )
+
+
+def metadata_lines(path: Path) -> list[str]:
+    """The ``#`` comment lines at the top of a log."""
+    opener: Any = gzip.open if path.suffix == ".gz" else open
+    lines = []
+    with opener(path, "rt", encoding="utf-8") as handle:
+        for line in handle:
+            if not line.startswith("#"):
+                break
+            lines.append(line)
+    return lines
+
+
+def write_log(
+    path: Path | str,
+    log: RobotLog,
+    extra_columns: Mapping[str, ArrayLike] | None = None,
+    metadata: Mapping[str, object] | None = None,
+) -> Path:
+    """Write ``log`` (and any ``extra_columns``, one value per row) atomically.
+
+    Floats are written with ``repr`` precision, so :func:`read_log` gives back the same
+    numbers bit for bit. A ``.gz`` suffix compresses the file.
+    """
+    path = Path(path)
+    columns: dict[str, Any] = {
+        "time_s": log.time_s,
+        "velocity": log.velocity,
+        "action": log.action,
+        "behaviour_probability": log.behaviour_probability,
+    }
+    if log.desired_mode is not None:
+        columns["desired_mode"] = log.desired_mode
+    if log.surface is not None:
+        columns["surface"] = list(log.surface)
+    for name, values in (extra_columns or {}).items():
+        if name in columns:
+            raise ValueError(f"extra column {name!r} clashes with a log column")
+        if np.shape(values) != (len(log),):
+            raise ValueError(f"extra column {name!r} must have shape ({len(log)},); got "
+                             f"{np.shape(values)}")  # fmt: skip
+        columns[name] = values
+    frame = pd.DataFrame(columns)
+    header = {"format": f"horde robot log v{FORMAT_VERSION}", **log.metadata, **(metadata or {})}
+    lines = "".join(f"# {k}: {str(v).replace(chr(10), ' ')}\n" for k, v in header.items())
+
+    def write(tmp: Path) -> None:
+        opener: Any = gzip.open if path.suffix == ".gz" else open
+        with opener(tmp, "wt", encoding="utf-8", newline="") as handle:
+            handle.write(lines)
+            frame.to_csv(handle, index=False, float_format=None, na_rep="")
+
+    return atomic_write(path, write)
+
+
+def velocity_levels(
+    velocity: ArrayLike,
+    edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S,
+    stopped_below: float = 0.0,
+) -> IntArray:
+    """The seed's velocity level 0..7 of each reading.
+
+    Level 0 iff |velocity| ≤ ``stopped_below`` (the wheel is seen to stand still); otherwise
+    1 + the number of ``edges`` (increasing, in the log's velocity unit; default the simulated
+    wheel's, in counts/s) that |velocity| reaches. With the defaults this equals
+    :func:`horde.wheel.velocity_level` of the simulator's readings.
+    """
+    e = np.asarray(edges, dtype=np.float64)
+    if e.shape != (len(LEVEL_EDGES_COUNTS_PER_S),) or np.any(np.diff(e) <= 0) or e[0] <= 0:
+        raise ValueError(
+            f"edges must be {len(LEVEL_EDGES_COUNTS_PER_S)} positive increasing speeds; got {e}"
+        )
+    if not (math.isfinite(stopped_below) and 0.0 <= stopped_below < e[0]):
+        raise ValueError(
+            f"stopped_below must be in [0, {e[0]:g}) (below the first edge); got {stopped_below!r}"
+        )
+    speed = np.abs(np.asarray(velocity, dtype=np.float64))
+    level = 1 + np.searchsorted(e, speed, side="right")
+    return np.where(speed <= stopped_below, 0, level).astype(np.int64)
+
+
+def seed_states(
+    log: RobotLog, edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S, stopped_below: float = 0.0
+) -> IntArray:
+    """s_t = 2 · level(velocity_t) + m_t for every row (m_t = 0 without a desired mode)."""
+    level = velocity_levels(log.velocity, edges, stopped_below)
+    mode = np.zeros_like(level) if log.desired_mode is None else log.desired_mode
+    return 2 * level + np.asarray(mode, dtype=np.int64)
+
+
+def estimate_behaviour_probabilities(
+    states: ArrayLike, actions: ArrayLike, n_states: int = N_SEED_STATES, prior: float = 1.0
+) -> FloatArray:
+    """b̂(a_t|s_t) for every row from the log's counts: (n(s, a) + prior) / (n(s) + 2 · prior).
+
+    The counts are over the whole log (an offline estimate of a stationary behaviour); with
+    ``prior`` = 1 this is Laplace's rule, which keeps every estimate in (0, 1).
+    """
+    s = np.asarray(states, dtype=np.int64)
+    a = np.asarray(actions, dtype=np.int64)
+    if s.shape != a.shape or s.ndim != 1:
+        raise ValueError(f"states and actions must be 1-D of one shape; got {s.shape}, {a.shape}")
+    if not (math.isfinite(prior) and prior > 0):
+        raise ValueError(f"prior must be finite and > 0; got {prior!r}")
+    counts = np.zeros((n_states, 2))
+    np.add.at(counts, (s, a), 1.0)
+    b_hat = (counts + prior) / (counts.sum(axis=1, keepdims=True) + 2.0 * prior)
+    return np.asarray(b_hat[s, a], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """What the demon learnt from a log of T rows (T − 1 updates)."""
+
+    states: IntArray
+    """s_t for every row, (T,)"""
+    stop_values: FloatArray
+    """Q(s, STOP) for all 16 states after the update of step t, (T − 1, 16)"""
+    delta: FloatArray
+    """δ_t, (T − 1,)"""
+    rho: FloatArray
+    """ρ_t = π(a_t|s_t) / b(a_t|s_t), (T − 1,)"""
+    behaviour_probability: FloatArray
+    """the b(a_t|s_t) used, (T − 1,)"""
+    probability_source: str
+    """``log`` (the log's own column) or ``estimate`` (from counts)"""
+
+
+def learn_stopping_demon(
+    log: RobotLog,
+    alpha: float,
+    eta: float,
+    lam: float,
+    *,
+    probabilities: ProbabilitySource = "auto",
+    edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S,
+    stopped_below: float = 0.0,
+) -> ReplayResult:
+    """Run the seed's time-to-stop demon (GQ(λ), value function initially 0) over ``log``.
+
+    Args:
+        log: the robot's log.
+        alpha, eta, lam: GQ(λ)'s α, η and λ.
+        probabilities: where b(a_t|s_t) comes from: ``log`` (the column; every row must have
+            one), ``estimate`` (:func:`estimate_behaviour_probabilities`), or ``auto`` (the
+            log's if every row has one, else the estimate).
+        edges, stopped_below: the velocity levels (see :func:`velocity_levels`).
+    """
+    if probabilities not in PROBABILITY_SOURCES:
+        raise ValueError(
+            f"probabilities must be one of {PROBABILITY_SOURCES}; got {probabilities!r}"
+        )
+    states = seed_states(log, edges, stopped_below)
+    stopped = velocity_levels(log.velocity, edges, stopped_below) == 0
+    source = probabilities
+    if source == "auto":
+        source = "log" if log.has_probabilities else "estimate"
+    if source == "log":
+        if not log.has_probabilities:
+            i = _first_bad(np.isnan(log.behaviour_probability))
+            raise ValueError(
+                f"probabilities='log' needs behaviour_probability on every row; row {i} has none "
+                "(use probabilities='estimate')"
+            )
+        b = np.asarray(log.behaviour_probability, dtype=np.float64)
+    else:
+        b = estimate_behaviour_probabilities(states, log.action)
+    demon = StoppingDemons(1, alpha, eta, lam)
+    n = len(log) - 1
+    stop_values = np.empty((n, N_SEED_STATES))
+    delta = np.empty(n)
+    action = np.asarray(log.action, dtype=np.int64)
+    reading = (~stopped).astype(np.int64)  # γ_{t+1} = 1{reading_{t+1} ≠ 0}
+    for t in range(n):
+        delta[t] = demon.update(
+            states[t : t + 1], action[t : t + 1], b[t : t + 1], reading[t + 1 : t + 2],
+            states[t + 1 : t + 2],
+        )[0]  # fmt: skip
+        stop_values[t] = demon.stop_values()[0]
+    rho = (action[:n] == STOP) / b[:n]
+    return ReplayResult(states, stop_values, delta, rho, b[:n].copy(), source)
+
+
+def stopping_steps(
+    log: RobotLog, edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S, stopped_below: float = 0.0
+) -> FloatArray:
+    """For every row t: the k ≥ 1 steps to the first zero reading while STOP is held from t.
+
+    NaN where a_t is not STOP or the STOP run is censored (ROTATE, or the log's end, comes
+    before a zero reading). Shape (T,).
+    """
+    stopped = velocity_levels(log.velocity, edges, stopped_below) == 0
+    action = np.asarray(log.action)
+    k = np.full(len(log), np.nan)
+    for t in range(len(log) - 2, -1, -1):
+        if action[t] != STOP:
+            continue
+        if stopped[t + 1]:
+            k[t] = 1.0
+        elif not np.isnan(k[t + 1]):  # a_{t+1} = STOP and its run reaches a zero reading
+            k[t] = 1.0 + k[t + 1]
+    return k
+
+
+@dataclass(frozen=True)
+class StoppingTimes:
+    """Empirical stopping times in one state, measured from a log."""
+
+    state: int
+    every_visit_mean: float
+    """mean k over every uncensored STOP step in the state (NaN if none): what λ = 1 learns"""
+    every_visit_n: int
+    censored_n: int
+    """STOP steps in the state whose run was censored"""
+    segment_start_mean: float
+    """mean k over the first steps of STOP segments that begin in the state (NaN if none)"""
+    segment_start_n: int
+
+
+def empirical_stopping_times(
+    log: RobotLog,
+    rows: slice | NDArray[np.bool_] | None = None,
+    edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S,
+    stopped_below: float = 0.0,
+) -> list[StoppingTimes]:
+    """Every state's empirical stopping time from the log's STOP segments (16 entries).
+
+    ``rows`` restricts the visits counted (e.g. the last half of one surface's stretch); the
+    runs may continue past it.
+    """
+    k = stopping_steps(log, edges, stopped_below)
+    states = seed_states(log, edges, stopped_below)
+    action = np.asarray(log.action)
+    start = (action == STOP) & np.concatenate([[True], action[:-1] != STOP])
+    keep = np.ones(len(log), dtype=bool)
+    if rows is not None:
+        keep = np.zeros(len(log), dtype=bool)
+        keep[rows] = True
+    out = []
+    for s in range(N_SEED_STATES):
+        visit = keep & (states == s) & (action == STOP)
+        done = visit & ~np.isnan(k)
+        first = done & start
+        out.append(
+            StoppingTimes(
+                state=s,
+                every_visit_mean=float(k[done].mean()) if done.any() else math.nan,
+                every_visit_n=int(done.sum()),
+                censored_n=int((visit & np.isnan(k)).sum()),
+                segment_start_mean=float(k[first].mean()) if first.any() else math.nan,
+                segment_start_n=int(first.sum()),
+            )
+        )
+    return out
