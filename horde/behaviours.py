@@ -51,8 +51,14 @@ IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 
 
+def _check_real(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{name} must be a real number; got {type(value).__name__} {value!r}")
+    return float(value)
+
+
 def _check_unit(name: str, value: float, allow_zero: bool = True) -> float:
-    value = float(value)
+    value = _check_real(name, value)
     ok = (0.0 <= value <= 1.0) if allow_zero else (0.0 < value <= 1.0)
     if not ok:
         interval = "[0, 1]" if allow_zero else "(0, 1]"
@@ -61,7 +67,9 @@ def _check_unit(name: str, value: float, allow_zero: bool = True) -> float:
 
 
 def _check_positive_int(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{name} must be a positive int; got {type(value).__name__} {value!r}")
+    if value < 1:
         raise ValueError(f"{name} must be a positive int; got {value!r}")
     return int(value)
 
@@ -158,7 +166,7 @@ class _EpsilonGreedyQLearning(Behaviour):
         self.n_states = _check_positive_int("n_states", n_states)
         self.step_size = _check_unit("step_size", step_size, allow_zero=False)
         self.discount = _check_unit("discount", discount)
-        if not np.isfinite(initial_value):
+        if not np.isfinite(_check_real("initial_value", initial_value)):
             raise ValueError(f"initial_value must be finite; got {initial_value!r}")
         self.initial_value = float(initial_value)
         self.q = np.zeros((0, self.n_states, self.n_actions))
@@ -169,6 +177,16 @@ class _EpsilonGreedyQLearning(Behaviour):
         self._rows = np.arange(self.batch_size)
 
     def probabilities(self, state: IntArray, t: int) -> FloatArray:
+        state = np.asarray(state)
+        if state.shape != (self.batch_size,) or state.dtype.kind not in "iu":
+            raise ValueError(
+                f"state must be an int array of shape ({self.batch_size},); "
+                f"got {state.dtype} shape {state.shape}"
+            )
+        if state.size and (state.min() < 0 or state.max() >= self.n_states):
+            raise ValueError(
+                f"state must be in 0..{self.n_states - 1}; got {state.min()}..{state.max()}"
+            )
         q_s = self.q[self._rows, state]  # (B, n_actions)
         greedy = (q_s == q_s.max(axis=1, keepdims=True)).astype(float)
         greedy /= greedy.sum(axis=1, keepdims=True)
@@ -232,7 +250,9 @@ class CuriosityQLearning(_EpsilonGreedyQLearning):
     ) -> None:
         super().__init__(n_states, step_size, discount, epsilon, initial_value)
         self.weight = _check_unit("weight", weight)
-        if not (np.isfinite(curiosity_scale) and curiosity_scale > 0):
+        if not (
+            np.isfinite(_check_real("curiosity_scale", curiosity_scale)) and curiosity_scale > 0
+        ):
             raise ValueError(f"curiosity_scale must be finite and > 0; got {curiosity_scale!r}")
         self.curiosity_scale = float(curiosity_scale)
         self.name = "curiosity_q" if self.weight == 1.0 else f"blend_{self.weight:g}"
@@ -248,9 +268,10 @@ class GradientBandit(Behaviour):
     softmax(H)_k, then follows ``arms[k]`` for the block. At the block's end its reward R is
     the mean curiosity reward over the block divided by ``reward_scale``, and
 
-        H_k ← H_k + α_H (R − R̄)(1{k = chosen} − softmax(H)_k),    R̄ ← R̄ + (R − R̄) / n,
+        H_k ← H_k + α_H (R − R̄)(1{k = chosen} − softmax(H)_k),    then R̄ ← R̄ + (R − R̄) / n,
 
-    with R̄ the running mean reward. Within a block b(·|s) is the chosen arm's, which is the
+    with R̄ the mean reward of the n − 1 earlier blocks (R̄ = R at the first block, so the first
+    block does not move H). Within a block b(·|s) is the chosen arm's, which is the
     exact probability of the action given the behaviour's internal state (the arm), so ρ
     stays exact.
     """
@@ -264,15 +285,18 @@ class GradientBandit(Behaviour):
         name: str = "curiosity_bandit",
     ) -> None:
         arms = list(arms)
-        if len(arms) < 2 or not all(isinstance(a, Behaviour) for a in arms):
-            raise ValueError(f"arms must hold at least two Behaviours; got {arms!r}")
+        if not all(isinstance(a, Behaviour) for a in arms):
+            bad = [type(a).__name__ for a in arms if not isinstance(a, Behaviour)]
+            raise TypeError(f"arms must all be Behaviours; got {bad}")
+        if len(arms) < 2:
+            raise ValueError(f"arms must hold at least two Behaviours; got {len(arms)}")
         super().__init__(epsilon=min(a.epsilon for a in arms))
         self.arms = arms
         self.block_steps = _check_positive_int("block_steps", block_steps)
-        if not (np.isfinite(step_size) and step_size > 0):
+        if not (np.isfinite(_check_real("step_size", step_size)) and step_size > 0):
             raise ValueError(f"step_size must be finite and > 0; got {step_size!r}")
         self.step_size = float(step_size)
-        if not (np.isfinite(reward_scale) and reward_scale > 0):
+        if not (np.isfinite(_check_real("reward_scale", reward_scale)) and reward_scale > 0):
             raise ValueError(f"reward_scale must be finite and > 0; got {reward_scale!r}")
         self.reward_scale = float(reward_scale)
         self.name = name
@@ -317,11 +341,14 @@ class GradientBandit(Behaviour):
         if (t + 1) % self.block_steps:
             return
         reward = self._block_reward / (self.block_steps * self.reward_scale)
-        self._blocks += 1
-        self._baseline += (reward - self._baseline) / self._blocks
+        if self._blocks == 0:
+            self._baseline = reward.copy()  # R̄_1 = R_1 (Sutton & Barto 2018, §2.8)
+        advantage = reward - self._baseline  # R̄ of the blocks before this one
         pi = self.arm_probabilities()
         one_hot = np.zeros_like(pi)
         one_hot[np.arange(self.batch_size), self.chosen] = 1.0
-        self.preferences += self.step_size * (reward - self._baseline)[:, None] * (one_hot - pi)
+        self.preferences += self.step_size * advantage[:, None] * (one_hot - pi)
+        self._blocks += 1
+        self._baseline += (reward - self._baseline) / self._blocks
         self._block_reward[:] = 0.0
         self._choose()
