@@ -43,4 +43,5 @@ bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and 
 	cd $(ROOT) && $(PY) -m experiments.benchmarks
 
 clean:  ## remove generated data and figures (keeps .venv)
-	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/results.json $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png
+	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/nexting $(ROOT)/data/results.json \
+	  $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png

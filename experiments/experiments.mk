@@ -3,6 +3,7 @@
 FIGURE_TARGETS :=
 -include $(ROOT)/experiments/fig1.mk
 -include $(ROOT)/experiments/curiosity.mk
+-include $(ROOT)/experiments/nexting.mk
 
 figures: $(STAMP) $(FIGURE_TARGETS)  ## regenerate every figure, data file and the report
 	@if [ -z "$(strip $(FIGURE_TARGETS))" ]; then echo "horde: no experiments are defined yet; nothing to build."; \

@@ -103,7 +103,7 @@ class ReportSettings:
 
 #: Experiment modules whose ``@table`` builders the report uses; imported on demand so that
 #: the report machinery itself does not depend on any one experiment.
-EXPERIMENT_MODULES: tuple[str, ...] = ()
+EXPERIMENT_MODULES: tuple[str, ...] = ("experiments.nexting", "experiments.fig1")
 
 
 def import_experiment_tables() -> None:

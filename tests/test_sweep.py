@@ -65,3 +65,14 @@ def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
         RunSpec(name="a/b", settings={}, seed=0)
     with pytest.raises(ValueError, match="max_workers"):
         run_sweep(square_run, _specs(1, scale=1), tmp_path, max_workers=0)
+
+
+def test_atomic_writes_get_ordinary_file_permissions(tmp_path: Path) -> None:
+    import os
+
+    from horde.provenance import atomic_write_json
+
+    path = atomic_write_json(tmp_path / "x.json", {"a": 1})
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask

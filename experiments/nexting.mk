@@ -1,0 +1,14 @@
+# Nexting on the real Critterbot log: a horde of sensors × timescales demons, one pass.
+NEXTING_DATA := $(ROOT)/data/nexting/results.json
+NEXTING_FIG := $(ROOT)/figures/nexting_critterbot.png
+NEXTING_SOURCES := $(ROOT)/experiments/nexting.py $(wildcard $(ROOT)/horde/*.py)
+
+$(NEXTING_DATA): $(NEXTING_SOURCES) | $(STAMP)
+	cd $(ROOT) && $(PY) -m experiments.nexting
+
+$(NEXTING_FIG): $(NEXTING_DATA) $(ROOT)/experiments/nexting_plot.py
+	cd $(ROOT) && $(PY) -m experiments.nexting_plot
+
+.PHONY: nexting
+nexting: $(NEXTING_FIG)  ## nexting demons on the real Critterbot log (data/nexting, figure)
+FIGURE_TARGETS += nexting
