@@ -136,16 +136,16 @@ class RobotLog:
             raise ValueError(f"surface must have {n} labels like time_s; got {len(self.surface)}")
         t = np.asarray(self.time_s, dtype=np.float64)
         if not np.all(np.isfinite(t)):
-            raise ValueError(f"time_s must be finite; row {_first_bad(~np.isfinite(t))} is {t}")
+            raise ValueError(f"time_s must be finite; row {_first_bad(~np.isfinite(t))} is not")
         if np.any(np.diff(t) <= 0):
             i = _first_bad(np.diff(t) <= 0) + 1
             raise ValueError(
-                f"time_s must be strictly increasing; row {i} has {t[i]!r} after {t[i - 1]!r}"
+                f"time_s must be strictly increasing; row {i} has {float(t[i])!r} after {float(t[i - 1])!r}"
             )
         v = np.asarray(self.velocity, dtype=np.float64)
         if not np.all(np.isfinite(v)):
             i = _first_bad(~np.isfinite(v))
-            raise ValueError(f"velocity must be finite; row {i} has {v[i]!r}")
+            raise ValueError(f"velocity must be finite; row {i} has {float(v[i])!r}")
         a = np.asarray(self.action)
         if a.dtype.kind not in "iu" or np.any((a != STOP) & (a != ROTATE)):
             bad = a[(a != STOP) & (a != ROTATE)] if a.dtype.kind in "iuf" else a
@@ -158,7 +158,7 @@ class RobotLog:
         if np.any(bad_b):
             i = _first_bad(bad_b)
             raise ValueError(
-                f"behaviour_probability must be in (0, 1] or empty (unknown); row {i} has {b[i]!r}"
+                f"behaviour_probability must be in (0, 1] or empty (unknown); row {i} has {float(b[i])!r}"
             )
         if self.desired_mode is not None:
             m = np.asarray(self.desired_mode)

@@ -1,0 +1,124 @@
+"""Fig. 1: the convergence criterion, the empirical truths, and the outputs of a short run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import tyro
+
+import experiments.fig1_plot as fig1_plot
+from experiments.fig1 import (
+    PLOTTED_STATE,
+    Fig1Settings,
+    converged_at,
+    main,
+    surfaces_table,
+    visit_truth,
+)
+from experiments.stream import DemonSettings, Phase, run_stream
+from horde.behaviours import TaskQLearning
+from horde.wheel import SURFACES, empirical_stopping_steps
+
+
+def test_convergence_criterion_on_known_curves() -> None:
+    t = np.arange(10_000)
+    approach = 6.0 * (1.0 - np.exp(-t / 1000.0))
+    # windows of 500: the change between windows j−1 and j is ≈ 6 e^{-j/2}(e^{1/2} − 1) / 6;
+    # it first stays ≤ 0.5 % from the window ending at step 6000.
+    at = converged_at(approach, 500, 0.005)
+    assert at is not None
+    changes = (
+        np.abs(np.diff(approach.reshape(20, 500).mean(1))) / approach.reshape(20, 500).mean(1)[1:]
+    )
+    assert changes[at // 500 - 2] <= 0.005 < changes[at // 500 - 3]
+    assert converged_at(t * 1.0, 500, 0.005) is None  # a ramp never converges
+    assert converged_at(np.full(3000, 2.0), 1000, 0.01) == 2000
+    with pytest.raises(ValueError, match="need at least 3 windows"):
+        converged_at(np.ones(100), 50, 0.01)
+
+
+def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> None:
+    # ε = 0: every STOP half is a clean stop from steady full speed. The plotted state
+    # (level 7, STOP) is visited at every step whose reading is still ≥ 600 ticks, so its
+    # truth is the mean of the steps left at those visits — not the full-speed time.
+    settings = Fig1Settings(n_seeds=2, epsilon=0.0)
+    rec = run_stream(
+        TaskQLearning(epsilon=0.0), [Phase("wood", 1000)], batch_size=2, seed=0,
+        demon=DemonSettings(alpha=0.05, eta=0.0, lam=1.0),
+    )  # fmt: skip
+    truth, visits = visit_truth(rec, "wood", 500, 1000, settings)
+    full = empirical_stopping_steps("wood", n_seeds=1).mean
+    readings = []
+    for t in range(500, 1000):
+        if rec.level[t, 0] == 7 and rec.mode[t, 0] == 0:
+            readings.append(int(rec.ticks[t - 1, 0]))
+    assert visits[0] == len(readings) > 0
+    per_stop = visits[0] / 5  # five STOP halves in steps 500..999
+    assert per_stop == int(per_stop) >= 2
+    expected = np.mean([full - j for j in range(int(per_stop))])
+    assert truth[0] == pytest.approx(expected)
+    assert truth[0] < full
+
+
+def test_settings_are_checked_and_have_help() -> None:
+    with pytest.raises(ValueError, match="n_seeds must be a positive int"):
+        Fig1Settings(n_seeds=0)
+    with pytest.raises(ValueError, match=r"wood_steps must be >= 3 \* window_steps"):
+        Fig1Settings(wood_steps=100)
+    with pytest.raises(ValueError, match=r"tolerance must be in \(0, 1\)"):
+        Fig1Settings(tolerance=0.0)
+    with pytest.raises(SystemExit) as exit_info:
+        tyro.cli(Fig1Settings, args=["--help"])
+    assert exit_info.value.code == 0
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig1")
+    settings = Fig1Settings(
+        n_seeds=3, alpha=0.05, wood_steps=1500, suspended_steps=1500, other_surface_steps=1500,
+        window_steps=300, tolerance=0.2, record_every=50, snapshot_every=500, out_dir=out,
+    )  # fmt: skip
+    return settings, main(settings)
+
+
+def test_a_short_run_writes_tidy_data_metadata_and_results(short_run) -> None:
+    settings, fig1 = short_run
+    out = settings.out_dir
+    results = json.loads((out / "results.json").read_text())["fig1"]
+    assert results == json.loads(json.dumps(fig1))
+    for surface in SURFACES:
+        r = results[surface]
+        assert {"predicted_steps", "empirical_steps", "n_seeds"} <= set(r)
+        assert r["n_seeds"] == 3
+    assert results["suspended"]["full_speed_steps"] > results["wood"]["full_speed_steps"]
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["seed"] == 0 and meta["settings"]["alpha"] == 0.05
+    assert {"git_commit", "horde_version"} <= set(meta)
+    predictions = pd.read_csv(out / "predictions.csv")
+    assert set(predictions["surface"]) == {"wood", "suspended"}
+    assert predictions["robot"].nunique() == 3
+    truths = pd.read_csv(out / "truths.csv")
+    assert len(truths) == 3 * len(SURFACES)
+    log = pd.read_csv(out / "log_robot0.csv.gz", comment="#")
+    assert len(log) == 3000
+    assert {"time_s", "velocity", "action", "behaviour_probability", "rho", "delta"} <= set(log)
+    np.testing.assert_allclose(
+        predictions.query("robot == 0")["predicted_steps"].iloc[-1],
+        log["predicted_steps"].iloc[-1],
+        rtol=1e-5,
+    )
+    assert PLOTTED_STATE == 14
+
+
+def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
+    settings, fig1 = short_run
+    text = surfaces_table({"fig1": fig1})
+    assert text.count("\n") == 1 + len(SURFACES)
+    assert f"{fig1['suspended']['empirical_steps']:.2f}" in text
+    pdf = tmp_path / "fig.pdf"
+    fig1_plot.main(fig1_plot.PlotSettings(data_dir=settings.out_dir, output=pdf))
+    assert pdf.stat().st_size > 0 and pdf.with_suffix(".png").stat().st_size > 0
