@@ -1,0 +1,228 @@
+"""Curiosity study: its loop equals the shared stream, truths come from physics, convergence and
+censoring are counted by hand, and the study's files are written, resumed and drawn."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from experiments import curiosity as cur
+from experiments.report import render
+from experiments.stream import DemonSettings, Phase, WheelSettings, run_stream
+from horde.behaviours import Alternation, TaskQLearning
+from horde.provenance import REPO_ROOT
+from horde.wheel import empirical_stopping_steps, make_params, rest_state, steady_state
+
+SHORT = cur.RunSettings(batch_size=3, wood_steps=150, suspended_steps=150, min_hold_steps=20)
+
+
+def test_the_loop_is_the_shared_stream_bit_for_bit() -> None:
+    phases = [Phase("wood", 120), Phase("suspended", 80)]
+    ours = cur.curiosity_stream(TaskQLearning(), phases, 4, seed=7)
+    ref = run_stream(TaskQLearning(), phases, 4, seed=7)
+    np.testing.assert_array_equal(ours.action, ref.action)
+    np.testing.assert_array_equal(ours.state, 2 * ref.level + ref.mode)
+    np.testing.assert_array_equal(ours.stop_values, ref.stop_values)
+    np.testing.assert_array_equal(ours.curiosity, ref.curiosity)
+    np.testing.assert_array_equal(ours.before.wheel_speed[1:], ref.wheel_speed[:-1])
+    assert ours.surface == ref.surface
+    assert np.all(ours.diverged_at == -1)
+
+
+def test_distractors_add_to_curiosity_but_not_to_the_stop_demon() -> None:
+    phases = [Phase("wood", 100)]
+    clean = cur.curiosity_stream(Alternation(3), phases, 3, seed=1)
+    noisy = cur.curiosity_stream(Alternation(3), phases, 3, seed=1, n_distractors=2)
+    # a fixed behaviour ignores r_c, so the stop demon sees the same stream
+    np.testing.assert_array_equal(clean.stop_values, noisy.stop_values)
+    assert np.all(noisy.curiosity >= clean.curiosity)
+    assert noisy.curiosity[50:].mean() > clean.curiosity[50:].mean() + 0.01
+
+
+def test_divergence_is_recorded_and_the_weights_reset() -> None:
+    rec = cur.curiosity_stream(
+        TaskQLearning(), [Phase("wood", 100)], 2, seed=0, divergence_bound=0.5
+    )
+    assert np.all(rec.diverged_at >= 0)
+    assert np.all(np.abs(rec.stop_values) <= 0.5)  # a row past the bound is reset to 0
+
+
+def test_visit_truths_agree_with_the_empirical_stopping_times() -> None:
+    for surface in ("wood", "suspended"):
+        params = make_params(surface)
+        start = steady_state(params, 1)
+        expected = empirical_stopping_steps(surface, start, n_seeds=1).counts[0]
+        assert cur.visit_truths(surface, start)[0] == expected
+    assert cur.visit_truths("wood", steady_state(make_params("wood"), 1))[0] == 7
+    assert cur.visit_truths("suspended", steady_state(make_params("suspended"), 1))[0] == 25
+    np.testing.assert_array_equal(cur.visit_truths("wood", rest_state(3)), [1, 1, 1])
+
+
+def test_reachable_states_hold_the_fig1_state_and_rest() -> None:
+    wood = cur.reachable_states("wood")
+    assert cur.FIG1_STATE in wood and {0, 1} <= set(wood)
+    assert set(wood) <= set(range(16)) and len(wood) % 2 == 0
+    # suspended coasts through more levels than wood (25 steps to stop, not 7)
+    assert set(wood) <= set(cur.reachable_states("suspended"))
+
+
+def test_convergence_step_by_hand() -> None:
+    e = np.array(
+        [
+            [0.9, 0.01, 0.2, np.inf],
+            [0.04, 0.01, 0.2, 0.04],
+            [0.03, 0.2, 0.01, 0.03],
+            [0.02, 0.01, 0.01, np.nan],
+        ]
+    )
+    np.testing.assert_array_equal(cur.convergence_step(e, 0.05, 1), [1, 3, 2, -1])
+    np.testing.assert_array_equal(cur.convergence_step(e, 0.05, 3), [1, -1, -1, -1])
+    np.testing.assert_array_equal(cur.convergence_step(np.zeros((4, 2)), 0.05, 4), [0, 0])
+    with pytest.raises(ValueError, match=r"error must have shape \(T, B\)"):
+        cur.convergence_step(np.zeros(4), 0.05, 1)
+
+
+def test_convergence_stats_count_censored_robots_and_do_not_average_them() -> None:
+    s = cur.convergence_stats([10, 20, None, 30], horizon=100)
+    assert s["n_seeds"] == 4 and s["n_converged"] == 3 and s["n_censored"] == 1
+    assert s["convergence_steps_mean"] == 20.0
+    lo, hi = s["convergence_steps_ci95"]
+    assert lo < 20 < hi and hi - 20 == pytest.approx(4.303 * 10 / np.sqrt(3), rel=1e-3)
+    assert s["restricted_mean_steps"] == 40.0
+    none = cur.convergence_stats([None, None], horizon=5)
+    assert none["convergence_steps_mean"] is None and none["convergence_steps_ci95"] is None
+    assert cur.logrank([None, None], [None], 5)["p_value"] is None
+    fast, slow = [1, 2, 3, 4, 5, 6] * 3, [None] * 18
+    assert cur.logrank(fast, slow, 100)["p_value"] < 1e-3
+
+
+def test_a_run_is_a_pure_function_of_settings_and_seed() -> None:
+    a = cur.run(SHORT, 3)
+    b = cur.run(SHORT, 3)
+    assert a == b
+    for phase, surface in zip(cur.PHASES, ("wood", "suspended"), strict=True):
+        p = a[phase]
+        assert p["surface"] == surface and p["steps"] == 150
+        for measure in cur.MEASURES:
+            steps = p[measure]["convergence_step"]
+            assert len(steps) == 3
+            assert all(s is None or 0 <= s <= 150 - 20 for s in steps)
+            assert all(0 <= e <= 1 for e in p[measure]["mean_error"])
+    assert len(a["task_reward"]) == 3 and all(0 <= r <= 1 for r in a["task_reward"])
+
+
+def test_settings_reject_bad_values_by_name() -> None:
+    with pytest.raises(ValueError, match="behaviour must be one of"):
+        cur.RunSettings(behaviour="lazy")
+    with pytest.raises(TypeError, match="behaviour must be a str"):
+        cur.make_behaviour(3)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="condition must be one of"):
+        cur.RunSettings(condition="windy")
+    with pytest.raises(ValueError, match="wood_steps must be a positive int; got 0"):
+        cur.RunSettings(wood_steps=0)
+    with pytest.raises(ValueError, match="band must be in"):
+        cur.RunSettings(band=5.0)
+    with pytest.raises(ValueError, match="executor must be one of"):
+        cur.StudySettings(executor="cloud")
+
+
+def _tiny_study(tmp_path: Path, executor: str = "serial") -> cur.StudySettings:
+    return cur.StudySettings(
+        run=dataclasses.replace(SHORT, wood_steps=120, suspended_steps=120),
+        behaviours=("square_wave_task", "alternate_1", "alternate_50", "curiosity_q", "random"),
+        noise_behaviours=("curiosity_q",),
+        out_dir=tmp_path / "curiosity",
+        executor=executor,
+    )
+
+
+def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
+    settings = _tiny_study(tmp_path)
+    path = cur.main(settings)
+    results = json.loads(path.read_text())
+    entry = results["curiosity"]["square_wave_task"]
+    for measure in ("fig1_state", "all_states"):
+        for keys in (entry[measure], entry[measure]["from_scratch"]):
+            for key in (
+                "convergence_steps_mean",
+                "convergence_steps_ci95",
+                "n_seeds",
+                "task_reward_mean",
+            ):
+                assert key in keys
+            assert keys["n_seeds"] == 3
+    assert "curiosity_q@encoder_noise" in results["curiosity"]
+    assert "curiosity_q@distractors" in results["curiosity"]
+    study = results["curiosity_study"]
+    assert set(study["answer"]) == {f"{m}.{p}" for m in cur.MEASURES for p in cur.PHASES}
+    assert study["metadata"]["git_commit"] and study["metadata"]["settings"]["seed"] == 0
+    run_file = json.loads((settings.out_dir / "runs" / "square_wave_task-clean.json").read_text())
+    assert run_file["metadata"]["settings"]["behaviour"] == "square_wave_task"
+    assert "horde_version" in run_file["metadata"]
+    per_seed = (settings.out_dir / "per_seed.csv").read_text().splitlines()
+    assert per_seed[0].startswith("behaviour,condition,phase,surface,measure,robot,converged")
+    assert len(per_seed) == 1 + 7 * 2 * 2 * 3  # runs × phases × measures × robots
+
+    # resumable: finished runs are not redone
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (settings.out_dir / "runs").glob("*.json")}
+    (settings.out_dir / "runs" / "random-clean.json").unlink()
+    cur.main(settings)
+    for p in (settings.out_dir / "runs").glob("*.json"):
+        if p.name != "random-clean.json":
+            assert p.stat().st_mtime_ns == mtimes[p.name]
+    assert json.loads(path.read_text())["curiosity"] == results["curiosity"]
+
+    # the report's tables and the figure come from these files alone
+    text = render(
+        "{{ table:curiosity_fig1_state }}\n{{ table:curiosity_all_states }}\n"
+        "{{ table:curiosity_noise }}\n{{ table:curiosity_tests }}\n"
+        "{{ curiosity.square_wave_task.fig1_state.n_seeds }}",
+        results,
+    )
+    assert "`square_wave_task`" in text and "`curiosity_q@distractors`" in text
+    assert text.rstrip().endswith("3")
+    from experiments.curiosity_plot import PlotSettings
+    from experiments.curiosity_plot import main as plot
+
+    out = plot(PlotSettings(data_dir=settings.out_dir, out=tmp_path / "fig"))
+    assert [p.suffix for p in out] == [".pdf", ".png"] and all(p.stat().st_size > 1000 for p in out)
+
+
+def test_submitit_local_executor_gives_the_same_result(tmp_path: Path) -> None:
+    pytest.importorskip("submitit")
+    settings = cur.StudySettings(
+        run=dataclasses.replace(SHORT, wood_steps=60, suspended_steps=60, min_hold_steps=5),
+        behaviours=("square_wave_task", "alternate_1", "curiosity_q"),
+        noise_behaviours=(),
+    )
+    a = cur.main(dataclasses.replace(settings, out_dir=tmp_path / "a", executor="serial"))
+    b = cur.main(dataclasses.replace(settings, out_dir=tmp_path / "b", executor="submitit-local"))
+    assert json.loads(a.read_text())["curiosity"] == json.loads(b.read_text())["curiosity"]
+
+
+def test_cli_help_lists_the_settings() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "experiments.curiosity", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO_ROOT,
+    ).stdout
+    assert "--run.behaviour" in out and "--executor" in out and "--seed" in out
+
+
+def test_demon_and_wheel_settings_are_shared_by_every_behaviour() -> None:
+    specs = cur.StudySettings().specs()
+    assert len({(s.settings.demon, s.settings.wheel) for s in specs}) == 1
+    assert all(s.seed == 0 for s in specs)
+    assert {s.settings.behaviour for s in specs if s.settings.condition == "clean"} == set(
+        cur.BEHAVIOURS
+    )
+    assert isinstance(specs[0].settings.demon, DemonSettings)
+    assert isinstance(specs[0].settings.wheel, WheelSettings)
