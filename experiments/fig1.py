@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 import tyro
 
-from experiments.replay import record_to_log
+from experiments.replay import ReplaySettings, record_to_log, replay
 from experiments.stream import (
     DemonSettings,
     Phase,
@@ -182,9 +182,10 @@ def converged_at(mean_prediction: np.ndarray, window: int, tolerance: float) -> 
 
 def visit_truth(
     rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
     """Per robot: the mean true stopping steps over its visits to the plotted state in
-    [start, end) at which it took STOP, and the number of those visits.
+    [start, end) at which it took STOP, and the number of those visits; and over all robots,
+    how many visits had each number of steps left.
 
     Each visit's wheel is restored in the simulator and STOP is held until the reading is 0.
     """
@@ -203,7 +204,7 @@ def visit_truth(
         fields[2, at] = situation.encoder_residual[robot[at]]
     batch = rec.level.shape[1]
     if t_idx.shape[0] == 0:
-        return np.full(batch, np.nan), np.zeros(batch, dtype=np.int64)
+        return np.full(batch, np.nan), np.zeros(batch, dtype=np.int64), {}
     measured = empirical_stopping_steps(
         surface,
         WheelState(fields[0], fields[1], fields[2]),
@@ -215,8 +216,10 @@ def visit_truth(
     steps = np.asarray(measured.counts, dtype=np.float64)
     n = np.bincount(robot, minlength=batch)
     total = np.bincount(robot, weights=steps, minlength=batch)
+    values, counts = np.unique(steps.astype(np.int64), return_counts=True)
+    histogram = {int(v): int(c) for v, c in zip(values, counts, strict=True)}
     with np.errstate(invalid="ignore", divide="ignore"):
-        return total / n, n
+        return total / n, n, histogram
 
 
 @dataclass(frozen=True)
@@ -231,6 +234,7 @@ class PhaseResult:
     empirical: np.ndarray
     visits: np.ndarray
     full_speed_steps: float
+    visit_steps: dict[int, int]
 
     def summary(self) -> dict[str, Any]:
         n = self.predicted.shape[0]
@@ -253,6 +257,10 @@ class PhaseResult:
                 None if self.converged_step is None else self.converged_step - self.start
             ),
             "phase_steps": self.end - self.start,
+            "visit_steps_share": {
+                str(k): round(c / sum(self.visit_steps.values()), 4)
+                for k, c in self.visit_steps.items()
+            },
         }
 
 
@@ -264,7 +272,7 @@ def phase_result(
     local = converged_at(prediction.mean(axis=1), settings.window_steps, settings.tolerance)
     converged = None if local is None else start + local
     truth_from = converged if converged is not None else start + (end - start) // 2
-    empirical, visits = visit_truth(rec, surface, truth_from, end, settings)
+    empirical, visits, histogram = visit_truth(rec, surface, truth_from, end, settings)
     full = empirical_stopping_steps(
         surface,
         n_seeds=settings.n_seeds,
@@ -281,6 +289,7 @@ def phase_result(
         empirical=empirical,
         visits=visits,
         full_speed_steps=full.mean,
+        visit_steps=histogram,
     )
 
 
@@ -315,6 +324,37 @@ def _figure_data(rec: StreamRecord, settings: Fig1Settings) -> dict[str, pd.Data
         }
     )
     return {"predictions.csv": predictions, "values.csv": values}
+
+
+def _replay_summary(rec: StreamRecord, log: Any, settings: Fig1Settings) -> dict[str, Any]:
+    """Robot 0's stream, replayed from its own log: the log-side numbers for the report."""
+    summary = replay(
+        log,
+        ReplaySettings(
+            log=settings.out_dir / "log_robot0.csv.gz",
+            alpha=settings.alpha,
+            eta=settings.eta,
+            lam=settings.lam,
+            probabilities="log",
+            window=settings.window_steps,
+        ),
+    )
+    out: dict[str, Any] = {}
+    for part in summary["stretches"]:
+        start, end = part["rows"]
+        last = min(end, len(log) - 1)  # the replay's last row has no update
+        first = max(start, last - settings.window_steps)
+        stream = rec.stop_values[first:last, 0, PLOTTED_STATE]
+        out[part["surface"]] = {
+            "predicted_steps": part["predicted_steps"],
+            "stream_predicted_steps": round(float(stream.mean()), 4),
+            "log_empirical_steps": part["empirical_steps"],
+            "log_visits": part["empirical_visits"],
+            "log_censored_visits": part["censored_visits"],
+            "log_segment_start_steps": part["segment_start_steps"],
+            "log_segment_starts": part["segment_starts"],
+        }
+    return out
 
 
 def run_fig1(settings: Fig1Settings) -> tuple[StreamRecord, list[PhaseResult]]:
@@ -365,6 +405,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
         "task_reward": rec.task_reward[:, 0],
         "predicted_steps": rec.stop_values[:, 0, PLOTTED_STATE],
     }
+    replayed = _replay_summary(rec, log, settings)
     del rec
     for surface in others:
         bar.set_postfix_str(surface)
@@ -406,6 +447,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
     fig1["surface_change_step"] = settings.wood_steps
     fig1["settings"] = {k: v for k, v in asdict(settings).items() if k not in ("out_dir",)}
     fig1["agreement"] = AGREEMENT
+    fig1["replay"] = replayed
     atomic_write_json(
         out / "metadata.json",
         run_metadata(

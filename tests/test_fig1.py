@@ -49,7 +49,7 @@ def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> No
         TaskQLearning(epsilon=0.0), [Phase("wood", 1000)], batch_size=2, seed=0,
         demon=DemonSettings(alpha=0.05, eta=0.0, lam=1.0),
     )  # fmt: skip
-    truth, visits = visit_truth(rec, "wood", 500, 1000, settings)
+    truth, visits, histogram = visit_truth(rec, "wood", 500, 1000, settings)
     full = empirical_stopping_steps("wood", n_seeds=1).mean
     readings = []
     for t in range(500, 1000):
@@ -61,6 +61,7 @@ def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> No
     expected = np.mean([full - j for j in range(int(per_stop))])
     assert truth[0] == pytest.approx(expected)
     assert truth[0] < full
+    assert sorted(histogram) == [int(full) - j for j in range(int(per_stop))][::-1]
 
 
 def test_settings_are_checked_and_have_help() -> None:
@@ -112,6 +113,9 @@ def test_a_short_run_writes_tidy_data_metadata_and_results(short_run) -> None:
         rtol=1e-5,
     )
     assert PLOTTED_STATE == 14
+    for surface in ("wood", "suspended"):  # the log, replayed, gives the stream's own demon
+        r = results["replay"][surface]
+        assert r["predicted_steps"] == r["stream_predicted_steps"]
 
 
 def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
