@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -118,6 +118,18 @@ class Fig1Settings:
     """steps between rows of predictions.csv"""
     snapshot_every: int = 1_000
     """steps between rows of values.csv"""
+    ablation: tuple[tuple[float, float, float], ...] = (
+        (0.05, 1.0, 0.01),
+        (0.02, 1.0, 0.01),
+        (0.005, 1.0, 0.05),
+        (0.005, 0.9, 0.01),
+        (0.005, 1.0, 0.0),
+    )
+    """(α, λ, ε) run on suspended alone, to show why the defaults were chosen (empty: none)"""
+    ablation_seeds: int = 10
+    """robots per ablation run"""
+    ablation_steps: int = 20_000
+    """control steps per ablation run"""
     out_dir: Path = REPO_ROOT / "data" / "fig1"
     """where the data files are written"""
 
@@ -130,6 +142,8 @@ class Fig1Settings:
             "window_steps",
             "record_every",
             "snapshot_every",
+            "ablation_seeds",
+            "ablation_steps",
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -141,6 +155,17 @@ class Fig1Settings:
                 raise ValueError(
                     f"{name} must be >= 3 * window_steps = {3 * self.window_steps} for the "
                     f"convergence criterion; got {getattr(self, name)}"
+                )
+        if self.ablation_seeds < 2 or self.ablation_steps < 3 * self.window_steps:
+            raise ValueError(
+                f"ablation_seeds must be >= 2 and ablation_steps >= 3 * window_steps; got "
+                f"{self.ablation_seeds}, {self.ablation_steps}"
+            )
+        for alpha, lam, eps in self.ablation:
+            if not (alpha > 0 and 0 <= lam <= 1 and 0 <= eps <= 1):
+                raise ValueError(
+                    f"ablation entries must be (α > 0, λ in [0, 1], ε in [0, 1]); got "
+                    f"{(alpha, lam, eps)}"
                 )
         if not (0 < self.tolerance < 1):
             raise ValueError(f"tolerance must be in (0, 1); got {self.tolerance!r}")
@@ -389,6 +414,43 @@ def run_alone(surface: str, settings: Fig1Settings) -> PhaseResult:
     return phase_result(rec, surface, 0, settings.other_surface_steps, settings)
 
 
+def run_ablation(settings: Fig1Settings) -> list[dict[str, Any]]:
+    """Suspended alone under each (α, λ, ε) of ``settings.ablation``: prediction vs truth."""
+    rows = []
+    for alpha, lam, eps in progress(settings.ablation, desc="fig1 ablation", unit="run"):
+        varied = replace(
+            settings, alpha=alpha, lam=lam, epsilon=eps, n_seeds=settings.ablation_seeds
+        )
+        rec = run_stream(
+            varied.behaviour(),
+            [Phase("suspended", settings.ablation_steps)],
+            batch_size=varied.n_seeds,
+            seed=settings.seed,
+            demon=varied.demon(),
+            wheel=varied.wheel(),
+        )
+        summary = phase_result(rec, "suspended", 0, settings.ablation_steps, varied).summary()
+        rows.append(
+            {
+                "alpha": alpha,
+                "lam": lam,
+                "epsilon": eps,
+                **{
+                    k: summary[k]
+                    for k in (
+                        "predicted_steps",
+                        "predicted_ci95",
+                        "empirical_steps",
+                        "relative_error",
+                        "converged_step",
+                        "n_seeds",
+                    )
+                },
+            }
+        )
+    return rows
+
+
 def main(settings: Fig1Settings) -> dict[str, Any]:
     started = time.perf_counter()
     others = [s for s in SURFACES if s not in ("wood", "suspended")]
@@ -412,6 +474,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
         results.append(run_alone(surface, settings))
         bar.update()
     bar.close()
+    ablation = run_ablation(settings)
     by_surface = {r.surface: r for r in results}
     not_converged = [r.surface for r in results if r.converged_step is None]
     if not_converged:
@@ -448,6 +511,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
     fig1["settings"] = {k: v for k, v in asdict(settings).items() if k not in ("out_dir",)}
     fig1["agreement"] = AGREEMENT
     fig1["replay"] = replayed
+    fig1["ablation"] = ablation
     atomic_write_json(
         out / "metadata.json",
         run_metadata(
@@ -504,6 +568,43 @@ def surfaces_table(results: dict[str, Any]) -> str:
         "seeds",
     ]
     return markdown_table(header, rows)
+
+
+@table("fig1_ablation")
+def ablation_table(results: dict[str, Any]) -> str:
+    """Suspended alone under other (α, λ, ε): what each choice does to the estimate."""
+    rows = [
+        [
+            f"{r['alpha']:g}",
+            f"{r['lam']:g}",
+            f"{r['epsilon']:g}",
+            f"{r['predicted_steps']:.2f} ± {r['predicted_ci95']:.2f}",
+            f"{r['empirical_steps']:.2f}",
+            f"{100 * r['relative_error']:+.1f}%",
+            "yes" if r["converged_step"] is not None else "no",
+            f"{r['n_seeds']}",
+        ]
+        for r in results["fig1"]["ablation"]
+    ]
+    header = ["α", "λ", "ε", "predicted (95% CI)", "empirical at the visits", "error",
+              "criterion met", "seeds"]  # fmt: skip
+    return markdown_table(header, rows)
+
+
+@table("fig1_visits")
+def visits_table(results: dict[str, Any]) -> str:
+    """How many steps were left at the visits to (level 7, STOP): the aliasing, per surface."""
+    fig1 = results["fig1"]
+    rows = []
+    for s in SURFACES:
+        share = fig1[s]["visit_steps_share"]
+        left = ", ".join(
+            f"{k}: {100 * v:.0f}%" for k, v in sorted(share.items(), key=lambda kv: -int(kv[0]))
+        )
+        rows.append([s, f"{fig1[s]['full_speed_steps']:.0f}", left])
+    return markdown_table(
+        ["surface", "steps from steady full speed", "steps left at the visits (share)"], rows
+    )
 
 
 @table("fig1_settings")

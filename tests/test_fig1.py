@@ -13,10 +13,13 @@ import experiments.fig1_plot as fig1_plot
 from experiments.fig1 import (
     PLOTTED_STATE,
     Fig1Settings,
+    ablation_table,
     converged_at,
     main,
+    settings_table,
     surfaces_table,
     visit_truth,
+    visits_table,
 )
 from experiments.stream import DemonSettings, Phase, run_stream
 from horde.behaviours import TaskQLearning
@@ -82,6 +85,7 @@ def short_run(tmp_path_factory):
     settings = Fig1Settings(
         n_seeds=3, alpha=0.05, wood_steps=1500, suspended_steps=1500, other_surface_steps=1500,
         window_steps=300, tolerance=0.2, record_every=50, snapshot_every=500, out_dir=out,
+        ablation=((0.05, 1.0, 0.0),), ablation_seeds=2, ablation_steps=900,
     )  # fmt: skip
     return settings, main(settings)
 
@@ -123,6 +127,9 @@ def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
     text = surfaces_table({"fig1": fig1})
     assert text.count("\n") == 1 + len(SURFACES)
     assert f"{fig1['suspended']['empirical_steps']:.2f}" in text
+    assert ablation_table({"fig1": fig1}).count("\n") == 1 + 1
+    assert visits_table({"fig1": fig1}).count("\n") == 1 + len(SURFACES)
+    assert "`alpha` | 0.05" in settings_table({"fig1": fig1})
     pdf = tmp_path / "fig.pdf"
     fig1_plot.main(fig1_plot.PlotSettings(data_dir=settings.out_dir, output=pdf))
     assert pdf.stat().st_size > 0 and pdf.with_suffix(".png").stat().st_size > 0
