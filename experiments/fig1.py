@@ -563,7 +563,7 @@ def surfaces_table(results: dict[str, Any]) -> str:
         "error",
         f"within {100 * fig1['agreement']:.0f}%",
         "from steady full speed",
-        "visits per seed",
+        "visits per seed after convergence",
         "converged after (steps)",
         "seeds",
     ]
@@ -598,9 +598,8 @@ def visits_table(results: dict[str, Any]) -> str:
     rows = []
     for s in SURFACES:
         share = fig1[s]["visit_steps_share"]
-        left = ", ".join(
-            f"{k}: {100 * v:.0f}%" for k, v in sorted(share.items(), key=lambda kv: -int(kv[0]))
-        )
+        ordered = sorted(share.items(), key=lambda kv: -int(kv[0]))
+        left = ", ".join(f"{k}: {100 * v:.0f}%" if v >= 0.005 else f"{k}: <1%" for k, v in ordered)
         rows.append([s, f"{fig1[s]['full_speed_steps']:.0f}", left])
     return markdown_table(
         ["surface", "steps from steady full speed", "steps left at the visits (share)"], rows
