@@ -54,6 +54,7 @@ situation in which the STOP command began (:func:`empirical_stopping_times`).
 from __future__ import annotations
 
 import gzip
+import io
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -140,7 +141,8 @@ class RobotLog:
         if np.any(np.diff(t) <= 0):
             i = _first_bad(np.diff(t) <= 0) + 1
             raise ValueError(
-                f"time_s must be strictly increasing; row {i} has {float(t[i])!r} after {float(t[i - 1])!r}"
+                f"time_s must be strictly increasing; row {i} has {float(t[i])!r} after "
+                f"{float(t[i - 1])!r}"
             )
         v = np.asarray(self.velocity, dtype=np.float64)
         if not np.all(np.isfinite(v)):
@@ -158,7 +160,8 @@ class RobotLog:
         if np.any(bad_b):
             i = _first_bad(bad_b)
             raise ValueError(
-                f"behaviour_probability must be in (0, 1] or empty (unknown); row {i} has {float(b[i])!r}"
+                "behaviour_probability must be in (0, 1] or empty (unknown); row "
+                f"{i} has {float(b[i])!r}"
             )
         if self.desired_mode is not None:
             m = np.asarray(self.desired_mode)
@@ -296,10 +299,19 @@ def write_log(
     lines = "".join(f"# {k}: {str(v).replace(chr(10), ' ')}\n" for k, v in header.items())
 
     def write(tmp: Path) -> None:
-        opener: Any = gzip.open if path.suffix == ".gz" else open
-        with opener(tmp, "wt", encoding="utf-8", newline="") as handle:
+        if path.suffix != ".gz":
+            with open(tmp, "w", encoding="utf-8", newline="") as handle:
+                handle.write(lines)
+                frame.to_csv(handle, index=False, na_rep="")
+            return
+        # mtime = 0 and no file name in the gzip header: the same log gives the same bytes
+        with (
+            open(tmp, "wb") as raw,
+            gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as packed,
+            io.TextIOWrapper(packed, encoding="utf-8", newline="") as handle,
+        ):
             handle.write(lines)
-            frame.to_csv(handle, index=False, float_format=None, na_rep="")
+            frame.to_csv(handle, index=False, na_rep="")
 
     return atomic_write(path, write)
 
