@@ -5,6 +5,7 @@
 CURIOSITY_DATA := $(ROOT)/data/curiosity/results.json
 CURIOSITY_FIGURE := $(ROOT)/figures/curiosity_convergence.pdf
 CURIOSITY_RUN_SOURCES := $(ROOT)/experiments/curiosity.py $(ROOT)/experiments/stream.py \
+  $(ROOT)/experiments/fig1.py \
   $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/gq.py \
   $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
   $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py

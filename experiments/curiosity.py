@@ -54,6 +54,7 @@ import tyro
 from numpy.typing import NDArray
 from scipy import stats
 
+from experiments.fig1 import Fig1Settings
 from experiments.stream import DemonSettings, Phase, WheelSettings
 from experiments.tables import markdown_table, table
 from horde.behaviours import (
@@ -109,22 +110,39 @@ ALTERNATION_HALF_PERIODS = (1, 2, 5, 10, 25, 50)
 BLEND_WEIGHTS = (0.25, 0.5)
 
 
-def _bandit() -> Behaviour:
+def _bandit(epsilon: float) -> Behaviour:
     # The arms are the behaviour choices a designer would offer: the task behaviour, random,
     # and alternation from every step up to the square wave's own period.
-    arms: list[Behaviour] = [TaskQLearning(), UniformRandom()]
-    arms += [Alternation(h) for h in (1, 5, 25)]
+    arms: list[Behaviour] = [TaskQLearning(epsilon=epsilon), UniformRandom()]
+    arms += [Alternation(h, epsilon=epsilon) for h in (1, 5, 25)]
     return GradientBandit(arms, block_steps=100, step_size=0.5, reward_scale=1.0)
 
 
-#: name → constructor; a run builds its behaviour from the name, so settings stay plain data.
-BEHAVIOURS: dict[str, Callable[[], Behaviour]] = {
-    "square_wave_task": TaskQLearning,
-    **{f"alternate_{h}": functools.partial(Alternation, h) for h in ALTERNATION_HALF_PERIODS},
-    "random": UniformRandom,
-    "curiosity_q": functools.partial(CuriosityQLearning, weight=1.0),
+def _random(epsilon: float) -> Behaviour:
+    return UniformRandom()  # ε is moot: it is all exploration
+
+
+def _task(epsilon: float) -> Behaviour:
+    return TaskQLearning(epsilon=epsilon)
+
+
+def _alternation(half_period: int) -> Callable[[float], Behaviour]:
+    return functools.partial(lambda eps, h: Alternation(h, epsilon=eps), h=half_period)
+
+
+def _curiosity(weight: float) -> Callable[[float], Behaviour]:
+    return functools.partial(lambda eps, w: CuriosityQLearning(weight=w, epsilon=eps), w=weight)
+
+
+#: name → constructor(ε); a run builds its behaviour from the name, so settings stay plain data.
+BEHAVIOURS: dict[str, Callable[[float], Behaviour]] = {
+    "square_wave_task": _task,
+    **{f"alternate_{h}": _alternation(h) for h in ALTERNATION_HALF_PERIODS},
+    "random": _random,
+    "curiosity_q": _curiosity(1.0),
     "curiosity_bandit": _bandit,
-    **{f"blend_{w:g}": functools.partial(CuriosityQLearning, weight=w) for w in BLEND_WEIGHTS},
+    # blend_<100·w>: no dot in the name, so report paths like curiosity.blend_25 resolve
+    **{f"blend_{round(100 * w)}": _curiosity(w) for w in BLEND_WEIGHTS},
 }
 
 #: Where curiosity may be fooled: "clean" (the study), "encoder_noise" (relative noise on the
@@ -133,16 +151,24 @@ BEHAVIOURS: dict[str, Callable[[], Behaviour]] = {
 CONDITIONS = ("clean", "encoder_noise", "distractors")
 
 
-def make_behaviour(name: str) -> Behaviour:
-    """A fresh behaviour by its name in :data:`BEHAVIOURS`."""
+def make_behaviour(name: str, epsilon: float = 0.01) -> Behaviour:
+    """A fresh behaviour by its name in :data:`BEHAVIOURS`, with exploration share ε."""
     if not isinstance(name, str):
         raise TypeError(f"behaviour must be a str; got {type(name).__name__} {name!r}")
     if name not in BEHAVIOURS:
         raise ValueError(f"behaviour must be one of {sorted(BEHAVIOURS)}; got {name!r}")
-    return BEHAVIOURS[name]()
+    return BEHAVIOURS[name](epsilon)
 
 
 # --- settings -------------------------------------------------------------------------------
+#: The Fig. 1 experiment's choices, shared so that the two studies judge the same demon.
+_FIG1 = Fig1Settings()
+
+
+def _fig1_demon() -> DemonSettings:
+    return _FIG1.demon()
+
+
 @dataclass(frozen=True)
 class RunSettings:
     """One run: one behaviour, one condition, a batch of robots through wood then suspended."""
@@ -151,14 +177,17 @@ class RunSettings:
     """a name in BEHAVIOURS"""
     condition: str = "clean"
     """one of CONDITIONS"""
+    epsilon: float = _FIG1.epsilon
+    """every behaviour's uniform-exploration share (Fig. 1's task behaviour: 0.01), so
+    b(STOP|s) ≥ ε/2 and ρ ≤ 2/ε = 200 for every behaviour alike"""
     batch_size: int = 30
     """robots (seeds) simulated together"""
-    wood_steps: int = 6000
+    wood_steps: int = 30_000
     """control steps on wood, from θ = 0 (convergence "from scratch")"""
-    suspended_steps: int = 12000
+    suspended_steps: int = 30_000
     """control steps suspended, after the change (convergence "after the change")"""
-    demon: DemonSettings = field(default_factory=DemonSettings)
-    """the time-to-stop demon's GQ(λ) settings, the same for every behaviour"""
+    demon: DemonSettings = field(default_factory=_fig1_demon)
+    """the time-to-stop demon's GQ(λ) settings, the same for every behaviour (Fig. 1's)"""
     wheel: WheelSettings = field(default_factory=WheelSettings)
     """control period, square wave (encoder noise is set by the condition)"""
     encoder_noise: float = 0.05
@@ -167,15 +196,19 @@ class RunSettings:
     """noise-predicting demons per robot in the "distractors" condition"""
     band: float = 0.05
     """relative error band of convergence"""
-    min_hold_steps: int = 500
+    min_hold_steps: int = 1_000
     """a convergence must hold for at least this many steps before the phase ends"""
     divergence_bound: float = 1e6
     """|θ| above this is divergence (stopping times are tens of steps)"""
-    curve_every: int = 25
+    curve_every: int = 200
     """keep the error curves every this many steps"""
 
     def __post_init__(self) -> None:
-        make_behaviour(self.behaviour)  # validates the name
+        if not 0 < self.epsilon <= 1:
+            raise ValueError(
+                f"epsilon must be in (0, 1] so that STOP has b > 0; got {self.epsilon!r}"
+            )
+        make_behaviour(self.behaviour, self.epsilon)  # validates the name
         if self.condition not in CONDITIONS:
             raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
         for name in ("batch_size", "wood_steps", "suspended_steps", "curve_every"):
@@ -211,8 +244,11 @@ class RunSettings:
         return self.n_distractors if self.condition == "distractors" else 0
 
 
-#: behaviours run in the noise conditions (the task baseline and the two curiosity learners)
-NOISE_BEHAVIOURS = ("square_wave_task", "curiosity_q", "curiosity_bandit", "blend_0.5")
+#: behaviours run under encoder noise (the task baseline and the two curiosity learners)
+NOISE_BEHAVIOURS = ("square_wave_task", "curiosity_q", "curiosity_bandit")
+#: behaviours run with distractor demons: only those that read r_c (a fixed or task behaviour
+#: ignores r_c, so its stream is the clean one; tested)
+DISTRACTOR_BEHAVIOURS = ("curiosity_q", "curiosity_bandit")
 
 
 @dataclass
@@ -224,7 +260,9 @@ class StudySettings:
     behaviours: tuple[str, ...] = tuple(BEHAVIOURS)
     """behaviours compared in the clean condition"""
     noise_behaviours: tuple[str, ...] = NOISE_BEHAVIOURS
-    """behaviours also run in the encoder_noise and distractors conditions"""
+    """behaviours also run in the encoder_noise condition"""
+    distractor_behaviours: tuple[str, ...] = DISTRACTOR_BEHAVIOURS
+    """behaviours also run in the distractors condition"""
     seed: int = 0
     """the seed of every run (the B robots of a run get independent streams from it)"""
     out_dir: Path = REPO_ROOT / "data" / "curiosity"
@@ -239,7 +277,7 @@ class StudySettings:
     def __post_init__(self) -> None:
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}; got {self.executor!r}")
-        for b in (*self.behaviours, *self.noise_behaviours):
+        for b in (*self.behaviours, *self.noise_behaviours, *self.distractor_behaviours):
             make_behaviour(b)
 
     def specs(self) -> list[RunSpec]:
@@ -247,9 +285,12 @@ class StudySettings:
             dataclasses.replace(self.run, behaviour=b, condition="clean") for b in self.behaviours
         ]
         runs += [
-            dataclasses.replace(self.run, behaviour=b, condition=c)
-            for c in CONDITIONS[1:]
+            dataclasses.replace(self.run, behaviour=b, condition="encoder_noise")
             for b in self.noise_behaviours
+        ]
+        runs += [
+            dataclasses.replace(self.run, behaviour=b, condition="distractors")
+            for b in self.distractor_behaviours
         ]
         return [RunSpec(name=r.name, settings=r, seed=self.seed) for r in runs]
 
@@ -473,7 +514,7 @@ def _median_ci(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
 
 def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     """One run: the behaviour's batch of robots, their convergence and error curves."""
-    behaviour = make_behaviour(settings.behaviour)
+    behaviour = make_behaviour(settings.behaviour, settings.epsilon)
     wheel = dataclasses.replace(settings.wheel, encoder_noise=settings.noise)
     rec = curiosity_stream(
         behaviour,
@@ -534,13 +575,17 @@ def _phase_result(
         "surface": surface,
         "steps": n_t,
         "reachable_states": reach,
-        "fig1_truth": truth[:, FIG1_STATE].tolist(),
+        "fig1_truth": [_finite_or_none(x) for x in truth[:, FIG1_STATE]],
         "fig1_stop_visits": visits[:, FIG1_STATE].tolist(),
         "full_speed_truth": full_speed,
-        "error_vs_full_speed": (np.abs(q[-1, :, FIG1_STATE] - full_speed) / full_speed).tolist(),
+        "error_vs_full_speed": [
+            _finite_or_none(x) for x in np.abs(q[-1, :, FIG1_STATE] - full_speed) / full_speed
+        ],
         "unvisited_reachable": (visits[:, reach] == 0).sum(axis=1).tolist(),
         "task_reward": rec.task_reward[sl].mean(axis=0).tolist(),
         "curiosity_reward": rec.curiosity[sl].mean(axis=0).tolist(),
+        # does r_c vanish once the demon has learnt? the last fifth of the phase
+        "late_curiosity_reward": rec.curiosity[sl][-max(n_t // 5, 1) :].mean(axis=0).tolist(),
         "stop_fraction": stop_visit.mean(axis=0).tolist(),
     }
     every = settings.curve_every
@@ -553,15 +598,20 @@ def _phase_result(
             "mean_error": np.minimum(err, 1.0).mean(axis=0).tolist(),
             "final_error": [_finite_or_none(e) for e in err[-1]],
             "curve_t": list(range(0, n_t, every)),
-            "curve_median": [_finite_or_none(v) for v in med],
-            "curve_lo": [_finite_or_none(v) for v in lo],
-            "curve_hi": [_finite_or_none(v) for v in hi],
+            "curve_median": [_rounded(v) for v in med],
+            "curve_lo": [_rounded(v) for v in lo],
+            "curve_hi": [_rounded(v) for v in hi],
         }
     return result
 
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def _rounded(x: float) -> float | None:
+    """Curve values to 4 significant digits (the figure needs no more; keeps files small)."""
+    return float(f"{x:.4g}") if math.isfinite(x) else None
 
 
 # --- statistics -----------------------------------------------------------------------------
@@ -627,6 +677,14 @@ def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFra
                 s["task_reward_mean"] = float(np.mean(r["task_reward"]))
                 s["task_reward_ci95"] = _mean_ci(r["task_reward"])[1]
                 s["phase_task_reward_mean"] = float(np.mean(p["task_reward"]))
+                s["n_diverged"] = int(sum(d >= 0 for d in r["diverged_at"]))
+                s["curiosity_reward_mean"] = float(np.mean(p["curiosity_reward"]))
+                s["late_curiosity_reward_mean"] = float(np.mean(p["late_curiosity_reward"]))
+                vs_full = [math.inf if x is None else x for x in p["error_vs_full_speed"]]
+                s["error_vs_full_speed_median"] = _finite_or_none(float(np.median(vs_full)))
+                known = [x for x in p["fig1_truth"] if x is not None]
+                s["fig1_truth_mean"] = float(np.mean(known)) if known else None
+                s["full_speed_truth"] = p["full_speed_truth"]
                 s["mean_error_mean"], s["mean_error_ci95"] = _mean_ci(p[measure]["mean_error"])
                 finals = [e if e is not None else math.inf for e in p[measure]["final_error"]]
                 s["final_error_median"] = _finite_or_none(float(np.median(finals)))
@@ -647,6 +705,7 @@ def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFra
                             "phase_task_reward": p["task_reward"][seed],
                             "task_reward": r["task_reward"][seed],
                             "curiosity_reward": p["curiosity_reward"][seed],
+                            "late_curiosity_reward": p["late_curiosity_reward"][seed],
                             "fig1_truth": p["fig1_truth"][seed],
                             "error_vs_full_speed": p["error_vs_full_speed"][seed],
                             "diverged": r["diverged_at"][seed] >= 0,
@@ -691,7 +750,7 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
     clean = [r["behaviour"] for r in results if r["condition"] == "clean"]
     alternations = [b for b in clean if b.startswith("alternate_")]
     curious = [b for b in clean if b.startswith(("curiosity", "blend"))]
-    out: dict[str, Any] = {"tests": {}, "answer": {}, "answer_by_mean_error": {}}
+    out: dict[str, Any] = {"tests": {}, "answer": {}, "answer_by_mean_error": {}, "headline": {}}
     for measure in MEASURES:
         for phase in PHASES:
             key = f"{measure}.{phase}"
@@ -750,6 +809,33 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             else:
                 verdict = "no" if significant else "no (the difference is not significant)"
             out["answer"][key] = verdict
+
+            def said(b: str, measure: str = measure, phase: str = phase) -> str:
+                s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
+                mean = s["convergence_steps_mean"]
+                where = "" if mean is None else f", mean {mean:.0f} steps among them"
+                return f"`{b}` converged on {s['n_converged']}/{s['n_seeds']} robots{where}"
+
+            p_alt = vs_alt["p_value"]
+            out["headline"][key] = (
+                f"{said(best_cur)}; {said(best_alt)}; {said('square_wave_task')}"
+                + (
+                    ""
+                    if p_alt is None
+                    else f" (log-rank, curiosity vs alternation: p = {p_alt:.2g})"
+                )
+                + f"; phase-mean error {np.mean(err(best_cur_err)):.3f} (`{best_cur_err}`) vs "
+                f"{np.mean(err(best_alt_err)):.3f} (`{best_alt_err}`), "
+                f"Mann-Whitney p = {mw.pvalue:.2g}"
+            )
+    verdicts = list(out["answer"].values())
+    if verdicts and all(v == "yes" for v in verdicts):
+        out["overall"] = "Yes"
+    elif not any(v == "yes" for v in verdicts):
+        out["overall"] = "No"
+    else:
+        yes = [k for k, v in out["answer"].items() if v == "yes"]
+        out["overall"] = f"Partly: only for {', '.join(yes)}"
     out["n_seeds_per_behaviour"] = len(results[0]["diverged_at"]) if results else 0
     return out
 

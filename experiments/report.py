@@ -103,7 +103,11 @@ class ReportSettings:
 
 #: Experiment modules whose ``@table`` builders the report uses; imported on demand so that
 #: the report machinery itself does not depend on any one experiment.
-EXPERIMENT_MODULES: tuple[str, ...] = ("experiments.nexting", "experiments.fig1")
+EXPERIMENT_MODULES: tuple[str, ...] = (
+    "experiments.nexting",
+    "experiments.fig1",
+    "experiments.curiosity",
+)
 
 
 def import_experiment_tables() -> None:

@@ -137,6 +137,7 @@ def _tiny_study(tmp_path: Path, executor: str = "serial") -> cur.StudySettings:
         run=dataclasses.replace(SHORT, wood_steps=120, suspended_steps=120),
         behaviours=("square_wave_task", "alternate_1", "alternate_50", "curiosity_q", "random"),
         noise_behaviours=("curiosity_q",),
+        distractor_behaviours=("curiosity_q",),
         out_dir=tmp_path / "curiosity",
         executor=executor,
     )
@@ -161,6 +162,12 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
     assert "curiosity_q@distractors" in results["curiosity"]
     study = results["curiosity_study"]
     assert set(study["answer"]) == {f"{m}.{p}" for m in cur.MEASURES for p in cur.PHASES}
+    assert set(study["headline"]) == set(study["answer"])
+    assert study["overall"] in ("Yes", "No") or study["overall"].startswith("Partly")
+    for verdict in study["answer"].values():
+        assert verdict in ("yes", "no", "no (the difference is not significant)") or (
+            verdict.startswith("undecided")
+        )
     assert study["metadata"]["git_commit"] and study["metadata"]["settings"]["seed"] == 0
     run_file = json.loads((settings.out_dir / "runs" / "square_wave_task-clean.json").read_text())
     assert run_file["metadata"]["settings"]["behaviour"] == "square_wave_task"
@@ -200,6 +207,7 @@ def test_submitit_local_executor_gives_the_same_result(tmp_path: Path) -> None:
         run=dataclasses.replace(SHORT, wood_steps=60, suspended_steps=60, min_hold_steps=5),
         behaviours=("square_wave_task", "alternate_1", "curiosity_q"),
         noise_behaviours=(),
+        distractor_behaviours=(),
     )
     a = cur.main(dataclasses.replace(settings, out_dir=tmp_path / "a", executor="serial"))
     b = cur.main(dataclasses.replace(settings, out_dir=tmp_path / "b", executor="submitit-local"))
