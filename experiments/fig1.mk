@@ -15,3 +15,15 @@ $(FIG1_FIGURE): $(FIG1_DATA) $(ROOT)/experiments/fig1_plot.py
 fig1: $(FIG1_FIGURE)  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
 
 FIGURE_TARGETS += fig1
+
+# The same demon on the real Critterbot log (experiments/critterbot.py): data only, no figure.
+CRITTERBOT_DATA := $(ROOT)/data/critterbot/results.json
+CRITTERBOT_LOG := $(ROOT)/../shared/data/critterbot/wandering-2010-10-05.crtrlog
+
+$(CRITTERBOT_DATA): $(STAMP) $(FIG1_SOURCES) $(ROOT)/experiments/critterbot.py $(wildcard $(CRITTERBOT_LOG))
+	$(PY) -m experiments.critterbot
+
+.PHONY: critterbot
+critterbot: $(CRITTERBOT_DATA)  ## the time-to-stop demon replayed on the real Critterbot log
+
+FIGURE_TARGETS += critterbot

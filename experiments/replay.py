@@ -50,8 +50,9 @@ class ReplaySettings:
     lam: float = 1.0
     """GQ(λ) trace decay λ (1: a Monte-Carlo average, no bootstrapping through aliased states)"""
     probabilities: str = "auto"
-    """b(a|s): 'log' (the log's column), 'estimate' (from the log's counts), 'auto' (log if
-    every row has one)"""
+    """b(a|s): 'log' (the log's column), 'estimate' (from the log's counts of (s, a)),
+    'estimate_given_previous' (counts of (s, previous action, a), for behaviours that hold a
+    command), 'auto' (log if every row has one, else estimate)"""
     velocity_scale: float = 1.0
     """encoder counts per second per unit of the log's velocity column"""
     stopped_below: float = 0.0

@@ -107,6 +107,7 @@ EXPERIMENT_MODULES: tuple[str, ...] = (
     "experiments.nexting",
     "experiments.fig1",
     "experiments.curiosity",
+    "experiments.critterbot",
 )
 
 

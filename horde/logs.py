@@ -93,8 +93,8 @@ OPTIONAL_COLUMNS = ("behaviour_probability", "desired_mode", "surface")
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-ProbabilitySource = Literal["auto", "log", "estimate"]
-PROBABILITY_SOURCES = ("auto", "log", "estimate")
+ProbabilitySource = Literal["auto", "log", "estimate", "estimate_given_previous"]
+PROBABILITY_SOURCES = ("auto", "log", "estimate", "estimate_given_previous")
 
 
 def _first_bad(mask: NDArray[np.bool_]) -> int:
@@ -352,12 +352,20 @@ def seed_states(
 
 
 def estimate_behaviour_probabilities(
-    states: ArrayLike, actions: ArrayLike, n_states: int = N_SEED_STATES, prior: float = 1.0
+    states: ArrayLike,
+    actions: ArrayLike,
+    n_states: int = N_SEED_STATES,
+    prior: float = 1.0,
+    given_previous_action: bool = False,
 ) -> FloatArray:
     """b̂(a_t|s_t) for every row from the log's counts: (n(s, a) + prior) / (n(s) + 2 · prior).
 
     The counts are over the whole log (an offline estimate of a stationary behaviour); with
-    ``prior`` = 1 this is Laplace's rule, which keeps every estimate in (0, 1).
+    ``prior`` = 1 this is Laplace's rule, which keeps every estimate in (0, 1). With
+    ``given_previous_action`` the counts are also split by a_{t−1} (none at t = 0): the right
+    model of a behaviour that holds a command for many steps, whose b(STOP|s) is near 1 once
+    it has begun to stop and near 0 before, where the plain counts would give a ρ that grows
+    without bound over a STOP run.
     """
     s = np.asarray(states, dtype=np.int64)
     a = np.asarray(actions, dtype=np.int64)
@@ -365,10 +373,16 @@ def estimate_behaviour_probabilities(
         raise ValueError(f"states and actions must be 1-D of one shape; got {s.shape}, {a.shape}")
     if not (math.isfinite(prior) and prior > 0):
         raise ValueError(f"prior must be finite and > 0; got {prior!r}")
-    counts = np.zeros((n_states, 2))
-    np.add.at(counts, (s, a), 1.0)
+    context = s
+    n_context = n_states
+    if given_previous_action:
+        previous = np.concatenate([[2], a[:-1]])  # 2: no previous action
+        context = 3 * s + previous
+        n_context = 3 * n_states
+    counts = np.zeros((n_context, 2))
+    np.add.at(counts, (context, a), 1.0)
     b_hat = (counts + prior) / (counts.sum(axis=1, keepdims=True) + 2.0 * prior)
-    return np.asarray(b_hat[s, a], dtype=np.float64)
+    return np.asarray(b_hat[context, a], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -405,8 +419,9 @@ def learn_stopping_demon(
         log: the robot's log.
         alpha, eta, lam: GQ(λ)'s α, η and λ.
         probabilities: where b(a_t|s_t) comes from: ``log`` (the column; every row must have
-            one), ``estimate`` (:func:`estimate_behaviour_probabilities`), or ``auto`` (the
-            log's if every row has one, else the estimate).
+            one), ``estimate`` (:func:`estimate_behaviour_probabilities`),
+            ``estimate_given_previous`` (the same, split by the previous action), or ``auto``
+            (the log's if every row has one, else ``estimate``).
         edges, stopped_below: the velocity levels (see :func:`velocity_levels`).
     """
     if probabilities not in PROBABILITY_SOURCES:
@@ -427,7 +442,9 @@ def learn_stopping_demon(
             )
         b = np.asarray(log.behaviour_probability, dtype=np.float64)
     else:
-        b = estimate_behaviour_probabilities(states, log.action)
+        b = estimate_behaviour_probabilities(
+            states, log.action, given_previous_action=source == "estimate_given_previous"
+        )
     demon = StoppingDemons(1, alpha, eta, lam)
     n = len(log) - 1
     stop_values = np.empty((n, N_SEED_STATES))

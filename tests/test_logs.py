@@ -129,3 +129,11 @@ def test_one_demon_update_by_hand() -> None:
         learn_stopping_demon(_log(), alpha, 0.0, lam, probabilities="log")
     with pytest.raises(ValueError, match="probabilities must be one of"):
         learn_stopping_demon(_log(), alpha, 0.0, lam, probabilities="guess")  # type: ignore[arg-type]
+
+
+def test_probabilities_given_the_previous_action_by_hand() -> None:
+    # contexts (s, a_{t-1}): (0, none), (0, 1), (0, 1), (0, 0); actions 1, 1, 0, 0
+    states = np.zeros(4, dtype=np.int64)
+    actions = np.array([1, 1, 0, 0])
+    b = estimate_behaviour_probabilities(states, actions, given_previous_action=True)
+    np.testing.assert_allclose(b, [2 / 3, 2 / 4, 2 / 4, 2 / 3])

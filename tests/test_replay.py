@@ -85,3 +85,29 @@ def test_stretches_split_on_surface_labels(stream) -> None:
     assert stretches(log) == [("wood", 0, 800), ("suspended", 800, 1600)]
     with pytest.raises(ValueError, match=r"robot must be an int in 0\.\.1"):
         record_to_log(stream, 2)
+
+
+def test_a_critterbot_wheel_converts_to_the_log_format(tmp_path) -> None:
+    import pandas as pd
+
+    from experiments.critterbot import CritterbotSettings, convert
+
+    frame = pd.DataFrame(
+        {
+            "LocalTime": [1000, 1010, 1020, 1031, 1040],
+            "PowerSource": [-1.0, 1.0, 1.0, 1.0, 1.0],
+            "MotorCommand2": [-1.0, 20.0, 0.0, 0.0, -20.0],
+            "MotorSpeed2": [-1.0, 17.0, 9.0, 0.0, -3.0],
+        }
+    )
+    log = convert(frame, 2, 400.0)
+    np.testing.assert_allclose(log.time_s, [0.0, 0.01, 0.021, 0.03])
+    np.testing.assert_array_equal(log.velocity, [6800.0, 3600.0, 0.0, -1200.0])
+    np.testing.assert_array_equal(log.action, [1, 0, 0, 1])
+    assert not log.has_probabilities and log.desired_mode is None
+    # row 1's STOP is followed by a zero reading; row 2's by a ROTATE before any: censored
+    np.testing.assert_array_equal(stopping_steps(log), [np.nan, 1.0, np.nan, np.nan])
+    with pytest.raises(ValueError, match=r"lacks column\(s\) \['MotorCommand0'"):
+        convert(frame, 0, 400.0)
+    with pytest.raises(ValueError, match="wheels must be a non-empty subset"):
+        CritterbotSettings(wheels=(3,))
