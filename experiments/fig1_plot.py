@@ -61,7 +61,7 @@ def main(settings: PlotSettings) -> None:
                   label="empirical, from steady full speed" if i == 0 else "_")  # fmt: skip
         ax.text((a + b) / 2, r["full_speed_steps"] + 0.6, surface, ha="center", va="bottom")
     ax.axvline(change_s, color="C3", lw=1, label="robot suspended")
-    ax.set_xlabel("time [s] (10 Hz control steps / 10)")
+    ax.set_xlabel("time [s] (control at 10 Hz)")
     ax.set_ylabel("predicted steps to stop\nfrom level 7, STOP")
     ax.set_xlim(0, float(t[-1]))
     ax.set_ylim(0, 1.2 * max(fig1["suspended"]["full_speed_steps"], float(np.max(mean))))
