@@ -510,6 +510,8 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
     fig1["surface_change_step"] = settings.wood_steps
     fig1["settings"] = {k: v for k, v in asdict(settings).items() if k not in ("out_dir",)}
     fig1["agreement"] = AGREEMENT
+    fig1["n_surfaces"] = len(SURFACES)
+    fig1["surfaces_within_agreement"] = sum(bool(fig1[s]["agrees"]) for s in SURFACES)
     fig1["replay"] = replayed
     fig1["ablation"] = ablation
     atomic_write_json(

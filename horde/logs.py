@@ -65,6 +65,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from horde.progress import progress
 from horde.provenance import atomic_write
 from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
 from horde.wheel import LEVEL_EDGES_COUNTS_PER_S
@@ -451,7 +452,7 @@ def learn_stopping_demon(
     delta = np.empty(n)
     action = np.asarray(log.action, dtype=np.int64)
     reading = (~stopped).astype(np.int64)  # γ_{t+1} = 1{reading_{t+1} ≠ 0}
-    for t in range(n):
+    for t in progress(range(n), desc="replay", unit="step", leave=False):
         delta[t] = demon.update(
             states[t : t + 1], action[t : t + 1], b[t : t + 1], reading[t + 1 : t + 2],
             states[t + 1 : t + 2],

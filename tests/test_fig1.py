@@ -100,6 +100,8 @@ def test_a_short_run_writes_tidy_data_metadata_and_results(short_run) -> None:
         assert {"predicted_steps", "empirical_steps", "n_seeds"} <= set(r)
         assert r["n_seeds"] == 3
     assert results["suspended"]["full_speed_steps"] > results["wood"]["full_speed_steps"]
+    agree = sum(results[s]["agrees"] for s in SURFACES)
+    assert results["surfaces_within_agreement"] == agree and results["n_surfaces"] == 4
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["seed"] == 0 and meta["settings"]["alpha"] == 0.05
     assert {"git_commit", "horde_version"} <= set(meta)
