@@ -312,6 +312,8 @@ class CuriosityRecord:
     """the wheel's physical state before each step's action, fields (T, B)"""
     diverged_at: IntArray
     """(B,) the step at which the robot's demon diverged, or −1"""
+    arm_probabilities: list[FloatArray] = field(default_factory=list)
+    """for a GradientBandit: softmax(H) at the end of each phase, (B, n_arms) each"""
 
 
 def curiosity_stream(
@@ -368,6 +370,7 @@ def curiosity_stream(
     )
     t = 0
     surfaces: list[str] = []
+    arm_probabilities: list[FloatArray] = []
     for phase in phases:
         robots.set_surface(phase.surface)
         uniforms = action_rng.random((phase.steps, batch_size))
@@ -404,8 +407,18 @@ def curiosity_stream(
             level = next_level.copy()
             t += 1
         surfaces.extend([phase.surface] * phase.steps)
+        if isinstance(behaviour, GradientBandit):
+            arm_probabilities.append(behaviour.arm_probabilities().copy())
     return CuriosityRecord(
-        surfaces, state_log, action_log, task_log, curiosity_log, values, before, diverged_at
+        surfaces,
+        state_log,
+        action_log,
+        task_log,
+        curiosity_log,
+        values,
+        before,
+        diverged_at,
+        arm_probabilities,
     )
 
 
@@ -530,10 +543,14 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     out: dict[str, Any] = {"behaviour": settings.behaviour, "condition": settings.condition}
     out["diverged_at"] = rec.diverged_at.tolist()
     start = 0
-    for label, phase in zip(PHASES, settings.phases, strict=True):
+    for i, (label, phase) in enumerate(zip(PHASES, settings.phases, strict=True)):
         sl = slice(start, start + phase.steps)
         start += phase.steps
         out[label] = _phase_result(settings, rec, sl, phase.surface, wheel, truth_rng)
+        if rec.arm_probabilities and isinstance(behaviour, GradientBandit):
+            arms = [arm.name for arm in behaviour.arms]
+            mean = rec.arm_probabilities[i].mean(axis=0)
+            out[label]["bandit_arm_probabilities"] = dict(zip(arms, mean.tolist(), strict=True))
     out["task_reward"] = rec.task_reward.mean(axis=0).tolist()
     return out
 
@@ -678,6 +695,10 @@ def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFra
                 s["task_reward_ci95"] = _mean_ci(r["task_reward"])[1]
                 s["phase_task_reward_mean"] = float(np.mean(p["task_reward"]))
                 s["n_diverged"] = int(sum(d >= 0 for d in r["diverged_at"]))
+                s["stop_fraction_mean"] = float(np.mean(p["stop_fraction"]))
+                s["n_reachable_states"] = len(p["reachable_states"])
+                if "bandit_arm_probabilities" in p:
+                    s["bandit_arm_probabilities"] = p["bandit_arm_probabilities"]
                 s["curiosity_reward_mean"] = float(np.mean(p["curiosity_reward"]))
                 s["late_curiosity_reward_mean"] = float(np.mean(p["late_curiosity_reward"]))
                 vs_full = [math.inf if x is None else x for x in p["error_vs_full_speed"]]
@@ -750,10 +771,15 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
     clean = [r["behaviour"] for r in results if r["condition"] == "clean"]
     alternations = [b for b in clean if b.startswith("alternate_")]
     curious = [b for b in clean if b.startswith(("curiosity", "blend"))]
-    out: dict[str, Any] = {"tests": {}, "answer": {}, "answer_by_mean_error": {}, "headline": {}}
+    out: dict[str, Any] = {
+        "tests": {},
+        "answer": {},
+        "answer_by_mean_error": {},
+        "headline": {},
+        "noise_tests": {},
+    }
     for measure in MEASURES:
         for phase in PHASES:
-            key = f"{measure}.{phase}"
 
             def rm(b: str, measure: str = measure, phase: str = phase) -> float:
                 s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
@@ -781,7 +807,7 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             at_least = rm(best_cur) <= rm(best_alt)
             significant = vs_alt["p_value"] is not None and vs_alt["p_value"] < 0.05
             nobody = all(s is None for b in (best_cur, best_alt) for s in steps(b))
-            out["tests"][key] = {
+            out["tests"].setdefault(measure, {})[phase] = {
                 "best_alternation": best_alt,
                 "best_curiosity": best_cur,
                 "best_alternation_restricted_mean": rm(best_alt),
@@ -799,7 +825,7 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             }
             lower = np.mean(err(best_cur_err)) <= np.mean(err(best_alt_err))
             sig_err = mw.pvalue < 0.05
-            out["answer_by_mean_error"][key] = (
+            out["answer_by_mean_error"].setdefault(measure, {})[phase] = (
                 "yes" if lower else ("no" if sig_err else "no (the difference is not significant)")
             )
             if nobody:
@@ -808,7 +834,7 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
                 verdict = "yes"
             else:
                 verdict = "no" if significant else "no (the difference is not significant)"
-            out["answer"][key] = verdict
+            out["answer"].setdefault(measure, {})[phase] = verdict
 
             def said(b: str, measure: str = measure, phase: str = phase) -> str:
                 s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
@@ -817,7 +843,7 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
                 return f"`{b}` converged on {s['n_converged']}/{s['n_seeds']} robots{where}"
 
             p_alt = vs_alt["p_value"]
-            out["headline"][key] = (
+            out["headline"].setdefault(measure, {})[phase] = (
                 f"{said(best_cur)}; {said(best_alt)}; {said('square_wave_task')}"
                 + (
                     ""
@@ -828,13 +854,26 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
                 f"{np.mean(err(best_alt_err)):.3f} (`{best_alt_err}`), "
                 f"Mann-Whitney p = {mw.pvalue:.2g}"
             )
-    verdicts = list(out["answer"].values())
+    flat = {f"{m}.{p}": v for m, by_phase in out["answer"].items() for p, v in by_phase.items()}
+    verdicts = list(flat.values())
+    for name, r in by_name.items():
+        if "@" not in name or r["behaviour"] not in by_name:
+            continue
+        clean_run = by_name[r["behaviour"]]
+        out["noise_tests"][name] = {
+            phase: logrank(
+                r[phase]["fig1_state"]["convergence_step"],
+                clean_run[phase]["fig1_state"]["convergence_step"],
+                r[phase]["steps"],
+            )
+            for phase in PHASES
+        }
     if verdicts and all(v == "yes" for v in verdicts):
         out["overall"] = "Yes"
     elif not any(v == "yes" for v in verdicts):
         out["overall"] = "No"
     else:
-        yes = [k for k, v in out["answer"].items() if v == "yes"]
+        yes = [k for k, v in flat.items() if v == "yes"]
         out["overall"] = f"Partly: only for {', '.join(yes)}"
     out["n_seeds_per_behaviour"] = len(results[0]["diverged_at"]) if results else 0
     return out
@@ -874,6 +913,8 @@ def _ci(ci: list[float] | None) -> str:
 
 
 def _mean_with_ci(s: dict[str, Any]) -> str:
+    if s["convergence_steps_mean"] is None:
+        return "—"
     return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
 
 
@@ -932,7 +973,9 @@ def tests_table(results: dict[str, Any]) -> str:
               "log-rank p (vs square wave)", "at least as efficient?"]  # fmt: skip
     rows = []
     study = results["curiosity_study"]
-    for key, t in study["tests"].items():
+    for key, t in (
+        (f"{m}.{p}", t) for m, by_phase in study["tests"].items() for p, t in by_phase.items()
+    ):
         rows.append(
             [
                 key.replace(".", ", "),
@@ -940,7 +983,7 @@ def tests_table(results: dict[str, Any]) -> str:
                 f"`{t['best_alternation']}` ({t['best_alternation_restricted_mean']:.0f})",
                 _fmt(t["curiosity_vs_alternation"]["p_value"], ".3g"),
                 _fmt(t["curiosity_vs_square_wave"]["p_value"], ".3g"),
-                study["answer"][key],
+                study["answer"][key.split(".")[0]][key.split(".")[1]],
             ]
         )
     return markdown_table(header, rows)

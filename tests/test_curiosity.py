@@ -161,10 +161,12 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
     assert "curiosity_q@encoder_noise" in results["curiosity"]
     assert "curiosity_q@distractors" in results["curiosity"]
     study = results["curiosity_study"]
-    assert set(study["answer"]) == {f"{m}.{p}" for m in cur.MEASURES for p in cur.PHASES}
+    assert set(study["noise_tests"]) == {"curiosity_q@encoder_noise", "curiosity_q@distractors"}
+    assert set(study["answer"]) == set(cur.MEASURES)
+    assert all(set(study["answer"][m]) == set(cur.PHASES) for m in cur.MEASURES)
     assert set(study["headline"]) == set(study["answer"])
     assert study["overall"] in ("Yes", "No") or study["overall"].startswith("Partly")
-    for verdict in study["answer"].values():
+    for verdict in (v for by_phase in study["answer"].values() for v in by_phase.values()):
         assert verdict in ("yes", "no", "no (the difference is not significant)") or (
             verdict.startswith("undecided")
         )
@@ -234,3 +236,17 @@ def test_demon_and_wheel_settings_are_shared_by_every_behaviour() -> None:
     )
     assert isinstance(specs[0].settings.demon, DemonSettings)
     assert isinstance(specs[0].settings.wheel, WheelSettings)
+
+
+def test_the_bandit_run_records_its_arm_choice_per_phase() -> None:
+    r = cur.run(dataclasses.replace(SHORT, behaviour="curiosity_bandit"), 0)
+    for phase in cur.PHASES:
+        arms = r[phase]["bandit_arm_probabilities"]
+        assert set(arms) == {
+            "square_wave_task",
+            "random",
+            "alternate_1",
+            "alternate_5",
+            "alternate_25",
+        }
+        assert sum(arms.values()) == pytest.approx(1.0)
