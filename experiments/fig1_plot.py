@@ -70,7 +70,9 @@ def main(settings: PlotSettings) -> None:
         path = settings.output.with_suffix("." + fmt)
 
         def save(tmp: Path, fmt: str = fmt) -> None:
-            fig.savefig(tmp, format=fmt, dpi=150)
+            # no creation date in the PDF: the same data gives the same file
+            metadata = {"CreationDate": None} if fmt == "pdf" else None
+            fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
 
         atomic_write(path, save)
         print(f"wrote {path}")
