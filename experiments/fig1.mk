@@ -20,8 +20,10 @@ FIGURE_TARGETS += fig1
 CRITTERBOT_DATA := $(ROOT)/data/critterbot/results.json
 CRITTERBOT_LOG := $(ROOT)/../shared/data/critterbot/wandering-2010-10-05.crtrlog
 
+# Without the shared log (a clone elsewhere) the committed results are kept, and make says so.
 $(CRITTERBOT_DATA): $(STAMP) $(FIG1_SOURCES) $(ROOT)/experiments/critterbot.py $(wildcard $(CRITTERBOT_LOG))
-	$(PY) -m experiments.critterbot
+	@if [ -f "$(CRITTERBOT_LOG)" ]; then $(PY) -m experiments.critterbot; \
+	else echo "horde: $(CRITTERBOT_LOG) not found; keeping the committed data/critterbot/"; fi
 
 .PHONY: critterbot
 critterbot: $(CRITTERBOT_DATA)  ## the time-to-stop demon replayed on the real Critterbot log
