@@ -43,5 +43,6 @@ bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and 
 	cd $(ROOT) && $(PY) -m experiments.benchmarks
 
 clean:  ## remove generated data and figures (keeps .venv)
-	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/nexting $(ROOT)/data/results.json \
+	rm -rf $(ROOT)/data/fig1 $(ROOT)/data/curiosity $(ROOT)/data/nexting $(ROOT)/data/critterbot \
+	  $(ROOT)/data/replay $(ROOT)/data/results.json \
 	  $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png
