@@ -11,7 +11,7 @@ PYTHON ?= python3
 .PHONY: help venv test lint typecheck pytest figures data paper bench clean
 
 help:  ## list the targets
-	@grep -hE '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
+	@grep -hE '^[a-z0-9_-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
 
 $(STAMP): $(ROOT)/pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "horde needs Python >= 3.11, found " + sys.version.split()[0])'
