@@ -104,9 +104,11 @@ def draw(results: dict[str, Any], curves: pd.DataFrame) -> plt.Figure:
                     los.append(0.0)
                     his.append(0.0)
                 else:
+                    # a t-interval over 2 or 3 robots can reach below 0 or past the phase's
+                    # end; neither is a possible convergence step, so the bar stops there
                     means.append(m)
-                    los.append(m - ci[0])
-                    his.append(ci[1] - m)
+                    los.append(m - max(ci[0], 0.0))
+                    his.append(min(ci[1], s["horizon_steps"]) - m)
                 notes.append(f"{s['n_converged']}")
             pos = x + (k - 1.5) * width
             bars = ax.bar(pos, means, width, yerr=[los, his], capsize=2,
@@ -118,6 +120,7 @@ def draw(results: dict[str, Any], curves: pd.DataFrame) -> plt.Figure:
                 ax.text(p, b.get_height(), n, ha="center", va="bottom", fontsize=6)
             k += 1
     ax.set_xticks(x, clean, rotation=45, ha="right", fontsize=8)
+    ax.set_ylim(0, 1.15 * max(means))
     ax.set_ylabel("convergence step (mean over converged robots, 95% CI)")
     ax.set_title("convergence time; number = robots converged of 30, faded = all censored")
     ax.legend(fontsize=7)
