@@ -1,4 +1,4 @@
-"""The README's example runs and prints what it says it prints."""
+"""The README's examples run, and print what they say they print."""
 
 from __future__ import annotations
 
@@ -6,17 +6,31 @@ import contextlib
 import io
 import re
 
+import pytest
+
 from horde.provenance import REPO_ROOT
 
+BLOCKS = re.findall(r"```python\n(.*?)```", (REPO_ROOT / "README.md").read_text(), flags=re.S)
 
-def test_readme_example_runs_and_learns_the_stopping_time() -> None:
-    text = (REPO_ROOT / "README.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "README.md has no python example"
-    example = blocks[0]
-    assert len(example.strip().splitlines()) <= 15
+
+def _run(code: str) -> str:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(example, "README.md", "exec"), {})
-    first = float(re.findall(r"[-+0-9.e]+", out.getvalue())[0])
-    assert abs(first - 7.0) < 0.1, out.getvalue()
+        exec(compile(code, "README.md", "exec"), {})
+    return out.getvalue()
+
+
+def test_readme_has_a_15_line_two_demon_example() -> None:
+    assert BLOCKS, "README.md has no python example"
+    assert len(BLOCKS[0].strip().splitlines()) <= 15
+
+
+def test_readme_two_demon_example_learns_the_stopping_time() -> None:
+    printed = _run(BLOCKS[0])
+    first = float(re.findall(r"[-+0-9.e]+", printed)[0])
+    assert abs(first - 7.0) < 0.1, printed
+
+
+@pytest.mark.parametrize("index", range(1, len(BLOCKS)))
+def test_other_readme_examples_run(index: int) -> None:
+    _run(BLOCKS[index])
