@@ -41,7 +41,6 @@ Run ``python -m experiments.curiosity --help``.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -108,34 +107,42 @@ IntArray = NDArray[np.int64]
 # --- the behaviours compared ----------------------------------------------------------------
 ALTERNATION_HALF_PERIODS = (1, 2, 5, 10, 25, 50)
 BLEND_WEIGHTS = (0.25, 0.5)
+Constructor = Callable[[float, float], Behaviour]
 
 
-def _bandit(epsilon: float) -> Behaviour:
+def _bandit(epsilon: float, curiosity_scale: float) -> Behaviour:
     # The arms are the behaviour choices a designer would offer: the task behaviour, random,
     # and alternation from every step up to the square wave's own period.
     arms: list[Behaviour] = [TaskQLearning(epsilon=epsilon), UniformRandom()]
     arms += [Alternation(h, epsilon=epsilon) for h in (1, 5, 25)]
-    return GradientBandit(arms, block_steps=100, step_size=0.5, reward_scale=1.0)
+    return GradientBandit(arms, block_steps=100, step_size=0.5, reward_scale=curiosity_scale)
 
 
-def _random(epsilon: float) -> Behaviour:
+def _random(epsilon: float, curiosity_scale: float) -> Behaviour:
     return UniformRandom()  # ε is moot: it is all exploration
 
 
-def _task(epsilon: float) -> Behaviour:
+def _task(epsilon: float, curiosity_scale: float) -> Behaviour:
     return TaskQLearning(epsilon=epsilon)
 
 
-def _alternation(half_period: int) -> Callable[[float], Behaviour]:
-    return functools.partial(lambda eps, h: Alternation(h, epsilon=eps), h=half_period)
+def _alternation(half_period: int) -> Constructor:
+    def make(epsilon: float, curiosity_scale: float) -> Behaviour:
+        return Alternation(half_period, epsilon=epsilon)
+
+    return make
 
 
-def _curiosity(weight: float) -> Callable[[float], Behaviour]:
-    return functools.partial(lambda eps, w: CuriosityQLearning(weight=w, epsilon=eps), w=weight)
+def _curiosity(weight: float) -> Constructor:
+    def make(epsilon: float, curiosity_scale: float) -> Behaviour:
+        return CuriosityQLearning(weight=weight, curiosity_scale=curiosity_scale, epsilon=epsilon)
+
+    return make
 
 
-#: name → constructor(ε); a run builds its behaviour from the name, so settings stay plain data.
-BEHAVIOURS: dict[str, Callable[[float], Behaviour]] = {
+#: name → constructor(ε, curiosity scale); a run builds its behaviour from the name, so
+#: settings stay plain data.
+BEHAVIOURS: dict[str, Constructor] = {
     "square_wave_task": _task,
     **{f"alternate_{h}": _alternation(h) for h in ALTERNATION_HALF_PERIODS},
     "random": _random,
@@ -151,13 +158,14 @@ BEHAVIOURS: dict[str, Callable[[float], Behaviour]] = {
 CONDITIONS = ("clean", "encoder_noise", "distractors")
 
 
-def make_behaviour(name: str, epsilon: float = 0.01) -> Behaviour:
-    """A fresh behaviour by its name in :data:`BEHAVIOURS`, with exploration share ε."""
+def make_behaviour(name: str, epsilon: float = 0.01, curiosity_scale: float = 1.0) -> Behaviour:
+    """A fresh behaviour by its name in :data:`BEHAVIOURS`, with exploration share ε; a
+    curiosity learner divides r_c by ``curiosity_scale``."""
     if not isinstance(name, str):
         raise TypeError(f"behaviour must be a str; got {type(name).__name__} {name!r}")
     if name not in BEHAVIOURS:
         raise ValueError(f"behaviour must be one of {sorted(BEHAVIOURS)}; got {name!r}")
-    return BEHAVIOURS[name](epsilon)
+    return BEHAVIOURS[name](epsilon, curiosity_scale)
 
 
 # --- settings -------------------------------------------------------------------------------
@@ -188,6 +196,10 @@ class RunSettings:
     """control steps suspended, after the change (convergence "after the change")"""
     demon: DemonSettings = field(default_factory=_fig1_demon)
     """the time-to-stop demon's GQ(λ) settings, the same for every behaviour (Fig. 1's)"""
+    curiosity_scale: float | None = None
+    """r_c is divided by this before a curiosity learner sees it; None: the demon's α, since
+    ‖Δθ‖ = α‖δ e − …‖, so r_c/α is in steps of prediction, of order 1 like the task reward,
+    whatever α is (a blend then weighs the two on a common scale)"""
     wheel: WheelSettings = field(default_factory=WheelSettings)
     """control period, square wave (encoder noise is set by the condition)"""
     encoder_noise: float = 0.05
@@ -208,6 +220,8 @@ class RunSettings:
             raise ValueError(
                 f"epsilon must be in (0, 1] so that STOP has b > 0; got {self.epsilon!r}"
             )
+        if self.curiosity_scale is not None and not self.curiosity_scale > 0:
+            raise ValueError(f"curiosity_scale must be > 0 or None; got {self.curiosity_scale!r}")
         make_behaviour(self.behaviour, self.epsilon)  # validates the name
         if self.condition not in CONDITIONS:
             raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
@@ -225,6 +239,10 @@ class RunSettings:
             raise ValueError(f"encoder_noise must be in [0, 1); got {self.encoder_noise!r}")
         if not self.divergence_bound > 0:
             raise ValueError(f"divergence_bound must be > 0; got {self.divergence_bound!r}")
+
+    @property
+    def r_c_scale(self) -> float:
+        return float(self.demon.alpha) if self.curiosity_scale is None else self.curiosity_scale
 
     @property
     def name(self) -> str:
@@ -527,7 +545,7 @@ def _median_ci(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
 
 def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     """One run: the behaviour's batch of robots, their convergence and error curves."""
-    behaviour = make_behaviour(settings.behaviour, settings.epsilon)
+    behaviour = make_behaviour(settings.behaviour, settings.epsilon, settings.r_c_scale)
     wheel = dataclasses.replace(settings.wheel, encoder_noise=settings.noise)
     rec = curiosity_stream(
         behaviour,

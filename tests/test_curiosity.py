@@ -250,3 +250,18 @@ def test_the_bandit_run_records_its_arm_choice_per_phase() -> None:
             "alternate_25",
         }
         assert sum(arms.values()) == pytest.approx(1.0)
+
+
+def test_pure_curiosity_does_not_depend_on_the_reward_scale() -> None:
+    # Tabular Q-learning from Q = 0 on c·r has Q scaled by c and the same greedy actions; with
+    # c a power of two the arithmetic is exact, so the streams are identical.
+    from horde.behaviours import CuriosityQLearning
+
+    phases = [Phase("wood", 300)]
+    a = cur.curiosity_stream(CuriosityQLearning(weight=1.0, curiosity_scale=1.0), phases, 4, 2)
+    b = cur.curiosity_stream(CuriosityQLearning(weight=1.0, curiosity_scale=0.25), phases, 4, 2)
+    np.testing.assert_array_equal(a.action, b.action)
+    assert cur.RunSettings().r_c_scale == cur.RunSettings().demon.alpha
+    assert cur.RunSettings(curiosity_scale=2.0).r_c_scale == 2.0
+    with pytest.raises(ValueError, match="curiosity_scale must be > 0 or None"):
+        cur.RunSettings(curiosity_scale=0.0)
