@@ -35,6 +35,23 @@ step from t to the phase's end, with at least ``min_hold_steps`` of them; otherw
 ``divergence_bound`` has diverged: it is censored, its error is infinite from then on, and its
 weights are reset so that the batch's arithmetic stays finite.
 
+Outputs (``out_dir``, default ``data/curiosity``)
+-----------------------------------------------
+* ``runs/<behaviour>-<condition>.json``: one file per run, written by :func:`horde.sweep.run_sweep`
+  with the run's settings, seed, package version and git commit beside its result (per robot:
+  convergence steps, errors, truths, task and curiosity rewards; error curves).
+* ``per_seed.csv``: tidy, one row per (behaviour, condition, phase, measure, robot).
+* ``error_curves.csv``: tidy, the median error and its 95 % CI every ``curve_every`` steps.
+* ``results.json`` with two top-level keys. ``"curiosity"`` maps each behaviour (the clean
+  runs by name, the others as ``<behaviour>@<condition>``) to ``{"fig1_state": S,
+  "all_states": S}``, where S holds the after-the-change numbers
+  (``convergence_steps_mean``, ``convergence_steps_ci95``, ``n_seeds``, ``task_reward_mean``,
+  ``n_converged``, ``n_censored``, ``restricted_mean_steps``, ``mean_error_mean``, …) and
+  ``S["from_scratch"]`` the same for the wood phase. ``"curiosity_study"`` holds the tests
+  (``tests[measure][phase]``), the verdicts (``answer``, ``answer_by_mean_error``,
+  ``overall``), generated one-line summaries (``headline``), noise-against-clean tests
+  (``noise_tests``) and the study's metadata.
+
 Run ``python -m experiments.curiosity --help``.
 """
 
@@ -823,7 +840,8 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             mw = stats.mannwhitneyu(err(best_cur_err), err(best_alt_err))
             mw_task = stats.mannwhitneyu(err(best_cur_err), err("square_wave_task"))
             at_least = rm(best_cur) <= rm(best_alt)
-            significant = vs_alt["p_value"] is not None and vs_alt["p_value"] < 0.05
+            p_alt_value = vs_alt["p_value"]
+            significant = p_alt_value is not None and p_alt_value < 0.05
             nobody = all(s is None for b in (best_cur, best_alt) for s in steps(b))
             out["tests"].setdefault(measure, {})[phase] = {
                 "best_alternation": best_alt,
@@ -843,15 +861,19 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             }
             lower = np.mean(err(best_cur_err)) <= np.mean(err(best_alt_err))
             sig_err = mw.pvalue < 0.05
-            out["answer_by_mean_error"].setdefault(measure, {})[phase] = (
-                "yes" if lower else ("no" if sig_err else "no (the difference is not significant)")
-            )
+            # A verdict needs a significant test; otherwise we say that none was found.
+            if not sig_err:
+                by_error = f"no significant difference (p = {mw.pvalue:.2g})"
+            else:
+                by_error = "yes" if lower else "no"
+            out["answer_by_mean_error"].setdefault(measure, {})[phase] = by_error
             if nobody:
                 verdict = "undecided: neither converged on any robot"
-            elif at_least:
-                verdict = "yes"
+            elif not significant:
+                p_text = "no test" if p_alt_value is None else f"p = {p_alt_value:.2g}"
+                verdict = f"no significant difference ({p_text})"
             else:
-                verdict = "no" if significant else "no (the difference is not significant)"
+                verdict = "yes" if at_least else "no"
             out["answer"].setdefault(measure, {})[phase] = verdict
 
             def said(b: str, measure: str = measure, phase: str = phase) -> str:
@@ -886,13 +908,18 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             )
             for phase in PHASES
         }
-    if verdicts and all(v == "yes" for v in verdicts):
-        out["overall"] = "Yes"
-    elif not any(v == "yes" for v in verdicts):
+    # Plainly: "No" if some measure shows curiosity significantly slower and none shows it
+    # significantly faster; "Yes" the other way round; otherwise say which way each went.
+    yes = [k for k, v in flat.items() if v == "yes"]
+    no = [k for k, v in flat.items() if v == "no"]
+    if no and not yes:
         out["overall"] = "No"
+    elif yes and not no:
+        out["overall"] = "Yes"
+    elif not verdicts or not (yes or no):
+        out["overall"] = "Undecided: no significant difference on any measure"
     else:
-        yes = [k for k, v in flat.items() if v == "yes"]
-        out["overall"] = f"Partly: only for {', '.join(yes)}"
+        out["overall"] = f"Mixed: yes for {', '.join(yes)}; no for {', '.join(no)}"
     out["n_seeds_per_behaviour"] = len(results[0]["diverged_at"]) if results else 0
     return out
 

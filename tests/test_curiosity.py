@@ -165,10 +165,10 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
     assert set(study["answer"]) == set(cur.MEASURES)
     assert all(set(study["answer"][m]) == set(cur.PHASES) for m in cur.MEASURES)
     assert set(study["headline"]) == set(study["answer"])
-    assert study["overall"] in ("Yes", "No") or study["overall"].startswith("Partly")
+    assert study["overall"] in ("Yes", "No") or study["overall"].startswith(("Mixed", "Undecided"))
     for verdict in (v for by_phase in study["answer"].values() for v in by_phase.values()):
-        assert verdict in ("yes", "no", "no (the difference is not significant)") or (
-            verdict.startswith("undecided")
+        assert verdict in ("yes", "no") or verdict.startswith(
+            ("undecided", "no significant difference")
         )
     assert study["metadata"]["git_commit"] and study["metadata"]["settings"]["seed"] == 0
     run_file = json.loads((settings.out_dir / "runs" / "square_wave_task-clean.json").read_text())
