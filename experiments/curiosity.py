@@ -960,6 +960,8 @@ def _ci(ci: list[float] | None) -> str:
 def _mean_with_ci(s: dict[str, Any]) -> str:
     if s["convergence_steps_mean"] is None:
         return "—"
+    if s["n_converged"] < 3:  # a t-interval over one or two robots says nothing useful
+        return f"{_fmt(s['convergence_steps_mean'])} (n = {s['n_converged']})"
     return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
 
 
