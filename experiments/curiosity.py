@@ -50,7 +50,8 @@ Outputs (``out_dir``, default ``data/curiosity``)
   ``S["from_scratch"]`` the same for the wood phase. ``"curiosity_study"`` holds the tests
   (``tests[measure][phase]``), the verdicts (``answer``, ``answer_by_mean_error``,
   ``overall``), generated one-line summaries (``headline``), noise-against-clean tests
-  (``noise_tests``) and the study's metadata.
+  (``noise_tests``) and the run settings (``settings``). Where, when and at which commit the
+  study ran is in ``metadata.json`` beside it.
 
 Run ``python -m experiments.curiosity --help``.
 """
@@ -83,7 +84,7 @@ from horde.behaviours import (
     sample_actions,
 )
 from horde.gq import GQLambda
-from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, run_metadata
+from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, run_metadata, to_jsonable
 from horde.sparse import SparseFeatures
 from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
 from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
@@ -942,8 +943,10 @@ def main(settings: StudySettings) -> Path:
     out = settings.out_dir
     atomic_write(out / "per_seed.csv", lambda tmp: per_seed.to_csv(tmp, index=False))
     atomic_write(out / "error_curves.csv", lambda tmp: curves.to_csv(tmp, index=False))
-    content["curiosity_study"]["metadata"] = run_metadata(
-        settings, settings.seed, runs=[s.name for s in specs]
+    # The results hold only what the runs determine; where and when they ran is metadata.
+    content["curiosity_study"]["settings"] = to_jsonable(settings.run)
+    atomic_write_json(
+        out / "metadata.json", run_metadata(settings, settings.seed, runs=[s.name for s in specs])
     )
     return atomic_write_json(out / "results.json", content)
 

@@ -23,7 +23,8 @@ import numpy as np
 import pandas as pd
 import tyro
 
-from horde.provenance import REPO_ROOT, atomic_write
+from experiments.plotting import save_figure
+from horde.provenance import REPO_ROOT
 
 __all__ = ["PlotSettings", "main"]
 
@@ -151,13 +152,7 @@ def main(settings: PlotSettings) -> list[Path]:
     results = json.loads((settings.data_dir / "results.json").read_text())
     curves = pd.read_csv(settings.data_dir / "error_curves.csv")
     fig = draw(results, curves)
-    paths = []
-    for fmt in ("pdf", "png"):
-
-        def save(tmp: Path, fmt: str = fmt) -> None:
-            fig.savefig(tmp, format=fmt, dpi=120)
-
-        paths.append(atomic_write(settings.out.with_suffix(f".{fmt}"), save))
+    paths = save_figure(fig, settings.out, dpi=120)
     plt.close(fig)
     return paths
 

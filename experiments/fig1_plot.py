@@ -22,7 +22,8 @@ import numpy as np
 import pandas as pd
 import tyro
 
-from horde.provenance import REPO_ROOT, atomic_write
+from experiments.plotting import save_figure
+from horde.provenance import REPO_ROOT
 
 __all__ = ["PlotSettings", "main"]
 
@@ -66,15 +67,7 @@ def main(settings: PlotSettings) -> None:
     ax.set_xlim(0, float(t[-1]))
     ax.set_ylim(0, 1.2 * max(fig1["suspended"]["full_speed_steps"], float(np.max(mean))))
     ax.legend(loc="upper left", fontsize=7, frameon=False)
-    for fmt in ("pdf", "png"):
-        path = settings.output.with_suffix("." + fmt)
-
-        def save(tmp: Path, fmt: str = fmt) -> None:
-            # no creation date in the PDF: the same data gives the same file
-            metadata = {"CreationDate": None} if fmt == "pdf" else None
-            fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
-
-        atomic_write(path, save)
+    for path in save_figure(fig, settings.output.with_suffix(""), dpi=150):
         print(f"wrote {path}")
     plt.close(fig)
 

@@ -12,7 +12,8 @@ import matplotlib.pyplot as plt
 import pandas as pd
 import tyro
 
-from horde.provenance import REPO_ROOT, atomic_write
+from experiments.plotting import save_figure
+from horde.provenance import REPO_ROOT
 
 
 @dataclass
@@ -60,11 +61,7 @@ def plot(settings: NextingPlotSettings) -> None:
     ax_trace.set_ylabel(f"discounted sum, γ = {gamma}")
     ax_trace.set_title(f"{trace.sensor.iloc[0]} (scaled to [0, 1])")
     ax_trace.legend(fontsize=7)
-    for fmt in ("pdf", "png"):
-        atomic_write(
-            settings.out.with_suffix("." + fmt),
-            lambda tmp, fmt=fmt: fig.savefig(tmp, dpi=150, format=fmt),  # type: ignore[misc]
-        )
+    save_figure(fig, settings.out, dpi=150)
     plt.close(fig)
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "git_commit",
     "package_version",
     "run_metadata",
+    "to_jsonable",
 ]
 
 #: The repository root when horde is used from a checkout (``pip install -e``). Experiments use
@@ -70,13 +71,14 @@ def git_commit(repo: Path = REPO_ROOT) -> str:
     return commit + ("-dirty" if dirty else "")
 
 
-def _jsonable(value: Any) -> Any:
+def to_jsonable(value: Any) -> Any:
+    """``value`` as plain JSON types: dataclasses and mappings to dicts, paths to strings."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {k: _jsonable(v) for k, v in dataclasses.asdict(value).items()}
+        return {k: to_jsonable(v) for k, v in dataclasses.asdict(value).items()}
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [to_jsonable(v) for v in value]
     if isinstance(value, Path):
         return str(value)
     if hasattr(value, "item") and callable(value.item):  # numpy scalars
@@ -89,15 +91,15 @@ def run_metadata(settings: Any, seed: int | list[int] | None, **extra: Any) -> d
     import numpy
 
     return {
-        "settings": _jsonable(settings),
-        "seed": _jsonable(seed),
+        "settings": to_jsonable(settings),
+        "seed": to_jsonable(seed),
         "horde_version": package_version(),
         "git_commit": git_commit(),
         "python": sys.version.split()[0],
         "numpy": numpy.__version__,
         "platform": platform.platform(),
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        **{k: _jsonable(v) for k, v in extra.items()},
+        **{k: to_jsonable(v) for k, v in extra.items()},
     }
 
 
@@ -130,5 +132,5 @@ def atomic_write(path: Path | str, write: Callable[[Path], object]) -> Path:
 
 def atomic_write_json(path: Path | str, obj: Any) -> Path:
     """Write ``obj`` as indented JSON, atomically (see :func:`atomic_write`)."""
-    text = json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n"
+    text = json.dumps(to_jsonable(obj), indent=2, sort_keys=False) + "\n"
     return atomic_write(path, lambda tmp: tmp.write_text(text))

@@ -170,7 +170,9 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
         assert verdict in ("yes", "no") or verdict.startswith(
             ("undecided", "no significant difference")
         )
-    assert study["metadata"]["git_commit"] and study["metadata"]["settings"]["seed"] == 0
+    metadata = json.loads((settings.out_dir / "metadata.json").read_text())
+    assert metadata["git_commit"] and metadata["settings"]["seed"] == 0
+    assert "metadata" not in study and study["settings"]["band"] == settings.run.band
     run_file = json.loads((settings.out_dir / "runs" / "square_wave_task-clean.json").read_text())
     assert run_file["metadata"]["settings"]["behaviour"] == "square_wave_task"
     assert "horde_version" in run_file["metadata"]
