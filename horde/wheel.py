@@ -597,10 +597,10 @@ class WheelBatch:
 
     def step(self, actions: Any) -> tuple[IntArray, IntArray, dict[str, FloatArray]]:
         """One control period; returns (ticks, levels, {"wheel_speed", "current"})."""
-        a = np.asarray(actions, dtype=np.int64)
-        if a.shape != (self.batch_size,):
-            a = _as_actions(actions, self.batch_size)  # broadcasts a scalar or raises
-        # The kernel itself rejects values other than STOP and ROTATE.
+        a = np.asarray(actions)
+        if a.shape != (self.batch_size,) or a.dtype != np.int64 or a.min() < 0 or a.max() > 1:
+            # broadcasts a scalar, or raises before any wheel is stepped
+            a = _as_actions(actions, self.batch_size)
         eps = (
             self._zeros
             if self.params.encoder_noise == 0.0

@@ -464,3 +464,17 @@ def test_batch_aliases_and_scalar_actions():
         batch.step(np.array([0, 1, 2, 1]))
     batch.reset()
     assert np.all(batch.wheel_speed == 0.0) and batch.state.current.shape == (4,)
+
+
+def test_wheel_batch_rejects_a_bad_action_before_stepping_any_wheel() -> None:
+    from horde.wheel import WheelBatch
+
+    batch = WheelBatch("wood", 3, rng=0)
+    batch.step(np.array([1, 1, 1]))
+    before = batch.state
+    with pytest.raises(ValueError, match="action must be STOP=0 or ROTATE=1"):
+        batch.step(np.array([1, 0, 2]))
+    after = batch.state
+    for old, new in zip(before, after, strict=True):
+        np.testing.assert_array_equal(old, new)
+    batch.step([1, 0, 1])  # a list of ints is converted
