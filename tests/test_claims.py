@@ -1,0 +1,131 @@
+"""The report's words agree with the committed data.
+
+Every number in ``paper/`` is filled in from ``data/results.json``; the sentences around the
+numbers make claims ("curiosity helps after the change", "the demon has not converged"). Each
+test here names a sentence of ``paper/report.md.in`` or ``paper/sections/*.md.in`` and fails if
+the data no longer support it, so the prose cannot drift from a rerun. (Nexting's claims are in
+``tests/test_nexting.py``.)
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+
+from horde.provenance import REPO_ROOT
+
+RESULTS = REPO_ROOT / "data" / "results.json"
+pytestmark = pytest.mark.skipif(not RESULTS.exists(), reason="run `make figures` first")
+SIGNIFICANT = 0.05
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, Any]:
+    return json.loads(RESULTS.read_text())
+
+
+# --- Fig. 1 (paper/report.md.in, paper/sections/fig1.md.in) ----------------------------------
+def test_fig1_adapts_and_is_not_the_time_from_full_speed(results: dict[str, Any]) -> None:
+    fig1 = results["fig1"]
+    # "It adapts after the surface change."
+    assert fig1["suspended"]["predicted_steps"] > 2 * fig1["wood"]["predicted_steps"]
+    assert fig1["suspended"]["agrees"] and fig1["wood"]["agrees"]
+    # "The prediction is not the time from full speed" / "well below" it.
+    for surface in ("wood", "suspended"):
+        assert fig1[surface]["relative_error_vs_full_speed"] < -0.05
+
+
+def test_fig1_remaining_gap_is_largest_suspended(results: dict[str, Any]) -> None:
+    # "The remaining gap below the visit average (largest on suspended, …)"
+    fig1 = results["fig1"]
+    surfaces = ("wood", "carpet", "low_friction", "suspended")
+    errors = {s: fig1[s]["relative_error"] for s in surfaces}
+    assert all(e < 0 for e in errors.values()), errors  # "below the visit average"
+    assert max(errors, key=lambda s: abs(errors[s])) == "suspended"
+
+
+def test_fig1_gap_shrinks_as_alpha_and_epsilon_shrink(results: dict[str, Any]) -> None:
+    # "Both shrink as α and ε shrink" (the ablation table; the default row is the main run).
+    fig1 = results["fig1"]
+    rows = {
+        (r["alpha"], r["lam"], r["epsilon"]): abs(r["relative_error"]) for r in fig1["ablation"]
+    }
+    default = abs(fig1["suspended"]["relative_error"])
+    assert rows[(0.05, 1.0, 0.01)] > rows[(0.02, 1.0, 0.01)] > default  # α shrinks
+    assert rows[(0.005, 1.0, 0.05)] > default > rows[(0.005, 1.0, 0.0)]  # ε shrinks
+    assert rows[(0.005, 0.9, 0.01)] > default  # "λ = 1 … no bootstrapping through aliases"
+
+
+def test_critterbot_replay_has_not_converged(results: dict[str, Any]) -> None:
+    # "The demon's predictions are far from these times. They have not converged."
+    for wheel, row in results["critterbot"]["wheels"].items():
+        gap = abs(row["predicted_steps"] - row["empirical_steps"]) / row["empirical_steps"]
+        assert gap > 0.25, (wheel, row)
+
+
+# --- Curiosity (paper/sections/curiosity.md.in) ------------------------------------------------
+def test_rapid_alternation_never_converges(results: dict[str, Any]) -> None:
+    # "Alternating every step, or every 2 or 5 steps, never lets the demon converge."
+    for h in (1, 2, 5):
+        fig1_state = results["curiosity"][f"alternate_{h}"]["fig1_state"]
+        assert fig1_state["n_converged"] == 0 and fig1_state["from_scratch"]["n_converged"] == 0
+
+
+def test_curiosity_helps_after_the_change_but_not_from_scratch(results: dict[str, Any]) -> None:
+    tests = results["curiosity_study"]["tests"]["fig1_state"]
+    scratch, change = tests["from_scratch"], tests["after_change"]
+    # "It does not help from scratch … significantly slower than the square wave"
+    assert scratch["best_curiosity_restricted_mean"] > scratch["square_wave_restricted_mean"]
+    assert scratch["curiosity_vs_square_wave"]["p_value"] < SIGNIFICANT
+    # "Curiosity helps after the change, where the square wave is slow."
+    assert change["best_curiosity_restricted_mean"] < change["square_wave_restricted_mean"]
+    assert change["curiosity_vs_square_wave"]["p_value"] < SIGNIFICANT
+    # "Fixed alternation is still faster … significantly slower"
+    for phase in (scratch, change):
+        assert phase["best_alternation_restricted_mean"] < phase["best_curiosity_restricted_mean"]
+        assert phase["curiosity_vs_alternation"]["p_value"] < SIGNIFICANT
+
+
+def test_curiosity_learners_hold_stop_and_pay_in_task_reward(results: dict[str, Any]) -> None:
+    c = results["curiosity"]
+    # "The curiosity learners then hold STOP on most steps"
+    for name in ("curiosity_q", "blend_25"):
+        assert c[name]["fig1_state"]["stop_fraction_mean"] > 0.75
+    # "The cost is the task."
+    square = c["square_wave_task"]["fig1_state"]["task_reward_mean"]
+    for name in ("curiosity_q", "blend_25", "blend_50"):
+        assert c[name]["fig1_state"]["task_reward_mean"] < square - 0.3
+    # "On wood the blends follow the task more … Suspended, curiosity takes over"
+    blend = c["blend_25"]["fig1_state"]
+    assert blend["from_scratch"]["phase_task_reward_mean"] > blend["phase_task_reward_mean"]
+
+
+def test_curiosity_is_fooled_by_the_demons_variance(results: dict[str, Any]) -> None:
+    c = results["curiosity"]
+    # "Under `random` the mean r_c suspended is […] against […] under the square wave"
+    random, square = c["random"]["fig1_state"], c["square_wave_task"]["fig1_state"]
+    assert random["curiosity_reward_mean"] > 100 * square["curiosity_reward_mean"]
+    assert random["n_diverged"] > 0 and random["n_converged"] == 0
+    # "it chooses `random` with probability …" (the bandit's favourite arm)
+    arms = c["curiosity_bandit"]["fig1_state"]["bandit_arm_probabilities"]
+    assert max(arms, key=arms.get) == "random"
+    # "r_c … never vanishes": late r_c is not below the phase's mean.
+    assert square["late_curiosity_reward_mean"] > 0.5 * square["curiosity_reward_mean"]
+
+
+def test_noise_claims(results: dict[str, Any]) -> None:
+    tests = results["curiosity_study"]["noise_tests"]
+    # "This noise level does not fool curiosity."
+    assert tests["curiosity_q@encoder_noise"]["after_change"]["p_value"] > SIGNIFICANT
+    # "A single p-value near 0.04 … is weak evidence"
+    assert 0.01 < tests["curiosity_q@distractors"]["after_change"]["p_value"] < SIGNIFICANT
+    assert tests["curiosity_q@distractors"]["from_scratch"]["p_value"] > SIGNIFICANT
+
+
+def test_the_answer_is_the_verdicts(results: dict[str, Any]) -> None:
+    # "Answer: {overall}" must be what the per-phase verdicts say for the Fig. 1 state.
+    study = results["curiosity_study"]
+    verdicts = set(study["answer"]["fig1_state"].values())
+    assert (study["overall"] == "No") == (verdicts == {"no"})
