@@ -2,7 +2,8 @@
 
 The unit of work is a *run*: a pure, picklable function ``run(settings, seed) -> dict`` whose
 result is written to one JSON file named after the run. A sweep is plain data, a list of
-:class:`RunSpec`. :func:`run_sweep` skips every run whose result file already exists, so an
+:class:`RunSpec`. :func:`run_sweep` skips every run whose result file already exists *and*
+records the same settings and seed (a file from other settings is redone, never reused), so an
 interrupted sweep restarts where it stopped; each file is written atomically, so an interrupted
 run leaves no half-written result.
 
@@ -28,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from horde.progress import progress
-from horde.provenance import atomic_write_json, run_metadata
+from horde.provenance import atomic_write_json, run_metadata, to_jsonable
 
-__all__ = ["EXECUTORS", "RunSpec", "load_results", "run_sweep"]
+__all__ = ["EXECUTORS", "RunSpec", "is_done", "load_results", "run_sweep"]
 
 EXECUTORS = ("local", "serial", "submitit-local", "slurm")
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9._=+-]+$")
@@ -60,6 +61,19 @@ def _execute(run: RunFunction, spec: RunSpec, path: Path) -> Path:
     return atomic_write_json(path, record)
 
 
+def is_done(spec: RunSpec, path: Path) -> bool:
+    """True if ``path`` holds a finished result of exactly this spec's settings and seed."""
+    if not path.exists():
+        return False
+    try:
+        metadata = json.loads(path.read_text())["metadata"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False  # unreadable or foreign: redo it
+    return bool(
+        metadata.get("seed") == spec.seed and metadata.get("settings") == to_jsonable(spec.settings)
+    )
+
+
 def run_sweep(
     run: RunFunction,
     specs: Sequence[RunSpec],
@@ -69,7 +83,8 @@ def run_sweep(
     slurm_parameters: Mapping[str, Any] | None = None,
     description: str = "sweep",
 ) -> list[Path]:
-    """Run every spec whose result file is missing; return all result paths, in spec order.
+    """Run every spec without a finished result of its own settings and seed (see
+    :func:`is_done`); return all result paths, in spec order.
 
     Args:
         run: a module-level (picklable) function ``run(settings, seed) -> dict``.
@@ -91,7 +106,7 @@ def run_sweep(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{s.name}.json" for s in specs]
-    todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not p.exists()]
+    todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not is_done(s, p)]
     bar = progress(total=len(specs), initial=len(specs) - len(todo), desc=description, unit="run")
     try:
         if executor == "serial" or not todo:

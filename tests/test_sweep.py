@@ -16,7 +16,8 @@ def square_run(settings: dict, seed: int) -> dict:
 
 
 def failing_run(settings: dict, seed: int) -> dict:
-    if seed == settings["fail_at"]:
+    """Fails at seed ``fail_at`` while the file ``settings["while_exists"]`` exists."""
+    if seed == settings["fail_at"] and Path(settings["while_exists"]).exists():
         raise RuntimeError("interrupted")
     return {"seed": seed}
 
@@ -43,15 +44,31 @@ def test_submitit_local_executor_gives_the_same_results(tmp_path: Path) -> None:
 
 
 def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path: Path) -> None:
+    outage = tmp_path / "outage"
+    outage.touch()
+    specs = _specs(4, fail_at=2, while_exists=str(outage))
     with pytest.raises(RuntimeError, match="interrupted"):
-        run_sweep(failing_run, _specs(4, fail_at=2), tmp_path, executor="serial")
+        run_sweep(failing_run, specs, tmp_path, executor="serial")
     done = sorted(p.name for p in tmp_path.glob("*.json"))
     assert done == ["run-seed=0.json", "run-seed=1.json"]  # nothing half-written for seed 2
     assert not list(tmp_path.glob(".*tmp*"))
     mtime = (tmp_path / "run-seed=0.json").stat().st_mtime_ns
-    paths = run_sweep(failing_run, _specs(4, fail_at=-1), tmp_path, executor="serial")
+    outage.unlink()
+    paths = run_sweep(failing_run, specs, tmp_path, executor="serial")
     assert (tmp_path / "run-seed=0.json").stat().st_mtime_ns == mtime
     assert [r["seed"] for r in load_results(paths)] == [0, 1, 2, 3]
+
+
+def test_a_result_from_other_settings_or_seed_is_redone_not_reused(tmp_path: Path) -> None:
+    run_sweep(square_run, _specs(2, scale=3), tmp_path, executor="serial")
+    paths = run_sweep(square_run, _specs(2, scale=5), tmp_path, executor="serial")
+    assert [r["value"] for r in load_results(paths)] == [0, 5]
+    other_seed = [RunSpec(name="run-seed=1", settings={"scale": 5}, seed=7)]
+    (path,) = run_sweep(square_run, other_seed, tmp_path, executor="serial")
+    assert load_results([path]) == [{"value": 5 * 49, "seed": 7}]
+    path.write_text("{not json")  # a corrupt file is redone too
+    run_sweep(square_run, other_seed, tmp_path, executor="serial")
+    assert load_results([path]) == [{"value": 5 * 49, "seed": 7}]
 
 
 def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
