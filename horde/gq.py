@@ -437,6 +437,9 @@ class GQLambda:
     def predict(self, phi: Features) -> NDArray[np.float64]:
         """θᵀφ per demon, shape (D,); phi is (n,), (D, n) or SparseFeatures."""
         x = self._features("phi", phi)
+        # update's kernel checks finiteness inside its pass; predict has no kernel, so check here
+        if isinstance(x, np.ndarray) and not _finite(x if x.ndim == 2 else x.reshape(1, -1)):
+            _raise_not_finite("phi", x)
         if isinstance(x, SparseFeatures):
             vals = x.values_or_ones()
             if x.ndim == 1:

@@ -77,14 +77,23 @@ class StoppingDemons:
             next_reading: the velocity reading (encoder ticks) at t + 1; γ_{t+1} = 1{≠ 0}.
             next_state: s_{t+1}, (B,) ints in 0..15.
         """
+        state = self._check_ints("state", state, N_SEED_STATES)
+        action = self._check_ints("action", action, _N_ACTIONS)
+        next_state = self._check_ints("next_state", next_state, N_SEED_STATES)
+        reading = np.asarray(next_reading)
+        if reading.shape != (self.batch_size,) or reading.dtype.kind not in "iu":
+            raise ValueError(
+                f"next_reading must be an int array of shape ({self.batch_size},); got "
+                f"{reading.dtype} of shape {reading.shape}"
+            )
         b = np.asarray(behaviour_probability, dtype=np.float64)
         if b.shape != (self.batch_size,) or not np.all((b > 0) & (b <= 1)):
             raise ValueError(
                 f"behaviour_probability must have shape ({self.batch_size},) with every entry "
                 f"in (0, 1]; got shape {b.shape}, min {np.min(b) if b.size else None}"
             )
-        rho = (np.asarray(action) == STOP) / b
-        gamma = (np.asarray(next_reading) != 0).astype(np.float64)
+        rho = (action == STOP) / b
+        gamma = (reading != 0).astype(np.float64)
         n = self.n_features
         phi_t = SparseFeatures(
             indices=(action * N_SEED_STATES + state)[:, None], values=None, n_features=n
@@ -93,6 +102,20 @@ class StoppingDemons:
             indices=(STOP * N_SEED_STATES + next_state)[:, None], values=None, n_features=n
         )
         return self.learner.update(phi_t, rho, self._ones, self._zeros, gamma, phi_bar)
+
+    def _check_ints(self, name: str, x: ArrayLike, limit: int) -> NDArray[np.int64]:
+        """``x`` as an int64 array of shape (B,) with entries in [0, limit), or a ValueError."""
+        arr = np.asarray(x)
+        if arr.shape != (self.batch_size,) or arr.dtype.kind not in "iu":
+            raise ValueError(
+                f"{name} must be an int array of shape ({self.batch_size},); got {arr.dtype} of "
+                f"shape {arr.shape}"
+            )
+        if arr.min() < 0 or arr.max() >= limit:
+            raise ValueError(
+                f"{name} must be in [0, {limit}); got values {np.unique(arr).tolist()}"
+            )
+        return arr.astype(np.int64, copy=False)
 
     def stop_values(self) -> NDArray[np.float64]:
         """Q(s, STOP) for every state of every robot: a (B, 16) view of θ's STOP block."""
