@@ -89,8 +89,9 @@ def gq_step(
     state: (3, D, n), θ, w, e. phi / pbar: dense (1, n) or (D, n) unless sparse, else
     phi_idx/phi_val (1, k) or (D, k). mode bits: 1 phi sparse, 2 phi has values, 4 phi_bar
     sparse, 8 phi_bar has values. params: (8, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t,
-    α, η, λ; on success row γ_t becomes γ_{t+1}. scratch: (3, n); rows 0 and 1 zeros (for
-    sparse scatter), row 2 receives Δθ of a row. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
+    α, η, λ; after the step row γ_t holds γ_{t+1} (also when a demon turned non-finite: the
+    learner is then invalid). scratch: (3, n); rows 0 and 1 zeros (for sparse scatter), row 2
+    receives Δθ of a row. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
 
     Returns -1, or -2 / -3 when dense phi / phi_bar is not finite (nothing changed), or the
     first demon whose new weights (or δ) are not finite.

@@ -21,7 +21,7 @@ with a configurable norm (the seed writes ‖·‖ without saying which; ℓ2 by
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -101,12 +101,13 @@ class Horde:
         self.learner = GQLambda(
             len(questions), features.n_features, alpha=alpha, eta=eta, lam=lam, backend=backend
         )
-        # One φ̄ per distinct target policy: demons sharing a policy object share a group.
+        # One φ̄ per distinct target policy: demons whose policies have equal keys (the same
+        # object, or equal constant probabilities) share a group.
         self._policies: list[Policy] = []
-        group_of: dict[int, int] = {}
+        group_of: dict[Hashable, int] = {}
         groups = []
         for q in questions:
-            key = id(q.policy)
+            key = q.policy.key
             if key not in group_of:
                 group_of[key] = len(self._policies)
                 self._policies.append(q.policy)

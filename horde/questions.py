@@ -15,7 +15,7 @@ they give r_{t+1}, z_{t+1} and γ_{t+1}. π gives the action probabilities for a
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,6 +64,12 @@ class Policy(abc.ABC):
     def probabilities(self, observation: Any) -> np.ndarray:
         """π(·|observation), shape ``(n_actions,)``, non-negative, summing to 1."""
 
+    @property
+    def key(self) -> Hashable:
+        """Policies with equal keys give the same probabilities for every observation, so a
+        horde computes φ̄ once for all of their demons. By default each object is its own."""
+        return ("object", id(self))
+
 
 class ConstantPolicy(Policy):
     """The same action distribution in every state."""
@@ -82,6 +88,10 @@ class ConstantPolicy(Policy):
 
     def probabilities(self, observation: Any) -> np.ndarray:
         return self._p
+
+    @property
+    def key(self) -> Hashable:
+        return ("constant", tuple(self._p.tolist()))
 
     def __repr__(self) -> str:
         return f"ConstantPolicy({self._p.tolist()}, name={self.name!r})"

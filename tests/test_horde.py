@@ -183,3 +183,12 @@ def test_bad_horde_input_is_named() -> None:
         OneHotStateAction((0, 2), 2)
     with pytest.raises(TypeError, match="cumulant must be a callable"):
         Question(1.0, constant(0), constant(0), ConstantPolicy([1.0, 0.0]))  # type: ignore[arg-type]
+
+
+def test_equal_target_policies_share_one_phi_bar() -> None:
+    features = OneHotStateAction((N_STATES,), N_ACTIONS)
+    stop_demons = [stopping_time_question(lambda obs: obs[0] != 0) for _ in range(5)]
+    other = discounted_return_question(float, 0.5, ConstantPolicy([0.5, 0.5]))
+    horde = Horde(features, [*stop_demons, other], 0.1)
+    assert len(horde._policies) == 2  # five separate STOP policy objects, one group
+    assert horde._group_of_demon.tolist() == [0, 0, 0, 0, 0, 1]
