@@ -1,18 +1,24 @@
-"""Speed of GQLambda.update against a per-demon numpy loop and a memory-bandwidth bound.
+"""Speed of GQLambda.update against a per-demon numpy loop and a memory-streaming bound.
 
 Run with ``make bench``. For each (D demons, n features) and feature kind (dense, or sparse
 binary with 32 active), pytest-benchmark times ``update``; in the same run this module times
 
 * a straightforward numpy implementation that loops over demons (the "loop" ratio; it uses
   dense features, as a straightforward implementation would), and
-* a streaming triad ``a[:] = b + s*c`` over three arrays with as many elements as θ, w, e
-  together. A dense step must read and write θ, w and e once, 48·D·n bytes, so at the
-  triad's bandwidth (24 B/element) the fastest possible step takes 48·D·n / bandwidth.
-  The numpy triad makes temporaries, so its bandwidth is also measured with a one-pass
-  numba triad; both fractions of the bound are reported (the second is the stricter).
+* the streaming reference: an in-place pass ``x *= -1`` over a (3, D·n) float64 block, the
+  size and layout of θ, w and e. Each element is read once and written once, with no
+  temporaries and no extra read-for-ownership (the line being written was just read), which is
+  exactly the traffic a dense step cannot avoid: 48·D·n bytes. So the reference's time *is*
+  the time of the fastest possible dense step, and its bandwidth is 48·D·n bytes / that time.
+  It is timed as numpy (``np.multiply(x, -1.0, out=x)``) and as a one-pass numba loop; the
+  bound is the faster of the two (best of several runs, while the update's time is a median),
+  so "of bound" can exceed 1 only by measurement noise -- except for ``sparse_lam0``.
 
 ``sparse_lam0`` has every λ = 0, where the step is O(k) per demon rather than O(n); its
 "fraction of the bound" exceeds 1 because that bound assumes a dense pass.
+
+Where the state fits in a cache the bound is that cache's bandwidth, not DRAM's: each row
+records the state's size, and the machine info (``caches``, from sysfs) the cache sizes.
 
 Results go into ``benchmark.extra_info`` and a table printed at the end of the session.
 """
@@ -64,17 +70,23 @@ def _loop_step(state: dict[str, Any], phi, rho, r, z, gamma, phi_bar) -> np.ndar
 
 
 @nb.njit(cache=True)
-def _one_pass_triad(a, b, c, s):  # type: ignore[no-untyped-def]
-    for i in range(a.shape[0]):
-        a[i] = b[i] + s * c[i]
+def _one_pass_stream(x, s):  # type: ignore[no-untyped-def]
+    for j in range(x.shape[0]):
+        for i in range(x.shape[1]):
+            x[j, i] *= s
 
 
-def _triad_seconds(n_elements: int, repeats: int) -> tuple[float, float]:
-    """Best seconds of a numpy and of a one-pass triad over n_elements float64 per array."""
-    a, b, c = np.zeros(n_elements), np.ones(n_elements), np.full(n_elements, 2.0)
-    _one_pass_triad(a, b, c, 0.5)  # compile / load from cache
-    t_numpy = _best_time(lambda: a.__setitem__(slice(None), b + 0.5 * c), repeats)
-    t_one_pass = _best_time(lambda: _one_pass_triad(a, b, c, 0.5), repeats)
+def _stream_seconds(n_elements: int, repeats: int) -> tuple[float, float]:
+    """Best seconds of an in-place numpy and a one-pass numba stream over a (3, n_elements) block.
+
+    Multiplying by -1 reads and writes every element once and keeps the values (and so the
+    timing: no denormals) the same from run to run.
+    """
+    x = np.random.default_rng(1).random((3, n_elements))
+    np.multiply(x, -1.0, out=x)  # touch the pages outside the timing
+    _one_pass_stream(x, -1.0)  # compile / load from cache
+    t_numpy = _best_time(lambda: np.multiply(x, -1.0, out=x), repeats)
+    t_one_pass = _best_time(lambda: _one_pass_stream(x, -1.0), repeats)
     return t_numpy, t_one_pass
 
 
@@ -127,9 +139,9 @@ def test_update(
     t_loop = _best_time(loop_once, 3 if big else 200)
 
     n_elements = n_demons * n_features
-    t_np_triad, t_1p_triad = _triad_seconds(n_elements, 5 if big else 200)
-    bound_np = 48 * n_elements / (24 * n_elements / t_np_triad)  # seconds per step at best
-    bound_1p = 48 * n_elements / (24 * n_elements / t_1p_triad)
+    stream_bytes = 48 * n_elements  # read and write θ, w and e once
+    t_np_stream, t_1p_stream = _stream_seconds(n_elements, 10 if big else 200)
+    t_bound = min(t_np_stream, t_1p_stream)  # seconds of the fastest possible dense step
     row = {
         "n_demons": n_demons,
         "n_features": n_features,
@@ -139,10 +151,12 @@ def test_update(
         "updates_per_s": n_elements / t_step,
         "loop_us_per_step": t_loop * 1e6,
         "speedup_vs_loop": t_loop / t_step,
-        "triad_numpy_GB_per_s": 24 * n_elements / t_np_triad / 1e9,
-        "triad_one_pass_GB_per_s": 24 * n_elements / t_1p_triad / 1e9,
-        "fraction_of_bound_numpy_triad": bound_np / t_step,
-        "fraction_of_bound_one_pass_triad": bound_1p / t_step,
+        "state_bytes": 24 * n_elements,
+        "stream_numpy_GB_per_s": stream_bytes / t_np_stream / 1e9,
+        "stream_one_pass_GB_per_s": stream_bytes / t_1p_stream / 1e9,
+        "stream_GB_per_s": stream_bytes / t_bound / 1e9,
+        "bound_steps_per_s": 1.0 / t_bound,
+        "fraction_of_bound": t_bound / t_step,
     }
     benchmark.extra_info.update(row)
     gq_rows.append(row)

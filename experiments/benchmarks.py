@@ -4,8 +4,10 @@
 data/bench/bench.json``; this module condenses that file into ``data/bench/summary.json`` (the
 machine, and one row per case) and renders ``paper/benchmarks.md.in`` from it, so every speed
 quoted in ``paper/`` comes from a run anyone can repeat with ``make bench``. Speeds are stated
-as ratios against baselines measured in the same run (a per-demon Python loop, and the memory
-bandwidth of a triad), and with the machine they were measured on.
+as ratios against baselines measured in the same run (a per-demon Python loop, and an in-place
+stream over as much memory as the learner's state, the fastest a dense step can be), and with
+the machine they were measured on, including its caches, so the page can say whether a case's
+bound is set by a cache or by DRAM.
 
 Run ``python -m experiments.benchmarks --help``.
 """
@@ -26,9 +28,35 @@ from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, git_com
 __all__ = ["summarise"]
 
 
+def _size(n_bytes: int) -> str:
+    for unit, scale in (("GiB", 1024**3), ("MiB", 1024**2), ("KiB", 1024)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes} B"
+
+
+def _fits_in(state_bytes: int, caches: list[dict[str, Any]]) -> str:
+    """The innermost cache at least as large as the state, or DRAM; by size alone."""
+    if not caches:
+        return "unknown"
+    for cache in caches:
+        if state_bytes <= cache["size_bytes"]:
+            return f"L{cache['level']} cache"
+    return "DRAM"
+
+
+def _caches_text(caches: list[dict[str, Any]]) -> str:
+    if not caches:
+        return "not reported"
+    return ", ".join(
+        f"L{c['level']} {_size(c['size_bytes'])} (CPUs {c['shared_cpu_list']})" for c in caches
+    )
+
+
 def summarise(bench: dict[str, Any]) -> dict[str, Any]:
     """The machine and one row per benchmark case, from pytest-benchmark's JSON."""
     machine = bench["machine_info"]
+    caches = machine.get("caches", [])
     gq, wheel = [], []
     for case in bench["benchmarks"]:
         stats, extra, params = case["stats"], case["extra_info"], case.get("params") or {}
@@ -42,8 +70,13 @@ def summarise(bench: dict[str, Any]) -> dict[str, Any]:
                     "steps_per_s": extra["steps_per_s"],
                     "updates_per_s": extra["updates_per_s"],
                     "speedup_vs_loop": extra["speedup_vs_loop"],
-                    "fraction_of_bound_numpy_triad": extra["fraction_of_bound_numpy_triad"],
-                    "fraction_of_bound_one_pass_triad": extra["fraction_of_bound_one_pass_triad"],
+                    "state_bytes": extra["state_bytes"],
+                    "state_fits_in": _fits_in(extra["state_bytes"], caches),
+                    "stream_numpy_GB_per_s": extra["stream_numpy_GB_per_s"],
+                    "stream_one_pass_GB_per_s": extra["stream_one_pass_GB_per_s"],
+                    "stream_GB_per_s": extra["stream_GB_per_s"],
+                    "bound_steps_per_s": extra["bound_steps_per_s"],
+                    "fraction_of_bound": extra["fraction_of_bound"],
                 }
             )
         elif case["name"].startswith("test_bench_wheel"):
@@ -62,6 +95,8 @@ def summarise(bench: dict[str, Any]) -> dict[str, Any]:
             "cores": machine["cpu"].get("count"),
             "python": machine["python_version"],
             "system": f"{machine['system']} {machine['machine']}",
+            "caches": caches,
+            "caches_text": _caches_text(caches),
         },
         "datetime": bench["datetime"],
         "git_commit": git_commit(),
@@ -80,8 +115,11 @@ def _gq_table(summary: dict[str, Any]) -> str:
             f"{r['steps_per_s']:.3g}",
             f"{r['updates_per_s']:.3g}",
             f"{r['speedup_vs_loop']:.1f}",
-            f"{r['fraction_of_bound_numpy_triad']:.2f}",
-            f"{r['fraction_of_bound_one_pass_triad']:.2f}",
+            f"{r['state_bytes'] / 1e6:.3g}",
+            r["state_fits_in"],
+            f"{r['stream_GB_per_s']:.1f}",
+            f"{r['bound_steps_per_s']:.3g}",
+            f"{r['fraction_of_bound']:.2f}",
         ]
         for r in summary["gq"]
     ]
@@ -92,8 +130,11 @@ def _gq_table(summary: dict[str, Any]) -> str:
         "horde steps/s",
         "demon-feature updates/s",
         "× per-demon loop",
-        "of bound (numpy triad)",
-        "of bound (one-pass triad)",
+        "state (MB)",
+        "state fits in",
+        "stream GB/s",
+        "bound steps/s",
+        "of bound",
     ]
     return markdown_table(header, rows)
 
