@@ -13,12 +13,14 @@ Convergence criterion (stated, and checked: the run fails if it is not met)
     Split a phase into consecutive windows of ``window_steps`` steps and average the seed-mean
     prediction Q((level 7, STOP), STOP) over each. The demon has converged at the end of the
     first window from which on every window mean differs from the one before by at most
-    ``tolerance`` (relative). The converged prediction is each robot's mean over the phase's
-    last window.
+    ``tolerance`` (relative); that is never later than the start of the phase's last window.
+    The converged prediction is each robot's mean over the phase's last window, and the
+    empirical truth below is measured over the same window's visits, so both cover the same
+    steps.
 
 The empirical truths (the simulator's own measurement, no learning)
-    * ``empirical_steps``: what the plotted state stands for. At every step after convergence
-      at which the robot was in (level 7, STOP) and took STOP — every step that updates
+    * ``empirical_steps``: what the plotted state stands for. At every step of the phase's last
+      window at which the robot was in (level 7, STOP) and took STOP — every step that updates
       Q((7, STOP), STOP) — the wheel's recorded physical state (speed, current, encoder phase)
       is restored in the simulator and STOP is held until the reading is 0
       (:func:`horde.wheel.empirical_stopping_steps`). Their mean per robot is the every-visit
@@ -27,12 +29,17 @@ The empirical truths (the simulator's own measurement, no learning)
     The two differ because level 7 aliases every reading ≥ 600 ticks per step: the wheel is
     still in level 7 for a while after STOP, so later visits have fewer steps left.
 
+The 95% band and intervals are Student-t intervals over the robots,
+mean ± t_{0.975, n−1} · s / √n (:func:`t_half_width`).
+
 Outputs (``out_dir``, default ``data/fig1``): ``predictions.csv`` (tidy: step, time, surface,
 robot, predicted steps of the plotted state, every ``record_every`` steps), ``values.csv``
 (every state's Q(s, STOP) for every robot every ``snapshot_every`` steps), ``truths.csv`` (per
 surface and robot), ``log_robot0.csv.gz`` (robot 0's whole stream, every step, in the log
-format of :mod:`horde.logs` plus ρ, δ, curiosity, task reward and the prediction),
-``metadata.json`` and ``results.json`` (key ``fig1``, merged into ``data/results.json``).
+format of :mod:`horde.logs` plus ρ, δ, curiosity, task reward and the plotted prediction),
+``values_robot0.csv.gz`` (robot 0's Q(s, STOP) for all 16 states at every step, the same rows
+as the log, ``%.5g``), ``metadata.json`` and ``results.json`` (key ``fig1``, merged into
+``data/results.json``).
 """
 
 from __future__ import annotations
@@ -46,6 +53,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import tyro
+from scipy import stats
 
 from experiments.replay import ReplaySettings, record_to_log, replay
 from experiments.stream import (
@@ -62,7 +70,13 @@ from horde.logs import write_log
 from horde.progress import progress
 from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, run_metadata
 from horde.stopping import N_SEED_STATES, STOP
-from horde.wheel import SURFACES, WheelState, empirical_stopping_steps
+from horde.wheel import (
+    LEVEL_EDGES_COUNTS_PER_S,
+    SURFACES,
+    WheelParams,
+    WheelState,
+    empirical_stopping_steps,
+)
 
 __all__ = [
     "AGREEMENT",
@@ -71,6 +85,7 @@ __all__ = [
     "converged_at",
     "main",
     "phase_result",
+    "t_half_width",
     "visit_truth",
 ]
 
@@ -79,6 +94,18 @@ AGREEMENT = 0.05
 PLOTTED_LEVEL = 7
 PLOTTED_MODE = STOP
 PLOTTED_STATE = 2 * PLOTTED_LEVEL + PLOTTED_MODE
+#: Float format of the per-step value file: 5 significant digits keep data/fig1 small.
+VALUES_FORMAT = "%.5g"
+
+
+def t_half_width(values: np.ndarray, confidence: float = 0.95) -> float:
+    """Half-width of the Student-t interval for the mean of ``values`` (n − 1 dof)."""
+    x = np.asarray(values, dtype=np.float64)
+    n = x.shape[0]
+    if n < 2:
+        raise ValueError(f"a t-interval needs at least 2 values; got {n}")
+    quantile = float(stats.t.ppf(0.5 + confidence / 2, n - 1))
+    return quantile * float(x.std(ddof=1)) / math.sqrt(n)
 
 
 @dataclass(frozen=True)
@@ -109,7 +136,8 @@ class Fig1Settings:
     other_surface_steps: int = 60_000
     """control steps for each other surface of the model, run alone from θ = 0"""
     window_steps: int = 2_000
-    """the convergence criterion's window (20 periods of the desired mode)"""
+    """the convergence criterion's window, and the span over which the converged prediction and
+    its empirical truth are both averaged (the phase's last window)"""
     tolerance: float = 0.005
     """the convergence criterion's relative change between consecutive windows"""
     encoder_noise: float = 0.0
@@ -260,11 +288,12 @@ class PhaseResult:
     visits: np.ndarray
     full_speed_steps: float
     visit_steps: dict[int, int]
+    window_start: int
 
     def summary(self) -> dict[str, Any]:
         n = self.predicted.shape[0]
         mean = float(self.predicted.mean())
-        half = 1.96 * float(self.predicted.std(ddof=1)) / math.sqrt(n)
+        half = t_half_width(self.predicted)
         empirical = float(np.nanmean(self.empirical))
         rel = mean / empirical - 1.0
         return {
@@ -282,6 +311,7 @@ class PhaseResult:
                 None if self.converged_step is None else self.converged_step - self.start
             ),
             "phase_steps": self.end - self.start,
+            "comparison_window": [self.window_start, self.end],
             "visit_steps_share": {
                 str(k): round(c / sum(self.visit_steps.values()), 4)
                 for k, c in self.visit_steps.items()
@@ -292,12 +322,16 @@ class PhaseResult:
 def phase_result(
     rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
 ) -> PhaseResult:
-    """Apply the convergence criterion to one phase and measure its truths."""
+    """Apply the convergence criterion to one phase and measure its truths.
+
+    The prediction and the empirical truth are both taken over the phase's last window,
+    [end − window_steps, end), which the criterion never places before convergence.
+    """
     prediction = rec.stop_values[start:end, :, PLOTTED_STATE]
     local = converged_at(prediction.mean(axis=1), settings.window_steps, settings.tolerance)
     converged = None if local is None else start + local
-    truth_from = converged if converged is not None else start + (end - start) // 2
-    empirical, visits, histogram = visit_truth(rec, surface, truth_from, end, settings)
+    window_start = end - settings.window_steps
+    empirical, visits, histogram = visit_truth(rec, surface, window_start, end, settings)
     full = empirical_stopping_steps(
         surface,
         n_seeds=settings.n_seeds,
@@ -315,11 +349,40 @@ def phase_result(
         visits=visits,
         full_speed_steps=full.mean,
         visit_steps=histogram,
+        window_start=window_start,
     )
 
 
-def _write_csv(path: Path, frame: pd.DataFrame) -> None:
-    atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.6g"))
+def _write_csv(path: Path, frame: pd.DataFrame, float_format: str = "%.6g") -> None:
+    """Write ``frame`` atomically; a ``.gz`` path is gzip-compressed with mtime 0 (so the same
+    data gives the same bytes)."""
+    compression: Any = (
+        {"method": "gzip", "mtime": 0, "compresslevel": 9} if path.suffix == ".gz" else None
+    )
+    atomic_write(
+        path,
+        lambda tmp: frame.to_csv(
+            tmp, index=False, float_format=float_format, compression=compression
+        ),
+    )
+
+
+def _state_columns(values: np.ndarray) -> dict[str, np.ndarray]:
+    """``q_level{l}_mode{m}`` columns from (..., 16) Q(s, STOP) values."""
+    return {f"q_level{s // 2}_mode{s % 2}": values[..., s].ravel() for s in range(N_SEED_STATES)}
+
+
+def _robot_values(rec: StreamRecord, robot: int, settings: Fig1Settings) -> pd.DataFrame:
+    """Robot ``robot``'s Q(s, STOP) for every state after every step's update."""
+    n_steps = rec.action.shape[0]
+    steps = np.arange(n_steps)
+    return pd.DataFrame(
+        {
+            "step": steps,
+            "time_s": steps * settings.wheel().control_period_s,
+            **_state_columns(rec.stop_values[:, robot, :]),
+        }
+    )
 
 
 def _figure_data(rec: StreamRecord, settings: Fig1Settings) -> dict[str, pd.DataFrame]:
@@ -342,10 +405,7 @@ def _figure_data(rec: StreamRecord, settings: Fig1Settings) -> dict[str, pd.Data
             "step": np.repeat(snaps, batch),
             "surface": np.repeat(surface[snaps], batch),
             "robot": np.tile(np.arange(batch), snaps.shape[0]),
-            **{
-                f"q_level{s // 2}_mode{s % 2}": rec.stop_values[snaps, :, s].ravel()
-                for s in range(N_SEED_STATES)
-            },
+            **_state_columns(rec.stop_values[snaps]),
         }
     )
     return {"predictions.csv": predictions, "values.csv": values}
@@ -467,6 +527,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
         "task_reward": rec.task_reward[:, 0],
         "predicted_steps": rec.stop_values[:, 0, PLOTTED_STATE],
     }
+    robot0_values = _robot_values(rec, 0, settings)
     replayed = _replay_summary(rec, log, settings)
     del rec
     for surface in others:
@@ -500,13 +561,35 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
     for name, frame in frames.items():
         _write_csv(out / name, frame)
     _write_csv(out / "truths.csv", truths)
+    _write_csv(out / "values_robot0.csv.gz", robot0_values, float_format=VALUES_FORMAT)
     write_log(
         out / "log_robot0.csv.gz",
         log,
         extra_columns=robot0,
         metadata={"settings": "see metadata.json", "plotted_state": "level 7, mode STOP"},
     )
+    wheel = settings.wheel()
+    period_steps = wheel.rotate_steps + wheel.stop_steps
     fig1: dict[str, Any] = {s: by_surface[s].summary() for s in SURFACES}
+    for s in SURFACES:
+        fig1[s]["visits_per_period"] = round(
+            fig1[s]["visits_per_seed"] * period_steps / settings.window_steps, 1
+        )
+    params = WheelParams()
+    fig1["model"] = {
+        "supply_voltage_v": params.supply_voltage_v,
+        "encoder_counts_per_rev": round(params.counts_per_rev),
+        "control_period_s": wheel.control_period_s,
+        "control_rate_hz": round(1.0 / wheel.control_period_s, 6),
+        "level_edges_counts_per_s": [round(float(e)) for e in LEVEL_EDGES_COUNTS_PER_S],
+        "top_level_edge_ticks": round(float(LEVEL_EDGES_COUNTS_PER_S[-1]) * wheel.control_period_s),
+        "plotted_level": PLOTTED_LEVEL,
+        "desired_mode_period_steps": period_steps,
+    }
+    fig1["behaviour_discount"] = settings.behaviour().discount
+    fig1["values_float_format"] = VALUES_FORMAT
+    fig1["window_periods"] = round(settings.window_steps / period_steps, 6)
+    fig1["ci_quantile"] = round(float(stats.t.ppf(0.975, settings.n_seeds - 1)), 4)
     fig1["surface_change_step"] = settings.wood_steps
     fig1["settings"] = {k: v for k, v in asdict(settings).items() if k not in ("out_dir",)}
     fig1["agreement"] = AGREEMENT
@@ -521,7 +604,15 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
             settings.seed,
             n_robots=settings.n_seeds,
             runtime_s=round(time.perf_counter() - started, 1),
-            files=sorted([*frames, "truths.csv", "log_robot0.csv.gz", "results.json"]),
+            files=sorted(
+                [
+                    *frames,
+                    "truths.csv",
+                    "log_robot0.csv.gz",
+                    "values_robot0.csv.gz",
+                    "results.json",
+                ]
+            ),
         ),
     )
     atomic_write_json(out / "results.json", {"fig1": fig1})  # last: the make target
@@ -560,12 +651,12 @@ def surfaces_table(results: dict[str, Any]) -> str:
         )
     header = [
         "surface",
-        "predicted (95% CI)",
+        "predicted (95% t-interval)",
         "empirical at the visits",
         "error",
         f"within {100 * fig1['agreement']:.0f}%",
         "from steady full speed",
-        "visits per seed after convergence",
+        "visits per seed in the last window",
         "converged after (steps)",
         "seeds",
     ]
@@ -588,7 +679,7 @@ def ablation_table(results: dict[str, Any]) -> str:
         ]
         for r in results["fig1"]["ablation"]
     ]
-    header = ["α", "λ", "ε", "predicted (95% CI)", "empirical at the visits", "error",
+    header = ["α", "λ", "ε", "predicted (95% t-interval)", "empirical at the visits", "error",
               "criterion met", "seeds"]  # fmt: skip
     return markdown_table(header, rows)
 

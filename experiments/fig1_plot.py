@@ -3,9 +3,10 @@
     python -m experiments.fig1_plot [--help]
 
 The predicted stopping time from full wheel speed, Q((level 7, STOP), STOP), against time: the
-mean over the robots with a 95% band (mean ± 1.96 standard errors), wood then suspended, the
-surface change marked, and as reference lines each surface's empirical times: at the visits the
-prediction stands for (dashed) and from steady full speed (dotted).
+mean over the robots with a 95% band (the Student-t interval, mean ± t_{0.975, n−1} standard
+errors), wood then suspended, the surface change marked, and as reference lines each surface's
+empirical times: at the visits the prediction stands for (dashed) and from steady full speed
+(dotted).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import tyro
+from scipy import stats
 
 from experiments.plotting import save_figure
 from horde.provenance import REPO_ROOT
@@ -44,14 +46,14 @@ def main(settings: PlotSettings) -> None:
     grouped = frame.groupby("step")
     t = grouped["time_s"].first().to_numpy()
     mean = grouped["predicted_steps"].mean().to_numpy()
-    sem = grouped["predicted_steps"].std(ddof=1).to_numpy() / np.sqrt(
-        grouped["predicted_steps"].count().to_numpy()
-    )
+    count = grouped["predicted_steps"].count().to_numpy()
+    sem = grouped["predicted_steps"].std(ddof=1).to_numpy() / np.sqrt(count)
+    half = stats.t.ppf(0.975, count - 1) * sem
     n = int(frame["robot"].nunique())
     change_s = float(frame.loc[frame["surface"] != frame["surface"].iloc[0], "time_s"].min())
     fig, ax = plt.subplots(figsize=(6.4, 3.6), constrained_layout=True)
-    ax.fill_between(t, mean - 1.96 * sem, mean + 1.96 * sem, color="C0", alpha=0.3, lw=0,
-                    label="95% band")  # fmt: skip
+    ax.fill_between(t, mean - half, mean + half, color="C0", alpha=0.3, lw=0,
+                    label="95% t-interval")  # fmt: skip
     ax.plot(t, mean, color="C0", lw=1.2, label=f"demon's prediction (mean of {n} seeds)")
     spans = {"wood": (0.0, change_s), "suspended": (change_s, float(t[-1]))}
     for i, (surface, (a, b)) in enumerate(spans.items()):
@@ -62,7 +64,7 @@ def main(settings: PlotSettings) -> None:
                   label="empirical, from steady full speed" if i == 0 else "_")  # fmt: skip
         ax.text((a + b) / 2, r["full_speed_steps"] + 0.6, surface, ha="center", va="bottom")
     ax.axvline(change_s, color="C3", lw=1, label="robot suspended")
-    ax.set_xlabel("time [s] (control at 10 Hz)")
+    ax.set_xlabel(f"time [s] (control at {fig1['model']['control_rate_hz']:g} Hz)")
     ax.set_ylabel("predicted steps to stop\nfrom level 7, STOP")
     ax.set_xlim(0, float(t[-1]))
     ax.set_ylim(0, 1.2 * max(fig1["suspended"]["full_speed_steps"], float(np.max(mean))))

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import tyro
+from scipy import stats
 
 import experiments.fig1_plot as fig1_plot
 from experiments.fig1 import (
@@ -18,6 +19,7 @@ from experiments.fig1 import (
     main,
     settings_table,
     surfaces_table,
+    t_half_width,
     visit_truth,
     visits_table,
 )
@@ -65,6 +67,14 @@ def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> No
     assert truth[0] == pytest.approx(expected)
     assert truth[0] < full
     assert sorted(histogram) == [int(full) - j for j in range(int(per_stop))][::-1]
+
+
+def test_the_band_is_a_t_interval() -> None:
+    x = np.array([1.0, 2.0, 4.0, 7.0])
+    # t_{0.975, 3} = 3.182446: wider than the normal 1.96 at small n
+    assert t_half_width(x) == pytest.approx(3.182446 * x.std(ddof=1) / 2.0, rel=1e-6)
+    with pytest.raises(ValueError, match="at least 2 values"):
+        t_half_width(np.ones(1))
 
 
 def test_settings_are_checked_and_have_help() -> None:
@@ -119,6 +129,23 @@ def test_a_short_run_writes_tidy_data_metadata_and_results(short_run) -> None:
         rtol=1e-5,
     )
     assert PLOTTED_STATE == 14
+    # every state's prediction at every step, for robot 0, on the same rows as the log
+    values = pd.read_csv(out / "values_robot0.csv.gz")
+    assert len(values) == len(log) and list(values["step"]) == list(range(len(log)))
+    states = [c for c in values if c.startswith("q_level")]
+    assert len(states) == 16
+    np.testing.assert_allclose(
+        values["q_level7_mode0"], log["predicted_steps"], rtol=1e-4, atol=1e-4
+    )
+    # the prediction and its truth cover the same steps: the phase's last window
+    assert results["wood"]["comparison_window"] == [1500 - 300, 1500]
+    assert results["suspended"]["comparison_window"] == [3000 - 300, 3000]
+    t975 = float(stats.t.ppf(0.975, 2))
+    assert results["ci_quantile"] == pytest.approx(t975, abs=1e-4)
+    truths_wood = truths.query("surface == 'wood'")["predicted_steps"].to_numpy()
+    assert results["wood"]["predicted_ci95"] == pytest.approx(
+        t975 * truths_wood.std(ddof=1) / np.sqrt(3), abs=2e-4
+    )
     for surface in ("wood", "suspended"):  # the log, replayed, gives the stream's own demon
         r = results["replay"][surface]
         assert r["predicted_steps"] == r["stream_predicted_steps"]
