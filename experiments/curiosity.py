@@ -15,7 +15,10 @@ the true number of steps to a zero reading from the wheel's logged physical stat
 encoder phase) with STOP held; truth(s) is the mean over those visits. This is what an unbiased
 (Monte-Carlo) estimator over the same features and the same data converges to, it is computed
 from physics and never from the demon, and it removes the aliasing bias that no behaviour can
-escape from the comparison of learning speed. As a behaviour-independent check we also report
+escape from the comparison of learning speed. Unlike Fig. 1, which averages only the visits
+of the phase's last window, every STOP visit of the phase counts: here the convergence step
+is the quantity measured, so the target must not depend on when the demon converges. As a
+behaviour-independent check we also report
 the error of Q((7, STOP), STOP) against the stopping time from steady full speed (the seed's
 Fig. 1 truth), ``error_vs_full_speed``.
 
@@ -49,8 +52,12 @@ Outputs (``out_dir``, default ``data/curiosity``)
   ``n_converged``, ``n_censored``, ``restricted_mean_steps``, ``mean_error_mean``, …) and
   ``S["from_scratch"]`` the same for the wood phase. ``"curiosity_study"`` holds the tests
   (``tests[measure][phase]``), the verdicts (``answer``, ``answer_by_mean_error``,
-  ``overall``), generated one-line summaries (``headline``), noise-against-clean tests
-  (``noise_tests``) and the run settings (``settings``). Where, when and at which commit the
+  ``overall``, on Holm-adjusted p-values), generated one-line summaries (``headline``),
+  noise-against-clean tests (``noise_tests``, counted in ``noise_summary``), the Holm family
+  of every test the report concludes from (``holm``: raw and adjusted p-values), each
+  behaviour's rank by phase-mean error (``mean_error_rank``) and the run settings
+  (``settings``). A 95 % interval needs two values (None otherwise); tables and the figure
+  show one over at least three robots. Where, when and at which commit the
   study ran is in ``metadata.json`` beside it.
 
 Run ``python -m experiments.curiosity --help``.
@@ -89,6 +96,7 @@ from horde.sparse import SparseFeatures
 from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
 from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
 from horde.wheel import (
+    LEVEL_EDGES_COUNTS_PER_S,
     ROTATE,
     WheelBatch,
     WheelState,
@@ -106,9 +114,11 @@ __all__ = [
     "StudySettings",
     "convergence_step",
     "curiosity_stream",
+    "holm",
     "make_behaviour",
     "reachable_states",
     "run",
+    "shown_ci",
     "summarise",
     "visit_truths",
 ]
@@ -116,6 +126,11 @@ __all__ = [
 #: The state Fig. 1 plots: velocity level 7 (full speed), desired mode STOP (= 0).
 FIG1_STATE = 2 * 7 + 0
 PHASES = ("from_scratch", "after_change")
+#: the level of the tests (on Holm-adjusted p-values for the verdicts)
+SIGNIFICANCE = 0.05
+#: tables and the figure show a convergence interval only over at least this many robots: a
+#: t-interval over two (t = 12.7) says nothing useful; results.json holds it from two on
+MIN_ROBOTS_FOR_SHOWN_CI = 3
 MEASURES = ("fig1_state", "all_states")
 
 FloatArray = NDArray[np.float64]
@@ -669,12 +684,13 @@ def _rounded(x: float) -> float | None:
 
 # --- statistics -----------------------------------------------------------------------------
 def _mean_ci(x: Sequence[float]) -> tuple[float | None, list[float] | None]:
+    """Mean and 95 % t-interval; the interval is None for fewer than 2 values."""
     a = np.asarray(x, dtype=np.float64)
     if a.size == 0:
         return None, None
     m = float(a.mean())
-    if a.size < 2 or np.all(a == a[0]):
-        return m, [m, m]
+    if a.size < 2:  # one value has no spread to estimate: no interval, not a zero-width one
+        return m, None
     half = float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size))
     return m, [m - half, m + half]
 
@@ -798,8 +814,39 @@ def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFra
     )
 
 
+def holm(p_values: dict[str, float | None]) -> dict[str, float | None]:
+    """Holm's step-down adjustment over the family ``p_values`` (None: no test, left out)."""
+    known = sorted((p, k) for k, p in p_values.items() if p is not None)
+    m = len(known)
+    out: dict[str, float | None] = {k: None for k, p in p_values.items() if p is None}
+    running = 0.0
+    for i, (p, k) in enumerate(known):
+        running = max(running, min(1.0, (m - i) * p))
+        out[k] = running
+    return {k: out[k] for k in p_values}  # in the family's order
+
+
+def _unique_min(names: Sequence[str], key: Callable[[str], float]) -> str | None:
+    """The name with the smallest key, or None if several share it (a tie names no best)."""
+    if not names:
+        return None
+    low = min(key(b) for b in names)
+    tied = [b for b in names if key(b) == low]
+    return tied[0] if len(tied) == 1 else None
+
+
 def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, Any]:
-    """Tests and the plain answer, computed from the data."""
+    """Tests and the plain answer, computed from the data.
+
+    The best alternation and the best curiosity behaviour of each (measure, phase) cell are
+    *selected* by restricted mean (phase-mean error for the Mann-Whitney tests) and then
+    tested, so the raw p-values are optimistic. Every p-value the report draws a conclusion
+    from (per cell: curiosity against the best alternation and against the square wave, by
+    log-rank and by Mann-Whitney on the phase-mean error; and every noise-against-clean test)
+    forms one family, Holm-adjusted (``holm``); the verdicts rest on the adjusted values.
+    Every behaviour's run uses the same seed, so the samples compared are correlated (common
+    random numbers), which the two-sample tests ignore.
+    """
     by_name = {
         (r["behaviour"] if r["condition"] == "clean" else f"{r['behaviour']}@{r['condition']}"): r
         for r in results
@@ -813,42 +860,76 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
         "answer_by_mean_error": {},
         "headline": {},
         "noise_tests": {},
+        "mean_error_rank": {},
     }
+    family: dict[str, float | None] = {}
+    cells: list[tuple[str, str]] = []
+
+    def sel(b: str, measure: str, phase: str) -> dict[str, Any]:
+        s = summary[b][measure]
+        return s if phase == "after_change" else s[phase]
+
     for measure in MEASURES:
         for phase in PHASES:
-
-            def rm(b: str, measure: str = measure, phase: str = phase) -> float:
-                s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
-                return float(s["restricted_mean_steps"])
-
-            if not alternations or not curious or "square_wave_task" not in clean:
-                continue
-            best_alt = min(alternations, key=rm)
-            best_cur = min(curious, key=rm)
-            horizon = by_name[best_cur][phase]["steps"]
-
-            def steps(b: str, measure: str = measure, phase: str = phase) -> list[int | None]:
-                return list(by_name[b][phase][measure]["convergence_step"])
-
-            vs_alt = logrank(steps(best_cur), steps(best_alt), horizon)
-            vs_task = logrank(steps(best_cur), steps("square_wave_task"), horizon)
 
             def err(b: str, measure: str = measure, phase: str = phase) -> list[float]:
                 return list(by_name[b][phase][measure]["mean_error"])
 
+            # every clean behaviour ranked by its phase-mean error (1 = lowest)
+            order = sorted(clean, key=lambda b: float(np.mean(err(b))))
+            out["mean_error_rank"].setdefault(measure, {})[phase] = {
+                "n_behaviours": len(order),
+                "lowest": order[0] if order else None,
+                **{b: i + 1 for i, b in enumerate(order)},
+            }
+            if not alternations or not curious or "square_wave_task" not in clean:
+                continue
+
+            def rm(b: str, measure: str = measure, phase: str = phase) -> float:
+                return float(sel(b, measure, phase)["restricted_mean_steps"])
+
+            def steps(b: str, measure: str = measure, phase: str = phase) -> list[int | None]:
+                return list(by_name[b][phase][measure]["convergence_step"])
+
+            horizon = by_name[clean[0]][phase]["steps"]
+            # every robot of every candidate censored: all tie, and none is named best
+            all_tied = all(rm(b) == horizon for b in (*alternations, *curious))
+            best_alt = None if all_tied else _unique_min(alternations, rm)
+            best_cur = None if all_tied else _unique_min(curious, rm)
+            no_best: dict[str, Any] = {"statistic": None, "p_value": None, "note": "a tie: no best"}
+            vs_alt = (
+                logrank(steps(best_cur), steps(best_alt), horizon)
+                if best_cur and best_alt
+                else no_best
+            )
+            vs_task = (
+                logrank(steps(best_cur), steps("square_wave_task"), horizon)
+                if best_cur
+                else dict(no_best)
+            )
             best_alt_err = min(alternations, key=lambda b: float(np.mean(err(b))))
             best_cur_err = min(curious, key=lambda b: float(np.mean(err(b))))
             mw = stats.mannwhitneyu(err(best_cur_err), err(best_alt_err))
-            mw_task = stats.mannwhitneyu(err(best_cur_err), err("square_wave_task"))
-            at_least = rm(best_cur) <= rm(best_alt)
-            p_alt_value = vs_alt["p_value"]
-            significant = p_alt_value is not None and p_alt_value < 0.05
-            nobody = all(s is None for b in (best_cur, best_alt) for s in steps(b))
+            mw_task_by_error = stats.mannwhitneyu(err(best_cur_err), err("square_wave_task"))
+            # the behaviour picked by convergence time, on the never-censored measure: the two
+            # measures may disagree
+            mw_task = (
+                float(stats.mannwhitneyu(err(best_cur), err("square_wave_task")).pvalue)
+                if best_cur
+                else None
+            )
+            key = f"{measure}.{phase}"
+            cells.append((measure, phase))
+            family[f"{key}.curiosity_vs_alternation"] = vs_alt["p_value"]
+            family[f"{key}.curiosity_vs_square_wave"] = vs_task["p_value"]
+            family[f"{key}.mean_error_vs_alternation"] = float(mw.pvalue)
+            family[f"{key}.mean_error_vs_square_wave"] = mw_task
             out["tests"].setdefault(measure, {})[phase] = {
+                "all_tied": all_tied,
                 "best_alternation": best_alt,
                 "best_curiosity": best_cur,
-                "best_alternation_restricted_mean": rm(best_alt),
-                "best_curiosity_restricted_mean": rm(best_cur),
+                "best_alternation_restricted_mean": min(rm(b) for b in alternations),
+                "best_curiosity_restricted_mean": min(rm(b) for b in curious),
                 "square_wave_restricted_mean": rm("square_wave_task"),
                 "curiosity_vs_alternation": vs_alt,
                 "curiosity_vs_square_wave": vs_task,
@@ -858,45 +939,13 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
                 "best_curiosity_mean_error": float(np.mean(err(best_cur_err))),
                 "square_wave_mean_error": float(np.mean(err("square_wave_task"))),
                 "mean_error_mannwhitney_p_vs_alternation": float(mw.pvalue),
-                "mean_error_mannwhitney_p_vs_square_wave": float(mw_task.pvalue),
+                "mean_error_mannwhitney_p_vs_square_wave": float(mw_task_by_error.pvalue),
+                # the behaviour picked by convergence time (best_curiosity), by phase-mean error
+                "best_curiosity_by_steps_mean_error": (
+                    float(np.mean(err(best_cur))) if best_cur else None
+                ),
+                "best_curiosity_by_steps_mannwhitney_p_vs_square_wave": mw_task,
             }
-            lower = np.mean(err(best_cur_err)) <= np.mean(err(best_alt_err))
-            sig_err = mw.pvalue < 0.05
-            # A verdict needs a significant test; otherwise we say that none was found.
-            if not sig_err:
-                by_error = f"no significant difference (p = {mw.pvalue:.2g})"
-            else:
-                by_error = "yes" if lower else "no"
-            out["answer_by_mean_error"].setdefault(measure, {})[phase] = by_error
-            if nobody:
-                verdict = "undecided: neither converged on any robot"
-            elif not significant:
-                p_text = "no test" if p_alt_value is None else f"p = {p_alt_value:.2g}"
-                verdict = f"no significant difference ({p_text})"
-            else:
-                verdict = "yes" if at_least else "no"
-            out["answer"].setdefault(measure, {})[phase] = verdict
-
-            def said(b: str, measure: str = measure, phase: str = phase) -> str:
-                s = summary[b][measure] if phase == "after_change" else summary[b][measure][phase]
-                mean = s["convergence_steps_mean"]
-                where = "" if mean is None else f", mean {mean:.0f} steps among them"
-                return f"`{b}` converged on {s['n_converged']}/{s['n_seeds']} robots{where}"
-
-            p_alt = vs_alt["p_value"]
-            out["headline"].setdefault(measure, {})[phase] = (
-                f"{said(best_cur)}; {said(best_alt)}; {said('square_wave_task')}"
-                + (
-                    ""
-                    if p_alt is None
-                    else f" (log-rank, curiosity vs alternation: p = {p_alt:.2g})"
-                )
-                + f"; phase-mean error {np.mean(err(best_cur_err)):.3f} (`{best_cur_err}`) vs "
-                f"{np.mean(err(best_alt_err)):.3f} (`{best_alt_err}`), "
-                f"Mann-Whitney p = {mw.pvalue:.2g}"
-            )
-    flat = {f"{m}.{p}": v for m, by_phase in out["answer"].items() for p, v in by_phase.items()}
-    verdicts = list(flat.values())
     for name, r in by_name.items():
         if "@" not in name or r["behaviour"] not in by_name:
             continue
@@ -909,6 +958,93 @@ def _study(results: list[dict[str, Any]], summary: dict[str, Any]) -> dict[str, 
             )
             for phase in PHASES
         }
+        for phase in PHASES:
+            family[f"noise.{name}.{phase}"] = out["noise_tests"][name][phase]["p_value"]
+    adjusted = holm(family)
+    for name, by_phase in out["noise_tests"].items():
+        for phase, test in by_phase.items():
+            test["p_holm"] = adjusted[f"noise.{name}.{phase}"]
+    noise_keys = [k for k in family if k.startswith("noise.") and family[k] is not None]
+    significant = [k[len("noise.") :] for k in noise_keys if family[k] < SIGNIFICANCE]  # type: ignore[operator]
+    out["noise_summary"] = {
+        "n_tests": len(noise_keys),
+        "n_significant": len(significant),
+        "significant": significant,
+        "n_significant_holm": sum(adjusted[k] < SIGNIFICANCE for k in noise_keys),  # type: ignore[operator]
+    }
+    out["holm"] = {
+        "family_size": sum(p is not None for p in family.values()),
+        "adjusted": adjusted,
+        "raw": family,
+        "significant_raw_not_holm": sorted(
+            k
+            for k, p in family.items()
+            if p is not None and p < SIGNIFICANCE and adjusted[k] >= SIGNIFICANCE  # type: ignore[operator]
+        ),
+    }
+
+    for measure, phase in cells:
+        t = out["tests"][measure][phase]
+        key = f"{measure}.{phase}"
+        for name in ("curiosity_vs_alternation", "curiosity_vs_square_wave"):
+            t[name]["p_holm"] = adjusted[f"{key}.{name}"]
+        t["mean_error_holm_p_vs_alternation"] = adjusted[f"{key}.mean_error_vs_alternation"]
+        t["best_curiosity_by_steps_holm_p_vs_square_wave"] = adjusted[
+            f"{key}.mean_error_vs_square_wave"
+        ]
+        # A verdict needs a significant test after Holm; otherwise we say that none was found.
+        p_err = t["mean_error_holm_p_vs_alternation"]
+        if p_err >= SIGNIFICANCE:
+            by_error = f"no significant difference (Holm p = {p_err:.2g})"
+        else:
+            by_error = (
+                "yes"
+                if t["best_curiosity_mean_error"] <= t["best_alternation_mean_error"]
+                else "no"
+            )
+        out["answer_by_mean_error"].setdefault(measure, {})[phase] = by_error
+        p_alt = t["curiosity_vs_alternation"]["p_holm"]
+        if t["all_tied"]:
+            verdict = "undecided: every robot censored under every behaviour (all tie)"
+        elif p_alt is None:
+            verdict = "undecided: no test (a tie for best)"
+        elif p_alt >= SIGNIFICANCE:
+            verdict = f"no significant difference (Holm p = {p_alt:.2g})"
+        else:
+            at_least = t["best_curiosity_restricted_mean"] <= t["best_alternation_restricted_mean"]
+            verdict = "yes" if at_least else "no"
+        out["answer"].setdefault(measure, {})[phase] = verdict
+
+        def said(b: str, measure: str = measure, phase: str = phase) -> str:
+            s = sel(b, measure, phase)
+            mean = s["convergence_steps_mean"]
+            where = "" if mean is None else f", mean {mean:.0f} steps among them"
+            return f"`{b}` converged on {s['n_converged']}/{s['n_seeds']} robots{where}"
+
+        error_part = (
+            f"phase-mean error {t['best_curiosity_mean_error']:.3f} "
+            f"(`{t['best_curiosity_by_error']}`) vs {t['best_alternation_mean_error']:.3f} "
+            f"(`{t['best_alternation_by_error']}`), Mann-Whitney p = "
+            f"{t['mean_error_mannwhitney_p_vs_alternation']:.2g} (Holm {p_err:.2g})"
+        )
+        if t["all_tied"]:
+            horizon = by_name[clean[0]][phase]["steps"]
+            steps_part = (
+                f"every robot of every alternation and curiosity behaviour is censored, so all "
+                f"tie at the phase length ({horizon} steps) and none is best; "
+                f"{said('square_wave_task')}"
+            )
+        else:
+            named = [b for b in (t["best_curiosity"], t["best_alternation"]) if b is not None]
+            steps_part = "; ".join(said(b) for b in (*named, "square_wave_task"))
+            p_raw = t["curiosity_vs_alternation"]["p_value"]
+            if p_raw is not None:
+                steps_part += (
+                    f" (log-rank, curiosity vs alternation: p = {p_raw:.2g}, Holm {p_alt:.2g})"
+                )
+        out["headline"].setdefault(measure, {})[phase] = f"{steps_part}; {error_part}"
+    flat = {f"{m}.{p}": v for m, by_phase in out["answer"].items() for p, v in by_phase.items()}
+    verdicts = list(flat.values())
     # Plainly: "No" if some measure shows curiosity significantly slower and none shows it
     # significantly faster; "Yes" the other way round; otherwise say which way each went.
     yes = [k for k, v in flat.items() if v == "yes"]
@@ -945,6 +1081,10 @@ def main(settings: StudySettings) -> Path:
     atomic_write(out / "error_curves.csv", lambda tmp: curves.to_csv(tmp, index=False))
     # The results hold only what the runs determine; where and when they ran is metadata.
     content["curiosity_study"]["settings"] = to_jsonable(settings.run)
+    # the width of velocity levels 1..6 in encoder ticks per control step (the report's noise
+    # argument compares the encoder noise with it)
+    widths = np.diff(LEVEL_EDGES_COUNTS_PER_S) * settings.run.wheel.control_period_s
+    content["curiosity_study"]["level_width_ticks_per_step"] = float(widths.min())
     atomic_write_json(
         out / "metadata.json", run_metadata(settings, settings.seed, runs=[s.name for s in specs])
     )
@@ -960,10 +1100,16 @@ def _ci(ci: list[float] | None) -> str:
     return "—" if ci is None else f"[{ci[0]:.0f}, {ci[1]:.0f}]"
 
 
+def shown_ci(s: dict[str, Any]) -> list[float] | None:
+    """The convergence interval that tables and the figure show (see MIN_ROBOTS_FOR_SHOWN_CI)."""
+    ci = s["convergence_steps_ci95"]
+    return ci if ci is not None and s["n_converged"] >= MIN_ROBOTS_FOR_SHOWN_CI else None
+
+
 def _mean_with_ci(s: dict[str, Any]) -> str:
     if s["convergence_steps_mean"] is None:
         return "—"
-    if s["n_converged"] < 3:  # a t-interval over one or two robots says nothing useful
+    if shown_ci(s) is None:
         return f"{_fmt(s['convergence_steps_mean'])} (n = {s['n_converged']})"
     return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
 
@@ -1019,20 +1165,31 @@ def noise_table(results: dict[str, Any]) -> str:
 @table("curiosity_tests")
 def tests_table(results: dict[str, Any]) -> str:
     """Best curiosity behaviour against the best alternation and the square wave."""
-    header = ["measure, phase", "best curiosity", "best alternation", "log-rank p (vs alt.)",
-              "log-rank p (vs square wave)", "at least as efficient?"]  # fmt: skip
+    header = ["measure, phase", "best curiosity", "best alternation",
+              "log-rank p (vs alt.) [Holm]", "log-rank p (vs square wave) [Holm]",
+              "at least as efficient?"]  # fmt: skip
     rows = []
     study = results["curiosity_study"]
     for key, t in (
         (f"{m}.{p}", t) for m, by_phase in study["tests"].items() for p, t in by_phase.items()
     ):
+
+        def best(name: str | None, mean: float, tied: bool = t.get("all_tied", False)) -> str:
+            label = "all tie" if tied else "tie for best" if name is None else f"`{name}`"
+            return f"{label} ({mean:.0f})"
+
+        def p(test: dict[str, Any]) -> str:
+            if test["p_value"] is None:
+                return "—"
+            return f"{test['p_value']:.3g} [{_fmt(test.get('p_holm'), '.3g')}]"
+
         rows.append(
             [
                 key.replace(".", ", "),
-                f"`{t['best_curiosity']}` ({t['best_curiosity_restricted_mean']:.0f})",
-                f"`{t['best_alternation']}` ({t['best_alternation_restricted_mean']:.0f})",
-                _fmt(t["curiosity_vs_alternation"]["p_value"], ".3g"),
-                _fmt(t["curiosity_vs_square_wave"]["p_value"], ".3g"),
+                best(t["best_curiosity"], t["best_curiosity_restricted_mean"]),
+                best(t["best_alternation"], t["best_alternation_restricted_mean"]),
+                p(t["curiosity_vs_alternation"]),
+                p(t["curiosity_vs_square_wave"]),
                 study["answer"][key.split(".")[0]][key.split(".")[1]],
             ]
         )

@@ -2,7 +2,8 @@
 
 Top: the demon's relative error against time (median over robots with its 95 % CI), for the
 Fig. 1 state and for the worst reachable state, wood then suspended. Bottom: convergence time
-per behaviour (mean over the robots that converged, 95 % CI, with the converged count; a fully
+per behaviour (mean over the robots that converged, 95 % CI if at least 3 did, with the converged
+count; a fully
 censored behaviour is marked at the phase's end), and the phase's mean error (never censored).
 
 Run ``python -m experiments.curiosity_plot --help``.
@@ -23,6 +24,7 @@ import numpy as np
 import pandas as pd
 import tyro
 
+from experiments.curiosity import shown_ci
 from experiments.plotting import save_figure
 from horde.provenance import REPO_ROOT
 
@@ -99,9 +101,13 @@ def draw(results: dict[str, Any], curves: pd.DataFrame) -> plt.Figure:
                 entry = results["curiosity"][name][measure]
                 s = entry if phase == "after_change" else entry["from_scratch"]
                 m = s["convergence_steps_mean"]
-                ci = s["convergence_steps_ci95"]
+                ci = shown_ci(s)  # the tables' rule: no interval over fewer than 3 robots
                 if m is None:
                     means.append(s["horizon_steps"])
+                    los.append(0.0)
+                    his.append(0.0)
+                elif ci is None:
+                    means.append(m)
                     los.append(0.0)
                     his.append(0.0)
                 else:
@@ -136,8 +142,9 @@ def draw(results: dict[str, Any], curves: pd.DataFrame) -> plt.Figure:
                 entry = results["curiosity"][name][measure]
                 s = entry if phase == "after_change" else entry["from_scratch"]
                 means.append(s["mean_error_mean"])
-                errs[0].append(s["mean_error_mean"] - s["mean_error_ci95"][0])
-                errs[1].append(s["mean_error_ci95"][1] - s["mean_error_mean"])
+                lo, hi = s["mean_error_ci95"] or (s["mean_error_mean"],) * 2  # None: one robot
+                errs[0].append(s["mean_error_mean"] - lo)
+                errs[1].append(hi - s["mean_error_mean"])
             ax.bar(x + (k - 1.5) * width, means, width, yerr=errs, capsize=2,
                    label=f"{measure}, {phase.replace('_', ' ')}")  # fmt: skip
             k += 1

@@ -102,6 +102,28 @@ def test_convergence_stats_count_censored_robots_and_do_not_average_them() -> No
     assert cur.logrank(fast, slow, 100)["p_value"] < 1e-3
 
 
+def test_an_interval_needs_two_robots_and_the_tables_show_it_from_three() -> None:
+    one = cur.convergence_stats([7084, None, None], horizon=30_000)
+    assert one["convergence_steps_mean"] == 7084 and one["convergence_steps_ci95"] is None
+    assert cur.shown_ci(one) is None
+    two = cur.convergence_stats([10, 20], horizon=100)
+    assert two["convergence_steps_ci95"] is not None and cur.shown_ci(two) is None
+    three = cur.convergence_stats([10, 20, 30], horizon=100)
+    assert cur.shown_ci(three) == three["convergence_steps_ci95"]
+    same = cur.convergence_stats([5, 5], horizon=100)
+    assert same["convergence_steps_ci95"] == [5.0, 5.0]  # two equal values: a real zero width
+
+
+def test_holm_by_hand() -> None:
+    # sorted: a 0.01·3 = 0.03, c 0.03·2 = 0.06, b 0.04·1 = 0.04 → monotone: 0.06
+    adjusted = cur.holm({"a": 0.01, "b": 0.04, "c": 0.03, "d": None})
+    assert list(adjusted) == ["a", "b", "c", "d"]
+    assert adjusted["a"] == pytest.approx(0.03)
+    assert adjusted["b"] == pytest.approx(0.06) and adjusted["c"] == pytest.approx(0.06)
+    assert adjusted["d"] is None
+    assert cur.holm({"x": 0.9, "y": 0.8}) == {"x": 1.0, "y": 1.0}
+
+
 def test_a_run_is_a_pure_function_of_settings_and_seed() -> None:
     a = cur.run(SHORT, 3)
     b = cur.run(SHORT, 3)
@@ -170,6 +192,26 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
         assert verdict in ("yes", "no") or verdict.startswith(
             ("undecided", "no significant difference")
         )
+    # every test the verdicts rest on is Holm-adjusted; a tie names no best
+    assert study["holm"]["family_size"] == sum(p is not None for p in study["holm"]["raw"].values())
+    for measure, by_phase in study["tests"].items():
+        for phase, t in by_phase.items():
+            for name in ("curiosity_vs_alternation", "curiosity_vs_square_wave"):
+                assert "p_holm" in t[name]
+                raw, adj = t[name]["p_value"], t[name]["p_holm"]
+                assert (raw is None) == (adj is None) and (raw is None or adj >= raw)
+            if t["all_tied"]:
+                assert t["best_curiosity"] is None and t["best_alternation"] is None
+                assert "all tie" in study["headline"][measure][phase]
+                assert study["answer"][measure][phase].startswith("undecided")
+    noise = study["noise_summary"]
+    assert noise["n_tests"] == sum(
+        t["p_value"] is not None
+        for by_phase in study["noise_tests"].values()
+        for t in by_phase.values()
+    )
+    assert 0 <= noise["n_significant_holm"] <= noise["n_significant"] == len(noise["significant"])
+    assert study["level_width_ticks_per_step"] == pytest.approx(100.0)
     metadata = json.loads((settings.out_dir / "metadata.json").read_text())
     assert metadata["git_commit"] and metadata["settings"]["seed"] == 0
     assert "metadata" not in study and study["settings"]["band"] == settings.run.band
