@@ -134,7 +134,14 @@ def main(settings: CritterbotSettings) -> dict[str, Any]:
             "median_step_s": round(period, 4),
             "rows": len(log),
         }
-    results = {"critterbot": {"wheels": wheels, "alpha": settings.alpha, "lam": settings.lam}}
+    results = {
+        "critterbot": {
+            "wheels": wheels,
+            "alpha": settings.alpha,
+            "lam": settings.lam,
+            "counts_per_s_per_unit": settings.counts_per_s_per_unit,
+        }
+    }
     atomic_write_json(
         settings.out_dir / "metadata.json",
         run_metadata(settings, settings.seed, runtime_s=round(time.perf_counter() - started, 1)),

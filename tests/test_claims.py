@@ -73,19 +73,36 @@ def test_rapid_alternation_never_converges(results: dict[str, Any]) -> None:
         assert fig1_state["n_converged"] == 0 and fig1_state["from_scratch"]["n_converged"] == 0
 
 
-def test_curiosity_helps_after_the_change_but_not_from_scratch(results: dict[str, Any]) -> None:
-    tests = results["curiosity_study"]["tests"]["fig1_state"]
-    scratch, change = tests["from_scratch"], tests["after_change"]
-    # "It does not help from scratch … significantly slower than the square wave"
+def test_curiosity_does_not_help_from_scratch_and_the_measures_disagree_after(
+    results: dict[str, Any],
+) -> None:
+    tests = results["curiosity_study"]["tests"]
+    scratch, change = tests["fig1_state"]["from_scratch"], tests["fig1_state"]["after_change"]
+    # "It does not help from scratch … significantly slower than the square wave" (after Holm)
     assert scratch["best_curiosity_restricted_mean"] > scratch["square_wave_restricted_mean"]
-    assert scratch["curiosity_vs_square_wave"]["p_value"] < SIGNIFICANT
-    # "Curiosity helps after the change, where the square wave is slow."
+    assert scratch["curiosity_vs_square_wave"]["p_holm"] < SIGNIFICANT
+    # "Curiosity's convergence time is shorter …, though not significantly so after the Holm
+    # correction"
+    vs_square = change["curiosity_vs_square_wave"]
     assert change["best_curiosity_restricted_mean"] < change["square_wave_restricted_mean"]
-    assert change["curiosity_vs_square_wave"]["p_value"] < SIGNIFICANT
-    # "Fixed alternation is still faster … significantly slower"
+    assert vs_square["p_value"] < SIGNIFICANT <= vs_square["p_holm"]
+    # "by phase-mean error, the square wave is better" (significant after Holm)
+    assert change["square_wave_mean_error"] < change["best_curiosity_by_steps_mean_error"]
+    assert change["best_curiosity_by_steps_holm_p_vs_square_wave"] < SIGNIFICANT
+    # "Fixed alternation is still faster … significant after a Holm correction"
     for phase in (scratch, change):
         assert phase["best_alternation_restricted_mean"] < phase["best_curiosity_restricted_mean"]
-        assert phase["curiosity_vs_alternation"]["p_value"] < SIGNIFICANT
+        assert phase["curiosity_vs_alternation"]["p_holm"] < SIGNIFICANT
+    # "from scratch every robot of every alternation and curiosity behaviour is censored"
+    assert tests["all_states"]["from_scratch"]["all_tied"]
+    # "close to the largest possible value of 1"
+    square_all = results["curiosity"]["square_wave_task"]["all_states"]["from_scratch"]
+    assert square_all["mean_error_mean"] > 0.99
+    # "Like curiosity, they pay for their speed in task reward"
+    c = results["curiosity"]
+    square = c["square_wave_task"]["fig1_state"]["task_reward_mean"]
+    for name in (scratch["best_alternation"], change["best_alternation"]):
+        assert c[name]["fig1_state"]["task_reward_mean"] < square - 0.3
 
 
 def test_curiosity_learners_hold_stop_and_pay_in_task_reward(results: dict[str, Any]) -> None:
@@ -116,12 +133,27 @@ def test_curiosity_is_fooled_by_the_demons_variance(results: dict[str, Any]) -> 
 
 
 def test_noise_claims(results: dict[str, Any]) -> None:
-    tests = results["curiosity_study"]["noise_tests"]
+    study = results["curiosity_study"]
+    tests = study["noise_tests"]
     # "This noise level does not fool curiosity."
     assert tests["curiosity_q@encoder_noise"]["after_change"]["p_value"] > SIGNIFICANT
-    # "A single p-value near 0.04 … is weak evidence"
-    assert 0.01 < tests["curiosity_q@distractors"]["after_change"]["p_value"] < SIGNIFICANT
-    assert tests["curiosity_q@distractors"]["from_scratch"]["p_value"] > SIGNIFICANT
+    # distractors: "This p-value does not survive the Holm correction"
+    distractors = tests["curiosity_q@distractors"]
+    assert distractors["after_change"]["p_value"] < SIGNIFICANT
+    assert distractors["after_change"]["p_holm"] >= SIGNIFICANT
+    assert distractors["from_scratch"]["p_value"] > SIGNIFICANT
+    # the two noise results discussed are exactly the significant ones
+    assert sorted(study["noise_summary"]["significant"]) == [
+        "curiosity_q@distractors.after_change",
+        "square_wave_task@encoder_noise.from_scratch",
+    ]
+    # the square wave under noise: "a small but consistent slowdown" (survives Holm)
+    assert tests["square_wave_task@encoder_noise"]["from_scratch"]["p_holm"] < SIGNIFICANT
+    c = results["curiosity"]
+    noisy = c["square_wave_task@encoder_noise"]["fig1_state"]["from_scratch"]
+    clean = c["square_wave_task"]["fig1_state"]["from_scratch"]
+    assert clean["restricted_mean_steps"] < noisy["restricted_mean_steps"]
+    assert noisy["restricted_mean_steps"] < 1.05 * clean["restricted_mean_steps"]
 
 
 def test_the_answer_is_the_verdicts(results: dict[str, Any]) -> None:
@@ -129,3 +161,15 @@ def test_the_answer_is_the_verdicts(results: dict[str, Any]) -> None:
     study = results["curiosity_study"]
     verdicts = set(study["answer"]["fig1_state"].values())
     assert (study["overall"] == "No") == (verdicts == {"no"})
+
+
+def test_fig1_prediction_and_truth_share_the_last_window(results: dict[str, Any]) -> None:
+    # "The empirical truth uses only the visits inside the phase's last window, the same window
+    # the prediction is averaged over."
+    fig1 = results["fig1"]
+    for surface in ("wood", "carpet", "low_friction", "suspended"):
+        start, stop = fig1[surface]["comparison_window"]
+        assert stop - start == fig1["settings"]["window_steps"]
+        assert fig1[surface]["converged_step"] <= start
+    # "on wood the plotted state is visited only … times per period (suspended, …)"
+    assert fig1["wood"]["visits_per_period"] < fig1["suspended"]["visits_per_period"]
