@@ -22,7 +22,8 @@ from typing import Any
 import tyro
 
 from experiments.report import render
-from experiments.tables import markdown_table, table
+from experiments.table_columns import Column, keyed_records, records_table
+from experiments.tables import table
 from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, git_commit
 
 __all__ = ["summarise"]
@@ -151,6 +152,7 @@ def _lam0_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+#: per nexting case: its row's label, and the bytes one step streams (D demons, n features)
 _NEXTING_LABELS = {
     "before": ("the kernel before this work (one trace per demon, w streamed)", "48·D·n"),
     "ungrouped": ("`GQLambda`, no trace groups (w skipped: η ≡ 0, w ≡ 0)", "32·D·n"),
@@ -161,105 +163,74 @@ _NEXTING_LABELS = {
     "lam0_sparse_kernel": ("λ = 0: the O(k) sparse kernel forced", "128·3k·D"),
 }
 
+# columns of more than one table
+SIZE = Column("D × n", "{n_demons} × {n_features}")
+BOUND = Column("bound steps/s", "{bound_steps_per_s:.3g}")
+OF_BOUND = Column("of bound", "{fraction_of_bound:.2f}")
+
+NEXTING_COLUMNS = (
+    Column("update", lambda r: _NEXTING_LABELS[r["update"]][0]),
+    Column("ms/step (median)", "{ms_per_step:.1f}"),
+    Column("horde steps/s (median)", "{steps_per_s:.3g}"),
+    Column("steps/s (mean)", "{mean_steps_per_s:.3g}"),
+    Column(
+        "bytes per step",
+        lambda r: f"{_NEXTING_LABELS[r['update']][1]} = {r['bytes_per_step'] / 1e6:.0f} MB",
+    ),
+    BOUND,
+    OF_BOUND,
+)
+
+LAM0_COLUMNS = (
+    SIZE,
+    Column("active", "{n_active}"),
+    Column("kernel for sparse", "{kernel}"),
+    Column("dense kernel steps/s", "{dense_steps_per_s:.3g}"),
+    Column("sparse steps/s", "{sparse_steps_per_s:.3g}"),
+    Column("dense / sparse time", "{ratio:.2f}"),
+)
+
+GQ_COLUMNS = (
+    SIZE,
+    Column("features", "{features}"),
+    Column("µs/step", "{us_per_step:.1f}"),
+    Column("horde steps/s", "{steps_per_s:.3g}"),
+    Column("demon-feature updates/s", "{updates_per_s:.3g}"),
+    Column("× per-demon loop", "{speedup_vs_loop:.1f}"),
+    Column("state (MB)", lambda r: f"{r['state_bytes'] / 1e6:.3g}"),
+    Column("state fits in", "{state_fits_in}"),
+    Column("stream GB/s", "{stream_GB_per_s:.1f}"),
+    BOUND,
+    OF_BOUND,
+)
+
+WHEEL_COLUMNS = (
+    Column("batch", "{batch_size}"),
+    Column("half period", "{half_period}"),
+    Column("encoder noise", "{noise:g}"),
+    Column("µs per control step", "{us_per_step:.1f}"),
+    Column("wheel-steps/s", "{wheel_steps_per_s:.3g}"),
+)
+
 
 @table("bench_nexting")
 def _nexting_table(summary: dict[str, Any]) -> str:
-    rows = [
-        [
-            _NEXTING_LABELS[name][0],
-            f"{r['ms_per_step']:.1f}",
-            f"{r['steps_per_s']:.3g}",
-            f"{r['mean_steps_per_s']:.3g}",
-            f"{_NEXTING_LABELS[name][1]} = {r['bytes_per_step'] / 1e6:.0f} MB",
-            f"{r['bound_steps_per_s']:.3g}",
-            f"{r['fraction_of_bound']:.2f}",
-        ]
-        for name, r in summary["nexting"]["rows"].items()
-    ]
-    header = [
-        "update",
-        "ms/step (median)",
-        "horde steps/s (median)",
-        "steps/s (mean)",
-        "bytes per step",
-        "bound steps/s",
-        "of bound",
-    ]
-    return markdown_table(header, rows)
+    return records_table(NEXTING_COLUMNS, keyed_records(summary["nexting"]["rows"], "update"))
 
 
 @table("bench_lam0")
 def _lam0_table(summary: dict[str, Any]) -> str:
-    rows = [
-        [
-            f"{r['n_demons']} × {r['n_features']}",
-            str(r["n_active"]),
-            r["kernel"],
-            f"{r['dense_steps_per_s']:.3g}",
-            f"{r['sparse_steps_per_s']:.3g}",
-            f"{r['ratio']:.2f}",
-        ]
-        for r in summary["lam0"]["rows"]
-    ]
-    header = [
-        "D × n",
-        "active",
-        "kernel for sparse",
-        "dense kernel steps/s",
-        "sparse steps/s",
-        "dense / sparse time",
-    ]
-    return markdown_table(header, rows)
+    return records_table(LAM0_COLUMNS, summary["lam0"]["rows"])
 
 
 @table("bench_gq")
 def _gq_table(summary: dict[str, Any]) -> str:
-    rows = [
-        [
-            f"{r['n_demons']} × {r['n_features']}",
-            r["features"],
-            f"{r['us_per_step']:.1f}",
-            f"{r['steps_per_s']:.3g}",
-            f"{r['updates_per_s']:.3g}",
-            f"{r['speedup_vs_loop']:.1f}",
-            f"{r['state_bytes'] / 1e6:.3g}",
-            r["state_fits_in"],
-            f"{r['stream_GB_per_s']:.1f}",
-            f"{r['bound_steps_per_s']:.3g}",
-            f"{r['fraction_of_bound']:.2f}",
-        ]
-        for r in summary["gq"]
-    ]
-    header = [
-        "D × n",
-        "features",
-        "µs/step",
-        "horde steps/s",
-        "demon-feature updates/s",
-        "× per-demon loop",
-        "state (MB)",
-        "state fits in",
-        "stream GB/s",
-        "bound steps/s",
-        "of bound",
-    ]
-    return markdown_table(header, rows)
+    return records_table(GQ_COLUMNS, summary["gq"])
 
 
 @table("bench_wheel")
 def _wheel_table(summary: dict[str, Any]) -> str:
-    rows = [
-        [
-            str(r["batch_size"]),
-            str(r["half_period"]),
-            f"{r['noise']:g}",
-            f"{r['us_per_step']:.1f}",
-            f"{r['wheel_steps_per_s']:.3g}",
-        ]
-        for r in summary["wheel"]
-    ]
-    header = ["batch", "half period", "encoder noise", "µs per control step", "wheel-steps/s"]
-    return markdown_table(header, rows)
+    return records_table(WHEEL_COLUMNS, summary["wheel"])
 
 
 @dataclass

@@ -4,33 +4,24 @@ from __future__ import annotations
 
 from typing import Any
 
-from experiments.tables import markdown_table, table
+from experiments.table_columns import Column, keyed_records, records_table
+from experiments.tables import table
 from horde.encoding import FIG1_LEVEL
 
 __all__ = ["wheels_table"]
 
-
-def _fmt(x: float | None, spec: str = ".1f") -> str:
-    return "–" if x is None else format(x, spec)
+WHEEL_COLUMNS = (
+    Column("wheel", "{wheel}"),
+    Column("predicted (steps of 10 ms)", "{predicted_steps:.1f}", missing="–"),
+    Column("log's time at the visits", "{empirical_steps:.1f}", missing="–"),
+    Column("visits (censored)", "{visits} ({censored_visits})"),
+    Column("log's time from STOP onsets", "{segment_start_steps:.1f}", missing="–"),
+    Column(f"STOP onsets at level {FIG1_LEVEL}", "{segment_starts}"),
+)
 
 
 @table("critterbot_wheels")
 def wheels_table(results: dict[str, Any]) -> str:
     """The demon on each wheel of the real Critterbot log, against the log's own stop times."""
-    rows = []
-    for name, r in results["critterbot"]["wheels"].items():
-        rows.append(
-            [
-                name,
-                _fmt(r["predicted_steps"]),
-                _fmt(r["empirical_steps"]),
-                f"{r['visits']} ({r['censored_visits']})",
-                _fmt(r["segment_start_steps"]),
-                f"{r['segment_starts']}",
-            ]
-        )
-    header = (
-        "wheel | predicted (steps of 10 ms) | log's time at the visits | visits (censored) | log's"
-        f" time from STOP onsets | STOP onsets at level {FIG1_LEVEL}"
-    )
-    return markdown_table(header, rows)
+    wheels = results["critterbot"]["wheels"]
+    return records_table(WHEEL_COLUMNS, keyed_records(wheels, "wheel"))

@@ -1,82 +1,106 @@
-"""Fig. 1's report tables, built from data/results.json alone (``{{ table:fig1_… }}``)."""
+"""Fig. 1's report tables, built from data/results.json alone (``{{ table:fig1_… }}``).
+
+Its estimate-against-truth columns are shared with the full-speed Fig. 1's tables.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
-from experiments.tables import markdown_table, table
+from experiments.table_columns import Column, keyed_records, records_table
+from experiments.tables import table
 from horde.wheel import SURFACES
 
-__all__ = ["ablation_table", "settings_table", "surfaces_table", "visits_table"]
+__all__ = [
+    "EMPIRICAL",
+    "ERROR",
+    "PREDICTED",
+    "SEEDS",
+    "SURFACE",
+    "ablation_table",
+    "agreement_column",
+    "settings_table",
+    "surfaces_table",
+    "visits_table",
+]
+
+SURFACE = Column("surface", "{surface}")
+PREDICTED = Column("predicted (95% t-interval)", "{predicted_steps:.2f} ± {predicted_ci95:.2f}")
+EMPIRICAL = Column("empirical at the visits", "{empirical_steps:.2f}")
+ERROR = Column("error", "{relative_error:+.1%}")
+SEEDS = Column("seeds", "{n_seeds}")
+
+
+def agreement_column(agreement: float) -> Column:
+    """Whether the prediction is within ``agreement`` (a fraction) of the truth; a miss in bold."""
+    return Column(f"within {100 * agreement:.0f}%", lambda r: "yes" if r["agrees"] else "**no**")
 
 
 @table("fig1_surfaces")
 def surfaces_table(results: dict[str, Any]) -> str:
     """Predicted vs empirical stopping time of (level 7, STOP), every surface."""
     fig1 = results["fig1"]
-    rows = []
-    for s in SURFACES:
-        r = fig1[s]
-        rows.append(
-            [
-                s,
-                f"{r['predicted_steps']:.2f} ± {r['predicted_ci95']:.2f}",
-                f"{r['empirical_steps']:.2f}",
-                f"{100 * r['relative_error']:+.1f}%",
-                "yes" if r["agrees"] else "**no**",
-                f"{r['full_speed_steps']:.1f}",
-                f"{r['visits_per_seed']:.0f}",
-                f"{r['converged_after_steps']}" if r["converged"] else "not converged",
-                f"{r['n_seeds']}",
-            ]
-        )
-    within = f"within {100 * fig1['agreement']:.0f}%"
-    header = (
-        "surface | predicted (95% t-interval) | empirical at the visits | error | "
-        f"{within} | from steady full speed | visits per seed in the last window | "
-        "converged after (steps) | seeds"
+    columns = (
+        SURFACE,
+        PREDICTED,
+        EMPIRICAL,
+        ERROR,
+        agreement_column(fig1["agreement"]),
+        Column("from steady full speed", "{full_speed_steps:.1f}"),
+        Column("visits per seed in the last window", "{visits_per_seed:.0f}"),
+        Column(
+            "converged after (steps)",
+            lambda r: f"{r['converged_after_steps']}" if r["converged"] else "not converged",
+        ),
+        SEEDS,
     )
-    return markdown_table(header, rows)
+    return records_table(columns, keyed_records(fig1, "surface", SURFACES))
+
+
+ABLATION_COLUMNS = (
+    Column("α", "{alpha:g}"),
+    Column("λ", "{lam:g}"),
+    Column("ε", "{epsilon:g}"),
+    PREDICTED,
+    EMPIRICAL,
+    ERROR,
+    Column("criterion met", lambda r: "yes" if r["converged"] else "no"),
+    SEEDS,
+)
 
 
 @table("fig1_ablation")
 def ablation_table(results: dict[str, Any]) -> str:
     """Suspended alone under other (α, λ, ε): what each choice does to the estimate."""
-    rows = [
-        [
-            f"{r['alpha']:g}",
-            f"{r['lam']:g}",
-            f"{r['epsilon']:g}",
-            f"{r['predicted_steps']:.2f} ± {r['predicted_ci95']:.2f}",
-            f"{r['empirical_steps']:.2f}",
-            f"{100 * r['relative_error']:+.1f}%",
-            "yes" if r["converged"] else "no",
-            f"{r['n_seeds']}",
-        ]
-        for r in results["fig1"]["ablation"]
-    ]
-    header = ["α", "λ", "ε", "predicted (95% t-interval)", "empirical at the visits", "error",
-              "criterion met", "seeds"]  # fmt: skip
-    return markdown_table(header, rows)
+    return records_table(ABLATION_COLUMNS, results["fig1"]["ablation"])
+
+
+def _steps_left(share: dict[str, float]) -> str:
+    """The share of the visits with each number of steps left, most first: "3: 40%, 2: 60%"."""
+    ordered = sorted(share.items(), key=lambda kv: -int(kv[0]))
+    return ", ".join(f"{k}: {100 * v:.0f}%" if v >= 0.005 else f"{k}: <1%" for k, v in ordered)
+
+
+VISITS_COLUMNS = (
+    SURFACE,
+    Column("steps from steady full speed", "{full_speed_steps:.0f}"),
+    Column("steps left at the visits (share)", lambda r: _steps_left(r["visit_steps_share"])),
+)
 
 
 @table("fig1_visits")
 def visits_table(results: dict[str, Any]) -> str:
     """How many steps were left at the visits to (level 7, STOP): the aliasing, per surface."""
-    fig1 = results["fig1"]
-    rows = []
-    for s in SURFACES:
-        share = fig1[s]["visit_steps_share"]
-        ordered = sorted(share.items(), key=lambda kv: -int(kv[0]))
-        left = ", ".join(f"{k}: {100 * v:.0f}%" if v >= 0.005 else f"{k}: <1%" for k, v in ordered)
-        rows.append([s, f"{fig1[s]['full_speed_steps']:.0f}", left])
-    return markdown_table(
-        ["surface", "steps from steady full speed", "steps left at the visits (share)"], rows
-    )
+    return records_table(VISITS_COLUMNS, keyed_records(results["fig1"], "surface", SURFACES))
+
+
+#: a setting may be None, and the table says so
+SETTINGS_COLUMNS = (Column("setting", "`{setting}`"), Column("value", lambda r: str(r["value"])))
 
 
 @table("fig1_settings")
 def settings_table(results: dict[str, Any]) -> str:
     """The settings of the Fig. 1 run."""
     settings = results["fig1"]["settings"]
-    return markdown_table(["setting", "value"], [[f"`{k}`", f"{v}"] for k, v in settings.items()])
+    records = [{"setting": k, "value": v} for k, v in settings.items()]
+    return records_table(SETTINGS_COLUMNS, records)

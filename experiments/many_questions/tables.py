@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from experiments.tables import markdown_table, table
+from experiments.table_columns import Column, keyed_records, records_table
+from experiments.tables import table
 
 __all__ = ["family_table"]
 
-
-def _steps(value: float | None) -> str:
-    return "not within at the end" if value is None else f"{value:.0f}"
+NOT_WITHIN = "not within at the end"
 
 
 def _family(name: str) -> str:
@@ -19,8 +18,12 @@ def _family(name: str) -> str:
     return f"{signal}, π = {policy}" if policy else name.replace("_", " ")
 
 
-def _error(value: float | None) -> str:
-    return "∞" if value is None else f"{100 * value:.1f}%"
+def _within(phase: str) -> Column:
+    """The share of the questions within 10% of their truth at the end of ``phase``."""
+    return Column(
+        f"within 10%, end of {phase}",
+        lambda f: f"{f['by_phase'][phase]['fraction_within_10pct']:.0%}",
+    )
 
 
 @table("many_questions_families")
@@ -29,28 +32,18 @@ def family_table(results: dict[str, Any]) -> str:
     of each phase, the median error, and the (re-)convergence steps."""
     r = results["many_questions"]
     phases = list(r["by_phase"])
-    header = [
-        "family",
-        "questions",
-        "off-policy",
-        *[f"within 10%, end of {p}" for p in phases],
-        "median error (worse phase)",
-        f"steps to converge ({phases[0]})",
-        f"steps to re-converge ({phases[-1]})",
-    ]
-    rows = []
-    named = [*r["families"].items(), ("**all**", {**r, "n": r["n_questions"]})]
-    for name, f in named:
-        n_off = f.get("n_off_policy", 0)
-        rows.append(
-            [
-                _family(name),
-                str(f["n"]),
-                str(n_off),
-                *[f"{100 * f['by_phase'][p]['fraction_within_10pct']:.0f}%" for p in phases],
-                _error(f["median_relative_error"]),
-                _steps(f["convergence_steps"]),
-                _steps(f["reconvergence_steps"]),
-            ]
-        )
-    return markdown_table(header, rows)
+    columns = (
+        Column("family", lambda f: _family(f["family"])),
+        Column("questions", "{n}"),
+        Column("off-policy", "{n_off_policy}"),
+        *[_within(p) for p in phases],
+        Column("median error (worse phase)", "{median_relative_error:.1%}", missing="∞"),
+        Column(f"steps to converge ({phases[0]})", "{convergence_steps:.0f}", missing=NOT_WITHIN),
+        Column(
+            f"steps to re-converge ({phases[-1]})", "{reconvergence_steps:.0f}", missing=NOT_WITHIN
+        ),
+    )
+    everything = {**r, "n": r["n_questions"], "family": "**all**"}
+    families = [*keyed_records(r["families"], "family"), everything]
+    # a family without off-policy questions may leave the count out
+    return records_table(columns, [{"n_off_policy": 0, **f} for f in families])

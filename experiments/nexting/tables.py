@@ -4,27 +4,26 @@ from __future__ import annotations
 
 from typing import Any
 
-from experiments.tables import markdown_table, table
+from experiments.table_columns import Column, keyed_records, records_table
+from experiments.tables import table
 
 __all__: list[str] = []
+
+BY_GAMMA_COLUMNS = (
+    Column("γ", "{gamma}"),
+    Column("demons", "{n_demons}"),
+    Column("median NRMSE, first window", "{nrmse_median_first_window:.3f}"),
+    Column("median NRMSE, second half", "{nrmse_median_second_half:.3f}"),
+    Column("90th percentile, second half", "{nrmse_q90_second_half:.3f}"),
+    Column("persistence, median, second half", "{persistence_nrmse_median_second_half:.3f}"),
+    Column(
+        "demons beating persistence, second half",
+        "{fraction_beating_persistence_second_half:.0%}",
+    ),
+)
 
 
 @table("nexting_by_gamma")
 def _nexting_table(results: dict[str, Any]) -> str:
-    rows = [
-        [
-            gamma,
-            f"{row['n_demons']}",
-            f"{row['nrmse_median_first_window']:.3f}",
-            f"{row['nrmse_median_second_half']:.3f}",
-            f"{row['nrmse_q90_second_half']:.3f}",
-            f"{row['persistence_nrmse_median_second_half']:.3f}",
-            f"{100 * row['fraction_beating_persistence_second_half']:.0f}%",
-        ]
-        for gamma, row in results["nexting"]["by_gamma"].items()
-    ]
-    header = (
-        "γ | demons | median NRMSE, first window | median NRMSE, second half | 90th percentile, "
-        "second half | persistence, median, second half | demons beating persistence, second half"
-    )
-    return markdown_table(header, rows)
+    by_gamma = results["nexting"]["by_gamma"]
+    return records_table(BY_GAMMA_COLUMNS, keyed_records(by_gamma, "gamma"))
