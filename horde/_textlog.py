@@ -13,12 +13,23 @@ from __future__ import annotations
 import gzip
 import io
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["LogFormatError", "check_is_file", "parse_numbers", "read_lines"]
+__all__ = [
+    "LogFormatError",
+    "TextTable",
+    "check_column_names",
+    "check_field_count",
+    "check_is_file",
+    "parse_numbers",
+    "read_lines",
+    "read_nonblank_lines",
+]
 
 _GZIP_MAGIC = b"\x1f\x8b"
 _CHUNK_BYTES = 1 << 20
@@ -113,6 +124,63 @@ def read_lines(path: Path | str) -> list[str]:
             ) from None
         lines.append(text)
     return lines
+
+
+def read_nonblank_lines(path: Path, columns_hint: str = "") -> list[str]:
+    """:func:`read_lines` without the trailing blank lines (they end the file); a file with
+    nothing else raises :class:`LogFormatError` at line 1, ``columns_hint`` completing "line 1
+    should name the columns"."""
+    lines = read_lines(path)
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise LogFormatError(
+            path, 1, f"the file is empty; line 1 should name the columns{columns_hint}"
+        )
+    return lines
+
+
+def check_column_names(path: Path, line: int, header: list[str]) -> None:
+    """Raise :class:`LogFormatError` at the header's ``line`` for the first column (by
+    position) without a name or with the name of an earlier one."""
+    for position, name in enumerate(header, start=1):
+        if not name:
+            raise LogFormatError(path, line, "no column name", f"{position}")
+        if header.index(name) != position - 1:
+            raise LogFormatError(path, line, f"the column name {name!r} is repeated", f"{position}")
+
+
+@dataclass(frozen=True)
+class TextTable:
+    """A log's steps as text: one list of fields per step, one field per column of ``header``
+    (distinct names), and each step's 1-based line in the file, for the messages."""
+
+    path: Path
+    header: list[str]
+    rows: list[list[str]]
+    lines: list[int]
+    """``lines[i]`` is the file line of ``rows[i]``"""
+
+    def label(self, name: str) -> str:
+        """How a message names the column: its 1-based position and its name."""
+        return f"{self.header.index(name) + 1} {name!r}"
+
+    def field(self, i: int, name: str) -> str:
+        """The text of column ``name`` in step i."""
+        return self.rows[i][self.header.index(name)]
+
+    def texts(self, name: str) -> list[str]:
+        """The text of column ``name`` in every step."""
+        j = self.header.index(name)
+        return [row[j] for row in self.rows]
+
+    def numbers(self, name: str, what: str = "a number") -> NDArray[np.float64]:
+        """Column ``name`` as finite floats (:func:`parse_numbers`)."""
+        return parse_numbers(self.path, self.texts(name), self.lines, self.label(name), what)
+
+    def fail(self, i: int, name: str, problem: str) -> NoReturn:
+        """Raise :class:`LogFormatError` for step i's value of column ``name``."""
+        raise LogFormatError(self.path, self.lines[i], problem, self.label(name))
 
 
 def parse_numbers(

@@ -22,7 +22,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from horde._textlog import LogFormatError, check_field_count, parse_numbers, read_lines
+from horde._textlog import (
+    LogFormatError,
+    TextTable,
+    check_column_names,
+    check_field_count,
+    read_nonblank_lines,
+)
 
 __all__ = ["REQUIRED_COLUMNS", "read_critterbot_log"]
 
@@ -49,29 +55,22 @@ def read_critterbot_log(path: Path | str) -> pd.DataFrame:
             short, text that is not UTF-8.
     """
     path = Path(path)
-    lines = read_lines(path)
-    while lines and not lines[-1].strip():  # trailing blank lines end the file
-        lines.pop()
-    if not lines:
-        raise LogFormatError(path, 1, "the file is empty; line 1 should name the columns")
+    lines = read_nonblank_lines(path)
     header = _header(path, lines)
     rows = []
     for number, line in enumerate(lines[1:], start=2):
         fields = line.split()
         check_field_count(path, number, fields, header)
         rows.append(fields)
-    file_lines = list(range(2, len(lines) + 1))
-    columns = {}
-    for j, name in enumerate(header):
-        columns[name] = parse_numbers(path, [r[j] for r in rows], file_lines, f"{j + 1} {name!r}")
-
-    first = _data_start(path, header, rows, file_lines, columns["PowerSource"])
+    table = TextTable(path, header, rows, list(range(2, len(lines) + 1)))
+    columns = {name: table.numbers(name) for name in header}
+    first = _data_start(table, columns["PowerSource"])
     local = columns["LocalTime"][first:]
-    _check_local_time(path, header, rows, file_lines, first, local)
+    _check_local_time(table, first, local)
     frame = pd.DataFrame({name: values[first:] for name, values in columns.items()})
     frame["LocalTime"] = local.astype(np.int64)
     frame.attrs["source"] = str(path)
-    frame.attrs["first_line"] = file_lines[first]
+    frame.attrs["first_line"] = table.lines[first]
     return frame
 
 
@@ -81,9 +80,7 @@ def _header(path: Path, lines: list[str]) -> list[str]:
     header = lines[0].split()
     if not header:
         raise LogFormatError(path, 1, "blank header; line 1 should name the columns")
-    for position, name in enumerate(header, start=1):
-        if header.index(name) != position - 1:
-            raise LogFormatError(path, 1, f"the column name {name!r} is repeated", f"{position}")
+    check_column_names(path, 1, header)
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise LogFormatError(
@@ -94,67 +91,45 @@ def _header(path: Path, lines: list[str]) -> list[str]:
     return header
 
 
-def _label(header: list[str], name: str) -> str:
-    return f"{header.index(name) + 1} {name!r}"
-
-
-def _data_start(
-    path: Path,
-    header: list[str],
-    rows: list[list[str]],
-    file_lines: list[int],
-    power_source: np.ndarray,
-) -> int:
+def _data_start(table: TextTable, power_source: np.ndarray) -> int:
     """The first row of the robot's data (PowerSource ≥ 0), checked: it exists and no
     placeholder row follows it."""
     placeholder = power_source < 0
-    first = int(np.argmin(placeholder)) if not placeholder.all() else len(rows)
-    if first == len(rows):
-        raise LogFormatError(
-            path,
-            file_lines[-1],
+    if placeholder.all():
+        table.fail(
+            len(table.rows) - 1,
+            "PowerSource",
             "every step is a placeholder row (PowerSource < 0): the robot's data never begins",
-            _label(header, "PowerSource"),
         )
+    first = int(np.argmin(placeholder))
     later = placeholder[first:]
     if later.any():
         i = first + int(np.argmax(later))
-        raise LogFormatError(
-            path,
-            file_lines[i],
-            f"a placeholder row (PowerSource {rows[i][header.index('PowerSource')]}) after the "
-            f"robot's data began on line {file_lines[first]}",
-            _label(header, "PowerSource"),
+        table.fail(
+            i,
+            "PowerSource",
+            f"a placeholder row (PowerSource {table.field(i, 'PowerSource')}) after the robot's "
+            f"data began on line {table.lines[first]}",
         )
     return first
 
 
-def _check_local_time(
-    path: Path,
-    header: list[str],
-    rows: list[list[str]],
-    file_lines: list[int],
-    first: int,
-    local: np.ndarray,
-) -> None:
+def _check_local_time(table: TextTable, first: int, local: np.ndarray) -> None:
     """LocalTime from row ``first`` on: whole milliseconds (below 2⁵³), strictly increasing."""
     fractional = (local % 1 != 0) | (np.abs(local) >= 2.0**53)  # 2⁵³: exact in float64
     if fractional.any():
         i = first + int(np.argmax(fractional))
-        raise LogFormatError(
-            path,
-            file_lines[i],
-            f"{rows[i][header.index('LocalTime')]!r} is not a whole number of milliseconds "
-            "(below 2^53)",
-            _label(header, "LocalTime"),
+        table.fail(
+            i,
+            "LocalTime",
+            f"{table.field(i, 'LocalTime')!r} is not a whole number of milliseconds (below 2^53)",
         )
     backwards = np.diff(local) <= 0
     if backwards.any():
         i = first + 1 + int(np.argmax(backwards))
-        raise LogFormatError(
-            path,
-            file_lines[i],
+        table.fail(
+            i,
+            "LocalTime",
             f"time goes backwards or stands still: {int(local[i - first])} ms after "
             f"{int(local[i - first - 1])} ms (LocalTime must increase strictly)",
-            _label(header, "LocalTime"),
         )

@@ -68,7 +68,14 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from horde._textlog import LogFormatError, check_field_count, parse_numbers, read_lines
+from horde._textlog import (
+    LogFormatError,
+    TextTable,
+    check_column_names,
+    check_field_count,
+    parse_numbers,
+    read_nonblank_lines,
+)
 from horde.progress import progress
 from horde.provenance import atomic_write
 from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
@@ -210,18 +217,6 @@ class RobotLog:
         return bool(np.all(~np.isnan(self.behaviour_probability)))
 
 
-def _parse_integers(
-    path: Path, values: list[str], lines: list[int], column: str, meaning: str
-) -> IntArray:
-    """A column of 0/1 codes (``1`` or ``1.0``) as int64; anything else names its line."""
-    numbers = parse_numbers(path, values, lines, column, meaning)
-    whole = numbers % 1 == 0
-    if not whole.all():
-        i = _first_bad(~whole)
-        raise LogFormatError(path, lines[i], f"{values[i]!r} is not {meaning}", column)
-    return numbers.astype(np.int64)
-
-
 def read_log(path: Path | str) -> RobotLog:
     """Read and validate a log (see the module docstring for the format).
 
@@ -239,50 +234,41 @@ def read_log(path: Path | str) -> RobotLog:
             UTF-8.
     """
     path = Path(path)
-    lines = read_lines(path)
-    while lines and not lines[-1].strip():  # trailing blank lines end the file
-        lines.pop()
-    if not lines:
-        raise LogFormatError(
-            path, 1, f"the file is empty; line 1 should name the columns {list(REQUIRED_COLUMNS)}"
-        )
+    lines = read_nonblank_lines(path, f" {list(REQUIRED_COLUMNS)}")
     n_comments = 0
     while n_comments < len(lines) and lines[n_comments].startswith("#"):
         n_comments += 1
-    metadata: dict[str, str] = {}
-    for comment in lines[:n_comments]:
-        key, sep, value = comment[1:].partition(":")
-        if sep:
-            metadata[key.strip()] = value.strip()
-    header_line = n_comments + 1
     if n_comments == len(lines):
         raise LogFormatError(
             path,
-            header_line,
+            n_comments + 1,
             "no header after the comment lines; expected a line naming the columns "
             f"{list(REQUIRED_COLUMNS)}",
         )
-    reader = csv.reader(lines[n_comments:], strict=True)
+    table = _read_table(path, lines[n_comments:], header_line=n_comments + 1)
+    return _log_from_table(table, _metadata(lines[:n_comments]))
+
+
+def _metadata(comments: list[str]) -> dict[str, str]:
+    """The ``# key: value`` pairs of the comment lines (a comment without a colon is prose)."""
+    metadata: dict[str, str] = {}
+    for comment in comments:
+        key, sep, value = comment[1:].partition(":")
+        if sep:
+            metadata[key.strip()] = value.strip()
+    return metadata
+
+
+def _read_table(path: Path, lines: list[str], header_line: int) -> TextTable:
+    """The CSV header (on file line ``header_line``, the first of ``lines``) and the steps
+    after it, checked: named, distinct and complete columns, one field per column, T ≥ 2."""
+    reader = csv.reader(lines, strict=True)
     rows: list[list[str]] = []
     row_lines: list[int] = []
     start = 0  # lines of the header and rows read so far
     try:
         header = [name.strip() for name in next(reader)]
-        for position, name in enumerate(header, start=1):
-            if not name:
-                raise LogFormatError(path, header_line, "no column name", f"{position}")
-            if header.index(name) != position - 1:
-                raise LogFormatError(
-                    path, header_line, f"the column name {name!r} is repeated", f"{position}"
-                )
-        missing = [c for c in REQUIRED_COLUMNS if c not in header]
-        if missing:
-            raise LogFormatError(
-                path,
-                header_line,
-                f"the header lacks the required column(s) {missing}; it names {header}; "
-                f"required: {list(REQUIRED_COLUMNS)}, optional: {list(OPTIONAL_COLUMNS)}",
-            )
+        _check_header(path, header_line, header)
         start = reader.line_num
         for fields in reader:
             line = header_line + start
@@ -299,48 +285,68 @@ def read_log(path: Path | str) -> RobotLog:
             else "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
         )
         raise LogFormatError(path, header_line + len(rows), problem)
+    return TextTable(path, header, rows, row_lines)
 
-    def label(name: str) -> str:
-        return f"{header.index(name) + 1} {name!r}"
 
-    def column(name: str) -> tuple[list[str], list[int], str]:
-        j = header.index(name)
-        return [row[j] for row in rows], row_lines, label(name)
-
-    def fail(i: int, name: str, problem: str) -> NoReturn:
-        raise LogFormatError(path, row_lines[i], problem, label(name))
-
-    numbers = {name: parse_numbers(path, *column(name)) for name in ("time_s", "velocity")}
-    action = _parse_integers(path, *column("action"), "an action (0 = STOP, 1 = ROTATE)")
-    prob = np.full(len(rows), np.nan)
-    if "behaviour_probability" in header:
-        values, _, where = column("behaviour_probability")
-        known = [i for i, v in enumerate(values) if v.strip()]
-        prob[known] = parse_numbers(
+def _check_header(path: Path, header_line: int, header: list[str]) -> None:
+    """Named, distinct columns, among them every required one."""
+    check_column_names(path, header_line, header)
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise LogFormatError(
             path,
-            [values[i] for i in known],
-            [row_lines[i] for i in known],
-            where,
-            "a probability in (0, 1] or empty",
+            header_line,
+            f"the header lacks the required column(s) {missing}; it names {header}; "
+            f"required: {list(REQUIRED_COLUMNS)}, optional: {list(OPTIONAL_COLUMNS)}",
         )
+
+
+def _log_from_table(table: TextTable, metadata: dict[str, str]) -> RobotLog:
+    """The columns of ``table`` parsed and checked (each error names its file line)."""
+    time_s = table.numbers("time_s")
+    velocity = table.numbers("velocity")
+    action = _parse_codes(table, "action", "an action (0 = STOP, 1 = ROTATE)")
+    prob = _parse_probabilities(table)
     mode = None
-    if "desired_mode" in header:
-        mode = _parse_integers(
-            path, *column("desired_mode"), "a desired mode (0 = STOP, 1 = ROTATE)"
-        )
-    _check_steps(numbers["time_s"], numbers["velocity"], action, prob, mode, fail)
-    surface = None
-    if "surface" in header:
-        surface = tuple(column("surface")[0])
+    if "desired_mode" in table.header:
+        mode = _parse_codes(table, "desired_mode", "a desired mode (0 = STOP, 1 = ROTATE)")
+    _check_steps(time_s, velocity, action, prob, mode, table.fail)
+    surface = tuple(table.texts("surface")) if "surface" in table.header else None
     return RobotLog(
-        time_s=numbers["time_s"],
-        velocity=numbers["velocity"],
+        time_s=time_s,
+        velocity=velocity,
         action=action,
         behaviour_probability=prob,
         desired_mode=mode,
         surface=surface,
         metadata=metadata,
     )
+
+
+def _parse_codes(table: TextTable, name: str, meaning: str) -> IntArray:
+    """A column of 0/1 codes (``1`` or ``1.0``) as int64; anything else names its line."""
+    numbers = table.numbers(name, meaning)
+    whole = numbers % 1 == 0
+    if not whole.all():
+        i = _first_bad(~whole)
+        table.fail(i, name, f"{table.field(i, name)!r} is not {meaning}")
+    return numbers.astype(np.int64)
+
+
+def _parse_probabilities(table: TextTable) -> FloatArray:
+    """The ``behaviour_probability`` column, NaN where empty (or everywhere without it)."""
+    prob = np.full(len(table.rows), np.nan)
+    if "behaviour_probability" in table.header:
+        values = table.texts("behaviour_probability")
+        known = [i for i, v in enumerate(values) if v.strip()]
+        prob[known] = parse_numbers(
+            table.path,
+            [values[i] for i in known],
+            [table.lines[i] for i in known],
+            table.label("behaviour_probability"),
+            "a probability in (0, 1] or empty",
+        )
+    return prob
 
 
 def write_log(

@@ -272,7 +272,40 @@ def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
 
 
 def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd.DataFrame]:
+    """The summary of :func:`replay` and the per-step trace behind ``--plot``."""
     edges = LEVEL_EDGES_COUNTS_PER_S / settings.velocity_scale
+    result = _learn(log, settings, edges)
+    state = settings.state
+    prediction = result.stop_values[:, state]
+    step_s = step_seconds(log)
+    visit = (result.states == state) & (np.asarray(log.action) == STOP)
+    summary = {
+        "state": {"level": settings.level, "mode": settings.mode, "index": state},
+        "probability_source": result.probability_source,
+        "rows": len(log),
+        "step_s": round(step_s, 6),
+        "criteria": _criteria(settings),
+        "stretches": [
+            _stretch_summary(log, surface, start, end, prediction, visit, edges, settings)
+            for surface, start, end in stretches(log)
+        ],
+        "states": _state_summaries(log, result, edges, settings),
+    }
+    k = stopping_steps(log, edges, settings.stopped_below)
+    trace = pd.DataFrame(
+        {
+            "time_s": log.time_s,
+            "predicted_steps": np.append(prediction, np.nan),
+            "measured_steps": np.where(visit, k, np.nan),
+            "surface": [s for s, a, b in stretches(log) for _ in range(a, b)],
+        }
+    )
+    return summary, trace
+
+
+def _learn(log: RobotLog, settings: ReplaySettings, edges: np.ndarray) -> ReplayResult:
+    """:func:`horde.logs.learn_stopping_demon` with the settings; a diverged demon raises
+    :class:`DivergedError`."""
     try:
         result = learn_stopping_demon(
             log,
@@ -288,44 +321,55 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
             f"the demon diverged: {error}; try a smaller --alpha (e.g. a tenth)"
         ) from None
     check_divergence(result, len(log))
-    state = settings.state
-    prediction = result.stop_values[:, state]
+    return result
+
+
+def _stretch_summary(
+    log: RobotLog,
+    surface: str,
+    start: int,
+    end: int,
+    prediction: np.ndarray,
+    visit: np.ndarray,
+    edges: np.ndarray,
+    settings: ReplaySettings,
+) -> dict[str, Any]:
+    """The prediction at the end of rows ``start:end`` (one surface), the stopping times
+    measured in their last half, and the trust criteria (see the module docstring)."""
     step_s = step_seconds(log)
-    action = np.asarray(log.action)
-    visit = (result.states == state) & (action == STOP)
-    parts = []
-    for surface, start, end in stretches(log):
-        last = min(end, len(prediction))  # the last row has no update
-        first = max(start, last - settings.window)
-        measured = empirical_stopping_times(
-            log, slice(start + (end - start) // 2, end), edges, settings.stopped_below
-        )[state]
-        predicted = float(np.mean(prediction[first:last])) if last > first else math.nan
-        visits = int(visit[start:end].sum())
-        parts.append(
-            {
-                "surface": surface,
-                "rows": [start, end],
-                "seconds": round(float(log.time_s[end - 1] - log.time_s[start]), 4),
-                "predicted_steps": _rounded(predicted),
-                "predicted_s": _rounded(predicted * step_s),
-                "empirical_steps": _rounded(measured.every_visit_mean),
-                "empirical_s": _rounded(measured.every_visit_mean * step_s),
-                "empirical_visits": measured.every_visit_n,
-                "censored_visits": measured.censored_n,
-                "segment_start_steps": _rounded(measured.segment_start_mean),
-                "segment_starts": measured.segment_start_n,
-                "stop_visits": visits,
-                "too_few_visits": visits < settings.min_visits,
-                "longest_stop_run": longest_run(visit[start:end]),
-                "suggested_alpha": suggested_alpha(
-                    settings.alpha, visits, longest_run(visit[start:end])
-                ),
-                **_convergence(prediction, visit, start, last, settings),
-            }
-        )
+    last = min(end, len(prediction))  # the last row has no update
+    first = max(start, last - settings.window)
+    measured = empirical_stopping_times(
+        log, slice(start + (end - start) // 2, end), edges, settings.stopped_below
+    )[settings.state]
+    predicted = float(np.mean(prediction[first:last])) if last > first else math.nan
+    visits = int(visit[start:end].sum())
+    return {
+        "surface": surface,
+        "rows": [start, end],
+        "seconds": round(float(log.time_s[end - 1] - log.time_s[start]), 4),
+        "predicted_steps": _rounded(predicted),
+        "predicted_s": _rounded(predicted * step_s),
+        "empirical_steps": _rounded(measured.every_visit_mean),
+        "empirical_s": _rounded(measured.every_visit_mean * step_s),
+        "empirical_visits": measured.every_visit_n,
+        "censored_visits": measured.censored_n,
+        "segment_start_steps": _rounded(measured.segment_start_mean),
+        "segment_starts": measured.segment_start_n,
+        "stop_visits": visits,
+        "too_few_visits": visits < settings.min_visits,
+        "longest_stop_run": longest_run(visit[start:end]),
+        "suggested_alpha": suggested_alpha(settings.alpha, visits, longest_run(visit[start:end])),
+        **_convergence(prediction, visit, start, last, settings),
+    }
+
+
+def _state_summaries(
+    log: RobotLog, result: ReplayResult, edges: np.ndarray, settings: ReplaySettings
+) -> list[dict[str, Any]]:
+    """Every state's final prediction beside its stopping time measured over the whole log."""
     whole = empirical_stopping_times(log, None, edges, settings.stopped_below)
-    states = [
+    return [
         {
             "state": s,
             "level": s // 2,
@@ -336,35 +380,21 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
         }
         for s in range(N_SEED_STATES)
     ]
-    summary = {
-        "state": {"level": settings.level, "mode": settings.mode, "index": state},
-        "probability_source": result.probability_source,
-        "rows": len(log),
-        "step_s": round(step_s, 6),
-        "criteria": {
-            "converged": "the mean prediction over the last W steps of a stretch differs from "
-            "the mean over the W steps before by less than tolerance × max(|last mean|, 1), "
-            f"W = min(window, half the stretch), and (1 − α)^n ≤ {INITIAL_WEIGHT} for the n "
-            "STOP visits to the state in the stretch",
-            "tolerance": settings.tolerance,
-            "diverged": "some Q(s, STOP) non-finite or beyond the log's length in steps",
-            "min_visits": settings.min_visits,
-            "suggested_alpha": f"min(1 − {INITIAL_WEIGHT}^(1/n), 1/L) for n STOP visits and "
-            f"a longest run of L STOP steps in the state, when (1 − α)^n > {INITIAL_WEIGHT}",
-        },
-        "stretches": parts,
-        "states": states,
+
+
+def _criteria(settings: ReplaySettings) -> dict[str, Any]:
+    """The trust criteria in words, with the settings' thresholds."""
+    return {
+        "converged": "the mean prediction over the last W steps of a stretch differs from "
+        "the mean over the W steps before by less than tolerance × max(|last mean|, 1), "
+        f"W = min(window, half the stretch), and (1 − α)^n ≤ {INITIAL_WEIGHT} for the n "
+        "STOP visits to the state in the stretch",
+        "tolerance": settings.tolerance,
+        "diverged": "some Q(s, STOP) non-finite or beyond the log's length in steps",
+        "min_visits": settings.min_visits,
+        "suggested_alpha": f"min(1 − {INITIAL_WEIGHT}^(1/n), 1/L) for n STOP visits and "
+        f"a longest run of L STOP steps in the state, when (1 − α)^n > {INITIAL_WEIGHT}",
     }
-    k = stopping_steps(log, edges, settings.stopped_below)
-    trace = pd.DataFrame(
-        {
-            "time_s": log.time_s,
-            "predicted_steps": np.append(prediction, np.nan),
-            "measured_steps": np.where(visit, k, np.nan),
-            "surface": [s for s, a, b in stretches(log) for _ in range(a, b)],
-        }
-    )
-    return summary, trace
 
 
 def _fmt(steps: float | None, step_s: float) -> str:
