@@ -72,6 +72,10 @@ def test_a_small_log_drops_its_placeholder_rows(tmp_path) -> None:
             r"line 3, column 2 'PowerSource': a placeh",
         ),
         (HEADER + ROW_1, r"line 2, column 2 'PowerSource': every step is a placeholder row"),
+        (
+            HEADER + ROW_1 + ROW_1.replace("1000", "1001"),
+            r"line 3, column 2 'PowerSource': every step is a placeholder row",
+        ),
     ],
 )
 def test_malformed_logs_name_the_file_line_and_column(tmp_path, text, match) -> None:

@@ -8,6 +8,7 @@ import hashlib
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +18,14 @@ from experiments.common.settings import DemonSettings, Phase
 from experiments.common.simulated_log import record_to_log
 from experiments.common.stream import record_stream
 from horde.behaviours import TaskQLearning
-from horde.logs import learn_stopping_demon, read_log, stopping_steps, write_log
+from horde.logs import (
+    RobotLog,
+    empirical_stopping_times,
+    learn_stopping_demon,
+    read_log,
+    stopping_steps,
+    write_log,
+)
 from horde.replay import (
     EXIT_DIVERGED,
     EXIT_INPUT,
@@ -326,6 +334,31 @@ def test_divergence_bound_is_the_logs_length() -> None:
     for q in (10.5, -10.5, np.inf, np.nan):
         with pytest.raises(DivergedError, match=r"Q\(state 14, STOP\) = .* after update 4"):
             check_divergence(result(q), 10)
+
+
+def test_a_prediction_beyond_the_logs_length_stops_the_replay() -> None:
+    # never stopping under STOP, b = 0.01 (ρ = 100): Q(12, STOP) = α ρ = 51 after one update,
+    # finite but beyond any stop a 4-step log can show
+    log = RobotLog(np.arange(4.0), np.full(4, 5000.0), np.zeros(4, np.int64), np.full(4, 0.01))
+    with pytest.raises(DivergedError, match=r"Q\(state 12, STOP\) = 51 after update 1"):
+        replay(log, ReplaySettings(log=Path("never-stops.csv"), alpha=0.5))
+
+
+def test_the_summary_holds_the_last_windows_mean_and_every_states_numbers(log_path) -> None:
+    log = read_log(log_path)
+    summary = replay(log, ReplaySettings(log=log_path, alpha=0.05, window=100))
+    result = learn_stopping_demon(log, 0.05, 0.0, 1.0)
+    q = result.stop_values[:, 14]
+    for part in summary["stretches"]:
+        last = min(part["rows"][1], len(q))
+        assert part["predicted_steps"] == round(float(q[last - 100 : last].mean()), 4)
+    whole = empirical_stopping_times(log)
+    assert [row["state"] for row in summary["states"]] == list(range(16))
+    for row in summary["states"]:
+        s = row["state"]
+        assert (row["level"], row["mode"]) == (s // 2, s % 2)
+        assert row["final_prediction"] == round(float(result.stop_values[-1, s]), 4)
+        assert row["visits"] == whole[s].every_visit_n
 
 
 def test_a_failed_write_leaves_no_partial_outputs(log_path, tmp_path, capsys) -> None:
