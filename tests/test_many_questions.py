@@ -20,7 +20,6 @@ from experiments.many_questions.questions import (
     WheelObservation,
     WheelTiles,
     build_questions,
-    tile_indices,
 )
 from experiments.many_questions.run import Visits, ground_truths, run
 from experiments.many_questions.settings import ManyQuestionsSettings, TileSettings
@@ -34,13 +33,29 @@ def _observation(reading: int = 500, mode: int = 0, clock: int = 7) -> WheelObse
     return WheelObservation(reading, 5, mode, clock, 0.0, STOP, np.array([0.9, 0.1]))
 
 
-def test_tile_indices_activate_one_tile_per_tiling_and_clip() -> None:
-    idx = tile_indices(0.26, 0.0, 1.0, bins=4, tilings=2)
-    # tiling 0: floor(1.04) = 1; tiling 1 (shifted by half a bin): floor(1.54) = 1, block 5..9
-    assert idx.tolist() == [1, 6]
-    assert tile_indices(0.4, 0.0, 1.0, 4, 2).tolist() == [1, 7]
-    assert tile_indices(-3.0, 0.0, 1.0, 4, 2).tolist() == [0, 5]
-    assert tile_indices(9.0, 0.0, 1.0, 4, 2).tolist() == [4, 9]
+def test_wheel_tiles_code_the_reading_and_the_clock_in_staggered_tilings() -> None:
+    tiles = TileSettings(
+        speed_tilings=2, speed_bins=4, max_ticks=1000.0, clock_tilings=3, clock_bins=5
+    )
+    f = WheelTiles(tiles, mode_steps=50)
+
+    def speed(reading: int) -> list[int]:  # within the speed tiles after STOP
+        return (f.state_indices(_observation(reading=reading))[1:3] - 1).tolist()
+
+    # tiling 0: floor(260 / 250) = 1; tiling 1 (shifted by half a tile): floor(1.54) = 1, in
+    # its own block 5..9
+    assert speed(260) == [1, 6]
+    assert speed(400) == [1, 7]
+    assert speed(-3000) == [0, 5] and speed(9000) == [4, 9]  # clipped into the edge tiles
+
+    # the clock of mode 1 over its 50 steps in 5 bins, shifted by 0, 1/3, 2/3 of a tile:
+    # 7 steps are at 0.7 bins, 40 steps at 4.0
+    def clock(steps: int) -> list[int]:
+        first_clock = 1 + 2 * 2 * 5 + 3 * 6  # after the bias, both speed sets and mode 0's
+        return (f.state_indices(_observation(mode=1, clock=steps))[3:] - first_clock).tolist()
+
+    assert clock(7) == [0, 6 + 1, 12 + 1]
+    assert clock(40) == [4, 6 + 4, 12 + 4]
 
 
 def test_wheel_tiles_cross_the_action_and_separate_the_modes_clocks() -> None:

@@ -34,10 +34,10 @@ from numpy.typing import NDArray
 from experiments.common.settings import Phase
 from experiments.many_questions.questions import QuestionSpec
 from experiments.many_questions.settings import ManyQuestionsSettings
+from horde._types import FloatArray, IntArray
 
 __all__ = ["Scores", "relative_error", "score", "steps_to_within", "summarise"]
 
-FloatArray = NDArray[np.float64]
 #: an answer this close to an all-zero truth counts as exact
 ZERO = 1e-12
 
@@ -69,9 +69,9 @@ class Scores:
     """mean |truth| over the window's visits"""
     truth_error: FloatArray
     """the truth's own Monte-Carlo standard error (RMS over the visits) / mean |truth|"""
-    window_end: NDArray[np.int64]
+    window_end: IntArray
     """(W,): the step at which each window ends"""
-    phase: NDArray[np.int64]
+    phase: IntArray
     """(W,): the phase each window belongs to"""
 
     def frame(self) -> pd.DataFrame:
@@ -91,7 +91,7 @@ class Scores:
 
 
 def score(
-    t: NDArray[np.int64],
+    t: IntArray,
     prediction: FloatArray,
     truth: FloatArray,
     standard_error: FloatArray,

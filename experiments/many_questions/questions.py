@@ -35,9 +35,9 @@ questions whose π follows the task (π = task, π = b), for each desired mode
 the square wave is the task's own signal, and without its clock no feature can tell how long
 the wheel will keep spinning, which is what those questions are about. Under π = STOP or
 ROTATE the wheel's future depends on its speed (and last command) alone, so their questions
-get the speed tiles only: two :class:`horde.Horde` objects, one per feature function. A
-private 1-d tile coder does the coding (:func:`tile_indices`; no ``horde.tiles`` exists on
-this branch).
+get the speed tiles only: two :class:`horde.Horde` objects, one per feature function. The
+library's tile coder (:class:`horde.tiles.TileCoder`, one dimension: tilings staggered by
+1/tilings of a tile) does the coding.
 """
 
 from __future__ import annotations
@@ -49,17 +49,21 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from experiments.common.checks import check_positive_int
 from experiments.many_questions.settings import ManyQuestionsSettings, TileSettings
-from horde.features import FeatureFunction
-from horde.questions import (
+from horde import (
+    ROTATE,
+    STOP,
     DeterministicPolicy,
+    FeatureFunction,
     Policy,
     Question,
     constant,
     discounted_return_question,
     stopping_time_question,
 )
-from horde.wheel import N_LEVELS, ROTATE, STOP
+from horde.tiles import TileCoder
+from horde.wheel import N_LEVELS
 
 __all__ = [
     "FAMILIES",
@@ -70,7 +74,6 @@ __all__ = [
     "WheelObservation",
     "WheelTiles",
     "build_questions",
-    "tile_indices",
 ]
 
 POLICIES = ("STOP", "ROTATE", "task", "b")
@@ -100,19 +103,6 @@ class WheelObservation(NamedTuple):
     """b(·|s_t), the behaviour's action probabilities at t (read by :class:`BehaviourPolicy`)"""
 
 
-def tile_indices(x: float, low: float, high: float, bins: int, tilings: int) -> NDArray[np.int64]:
-    """The active tile of each of ``tilings`` 1-d tilings of [low, high] for the value x.
-
-    Tiling j has ``bins + 1`` tiles of width w = (high − low)/bins, shifted by j/tilings of a
-    tile; x outside [low, high] falls into the nearest edge tile. Returns ``tilings`` indices in
-    [0, tilings · (bins + 1)), tiling j's in its own block [j (bins + 1), (j + 1)(bins + 1)).
-    """
-    position = (x - low) / (high - low) * bins
-    offsets = np.arange(tilings) / tilings
-    cell = np.clip(np.floor(position + offsets).astype(np.int64), 0, bins)
-    return np.arange(tilings, dtype=np.int64) * (bins + 1) + cell
-
-
 class WheelTiles(FeatureFunction):
     """Binary features of a :class:`WheelObservation`, crossed with the action (see module).
 
@@ -128,14 +118,19 @@ class WheelTiles(FeatureFunction):
     is_sparse = True
 
     def __init__(self, tiles: TileSettings, mode_steps: int, clock: bool = True) -> None:
-        if isinstance(mode_steps, bool) or not isinstance(mode_steps, int) or mode_steps < 1:
-            raise ValueError(f"mode_steps must be a positive int; got {mode_steps!r}")
+        check_positive_int("mode_steps", mode_steps)
         self.tiles = tiles
         self.mode_steps = mode_steps
         self.clock = bool(clock)
-        self._speed_tiles = tiles.speed_tilings * (tiles.speed_bins + 1)
+        self._speed_coder = TileCoder(
+            (0.0,), (tiles.max_ticks,), n_tiles=tiles.speed_bins, n_tilings=tiles.speed_tilings
+        )
+        self._clock_coder = TileCoder(
+            (0.0,), (float(mode_steps),), n_tiles=tiles.clock_bins, n_tilings=tiles.clock_tilings
+        )
+        self._speed_tiles = self._speed_coder.n_features
         self._speed_size = 2 * self._speed_tiles  # one copy per last command
-        self._clock_size = tiles.clock_tilings * (tiles.clock_bins + 1) if clock else 0
+        self._clock_size = self._clock_coder.n_features if clock else 0
         self.block = 1 + self._speed_size + 2 * self._clock_size
         self.n_actions = 2
         self.n_features = self.n_actions * self.block
@@ -145,16 +140,11 @@ class WheelTiles(FeatureFunction):
 
     def state_indices(self, observation: WheelObservation) -> NDArray[np.int64]:
         """The active indices within one action block, shape (n_active,)."""
-        t = self.tiles
-        speed = tile_indices(
-            float(observation.reading), 0.0, t.max_ticks, t.speed_bins, t.speed_tilings
-        )
+        speed = self._speed_coder.encode([float(observation.reading)])[0]
         speed += 1 + int(observation.last_action) * self._speed_tiles
         if not self.clock:
             return np.concatenate([self._bias, speed])
-        clock = tile_indices(
-            float(observation.clock), 0.0, float(self.mode_steps), t.clock_bins, t.clock_tilings
-        )
+        clock = self._clock_coder.encode([float(observation.clock)])[0]
         clock += 1 + self._speed_size + int(observation.mode) * self._clock_size
         return np.concatenate([self._bias, speed, clock])
 

@@ -5,20 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from experiments.common.checks import check_positive_int
 from experiments.common.settings import TaskSettings, WheelSettings
 from experiments.paths import DATA_DIR
 
 __all__ = ["ManyQuestionsSettings", "TileSettings"]
 
 
-def _positive_int(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a positive int; got {value!r}")
-
-
 @dataclass(frozen=True)
 class TileSettings:
-    """The demons' shared features (:class:`~experiments.many_questions.questions.WheelTiles`)."""
+    """The demons' shared features (:class:`~experiments.many_questions.questions.WheelTiles`):
+    two one-dimensional :class:`horde.tiles.TileCoder`, of the reading and of the mode's clock."""
 
     speed_tilings: int = 8
     """tilings of the velocity reading (ticks per step), each offset by 1/tilings of a bin"""
@@ -34,7 +31,7 @@ class TileSettings:
 
     def __post_init__(self) -> None:
         for name in ("speed_tilings", "speed_bins", "clock_tilings", "clock_bins"):
-            _positive_int(name, getattr(self, name))
+            check_positive_int(name, getattr(self, name))
         if not self.max_ticks > 0:
             raise ValueError(f"max_ticks must be > 0; got {self.max_ticks!r}")
 
@@ -92,8 +89,8 @@ class ManyQuestionsSettings:
 
     def __post_init__(self) -> None:
         for name in ("wood_steps", "suspended_steps", "truth_every", "truth_rollouts"):
-            _positive_int(name, getattr(self, name))
-        _positive_int("window_steps", self.window_steps)
+            check_positive_int(name, getattr(self, name))
+        check_positive_int("window_steps", self.window_steps)
         for name in ("wood_steps", "suspended_steps"):
             if getattr(self, name) % self.window_steps:
                 raise ValueError(
