@@ -14,6 +14,8 @@ from experiments.curiosity.plot import PlotSettings as CuriosityPlotSettings
 from experiments.curiosity.settings import StudySettings
 from experiments.fig1.plot import PlotSettings as Fig1PlotSettings
 from experiments.fig1.settings import Fig1Settings
+from experiments.many_questions.plot import PlotSettings as ManyQuestionsPlotSettings
+from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.nexting.plot import NextingPlotSettings
 from experiments.nexting.run import NextingSettings
 from experiments.report import ReportSettings
@@ -26,6 +28,8 @@ COMMANDS = [
     (NextingSettings, "experiments.nexting"),
     (NextingPlotSettings, "experiments.nexting.plot"),
     (CritterbotSettings, "experiments.critterbot"),
+    (ManyQuestionsSettings, "experiments.many_questions"),
+    (ManyQuestionsPlotSettings, "experiments.many_questions.plot"),
     (ReportSettings, "experiments.report"),
 ]
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 from pathlib import Path
 
@@ -11,9 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.common.cli import cli
 from experiments.many_questions.analysis import relative_error, steps_to_within
-from experiments.many_questions.plot import PlotSettings
 from experiments.many_questions.questions import (
     FAMILIES,
     BehaviourPolicy,
@@ -172,19 +168,6 @@ def test_a_small_run_writes_its_data_and_reproduces(tmp_path: Path) -> None:
     first = (tmp_path / "a" / "errors.csv").read_text()
     assert first == (tmp_path / "b" / "errors.csv").read_text()
     assert again["fraction_within_10pct"] == results["fraction_within_10pct"]
-
-
-@pytest.mark.parametrize(
-    ("settings", "module"),
-    [(ManyQuestionsSettings, "experiments.many_questions"),
-     (PlotSettings, "experiments.many_questions.plot")],
-)  # fmt: skip
-def test_help_shows_the_module_command(settings: type, module: str) -> None:
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as stop:
-        cli(settings, module, args=["--help"])
-    assert stop.value.code == 0
-    assert out.getvalue().startswith(f"usage: python -m {module} ")
 
 
 def test_bad_settings_are_named() -> None:
