@@ -1,14 +1,43 @@
-"""What every figure script shares: writing a figure as PDF and PNG, atomically and reproducibly."""
+"""What every figure script shares: writing a figure as PDF and PNG, atomically and reproducibly.
+
+* :func:`save_figure` writes ``stem.pdf`` and ``stem.png``; :func:`write_figure` also prints
+  the paths and closes the figure.
+* :class:`FigureSettings` is the base of a figure's command-line settings: the experiment's
+  data folder and the output PDF; :func:`read_results` reads the experiment's results.json.
+* :class:`PredictionBand` and :func:`phase_prediction_figure` draw a Fig. 1-style figure (the
+  seed-mean prediction over time with its 95% Student-t band, wood then suspended, each
+  surface's reference lines, the surface change marked), which ``experiments.fig1.plot`` and
+  ``experiments.fig1_full_speed.plot`` share.
+"""
 
 from __future__ import annotations
 
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from scipy import stats
 
 from horde.provenance import atomic_write
 
-__all__ = ["save_figure"]
+__all__ = [
+    "FigureSettings",
+    "PredictionBand",
+    "phase_prediction_figure",
+    "read_results",
+    "save_figure",
+    "write_figure",
+]
 
 
 def save_figure(fig: Figure, stem: Path, dpi: int = 150) -> list[Path]:
@@ -23,3 +52,96 @@ def save_figure(fig: Figure, stem: Path, dpi: int = 150) -> list[Path]:
 
         paths.append(atomic_write(stem.with_suffix("." + fmt), save))
     return paths
+
+
+def write_figure(fig: Figure, output: Path, dpi: int = 150) -> list[Path]:
+    """Save ``fig`` as ``output`` (a PDF) and a PNG beside it, say so, and close it."""
+    paths = save_figure(fig, output.with_suffix(""), dpi=dpi)
+    for path in paths:
+        print(f"wrote {path}")
+    plt.close(fig)
+    return paths
+
+
+@dataclass(frozen=True)
+class FigureSettings:
+    """Draw one figure from an experiment's data folder (a subclass sets both defaults)."""
+
+    data_dir: Path
+    """the experiment's data folder, with its results.json (written by ``python -m
+    experiments.<name>``)"""
+    output: Path
+    """the PDF; a PNG is written beside it"""
+
+
+def read_results(data_dir: Path, key: str) -> Any:
+    """The experiment's own results: ``data_dir/results.json``'s ``key``."""
+    return json.loads((data_dir / "results.json").read_text())[key]
+
+
+@dataclass(frozen=True)
+class PredictionBand:
+    """The seed-mean prediction of predictions.csv (step, time_s, surface, robot,
+    predicted_steps) at each recorded step, with the half-width of its 95% Student-t interval,
+    mean ± t_{0.975, n−1} s/√n over the robots."""
+
+    time_s: np.ndarray
+    mean: np.ndarray
+    half: np.ndarray
+    n_robots: int
+    change_s: float
+    """the time of the first row on another surface than the first: the surface change"""
+
+    @classmethod
+    def read(cls, path: Path) -> PredictionBand:
+        frame = pd.read_csv(path)
+        grouped = frame.groupby("step")
+        count = grouped["predicted_steps"].count().to_numpy()
+        sem = grouped["predicted_steps"].std(ddof=1).to_numpy() / np.sqrt(count)
+        change_s = float(frame.loc[frame["surface"] != frame["surface"].iloc[0], "time_s"].min())
+        return cls(
+            time_s=grouped["time_s"].first().to_numpy(),
+            mean=grouped["predicted_steps"].mean().to_numpy(),
+            half=stats.t.ppf(0.975, count - 1) * sem,
+            n_robots=int(frame["robot"].nunique()),
+            change_s=change_s,
+        )
+
+    def spans(self) -> dict[str, tuple[float, float]]:
+        """Each phase's time span: wood until the change, suspended after it."""
+        return {"wood": (0.0, self.change_s), "suspended": (self.change_s, float(self.time_s[-1]))}
+
+
+References = Callable[[Axes, str, tuple[float, float], bool], None]
+"""draws one surface's reference lines: (axes, surface, its time span, whether it is the first
+surface, which labels the lines in the legend)"""
+
+
+def phase_prediction_figure(
+    band: PredictionBand,
+    references: References,
+    *,
+    band_label: str,
+    line_label: str,
+    line_width: float,
+    xlabel: str,
+    ylabel: str,
+    ymax: float,
+    height: float = 3.6,
+) -> Figure:
+    """The prediction's mean and band against time, each phase's ``references``, and the
+    surface change marked; the y axis from 0 to ``ymax``."""
+    fig, ax = plt.subplots(figsize=(6.4, height), constrained_layout=True)
+    t = band.time_s
+    ax.fill_between(t, band.mean - band.half, band.mean + band.half, color="C0", alpha=0.3, lw=0,
+                    label=band_label)  # fmt: skip
+    ax.plot(t, band.mean, color="C0", lw=line_width, label=line_label)
+    for i, (surface, span) in enumerate(band.spans().items()):
+        references(ax, surface, span, i == 0)
+    ax.axvline(band.change_s, color="C3", lw=1, label="robot suspended")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_xlim(0, float(t[-1]))
+    ax.set_ylim(0, ymax)
+    ax.legend(loc="upper left", fontsize=7, frameon=False)
+    return fig

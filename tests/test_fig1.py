@@ -11,10 +11,11 @@ import tyro
 from scipy import stats
 
 import experiments.fig1.plot as fig1_plot
+from experiments.common.convergence import converged_at
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
-from experiments.fig1.analysis import converged_at, plotted_state_truth
+from experiments.fig1.analysis import plotted_state_truth
 from experiments.fig1.run import main
 from experiments.fig1.settings import Fig1Settings
 from experiments.fig1.tables import ablation_table, settings_table, surfaces_table, visits_table

@@ -8,12 +8,12 @@ import json
 import numpy as np
 import pytest
 
+from experiments.common.convergence import converged_at
 from experiments.common.settings import Phase
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.fig1_full_speed.analysis import converged_at, top_level_check
+from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.fig1_full_speed.run import FULL_SPEED_STATE
-from experiments.fig1_full_speed.settings import FullSpeedSettings
 from horde.behaviours import TaskQLearning
 from horde.encoding import N_SEED_STATES, STOP, seed_state
 from horde.provenance import REPO_ROOT
@@ -76,13 +76,6 @@ def test_converged_at_needs_two_small_changes() -> None:
     assert converged_at(rising, 1000, 0.005) is None
     with pytest.raises(ValueError, match="3 windows"):
         converged_at(np.ones(100), 1000, 0.005)
-
-
-def test_settings_refuse_short_phases() -> None:
-    with pytest.raises(ValueError, match="wood_steps"):
-        FullSpeedSettings(wood_steps=100)
-    with pytest.raises(ValueError, match="α"):
-        FullSpeedSettings(alpha=0.0)
 
 
 @pytest.mark.skipif(not RESULTS.exists(), reason="run `make fig1_full_speed` first")

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from experiments.stopping_curve.features import ReadingTiles
-from experiments.stopping_curve.settings import StoppingCurveSettings
 from horde.encoding import ROTATE, STOP
 from horde.provenance import REPO_ROOT
 from horde.wheel import SURFACES, WheelBatch, rest_state
@@ -40,11 +39,6 @@ def test_stop_prediction_sums_the_active_stop_weights() -> None:
     theta[1, ROTATE * f.n_states :] = 100.0  # the ROTATE block must not count
     q = f.stop_prediction(theta, np.array([5.0, 90.0]), np.array([STOP, ROTATE]))
     assert q.tolist() == [[0.0, 0.0], [3.0, 3.0]]
-
-
-def test_settings_refuse_a_coarse_grid() -> None:
-    with pytest.raises(ValueError, match="n_speeds"):
-        StoppingCurveSettings(n_speeds=5)
 
 
 @pytest.mark.skipif(not RESULTS.exists(), reason="run `make stopping_curve` first")

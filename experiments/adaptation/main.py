@@ -3,22 +3,21 @@
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from experiments.adaptation.analysis import learner_results, select_alphas
 from experiments.adaptation.run import members_for, run_panel
 from experiments.adaptation.settings import AdaptationSettings
-from experiments.common.files import write_csv
-from horde.provenance import atomic_write_json, run_metadata, to_jsonable
+from experiments.common.files import write_run_outputs
+from experiments.common.settings import settings_record
 
 __all__ = ["main", "study"]
 
 
 def study(settings: AdaptationSettings) -> tuple[dict[str, Any], dict[str, Any]]:
     """Select each learner's α on the selection seed, run the report seed; returns the
-    ``"adaptation"`` results and the tables to write."""
+    ``"adaptation"`` results and the tables to write, by file name."""
     selection_rows, _ = run_panel(
         settings,
         members_for(settings.learners, settings.alphas),
@@ -41,23 +40,24 @@ def study(settings: AdaptationSettings) -> tuple[dict[str, Any], dict[str, Any]]
     results["horizon_after_change_steps"] = settings.suspended_steps
     results["horizon_from_scratch_steps"] = settings.wood_steps
     results["control_period_s"] = settings.wheel().control_period_s
-    results["settings"] = to_jsonable({k: v for k, v in asdict(settings).items() if k != "out_dir"})
-    tables = {"per_seed": report_rows, "selection": selection_rows, "curves": curves}
+    results["settings"] = settings_record(settings)
+    tables = {"per_seed.csv": report_rows, "selection.csv.gz": selection_rows,
+              "error_curves.csv": curves}  # fmt: skip
     return results, tables
 
 
 def main(settings: AdaptationSettings) -> Path:
     started = time.perf_counter()
     results, tables = study(settings)
-    out = settings.out_dir
-    written = [
-        write_csv(out / "per_seed.csv", tables["per_seed"], "%.6g"),
-        write_csv(out / "selection.csv.gz", tables["selection"], "%.6g"),
-        write_csv(out / "error_curves.csv", tables["curves"], "%.4g"),
-    ]
-    metadata = run_metadata(settings, [settings.seed, settings.selection_seed])
-    written.append(atomic_write_json(out / "metadata.json", metadata))
-    written.append(atomic_write_json(out / "results.json", {"adaptation": results}))
+    written = write_run_outputs(
+        settings,
+        "adaptation",
+        results,
+        tables,
+        seed=[settings.seed, settings.selection_seed],
+        float_formats={"error_curves.csv": "%.4g"},
+        list_files=False,
+    )
     print_summary(results)
     print(
         f"adaptation: {time.perf_counter() - started:.0f} s; wrote " + ", ".join(map(str, written))

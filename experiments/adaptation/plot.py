@@ -11,19 +11,15 @@ stay) is sensitive to.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
-import tyro
 
+from experiments import plotting
+from experiments.common.cli import cli
 from experiments.paths import DATA_DIR, FIGURES_DIR
-from experiments.plotting import save_figure
 
 __all__ = ["LABELS", "PlotSettings", "main"]
 
@@ -46,18 +42,16 @@ _PANELS = (
 
 
 @dataclass(frozen=True)
-class PlotSettings:
-    """Draw figures/adaptation.{pdf,png} from data/adaptation."""
+class PlotSettings(plotting.FigureSettings):
+    """Draw figures/adaptation.{pdf,png} from data/adaptation (error_curves.csv, results.json)."""
 
     data_dir: Path = DATA_DIR / "adaptation"
-    """folder with error_curves.csv and results.json (written by experiments.adaptation)"""
     output: Path = FIGURES_DIR / "adaptation.pdf"
-    """the PDF; a PNG is written beside it"""
 
 
 def main(settings: PlotSettings) -> None:
     curves = pd.read_csv(settings.data_dir / "error_curves.csv")
-    results = json.loads((settings.data_dir / "results.json").read_text())["adaptation"]
+    results = plotting.read_results(settings.data_dir, "adaptation")
     minutes = results["control_period_s"] / 60.0
     band = 100 * results["band"]
     fig, axes = plt.subplots(
@@ -86,10 +80,8 @@ def main(settings: PlotSettings) -> None:
     axes[0, 0].set_ylabel(f"relative error [%]\n(median of {n} robots, 95% band)")
     axes[1, 0].set_ylabel("robots outside\nthe band [%]")
     axes[0, 1].legend(loc="upper right", fontsize=7, frameon=False)
-    for path in save_figure(fig, settings.output.with_suffix(""), dpi=150):
-        print(f"wrote {path}")
-    plt.close(fig)
+    plotting.write_figure(fig, settings.output)
 
 
 if __name__ == "__main__":
-    main(tyro.cli(PlotSettings, prog="python -m experiments.adaptation.plot"))
+    main(cli(PlotSettings, "experiments.adaptation.plot"))

@@ -4,19 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
-from experiments.common.settings import (
-    BEHAVIOUR_EPSILON,
-    DEFAULT_DEMON,
-    DemonSettings,
-    Phase,
-    TaskSettings,
-    WheelSettings,
-)
+from experiments.common.settings import RobotsSettings, TaskPhasesSettings
 from experiments.paths import DATA_DIR
-from horde.behaviours import TaskQLearning
 
-__all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings"]
+__all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings", "AlphaSelectionSettings"]
 
 BASELINE = "gq"
 """the baseline's name: GQ(λ), the learner of Fig. 1"""
@@ -25,13 +18,9 @@ LEARNER_NAMES = ("gq", "true_online", "autostep", "autostep_capped")
 
 
 @dataclass(frozen=True)
-class AdaptationSettings:
-    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α."""
+class AlphaSelectionSettings(RobotsSettings):
+    """Which learners are compared, and how each one's α is chosen (on another seed)."""
 
-    seed: int = 0
-    """seed of the reported run (its robots' wheel, behaviour and action streams)"""
-    n_seeds: int = 30
-    """robots in the reported run; every learner learns from the same robots' streams"""
     selection_seed_offset: int = 1000
     """the α of each learner is chosen on the run of seed + this offset (never the reported
     seed: the choice must not see the data it is judged on)"""
@@ -45,49 +34,14 @@ class AdaptationSettings:
     eligible_share: float = 0.8
     """an α is eligible if the learner converges from scratch (on wood) on at least this
     share of the selection run's robots: Fig. 1 changes the surface once the demon knows wood"""
-    eta: float = DEFAULT_DEMON.eta
-    """every learner's η (Fig. 1's: with λ = 1 the gradient correction vanishes)"""
-    lam: float = DEFAULT_DEMON.lam
-    """every learner's λ (Fig. 1's)"""
-    epsilon: float = BEHAVIOUR_EPSILON
-    """the task behaviour's exploration ε (Fig. 1's)"""
-    behaviour_step_size: float = 0.5
-    """the task Q-learner's step size (Fig. 1's)"""
-    wood_steps: int = 30_000
-    """control steps on wood from θ = 0 (convergence "from scratch")"""
-    suspended_steps: int = 30_000
-    """control steps suspended (convergence "after the change"); a robot not converged by the
-    end is censored there"""
-    band: float = 0.05
-    """relative error band of convergence (the curiosity study's 5 %)"""
-    min_hold_steps: int = 1_000
-    """a convergence must hold for at least this many steps before the phase ends"""
-    curve_every: int = 100
-    """keep the error curves every this many steps"""
-    swing_periods: int = 20
-    """task periods at each phase's end over which the prediction's within-period swing is
-    averaged"""
-    """keep the error curves every this many steps"""
-    out_dir: Path = DATA_DIR / "adaptation"
-    """where the data files are written"""
+
+    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("selection_robots",)
 
     def __post_init__(self) -> None:
-        for name in (
-            "n_seeds",
-            "selection_robots",
-            "wood_steps",
-            "suspended_steps",
-            "min_hold_steps",
-            "curve_every",
-            "swing_periods",
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive int; got {value!r}")
-        if self.n_seeds < 2 or self.selection_robots < 2:
+        super().__post_init__()
+        if self.selection_robots < 2:
             raise ValueError(
-                f"n_seeds and selection_robots must be >= 2 for intervals; got "
-                f"{self.n_seeds}, {self.selection_robots}"
+                f"selection_robots must be >= 2 for intervals; got {self.selection_robots}"
             )
         if self.selection_seed_offset == 0:
             raise ValueError("selection_seed_offset must not be 0: α is chosen on another seed")
@@ -102,26 +56,37 @@ class AdaptationSettings:
             raise ValueError(f"alphas must be a non-empty grid of α > 0; got {self.alphas!r}")
         if not 0 <= self.eligible_share <= 1:
             raise ValueError(f"eligible_share must be in [0, 1]; got {self.eligible_share!r}")
-        if not 0 < self.band < 1:
-            raise ValueError(f"band must be in (0, 1); got {self.band!r}")
-        if not 0 <= self.epsilon <= 1:
-            raise ValueError(f"epsilon must be in [0, 1]; got {self.epsilon!r}")
 
     @property
     def selection_seed(self) -> int:
         return self.seed + self.selection_seed_offset
 
-    def phases(self) -> list[Phase]:
-        return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
 
-    def demon(self) -> DemonSettings:
-        return DemonSettings(alpha=DEFAULT_DEMON.alpha, eta=self.eta, lam=self.lam)
+@dataclass(frozen=True)
+class AdaptationSettings(TaskPhasesSettings, AlphaSelectionSettings):
+    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α.
 
-    def wheel(self) -> WheelSettings:
-        return WheelSettings()
+    Every learner learns from the same robots' streams, with Fig. 1's η and λ; a robot not
+    converged by the end of a phase is censored there.
+    """
 
-    def task(self) -> TaskSettings:
-        return TaskSettings()
+    wood_steps: int = 30_000
+    suspended_steps: int = 30_000
+    band: float = 0.05
+    """relative error band of convergence (the curiosity study's 5 %)"""
+    min_hold_steps: int = 1_000
+    """a convergence must hold for at least this many steps before the phase ends"""
+    curve_every: int = 100
+    """keep the error curves every this many steps"""
+    swing_periods: int = 20
+    """task periods at each phase's end over which the prediction's within-period swing is
+    averaged"""
+    out_dir: Path = DATA_DIR / "adaptation"
+    """where the data files are written"""
 
-    def behaviour(self) -> TaskQLearning:
-        return TaskQLearning(step_size=self.behaviour_step_size, epsilon=self.epsilon)
+    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("min_hold_steps", "curve_every", "swing_periods")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 0 < self.band < 1:
+            raise ValueError(f"band must be in (0, 1); got {self.band!r}")

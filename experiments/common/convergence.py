@@ -1,6 +1,13 @@
-"""When does a demon know the answer? The curiosity study's convergence definition, shared.
+"""When does a demon know the answer? Fig. 1's criterion and the curiosity study's, shared.
 
-A robot's demon has converged in a phase at the first step t such that its relative error
+Fig. 1's criterion (:func:`converged_at`, ``experiments.fig1`` and ``experiments.fig1_full_speed``)
+asks no truth: the seed-mean prediction of one phase is cut into consecutive windows, and the
+phase has converged at the end of the first window from which on each window mean is within
+``tolerance`` (relative) of the one before, twice in a row at least.
+
+The curiosity study's (:func:`convergence_step`, also the adaptation study's) is per robot
+against the truth:
+a robot's demon has converged in a phase at the first step t such that its relative error
 |Q_t(s, STOP) − truth| / truth is ≤ ``band`` (5 %) at every step from t to the phase's end,
 held for at least ``min_hold`` steps; otherwise the robot is censored at the phase's end.
 
@@ -28,10 +35,33 @@ from experiments.common.stats import mean_ci
 from horde.truth import stopping_steps
 from horde.wheel import WheelBatch, WheelState
 
-__all__ = ["convergence_stats", "convergence_step", "relative_error", "stop_truths"]
+__all__ = ["converged_at", "convergence_stats", "convergence_step", "relative_error", "stop_truths"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+
+def converged_at(mean_prediction: FloatArray, window: int, tolerance: float) -> int | None:
+    """The step (within the phase) at which Fig. 1's criterion is met for good, or None if it
+    is not met before the phase's last window (see the module docstring).
+
+    ``mean_prediction`` is the seed-mean prediction at each step of one phase; a leading
+    remainder of fewer than ``window`` steps is left out of the windows.
+    """
+    x = np.asarray(mean_prediction, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
+    n = x.shape[0] // window
+    if n < 3:
+        raise ValueError(f"need at least 3 windows of {window} steps; got {x.shape[0]} steps")
+    offset = x.shape[0] - n * window
+    means = x[offset:].reshape(n, window).mean(axis=1)
+    # small[k]: window k + 1 is within tolerance of window k
+    small = np.abs(np.diff(means)) <= tolerance * np.abs(means[1:])
+    first = 1 if small.all() else int(np.flatnonzero(~small)[-1]) + 2
+    if first > n - 2:  # needs two consecutive small changes to count
+        return None
+    return offset + (first + 1) * window
 
 
 def convergence_step(error: FloatArray, band: float, min_hold: int) -> IntArray:

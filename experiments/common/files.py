@@ -3,22 +3,33 @@
 :func:`write_csv` writes a DataFrame; a ``.gz`` path is gzip-compressed through
 ``gzip.GzipFile(filename="", mtime=0)``, so the header holds neither the temporary file's name
 nor a time, and a rebuild leaves git clean. A new experiment writes every table through it.
+
+:func:`write_run_outputs` writes what every run leaves in its ``out_dir``: its tables, any
+other files, ``metadata.json`` (settings, seed, version, source commit; see
+:func:`horde.provenance.run_metadata`) and, last, ``results.json``, the make target, so an
+interrupted run leaves no results that look finished.
 """
 
 from __future__ import annotations
 
 import gzip
 import io
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
-from horde.provenance import atomic_write
+from horde.provenance import atomic_write, atomic_write_json, run_metadata
 
-__all__ = ["write_csv"]
+__all__ = ["write_csv", "write_run_outputs"]
+
+DEFAULT_FLOAT_FORMAT = "%.6g"
 
 
-def write_csv(path: Path, frame: pd.DataFrame, float_format: str | None = "%.6g") -> Path:
+def write_csv(
+    path: Path, frame: pd.DataFrame, float_format: str | None = DEFAULT_FLOAT_FORMAT
+) -> Path:
     """Write ``frame`` to ``path`` atomically (no index); gzip for a ``.gz`` path."""
 
     def write(tmp: Path) -> None:
@@ -33,3 +44,37 @@ def write_csv(path: Path, frame: pd.DataFrame, float_format: str | None = "%.6g"
             frame.to_csv(text, index=False, float_format=float_format)
 
     return atomic_write(path, write)
+
+
+def write_run_outputs(
+    settings: Any,
+    key: str,
+    results: Mapping[str, Any],
+    tables: Mapping[str, pd.DataFrame],
+    *,
+    seed: int | list[int],
+    float_formats: Mapping[str, str] | None = None,
+    other_files: Mapping[str, Callable[[Path], Path]] | None = None,
+    list_files: bool = True,
+    **metadata: Any,
+) -> list[Path]:
+    """Write a run's files into ``settings.out_dir``; returns their paths, results.json last.
+
+    ``tables`` are written by :func:`write_csv` (``float_formats`` per file name, else
+    ``%.6g``), then each of ``other_files`` by its writer (called with its path). The
+    metadata records ``settings``, ``seed``, the ``metadata`` items and, with ``list_files``,
+    the sorted names of every file written; results.json holds ``{key: results}``.
+    """
+    out = Path(settings.out_dir)
+    formats = {} if float_formats is None else float_formats
+    others = {} if other_files is None else other_files
+    paths = [
+        write_csv(out / name, frame, formats.get(name, DEFAULT_FLOAT_FORMAT))
+        for name, frame in tables.items()
+    ]
+    paths += [write(out / name) for name, write in others.items()]
+    if list_files:
+        metadata = {**metadata, "files": sorted([*tables, *others, "results.json"])}
+    paths.append(atomic_write_json(out / "metadata.json", run_metadata(settings, seed, **metadata)))
+    paths.append(atomic_write_json(out / "results.json", {key: results}))
+    return paths

@@ -1,4 +1,5 @@
-"""Fig. 1's analysis: the convergence criterion and the truth at the plotted state's visits."""
+"""Fig. 1's analysis: the convergence criterion applied to each phase
+(:func:`experiments.common.convergence.converged_at`), the truth at the plotted state's visits."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.common.convergence import converged_at
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamRecord
 from experiments.fig1.settings import AGREEMENT, Fig1Settings
@@ -14,30 +16,7 @@ from horde.encoding import FIG1_LEVEL, FIG1_MODE, FIG1_STATE, STOP
 from horde.truth import empirical_stopping_steps, visit_means
 from horde.wheel import WheelState
 
-__all__ = ["PhaseResult", "converged_at", "phase_result", "plotted_state_truth"]
-
-
-def converged_at(mean_prediction: np.ndarray, window: int, tolerance: float) -> int | None:
-    """The step (within the phase) at which the convergence criterion is first met for good.
-
-    ``mean_prediction`` is the seed-mean prediction at each step of one phase. Returns the end
-    of the first window from which on consecutive window means change by ≤ ``tolerance``
-    (relative), or None if that never happens before the last window.
-    """
-    x = np.asarray(mean_prediction, dtype=np.float64)
-    if x.ndim != 1:
-        raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
-    n = x.shape[0] // window
-    if n < 3:
-        raise ValueError(f"need at least 3 windows of {window} steps; got {x.shape[0]} steps")
-    means = x[x.shape[0] - n * window :].reshape(n, window).mean(axis=1)
-    offset = x.shape[0] - n * window
-    # small[k]: window k + 1 is within tolerance of window k
-    small = np.abs(np.diff(means)) <= tolerance * np.abs(means[1:])
-    first = 1 if small.all() else int(np.flatnonzero(~small)[-1]) + 2
-    if first > n - 2:  # needs two consecutive small changes to count
-        return None
-    return offset + (first + 1) * window
+__all__ = ["PhaseResult", "phase_result", "plotted_state_truth"]
 
 
 def plotted_state_truth(

@@ -5,15 +5,15 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from experiments.common.files import write_csv
-from experiments.common.settings import Phase
+from experiments.common.files import write_run_outputs
+from experiments.common.settings import Phase, settings_record
 from experiments.common.simulated_log import record_to_log
 from experiments.common.stats import t_quantile
 from experiments.common.stream import StreamRecord, record_stream
@@ -22,7 +22,6 @@ from experiments.fig1.settings import AGREEMENT, VALUES_FORMAT, Fig1Settings
 from horde.encoding import FIG1_LEVEL, FIG1_STATE, N_SEED_STATES, state_label
 from horde.logs import RobotLog, empirical_stopping_times, write_log
 from horde.progress import progress
-from horde.provenance import atomic_write_json, run_metadata
 from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, SURFACES, WheelParams
 
 __all__ = ["main", "run_ablation", "run_alone", "run_fig1"]
@@ -57,7 +56,7 @@ def _say_if_not_converged(result: PhaseResult, label: str) -> None:
 
 def run_fig1(settings: Fig1Settings) -> tuple[StreamRecord, list[PhaseResult]]:
     """The figure's run (wood, then suspended) and its two phase results."""
-    phases = [Phase("wood", settings.wood_steps), Phase("suspended", settings.suspended_steps)]
+    phases = settings.phases()
     rec = _stream(settings, phases)
     ends = np.cumsum([p.steps for p in phases])
     results = [
@@ -228,7 +227,7 @@ def _results(
     fig1["window_periods"] = round(settings.window_steps / period_steps, 6)
     fig1["ci_quantile"] = round(t_quantile(settings.n_seeds), 4)
     fig1["surface_change_step"] = settings.wood_steps
-    fig1["settings"] = {k: v for k, v in asdict(settings).items() if k != "out_dir"}
+    fig1["settings"] = settings_record(settings)
     fig1["agreement"] = AGREEMENT
     fig1["n_surfaces"] = len(SURFACES)
     fig1["surfaces_within_agreement"] = sum(bool(fig1[s]["agrees"]) for s in SURFACES)
@@ -241,27 +240,24 @@ def _results(
 def _write(settings: Fig1Settings, frames: dict[str, pd.DataFrame], robot0: dict[str, Any],
            fig1: dict[str, Any], runtime_s: float) -> list[Path]:  # fmt: skip
     """Every file of data/fig1; results.json last (the make target)."""
-    out = settings.out_dir
-    paths = [write_csv(out / name, frame) for name, frame in frames.items()]
-    paths.append(write_csv(out / "values_robot0.csv.gz", robot0["values"], VALUES_FORMAT))
-    paths.append(
-        write_log(
-            out / "log_robot0.csv.gz",
-            robot0["log"],
-            extra_columns=robot0["extra"],
-            metadata={
-                "settings": "see metadata.json",
-                "plotted_state": f"level {FIG1_LEVEL}, mode STOP",
-            },
-        )
-    )
-    names = sorted([*frames, "log_robot0.csv.gz", "values_robot0.csv.gz", "results.json"])
     # no wall time in the metadata: a rebuild reproduces every committed file byte for byte
     print(f"fig1: ran in {runtime_s:.0f} s")
-    metadata = run_metadata(settings, settings.seed, n_robots=settings.n_seeds, files=names)
-    paths.append(atomic_write_json(out / "metadata.json", metadata))
-    paths.append(atomic_write_json(out / "results.json", {"fig1": fig1}))
-    return paths
+
+    def write_robot0_log(path: Path) -> Path:
+        metadata = {"settings": "see metadata.json",
+                    "plotted_state": f"level {FIG1_LEVEL}, mode STOP"}  # fmt: skip
+        return write_log(path, robot0["log"], extra_columns=robot0["extra"], metadata=metadata)
+
+    return write_run_outputs(
+        settings,
+        "fig1",
+        fig1,
+        {**frames, "values_robot0.csv.gz": robot0["values"]},
+        seed=settings.seed,
+        float_formats={"values_robot0.csv.gz": VALUES_FORMAT},
+        other_files={"log_robot0.csv.gz": write_robot0_log},
+        n_robots=settings.n_seeds,
+    )
 
 
 def print_summary(fig1: dict[str, Any], paths: list[Path]) -> None:

@@ -2,7 +2,8 @@
 
 The convergence criterion and the interval are Fig. 1's (``paper/sections/fig1.md.in``):
 consecutive windows of the seed-mean prediction, converged at the end of the first window from
-which on each window mean is within ``tolerance`` (relative) of the one before; intervals are
+which on each window mean is within ``tolerance`` (relative) of the one before
+(:func:`experiments.common.convergence.converged_at`); intervals are
 Student-t over the robots, mean ± t_{0.975, n−1} · s / √n
 (:func:`experiments.common.stats.t_half_width`).
 """
@@ -12,30 +13,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from horde.truth import Trajectory, hold, roll_out
 from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP, WheelBatch, make_params, steady_state
 
-__all__ = ["converged_at", "top_level_check"]
-
-
-def converged_at(mean_prediction: NDArray[np.float64], window: int, tolerance: float) -> int | None:
-    """The step (within the phase) at which the convergence criterion is met for good, or None
-    if it is not met before the phase's last window (see the module docstring)."""
-    x = np.asarray(mean_prediction, dtype=np.float64)
-    if x.ndim != 1:
-        raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
-    n = x.shape[0] // window
-    if n < 3:
-        raise ValueError(f"need at least 3 windows of {window} steps; got {x.shape[0]} steps")
-    offset = x.shape[0] - n * window
-    means = x[offset:].reshape(n, window).mean(axis=1)
-    small = np.abs(np.diff(means)) <= tolerance * np.abs(means[1:])
-    first = 1 if small.all() else int(np.flatnonzero(~small)[-1]) + 2
-    if first > n - 2:
-        return None
-    return offset + (first + 1) * window
+__all__ = ["top_level_check"]
 
 
 def top_level_check(surfaces: list[str], control_period_s: float = 0.1) -> dict[str, Any]:

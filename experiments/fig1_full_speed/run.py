@@ -25,22 +25,22 @@ time, surface, robot, predicted steps), ``truths.csv`` (per surface and robot),
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from experiments.common.files import write_csv
-from experiments.common.settings import Phase
+from experiments.common.convergence import converged_at
+from experiments.common.files import write_run_outputs
+from experiments.common.settings import Phase, settings_record
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.fig1_full_speed.analysis import converged_at, top_level_check
+from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.fig1_full_speed.settings import FullSpeedSettings
 from horde.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
 from horde.progress import progress
-from horde.provenance import atomic_write_json, run_metadata
 from horde.truth import empirical_stopping_steps, visit_means
 from horde.wheel import SURFACES, WheelState
 
@@ -175,54 +175,26 @@ def _visit_truth(
     return means, counts
 
 
-def main(settings: FullSpeedSettings) -> dict[str, Any]:
-    period = settings.wheel().control_period_s
-    others = [s for s in SURFACES if s not in ("wood", "suspended")]
-    bar = progress(total=1 + len(others), desc="fig1_full_speed runs", unit="run")
-    phases = [Phase("wood", settings.wood_steps), Phase("suspended", settings.suspended_steps)]
-    prediction, results = run_phases(phases, settings, seed=settings.seed, alpha=settings.alpha)
-    bar.update()
+def _predictions(prediction: np.ndarray, phases: list[Phase], settings: FullSpeedSettings
+                 ) -> pd.DataFrame:  # fmt: skip
+    """predictions.csv: every ``record_every``-th step and the last, every robot."""
     n_steps, batch = prediction.shape
     steps = np.unique(np.r_[np.arange(0, n_steps, settings.record_every), n_steps - 1])
     surface_of = np.repeat([p.surface for p in phases], [p.steps for p in phases])
-    predictions = pd.DataFrame(
+    return pd.DataFrame(
         {
             "step": np.repeat(steps, batch),
-            "time_s": np.repeat((steps + 1) * period, batch),
+            "time_s": np.repeat((steps + 1) * settings.wheel().control_period_s, batch),
             "surface": np.repeat(surface_of[steps], batch),
             "robot": np.tile(np.arange(batch), steps.shape[0]),
             "predicted_steps": prediction[steps].ravel(),
         }
     )
-    for surface in others:
-        bar.set_postfix_str(surface)
-        results += run_phases([Phase(surface, settings.other_surface_steps)], settings,
-                              seed=settings.seed, alpha=settings.alpha)[1]  # fmt: skip
-        bar.update()
-    bar.close()
-    not_converged = [r.surface for r in results if r.converged_after_steps is None]
-    if not_converged:  # kept in the results (and the report says so), not hidden
-        print(f"the demon did not meet the convergence criterion on {not_converged}")
-    study = []
-    for alpha in progress(settings.alpha_study, desc="fig1_full_speed α study", unit="run"):
-        _, (r,) = run_phases([Phase("suspended", settings.alpha_study_steps)], settings,
-                             seed=settings.alpha_study_seed, alpha=alpha)  # fmt: skip
-        study.append({"alpha": alpha, **r.summary()})
-    by_surface = {r.surface: r for r in results}
-    check = top_level_check(list(SURFACES), period)
-    out: dict[str, Any] = {s: by_surface[s].summary() for s in SURFACES}
-    out["plotted_state"] = FULL_SPEED_STATE
-    out["n_states"] = PreviousActionFeatures().n_states
-    out["n_features"] = 2 * PreviousActionFeatures().n_states
-    out["agreement"] = AGREEMENT
-    out["n_surfaces"] = len(SURFACES)
-    out["surfaces_within_agreement"] = sum(bool(out[s]["agrees"]) for s in SURFACES)
-    out["surfaces_converged"] = len(SURFACES) - len(not_converged)
-    out["surface_change_step"] = settings.wood_steps
-    out["top_level"] = check
-    out["alpha_study"] = study
-    out["settings"] = {k: v for k, v in asdict(settings).items() if k != "out_dir"}
-    truths = pd.DataFrame(
+
+
+def _truths(results: list[PhaseResult]) -> pd.DataFrame:
+    """truths.csv: per surface and robot, the prediction and both truths."""
+    return pd.DataFrame(
         [
             {
                 "surface": r.surface,
@@ -233,25 +205,66 @@ def main(settings: FullSpeedSettings) -> dict[str, Any]:
                 "visits": int(r.visits[i]),
             }
             for r in results
-            for i in range(settings.n_seeds)
+            for i in range(r.predicted.shape[0])
         ]
     )
+
+
+def run_alpha_study(settings: FullSpeedSettings) -> list[dict[str, Any]]:
+    """Suspended alone at each α of ``alpha_study``, on the study's own seed."""
+    study = []
+    for alpha in progress(settings.alpha_study, desc="fig1_full_speed α study", unit="run"):
+        _, (r,) = run_phases([Phase("suspended", settings.alpha_study_steps)], settings,
+                             seed=settings.alpha_study_seed, alpha=alpha)  # fmt: skip
+        study.append({"alpha": alpha, **r.summary()})
+    return study
+
+
+def _results(settings: FullSpeedSettings, results: list[PhaseResult], check: dict[str, Any],
+             study: list[dict[str, Any]]) -> dict[str, Any]:  # fmt: skip
+    """results.json's ``fig1_full_speed``: numbers and booleans only."""
+    by_surface = {r.surface: r for r in results}
+    out: dict[str, Any] = {s: by_surface[s].summary() for s in SURFACES}
+    out["plotted_state"] = FULL_SPEED_STATE
+    out["n_states"] = PreviousActionFeatures().n_states
+    out["n_features"] = 2 * PreviousActionFeatures().n_states
+    out["agreement"] = AGREEMENT
+    out["n_surfaces"] = len(SURFACES)
+    out["surfaces_within_agreement"] = sum(bool(out[s]["agrees"]) for s in SURFACES)
+    out["surfaces_converged"] = sum(r.converged_after_steps is not None for r in results)
+    out["surface_change_step"] = settings.wood_steps
+    out["top_level"] = check
+    out["alpha_study"] = study
+    out["settings"] = settings_record(settings)
+    return out
+
+
+def main(settings: FullSpeedSettings) -> dict[str, Any]:
+    """Run wood then suspended, every other surface alone and the α study; write the data."""
+    others = [s for s in SURFACES if s not in ("wood", "suspended")]
+    bar = progress(total=1 + len(others), desc="fig1_full_speed runs", unit="run")
+    phases = settings.phases()
+    prediction, results = run_phases(phases, settings, seed=settings.seed, alpha=settings.alpha)
+    bar.update()
+    predictions = _predictions(prediction, phases, settings)
+    for surface in others:
+        bar.set_postfix_str(surface)
+        results += run_phases([Phase(surface, settings.other_surface_steps)], settings,
+                              seed=settings.seed, alpha=settings.alpha)[1]  # fmt: skip
+        bar.update()
+    bar.close()
+    not_converged = [r.surface for r in results if r.converged_after_steps is None]
+    if not_converged:  # kept in the results (and the report says so), not hidden
+        print(f"the demon did not meet the convergence criterion on {not_converged}")
+    study = run_alpha_study(settings)
+    check = top_level_check(list(SURFACES), settings.wheel().control_period_s)
+    out = _results(settings, results, check, study)
     top = pd.DataFrame([{"surface": s, **check[s]} for s in SURFACES])
-    files = {"predictions.csv": predictions, "truths.csv": truths, "top_level.csv": top}
+    tables = {"predictions.csv": predictions, "truths.csv": _truths(results), "top_level.csv": top}
     if study:
-        files["alpha_study.csv"] = pd.DataFrame(study)
-    for name, frame in files.items():
-        write_csv(settings.out_dir / name, frame)
-    atomic_write_json(
-        settings.out_dir / "metadata.json",
-        run_metadata(
-            settings,
-            settings.seed,
-            n_robots=settings.n_seeds,
-            files=sorted([*files, "results.json"]),
-        ),
-    )
-    atomic_write_json(settings.out_dir / "results.json", {"fig1_full_speed": out})  # last
+        tables["alpha_study.csv"] = pd.DataFrame(study)
+    write_run_outputs(settings, "fig1_full_speed", out, tables, seed=settings.seed,
+                      n_robots=settings.n_seeds)  # fmt: skip
     for s in SURFACES:
         r = out[s]
         print(

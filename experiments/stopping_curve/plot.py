@@ -10,20 +10,16 @@ restored visits (dots), in control steps (left) and seconds (right). Points with
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from experiments import plotting
 from experiments.common.cli import cli
-from experiments.plotting import save_figure
 from horde.provenance import REPO_ROOT
 from horde.wheel import SURFACES
 
@@ -31,18 +27,16 @@ __all__ = ["PlotSettings", "main"]
 
 
 @dataclass(frozen=True)
-class PlotSettings:
-    """Draw figures/stopping_curve.{pdf,png}."""
+class PlotSettings(plotting.FigureSettings):
+    """Draw figures/stopping_curve.{pdf,png} from data/stopping_curve (curve.csv, results.json)."""
 
     data_dir: Path = REPO_ROOT / "data" / "stopping_curve"
-    """folder with curve.csv and results.json (written by experiments.stopping_curve)"""
     output: Path = REPO_ROOT / "figures" / "stopping_curve.pdf"
-    """the PDF; a PNG is written beside it"""
 
 
 def main(settings: PlotSettings) -> None:
     curve = pd.read_csv(settings.data_dir / "curve.csv")
-    result = json.loads((settings.data_dir / "results.json").read_text())["stopping_curve"]
+    result = plotting.read_results(settings.data_dir, "stopping_curve")
     period = float(result["control_period_s"])
     fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
     for i, surface in enumerate(s for s in SURFACES if s in set(curve["surface"])):
@@ -78,9 +72,7 @@ def main(settings: PlotSettings) -> None:
     right = ax.secondary_yaxis("right", functions=(to_seconds, to_steps))
     right.set_ylabel("time to a zero reading [s]")
     ax.legend(loc="upper left", fontsize=7, frameon=False, ncol=2)
-    for path in save_figure(fig, settings.output.with_suffix(""), dpi=150):
-        print(f"wrote {path}")
-    plt.close(fig)
+    plotting.write_figure(fig, settings.output)
 
 
 if __name__ == "__main__":

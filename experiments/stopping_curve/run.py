@@ -34,20 +34,18 @@ robot), ``coverage.csv`` (visits per speed bin and mode), ``metadata.json``, ``r
 
 from __future__ import annotations
 
-from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from experiments.common.files import write_csv
-from experiments.common.settings import Phase
+from experiments.common.files import write_run_outputs
+from experiments.common.settings import Phase, settings_record
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.stopping_curve.settings import StoppingCurveSettings
 from horde.encoding import ROTATE, STOP
 from horde.progress import progress
-from horde.provenance import atomic_write_json, run_metadata
 from horde.truth import empirical_stopping_steps
 from horde.wheel import SURFACES, WheelBatch, WheelState, rest_state
 
@@ -99,9 +97,8 @@ def burst_end_speeds(surface: str, settings: StoppingCurveSettings) -> list[floa
     return speeds
 
 
-def surface_curve(surface: str, settings: StoppingCurveSettings) -> dict[str, Any]:
-    """One surface's run and curve: points, per-robot predictions and coverage."""
-    features = settings.features()
+def _visits(surface: str, settings: StoppingCurveSettings) -> tuple[np.ndarray, pd.DataFrame]:
+    """One surface's run: the demons' final θ and the last window's visits."""
     watch = _Visits(settings.steps - settings.window_steps)
     demons = run_stream(
         settings.behaviour(),
@@ -111,13 +108,76 @@ def surface_curve(surface: str, settings: StoppingCurveSettings) -> dict[str, An
         demon=settings.demon(),
         wheel=settings.wheel(),
         task=settings.task(),
-        features=features,
+        features=settings.features(),
         observers=[watch],
     )
-    theta = demons.learner.theta
-    visits = watch.frame()
-    top = float(visits["speed"].max())
-    edges = np.linspace(0.0, top, settings.n_speeds + 1)
+    return demons.learner.theta, watch.frame()
+
+
+def _point(surface: str, here: pd.DataFrame, theta: np.ndarray, settings: StoppingCurveSettings,
+           rng: np.random.Generator) -> tuple[dict[str, Any], pd.Series]:  # fmt: skip
+    """One speed bin's point: up to ``max_rollouts`` of its visits rolled out under STOP from
+    their wheel states, and each robot's mean prediction at those visits."""
+    take = here if len(here) <= settings.max_rollouts else here.iloc[
+        np.sort(rng.choice(len(here), settings.max_rollouts, replace=False))]  # fmt: skip
+    start = WheelState(*(take[c].to_numpy(np.float64) for c in ("speed", "current",
+                                                                  "residual")))  # fmt: skip
+    measured = empirical_stopping_steps(
+        surface, start, n_seeds=len(take), noise=settings.encoder_noise,
+        control_period=settings.wheel().control_period_s, seed=settings.seed,
+    )  # fmt: skip
+    predicted = settings.features().stop_prediction(
+        theta, take["reading"].to_numpy(np.float64), take["previous_action"].to_numpy()
+    )
+    mine = predicted[take["robot"].to_numpy(), np.arange(len(take))]
+    per_robot = pd.Series(mine).groupby(take["robot"].to_numpy()).mean()
+    mean = float(per_robot.mean())
+    half = t_half_width(per_robot.to_numpy()) if len(per_robot) >= 2 else float("nan")
+    empirical = float(np.mean(measured.counts))
+    point = {
+        "speed_rad_s": round(float(here["speed"].mean()), 4),
+        "predicted_steps": round(mean, 4),
+        "predicted_ci95": round(half, 4),
+        "empirical_steps": round(empirical, 4),
+        "visits": len(here),
+        "rollouts": len(take),
+        "robots": len(per_robot),
+        "relative_error": round(mean / empirical - 1.0, 4),
+    }
+    return point, per_robot
+
+
+def _summary(
+    surface: str,
+    points: list[dict[str, Any]],
+    visits: pd.DataFrame,
+    coverage: pd.DataFrame,
+    settings: StoppingCurveSettings,
+) -> dict[str, Any]:
+    """One surface's counts: points judged and within the agreement, visits per mode."""
+    judged = [p for p in points if p["visits"] >= settings.min_visits]
+    good = [p for p in judged if abs(p["relative_error"]) <= settings.agreement]
+    return {
+        "n_points": len(points),
+        "n_grid": settings.n_speeds,
+        "judged_points": len(judged),
+        "points_within_agreement": len(good),
+        "share_within_agreement": round(len(good) / len(judged), 4) if judged else None,
+        "top_speed_rad_s": round(float(visits["speed"].max()), 4),
+        "stop_mode_visits": int((visits["mode"] == STOP).sum()),
+        "rotate_mode_visits": int((visits["mode"] != STOP).sum()),
+        "empty_bins_stop_mode": int(
+            (coverage[STOP] == 0).sum() if STOP in coverage else settings.n_speeds
+        ),
+        "fewest_stop_mode_visits_moving": int(coverage[STOP].iloc[1:].min()),
+        "burst_end_speeds_rad_s": burst_end_speeds(surface, settings),
+    }
+
+
+def surface_curve(surface: str, settings: StoppingCurveSettings) -> dict[str, Any]:
+    """One surface's run and curve: points, per-robot predictions and coverage."""
+    theta, visits = _visits(surface, settings)
+    edges = np.linspace(0.0, float(visits["speed"].max()), settings.n_speeds + 1)
     visits["bin"] = np.clip(np.digitize(visits["speed"], edges[1:-1]), 0, settings.n_speeds - 1)
     coverage = (
         visits.groupby(["mode", "bin"]).size().unstack(0, fill_value=0)
@@ -130,60 +190,17 @@ def surface_curve(surface: str, settings: StoppingCurveSettings) -> dict[str, An
         here = stop_visits[stop_visits["bin"] == b]
         if here.empty:
             continue
-        take = here if len(here) <= settings.max_rollouts else here.iloc[
-            np.sort(rng.choice(len(here), settings.max_rollouts, replace=False))]  # fmt: skip
-        start = WheelState(*(take[c].to_numpy(np.float64) for c in ("speed", "current",
-                                                                      "residual")))  # fmt: skip
-        measured = empirical_stopping_steps(
-            surface, start, n_seeds=len(take), noise=settings.encoder_noise,
-            control_period=settings.wheel().control_period_s, seed=settings.seed,
-        )  # fmt: skip
-        predicted = features.stop_prediction(
-            theta, take["reading"].to_numpy(np.float64), take["previous_action"].to_numpy()
-        )
-        mine = predicted[take["robot"].to_numpy(), np.arange(len(take))]
-        per_robot = pd.Series(mine).groupby(take["robot"].to_numpy()).mean()
-        mean = float(per_robot.mean())
-        half = t_half_width(per_robot.to_numpy()) if len(per_robot) >= 2 else float("nan")
-        empirical = float(np.mean(measured.counts))
-        points.append(
-            {
-                "speed_rad_s": round(float(here["speed"].mean()), 4),
-                "predicted_steps": round(mean, 4),
-                "predicted_ci95": round(half, 4),
-                "empirical_steps": round(empirical, 4),
-                "visits": len(here),
-                "rollouts": len(take),
-                "robots": len(per_robot),
-                "relative_error": round(mean / empirical - 1.0, 4),
-                "bin_low_rad_s": round(float(edges[b]), 4),
-                "bin_high_rad_s": round(float(edges[b + 1]), 4),
-            }
-        )
+        point, per_robot = _point(surface, here, theta, settings, rng)
+        points.append({**point, "bin_low_rad_s": round(float(edges[b]), 4),
+                       "bin_high_rad_s": round(float(edges[b + 1]), 4)})  # fmt: skip
         robots += [{"bin": b, "robot": int(r), "predicted_steps": float(v)}
                    for r, v in zip(per_robot.index.to_numpy(), per_robot.to_numpy(),
                                    strict=True)]  # fmt: skip
-    judged = [p for p in points if p["visits"] >= settings.min_visits]
-    good = [p for p in judged if abs(p["relative_error"]) <= settings.agreement]
     return {
         "points": points,
         "robots": robots,
         "coverage": coverage,
-        "summary": {
-            "n_points": len(points),
-            "n_grid": settings.n_speeds,
-            "judged_points": len(judged),
-            "points_within_agreement": len(good),
-            "share_within_agreement": round(len(good) / len(judged), 4) if judged else None,
-            "top_speed_rad_s": round(top, 4),
-            "stop_mode_visits": len(stop_visits),
-            "rotate_mode_visits": int((visits["mode"] != STOP).sum()),
-            "empty_bins_stop_mode": int(
-                (coverage[STOP] == 0).sum() if STOP in coverage else settings.n_speeds
-            ),
-            "fewest_stop_mode_visits_moving": int(coverage[STOP].iloc[1:].min()),
-            "burst_end_speeds_rad_s": burst_end_speeds(surface, settings),
-        },
+        "summary": _summary(surface, points, visits, coverage, settings),
     }
 
 
@@ -209,24 +226,14 @@ def main(settings: StoppingCurveSettings) -> dict[str, Any]:
     out["min_visits"] = settings.min_visits
     out["control_period_s"] = settings.wheel().control_period_s
     out["tile_width_ticks"] = round(settings.max_ticks / settings.n_tiles, 4)
-    out["settings"] = {k: v for k, v in asdict(settings).items() if k != "out_dir"}
-    files = {
+    out["settings"] = settings_record(settings)
+    tables = {
         "curve.csv": pd.DataFrame(curves),
         "robots.csv": pd.DataFrame(robots),
         "coverage.csv": pd.DataFrame(coverage),
     }
-    for name, frame in files.items():
-        write_csv(settings.out_dir / name, frame)
-    atomic_write_json(
-        settings.out_dir / "metadata.json",
-        run_metadata(
-            settings,
-            settings.seed,
-            n_robots=settings.n_seeds,
-            files=sorted([*files, "results.json"]),
-        ),
-    )
-    atomic_write_json(settings.out_dir / "results.json", {"stopping_curve": out})  # last
+    write_run_outputs(settings, "stopping_curve", out, tables, seed=settings.seed,
+                      n_robots=settings.n_seeds)  # fmt: skip
     for surface in SURFACES:
         s = out[f"{surface}_summary"]
         print(f"{surface:<13} {s['points_within_agreement']}/{s['judged_points']} judged points "

@@ -4,40 +4,42 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 from experiments.common.settings import (
-    BEHAVIOUR_EPSILON,
-    DEFAULT_DEMON,
     DemonSettings,
-    TaskSettings,
+    OffPolicySettings,
+    RobotsSettings,
     WheelSettings,
 )
 from experiments.paths import REPO_ROOT
 from experiments.stopping_curve.behaviour import RandomBursts
 from experiments.stopping_curve.features import ReadingTiles
 
-__all__ = ["StoppingCurveSettings"]
+__all__ = ["StoppingCurveSettings", "SurfaceRunSettings"]
 
 
 @dataclass(frozen=True)
-class StoppingCurveSettings:
-    """T(v): the steps to a zero reading under STOP, learned over tile codes of the reading."""
+class SurfaceRunSettings(RobotsSettings):
+    """One run per surface from θ = 0, the demon's step size per state (its fields come
+    right after the robots' in the settings record)."""
 
-    seed: int = 0
-    """seed of every run (each surface's robots get the same seed streams)"""
-    n_seeds: int = 30
-    """robots run at once on each surface, from θ = 0"""
     steps: int = 20_000
     """control steps on each surface"""
     alpha: float = 0.02
     """GQ(λ) step size per state (divided by ``n_tilings`` for the learner, since that many
     features are active)"""
-    eta: float = DEFAULT_DEMON.eta
-    """GQ(λ) η (moot at λ = 1)"""
-    lam: float = DEFAULT_DEMON.lam
-    """GQ(λ) λ = 1: a Monte-Carlo average"""
-    epsilon: float = BEHAVIOUR_EPSILON
-    """the behaviour's exploration ε (Fig. 1's): the planned action has probability 1 − ε/2"""
+
+    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("steps",)
+
+
+@dataclass(frozen=True)
+class StoppingCurveSettings(OffPolicySettings, SurfaceRunSettings):
+    """T(v): the steps to a zero reading under STOP, learned over tile codes of the reading.
+
+    Every surface's robots get the same seed streams.
+    """
+
     max_burst_steps: int = 4
     """the longest ROTATE burst from rest in the STOP half (:mod:`.behaviour`): 4 steps from
     rest reach at least 95% of full speed on every surface, so the bursts' end speeds span the
@@ -64,35 +66,30 @@ class StoppingCurveSettings:
     out_dir: Path = REPO_ROOT / "data" / "stopping_curve"
     """where the data files are written"""
 
+    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("n_tiles", "n_tilings", "window_steps",
+        "n_speeds", "max_rollouts", "min_visits", "max_burst_steps")  # fmt: skip
+
     def __post_init__(self) -> None:
-        for name in ("n_seeds", "steps", "n_tiles", "n_tilings", "window_steps", "n_speeds",
-                     "max_rollouts", "min_visits", "max_burst_steps"):  # fmt: skip
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive int; got {value!r}")
-        if self.n_seeds < 2:
-            raise ValueError(f"n_seeds must be >= 2 for intervals; got {self.n_seeds}")
+        super().__post_init__()
         if self.window_steps > self.steps:
             raise ValueError(f"window_steps must be <= steps; got {self.window_steps}")
         if self.n_speeds < 10:
             raise ValueError(f"n_speeds must be >= 10 (the issue's grid); got {self.n_speeds}")
         if not self.alpha > 0 or not self.max_ticks > 0:
             raise ValueError(f"alpha and max_ticks must be > 0; got {self.alpha}, {self.max_ticks}")
-        if not (0 < self.agreement < 1) or not (0 <= self.epsilon <= 1):
-            raise ValueError(f"agreement in (0, 1), epsilon in [0, 1]; got {self.agreement}, "
-                             f"{self.epsilon}")  # fmt: skip
+        if not (0 < self.agreement < 1):
+            raise ValueError(f"agreement must be in (0, 1); got {self.agreement}")
 
     def features(self) -> ReadingTiles:
         return ReadingTiles(self.max_ticks, self.n_tiles, self.n_tilings)
 
-    def demon(self) -> DemonSettings:
-        return DemonSettings(alpha=self.alpha / self.n_tilings, eta=self.eta, lam=self.lam)
+    def demon(self, alpha: float | None = None) -> DemonSettings:
+        """The learner's settings: the step size per state ``alpha`` (default: this run's)
+        shared by the ``n_tilings`` active features."""
+        return super().demon((self.alpha if alpha is None else alpha) / self.n_tilings)
 
     def wheel(self) -> WheelSettings:
         return WheelSettings(encoder_noise=self.encoder_noise)
-
-    def task(self) -> TaskSettings:
-        return TaskSettings()
 
     def behaviour(self) -> RandomBursts:
         return RandomBursts(self.max_burst_steps, self.epsilon)
