@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from experiments.adaptation.settings import AdaptationSettings
-from experiments.common.files import write_run_outputs
+from experiments.common.files import predictions_frame, write_run_outputs
 from experiments.common.settings import settings_record
 from experiments.common.stats import t_half_width
 from experiments.fig1.settings import Fig1Settings
@@ -174,3 +174,14 @@ def test_the_prediction_band_is_the_t_interval_over_the_robots(tmp_path: Path) -
     np.testing.assert_allclose(band.half, [t_half_width(v) for v in values])
     assert band.n_robots == 5 and band.change_s == 10.1
     assert band.spans() == {"wood": (0.0, 10.1), "suspended": (10.1, 20.1)}
+
+
+def test_predictions_frame_keeps_every_robot_at_the_sampled_steps_and_the_last() -> None:
+    prediction = np.arange(12.0).reshape(6, 2)  # 6 steps, 2 robots
+    surface = np.array(["wood"] * 3 + ["suspended"] * 3)
+    frame = predictions_frame(prediction, surface, every=4, control_period_s=0.1)
+    assert frame["step"].tolist() == [0, 0, 4, 4, 5, 5]
+    np.testing.assert_allclose(frame["time_s"], [0.1, 0.1, 0.5, 0.5, 0.6, 0.6])
+    assert frame["surface"].tolist() == ["wood", "wood"] + ["suspended"] * 4
+    assert frame["robot"].tolist() == [0, 1, 0, 1, 0, 1]
+    assert frame["predicted_steps"].tolist() == [0.0, 1.0, 8.0, 9.0, 10.0, 11.0]

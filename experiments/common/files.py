@@ -18,11 +18,12 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
 
-__all__ = ["write_csv", "write_run_outputs"]
+__all__ = ["predictions_frame", "sampled_steps", "write_csv", "write_run_outputs"]
 
 DEFAULT_FLOAT_FORMAT = "%.6g"
 
@@ -78,3 +79,26 @@ def write_run_outputs(
     paths.append(atomic_write_json(out / "metadata.json", run_metadata(settings, seed, **metadata)))
     paths.append(atomic_write_json(out / "results.json", {key: results}))
     return paths
+
+
+def sampled_steps(n_steps: int, every: int) -> np.ndarray:
+    """Every ``every``-th of ``n_steps`` steps, and the last one."""
+    return np.unique(np.r_[np.arange(0, n_steps, every), n_steps - 1])
+
+
+def predictions_frame(
+    prediction: np.ndarray, surface: np.ndarray, every: int, control_period_s: float
+) -> pd.DataFrame:
+    """predictions.csv of a Fig. 1-style run: the plotted prediction (T, B) of every robot at
+    every ``every``-th step and the last (step, time at its end, surface, robot)."""
+    steps = sampled_steps(prediction.shape[0], every)
+    batch = prediction.shape[1]
+    return pd.DataFrame(
+        {
+            "step": np.repeat(steps, batch),
+            "time_s": np.repeat((steps + 1) * control_period_s, batch),
+            "surface": np.repeat(np.asarray(surface)[steps], batch),
+            "robot": np.tile(np.arange(batch), steps.shape[0]),
+            "predicted_steps": prediction[steps].ravel(),
+        }
+    )

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from experiments.common.files import write_run_outputs
+from experiments.common.files import predictions_frame, sampled_steps, write_run_outputs
 from experiments.common.settings import Phase, settings_record
 from experiments.common.simulated_log import record_to_log
 from experiments.common.stats import t_quantile
@@ -95,28 +95,14 @@ def _state_columns(values: np.ndarray) -> dict[str, np.ndarray]:
     return {state_label(s): values[..., s].ravel() for s in range(N_SEED_STATES)}
 
 
-def _sampled(rec: StreamRecord, every: int) -> np.ndarray:
-    """Every ``every``-th step and the last one."""
-    n_steps = rec.action.shape[0]
-    return np.unique(np.r_[np.arange(0, n_steps, every), n_steps - 1])
-
-
 def _figure_data(rec: StreamRecord, settings: Fig1Settings) -> dict[str, pd.DataFrame]:
     """predictions.csv (the plotted state, every robot) and values.csv (every state)."""
     batch_size = rec.action.shape[1]
-    period = settings.wheel().control_period_s
     surface = np.asarray(rec.surface)
-    steps = _sampled(rec, settings.record_every)
-    predictions = pd.DataFrame(
-        {
-            "step": np.repeat(steps, batch_size),
-            "time_s": np.repeat((steps + 1) * period, batch_size),
-            "surface": np.repeat(surface[steps], batch_size),
-            "robot": np.tile(np.arange(batch_size), steps.shape[0]),
-            "predicted_steps": rec.stop_values[steps, :, FIG1_STATE].ravel(),
-        }
-    )
-    snaps = _sampled(rec, settings.snapshot_every)
+    period = settings.wheel().control_period_s
+    plotted = rec.stop_values[:, :, FIG1_STATE]
+    predictions = predictions_frame(plotted, surface, settings.record_every, period)
+    snaps = sampled_steps(rec.action.shape[0], settings.snapshot_every)
     values = pd.DataFrame(
         {
             "step": np.repeat(snaps, batch_size),

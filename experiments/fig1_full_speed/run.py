@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.common.convergence import converged_at
-from experiments.common.files import write_run_outputs
+from experiments.common.files import predictions_frame, write_run_outputs
 from experiments.common.settings import Phase, settings_record
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
@@ -175,23 +175,6 @@ def _visit_truth(
     return means, counts
 
 
-def _predictions(prediction: np.ndarray, phases: list[Phase], settings: FullSpeedSettings
-                 ) -> pd.DataFrame:  # fmt: skip
-    """predictions.csv: every ``record_every``-th step and the last, every robot."""
-    n_steps, batch = prediction.shape
-    steps = np.unique(np.r_[np.arange(0, n_steps, settings.record_every), n_steps - 1])
-    surface_of = np.repeat([p.surface for p in phases], [p.steps for p in phases])
-    return pd.DataFrame(
-        {
-            "step": np.repeat(steps, batch),
-            "time_s": np.repeat((steps + 1) * settings.wheel().control_period_s, batch),
-            "surface": np.repeat(surface_of[steps], batch),
-            "robot": np.tile(np.arange(batch), steps.shape[0]),
-            "predicted_steps": prediction[steps].ravel(),
-        }
-    )
-
-
 def _truths(results: list[PhaseResult]) -> pd.DataFrame:
     """truths.csv: per surface and robot, the prediction and both truths."""
     return pd.DataFrame(
@@ -246,7 +229,9 @@ def main(settings: FullSpeedSettings) -> dict[str, Any]:
     phases = settings.phases()
     prediction, results = run_phases(phases, settings, seed=settings.seed, alpha=settings.alpha)
     bar.update()
-    predictions = _predictions(prediction, phases, settings)
+    surface_of = np.repeat([p.surface for p in phases], [p.steps for p in phases])
+    predictions = predictions_frame(prediction, surface_of, settings.record_every,
+                                    settings.wheel().control_period_s)  # fmt: skip
     for surface in others:
         bar.set_postfix_str(surface)
         results += run_phases([Phase(surface, settings.other_surface_steps)], settings,
