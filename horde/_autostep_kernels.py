@@ -16,20 +16,7 @@ from horde._true_online_kernels import _begin, _demon_rows, _dots, _end, _finish
 
 
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
-def autostep_step(
-    state,
-    phi,
-    phi_idx,
-    phi_val,
-    pbar,
-    pbar_idx,
-    pbar_val,
-    mode,
-    scratch,
-    params,
-    norms_out,
-    delta_out,
-):
+def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out):
     """One Autostep true online GQ(λ) step for all demons, in place.
 
     state: (9, D, n), rows θ, w, e, ē, e^w, Δθ, α (step sizes), h, v. Features and mode bits
@@ -41,7 +28,7 @@ def autostep_step(
     """
     step_size, h_all, v_all = state[6], state[7], state[8]  # α, h, v
     n_demons, n = state.shape[1], state.shape[2]
-    f_phi, f_pbar = _begin(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch)
+    f_phi, f_pbar = _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch)
     # ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t: the transition, rows 0 to 4 in both kernels
     rho, r, z, g_tp1, gamma_t = params[0], params[1], params[2], params[3], params[4]
     eta_all, lam, mu_all, inv_tau, alpha_max = params[5], params[6], params[7], params[8], params[9]

@@ -35,63 +35,25 @@ from horde._gq_kernels import (
     FAST,
     OK,
     RESET_DIVERGED,
-    STATUS,
     SUM_THETA,
     SUM_W,
     SUMS_UNKNOWN,
-    TH_PBAR,
-    TH_PHI,
-    W_E,
-    W_PHI,
+    _check_exactly,
     _demon_row,
+    _dots,
     _feature_l1,
-    _fill,
+    _kept_dots,
     _mode_bits,
     _norms,
     _param_rows,
-    _record_check,
     _reset_outputs,
+    _row_blocks,
     _row_safe_en,
     _scatter_row,
+    _scratch_rows,
+    _shared_row,
     _sum_abs,
 )
-
-
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
-def _grouped_dots(th, wd, x, xb, eg, n, use_w):
-    th_phi = 0.0
-    th_pbar = 0.0
-    w_phi = 0.0
-    w_e = 0.0
-    if use_w:
-        for j in range(n):
-            xj = x[j]
-            wj = wd[j]
-            th_phi += th[j] * xj
-            th_pbar += th[j] * xb[j]
-            w_phi += wj * xj
-            w_e += wj * eg[j]
-    else:
-        for j in range(n):
-            th_phi += th[j] * x[j]
-            th_pbar += th[j] * xb[j]
-    return th_phi, th_pbar, w_phi, w_e
-
-
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
-def _grouped_row_finite(th, wd, x, xb, eg, n, a_delta, pbar_coef, ae_delta, ae_wphi, use_w, limit):
-    if not use_w:  # w ≡ 0: Δθ = α δ ê, as _grouped_write computes it
-        for j in range(n):
-            if not abs(th[j] + a_delta * eg[j]) <= limit:
-                return False
-        return True
-    for j in range(n):
-        dth = a_delta * eg[j] - pbar_coef * xb[j]
-        if not abs(th[j] + dth) <= limit:
-            return False
-        if not abs(wd[j] + (ae_delta * eg[j] - ae_wphi * x[j])) <= limit:
-            return False
-    return True
 
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
@@ -110,36 +72,23 @@ def _grouped_write(th, wd, x, xb, eg, n, a_delta, pbar_coef, ae_delta, ae_wphi, 
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
 def gq_step_grouped(
-    state,
-    traces,
-    group,
-    leader,
-    phi,
-    phi_idx,
-    phi_val,
-    pbar,
-    pbar_idx,
-    pbar_val,
-    mode,
-    scratch,
-    params,
-    guard,
-    limit,
-    norms_out,
-    delta_out,
+    state, traces, group, leader, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas
 ):
     """One GQ(λ) step for all demons with shared traces, transactional.
 
     state: (2, D, n), θ, w. traces: (2, G, n); traces[0] holds ê_{t−1} and, once the step
     commits, ê_t; traces[1] is scratch. group: (D,) int64, each demon's group; leader: (G,)
     int64, a member of each group (whose ρ, γ, λ stand for the group's: the caller checked
-    that they are equal). phi: the shared φ_t, dense (1, n) or sparse (1, k). Other
+    that they are equal). phi, phi_idx: the shared φ_t, dense (1, n) or sparse (1, k). Other
     arguments as in :func:`horde._gq_kernels.gq_step` (scratch rows 4 and 5 hold feature
     norms, guard's SUM_E row is not used: ‖ê_t‖_1 is computed exactly).
 
     Returns as gq_step: OK, PHI_NOT_FINITE / PBAR_NOT_FINITE, BOUND_BROKEN or the first
     diverging demon.
     """
+    not_finite = _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch)
+    if not_finite != OK:
+        return not_finite
     theta = state[0]
     w = state[1]
     e_old = traces[0]
@@ -147,24 +96,15 @@ def gq_step_grouped(
     n_demons, n = theta.shape
     n_groups = e_old.shape[0]
     phi_sparse, phi_has_val, pbar_sparse, pbar_has_val, use_w = _mode_bits(mode)
-    not_finite = _feature_l1(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch)
-    if not_finite != OK:
-        return not_finite
+    params, guard, status, norms_out = _row_blocks(rows)
     rho, r, z, g_tp1, gamma_t, alpha, eta, lam = _param_rows(params)
-    status = guard[STATUS]
-    # scratch rows: sparse φ_t and φ̄_{t+1}, a demon's Δθ, and (4, 5) the feature norms
-    sp_phi, sp_pbar, dth_row = scratch[0], scratch[1], scratch[2, :n]
-    phi_l1, pbar_l1 = scratch[4], scratch[5]
+    sp_phi, sp_pbar, dth_row, phi_l1, pbar_l1 = _scratch_rows(scratch, n)
     group_l1 = scratch[3]  # ‖ê_t(g)‖_1 per group
     trace_ok = np.ones(n_groups, dtype=np.bool_)  # every |ê_t(g)_j| within the limit
     pbar_rows = pbar_idx.shape[0] if pbar_sparse else pbar.shape[0]
-    if phi_sparse:
-        _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 1)
-        x = sp_phi
-    else:
-        x = phi[0]
-    if pbar_sparse and pbar_rows == 1:
-        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 1)
+    _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, 1, 1)  # φ_t is shared
+    _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 1)
+    x = sp_phi if phi_sparse else phi[0]
     # The new traces, into scratch, their ‖·‖_1 and whether any entry passes the limit;
     # trace_norms[:, g] = ‖ê_t(g)‖_1, _2, _∞ (without w, ‖Δθ‖ = |α δ| ‖ê‖).
     trace_norms = np.zeros((3, n_groups))
@@ -203,53 +143,21 @@ def gq_step_grouped(
             if first_bad < 0:
                 first_bad = d
             continue
-        if _row_safe_en(
-            guard[SUM_THETA, d],
-            guard[SUM_W, d],
-            en1,
-            x1,
-            pbar_l1[rb],
-            r[d],
-            z[d],
-            g_tp1[d],
-            alpha[d],
-            eta[d],
-            lam[d],
-            limit,
-        ):
+        if _row_safe_en(guard, params, d, en1, x1, pbar_l1[rb], limit):
             status[d] = FAST
             continue
-        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_sparse, pbar_rows, d)
+        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_has_val, pbar_sparse, pbar_rows, d)
         eg = e_new[g]
-        th_phi, th_pbar, w_phi, w_e = _grouped_dots(theta[d], w[d], x, xb, eg, n, use_w)
-        gd = g_tp1[d]
-        delta = r[d] + (1.0 - gd) * z[d] + gd * th_pbar - th_phi
-        a = alpha[d]
-        ae = a * eta[d]
-        ok = abs(delta) <= limit and abs(w_e) <= limit
-        ok = ok and _grouped_row_finite(
-            theta[d],
-            w[d],
-            x,
-            xb,
-            eg,
-            n,
-            a * delta,
-            a * gd * (1.0 - lam[d]) * w_e,
-            ae * delta,
-            ae * w_phi,
-            use_w,
-            limit,
+        first_bad = _check_exactly(
+            guard, params, d, theta[d], w[d], eg, x, xb, 0.0, n, use_w, True, limit, first_bad
         )
         if pbar_sparse:
-            _scatter_row(sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_rows, d, 0)
-        first_bad = _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad)
+            _scatter_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_rows, d, 0)
     if first_bad >= 0 and (mode & RESET_DIVERGED) == 0:
         for g in range(n_groups):
             group_l1[g] = 0.0
-        _clear(sp_phi, phi_idx, phi_val, phi_has_val, phi_sparse)
-        if pbar_sparse and pbar_rows == 1:
-            _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+        _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, 1, 0)
+        _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 0)
         return first_bad
     broken = False
     for d in range(n_demons):
@@ -258,20 +166,17 @@ def gq_step_grouped(
         if status[d] == DIVERGED:
             th[:] = 0.0
             wd[:] = 0.0
-            _reset_outputs(guard, norms_out, delta_out, d, False)
+            _reset_outputs(guard, norms_out, deltas, d, False)
             continue
         rb = 0 if pbar_rows == 1 else d
-        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_sparse, pbar_rows, d)
+        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_has_val, pbar_sparse, pbar_rows, d)
         g = group[d]
         eg = e_new[g]
         lam_d = lam[d]
         if status[d] == CHECKED:
-            th_phi = guard[TH_PHI, d]
-            th_pbar = guard[TH_PBAR, d]
-            w_phi = guard[W_PHI, d]
-            w_e = guard[W_E, d]
+            th_phi, th_pbar, w_phi, w_e = _kept_dots(guard, d)
         else:
-            th_phi, th_pbar, w_phi, w_e = _grouped_dots(th, wd, x, xb, eg, n, use_w)
+            th_phi, th_pbar, w_phi, w_e = _dots(th, wd, eg, x, xb, 0.0, n, use_w, True)
         gd = g_tp1[d]
         delta = r[d] + (1.0 - gd) * z[d] + gd * th_pbar - th_phi
         a = alpha[d]
@@ -288,7 +193,7 @@ def gq_step_grouped(
             n1 = scale * trace_norms[0, g]
             n2 = scale * trace_norms[1, g]
             ninf = scale * trace_norms[2, g]
-        delta_out[d] = delta
+        deltas[d] = delta
         norms_out[0, d] = n1
         norms_out[1, d] = n2
         norms_out[2, d] = ninf
@@ -301,10 +206,9 @@ def gq_step_grouped(
             guard[SUM_THETA, d] = _sum_abs(th)
             guard[SUM_W, d] = _sum_abs(wd) if use_w else 0.0
         if pbar_sparse:
-            _scatter_row(sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_rows, d, 0)
-    _clear(sp_phi, phi_idx, phi_val, phi_has_val, phi_sparse)
-    if pbar_sparse and pbar_rows == 1:
-        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+            _scatter_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_rows, d, 0)
+    _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, 1, 0)
+    _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 0)
     # Commit the traces (a group whose trace diverged restarts from 0) and γ_t (0 for the
     # demons of such a group, which restart as new).
     for d in range(n_demons):
@@ -318,9 +222,3 @@ def gq_step_grouped(
     if broken:
         return BOUND_BROKEN
     return first_bad
-
-
-@nb.njit(cache=True, inline="always")
-def _clear(sp, idx, val, has_val, sparse):
-    if sparse:
-        _fill(sp, idx, val, has_val, 0, 0)

@@ -46,8 +46,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-# Rows of the (N_PARAMS, D) per-demon parameter block that gq.GQLambda packs for the kernels
-# (one argument instead of eight: numba's dispatch costs ~0.1 µs per argument).
+# The per-demon rows that gq.GQLambda packs into one (N_ROWS, D) block for the kernels (one
+# argument instead of nineteen: numba's dispatch costs ~45 ns per argument): N_PARAMS
+# parameter rows, then N_GUARD rows of the transactional check, then the 3 rows of ‖Δθ‖.
+# Rows of the parameter block (rows[:N_PARAMS]):
 RHO = 0  # ρ_t, this call's importance-sampling ratio
 R = 1  # r_{t+1}
 Z = 2  # z_{t+1}
@@ -58,7 +60,7 @@ ETA = 6  # η
 LAM = 7  # λ
 N_PARAMS = 8
 
-# Rows of the (N_GUARD, D) block the transactional check keeps per demon.
+# Rows of the guard block (rows[GUARD_ROWS:NORM_ROWS]) the transactional check keeps per demon.
 SUM_THETA = 0  # an upper bound on Σ_j |θ_j| (exact after a dense step)
 SUM_W = 1  # an upper bound on Σ_j |w_j|
 SUM_E = 2  # an upper bound on ‖e‖_1
@@ -68,6 +70,9 @@ TH_PBAR = 5
 W_PHI = 6
 W_E = 7
 N_GUARD = 8
+GUARD_ROWS = N_PARAMS  # where the guard block starts
+NORM_ROWS = N_PARAMS + N_GUARD  # ‖Δθ‖_1, _2, _∞ of the last update, 3 rows from here
+N_ROWS = NORM_ROWS + 3
 FAST = 0.0
 CHECKED = 1.0
 DIVERGED = 2.0
@@ -80,6 +85,7 @@ PBAR_HAS_VALUES = 8
 SUMS_UNKNOWN = 16  # the state may have been edited in place: recompute the row sums
 RESET_DIVERGED = 32  # on_divergence="reset": reset failing demons, write the others
 SKIP_W = 64  # every η = 0 and w ≡ 0: w is neither read nor written
+E_SUPPORT_KNOWN = 128  # gq_step_sparse_lam0: e is zero outside prev_idx (else clear it all)
 
 # Return codes besides a demon index.
 OK = -1
@@ -177,9 +183,18 @@ def _within(x, limit):
 
 
 @nb.njit(cache=True, inline="always")
-def _row_safe_en(t1, w1, en1, x1, b1, r, z, g, a, eta, lam, limit):
-    """True when the bounds of the module docstring prove the row's step finite, given a
-    bound en1 on ‖e_t‖_1."""
+def _row_safe_en(guard, params, d, en1, x1, b1, limit):
+    """True when the bounds of the module docstring prove demon d's step finite, given a
+    bound en1 on ‖e_t‖_1, x1 on ‖φ_t‖_1 and b1 on ‖φ̄_{t+1}‖_1 (its T, W from the guard
+    rows, its r, z, γ_{t+1}, α, η, λ from the parameter rows)."""
+    t1 = guard[SUM_THETA, d]
+    w1 = guard[SUM_W, d]
+    r = params[R, d]
+    z = params[Z, d]
+    g = params[GAMMA_TP1, d]
+    a = params[ALPHA, d]
+    eta = params[ETA, d]
+    lam = params[LAM, d]
     delta_hat = abs(r) + abs(1.0 - g) * abs(z) + g * t1 * b1 + t1 * x1
     w_e_hat = w1 * en1
     th1 = t1 + a * (delta_hat * en1 + g * (1.0 - lam) * w_e_hat * b1)
@@ -194,15 +209,16 @@ def _row_safe_en(t1, w1, en1, x1, b1, r, z, g, a, eta, lam, limit):
 
 
 @nb.njit(cache=True, inline="always")
-def _row_safe(t1, w1, e1, x1, b1, c, r, z, g, a, eta, lam, limit):
-    """_row_safe_en with ‖e_t‖_1 ≤ ‖φ_t‖_1 + |c| ‖e_{t−1}‖_1."""
-    return _row_safe_en(t1, w1, x1 + abs(c) * e1, x1, b1, r, z, g, a, eta, lam, limit)
+def _row_safe(guard, params, d, x1, b1, c, limit):
+    """_row_safe_en with ‖e_t‖_1 ≤ ‖φ_t‖_1 + |c| ‖e_{t−1}‖_1 (E from the guard rows)."""
+    return _row_safe_en(guard, params, d, x1 + abs(c) * guard[SUM_E, d], x1, b1, limit)
 
 
 # reassoc lets the dot products vectorise; no nnan/ninf, so inf and NaN propagate.
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
-def _dots(th, wd, ed, x, xb, c, n, use_w):
-    """Pass 1: θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t, wᵀe_t with e_t = φ_t + c e_{t−1} formed, not stored."""
+def _dots(th, wd, ed, x, xb, c, n, use_w, e_formed):
+    """Pass 1: θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t, wᵀe_t, with e_t = φ_t + c e_{t−1} formed, not stored
+    (ed = e_{t−1}), or when e_formed, e_t = ed (a trace group's, formed once per group)."""
     th_phi = 0.0
     th_pbar = 0.0
     w_phi = 0.0
@@ -214,7 +230,7 @@ def _dots(th, wd, ed, x, xb, c, n, use_w):
             th_phi += th[j] * xj
             th_pbar += th[j] * xb[j]
             w_phi += wj * xj
-            w_e += wj * (xj + c * ed[j])
+            w_e += wj * (ed[j] if e_formed else xj + c * ed[j])
     else:
         for j in range(n):
             th_phi += th[j] * x[j]
@@ -223,11 +239,13 @@ def _dots(th, wd, ed, x, xb, c, n, use_w):
 
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
-def _row_finite(th, wd, ed, x, xb, c, n, a_delta, pbar_coef, ae_delta, ae_wphi, use_w, limit):
-    """Pass 2 without stores: True when e_t, θ_{t+1}, w_{t+1} of the row are all ≤ limit."""
+def _row_finite(th, wd, ed, x, xb, c, n, coefs, use_w, e_formed, limit):
+    """Pass 2 without stores: True when e_t (as in :func:`_dots`), θ_{t+1}, w_{t+1} of the row
+    are all ≤ limit; coefs: Δθ's α δ and φ̄_{t+1} coefficient, Δw's αηδ and αη wᵀφ_t."""
+    a_delta, pbar_coef, ae_delta, ae_wphi = coefs
     for j in range(n):
         xj = x[j]
-        en = xj + c * ed[j]
+        en = ed[j] if e_formed else xj + c * ed[j]
         dth = a_delta * en - pbar_coef * xb[j]
         tn = th[j] + dth
         if not (abs(en) <= limit and abs(tn) <= limit):
@@ -273,19 +291,34 @@ def _mode_bits(mode):
 
 
 @nb.njit(cache=True, inline="always")
-def _feature_l1(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch):
+def _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch):
     """Scratch rows 4 and 5 receive each row's ‖φ_t‖_1 and ‖φ̄_{t+1}‖_1 (for a sparse row
     :func:`_values_l1`'s bound); returns OK, or PHI_NOT_FINITE / PBAR_NOT_FINITE when a
-    dense row is not finite."""
+    dense row is not finite. phi, pbar: the dense rows, or the sparse rows' values."""
     if (mode & PHI_SPARSE) != 0:
-        _values_l1(phi_idx, phi_val, (mode & PHI_HAS_VALUES) != 0, scratch[4])
+        _values_l1(phi_idx, phi, (mode & PHI_HAS_VALUES) != 0, scratch[4])
     elif not _row_l1(phi, scratch[4]):
         return PHI_NOT_FINITE
     if (mode & PBAR_SPARSE) != 0:
-        _values_l1(pbar_idx, pbar_val, (mode & PBAR_HAS_VALUES) != 0, scratch[5])
+        _values_l1(pbar_idx, pbar, (mode & PBAR_HAS_VALUES) != 0, scratch[5])
     elif not _row_l1(pbar, scratch[5]):
         return PBAR_NOT_FINITE
     return OK
+
+
+@nb.njit(cache=True, inline="always")
+def _row_blocks(rows):
+    """The per-demon block's parameter and guard rows, the guard's STATUS row and the ‖Δθ‖
+    rows (views)."""
+    guard = rows[GUARD_ROWS:NORM_ROWS]
+    return rows[:N_PARAMS], guard, guard[STATUS], rows[NORM_ROWS:]
+
+
+@nb.njit(cache=True, inline="always")
+def _scratch_rows(scratch, n):
+    """The scratch rows: sparse φ_t and φ̄_{t+1} scattered, a demon's Δθ, and ‖φ_t‖_1,
+    ‖φ̄_{t+1}‖_1 of each feature row."""
+    return scratch[0], scratch[1], scratch[2, :n], scratch[4], scratch[5]
 
 
 @nb.njit(cache=True, inline="always")
@@ -304,6 +337,27 @@ def _param_rows(params):
 
 
 @nb.njit(cache=True, inline="always")
+def _check_exactly(guard, params, d, th, wd, ed, x, xb, c, n, use_w, e_formed, limit, first_bad):
+    """Phase 1 for a row its bounds do not cover: demon d's step computed without stores
+    (e_t as in :func:`_dots`) and recorded by :func:`_record_check` (returned likewise)."""
+    th_phi, th_pbar, w_phi, w_e = _dots(th, wd, ed, x, xb, c, n, use_w, e_formed)
+    g = params[GAMMA_TP1, d]
+    delta = params[R, d] + (1.0 - g) * params[Z, d] + g * th_pbar - th_phi
+    a = params[ALPHA, d]
+    ae = a * params[ETA, d]
+    coefs = (a * delta, a * g * (1.0 - params[LAM, d]) * w_e, ae * delta, ae * w_phi)
+    ok = abs(delta) <= limit and abs(w_e) <= limit
+    ok = ok and _row_finite(th, wd, ed, x, xb, c, n, coefs, use_w, e_formed, limit)
+    return _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad)
+
+
+@nb.njit(cache=True, inline="always")
+def _kept_dots(guard, d):
+    """The dot products θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t, wᵀe_t that _record_check kept for demon d."""
+    return guard[TH_PHI, d], guard[TH_PBAR, d], guard[W_PHI, d], guard[W_E, d]
+
+
+@nb.njit(cache=True, inline="always")
 def _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad):
     """Phase 1's verdict on demon d: CHECKED with its dot products kept for phase 2, or
     DIVERGED; returns the first diverged demon so far (-1: none)."""
@@ -319,17 +373,24 @@ def _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad):
 
 
 @nb.njit(cache=True, inline="always")
-def _reset_outputs(guard, norms_out, delta_out, d, has_e):
+def _reset_outputs(guard, norms_out, deltas, d, has_e):
     """A diverged demon that was reset (its weights zeroed by the caller): its row sums (of
     e too when has_e; the grouped kernel keeps no SUM_E) and ‖Δθ‖ are 0 and its δ NaN."""
     guard[SUM_THETA, d] = 0.0
     guard[SUM_W, d] = 0.0
     if has_e:
         guard[SUM_E, d] = 0.0
-    delta_out[d] = np.nan
+    deltas[d] = np.nan
     norms_out[0, d] = 0.0
     norms_out[1, d] = 0.0
     norms_out[2, d] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _shared_row(sp, idx, val, has_val, sparse, rows, sign):
+    """Scatter (sign 1) or clear (sign 0) a sparse feature row that every demon shares."""
+    if sparse and rows == 1:
+        _fill(sp, idx, val, has_val, 0, sign)
 
 
 @nb.njit(cache=True, inline="always")
@@ -340,67 +401,50 @@ def _scatter_row(sp, idx, val, has_val, rows, d, sign):
 
 
 @nb.njit(cache=True, inline="always")
-def _demon_row(dense, sp, idx, val, has_val, sparse, rows, d):
-    """Demon d's feature vector: its dense row (row 0 when shared), or sp holding its sparse
-    row, scattered here when the rows are per demon (clear with _scatter_row(..., 0))."""
+def _demon_row(floats, sp, idx, has_val, sparse, rows, d):
+    """Demon d's feature vector: its dense row of floats (row 0 when shared), or sp holding its
+    sparse row (values: floats), scattered here when the rows are per demon (clear with
+    _scatter_row(..., 0))."""
     if sparse:
-        _scatter_row(sp, idx, val, has_val, rows, d, 1)
+        _scatter_row(sp, idx, floats, has_val, rows, d, 1)
         return sp
-    return dense[0 if rows == 1 else d]
+    return floats[0 if rows == 1 else d]
 
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
-def gq_step(
-    state,
-    phi,
-    phi_idx,
-    phi_val,
-    pbar,
-    pbar_idx,
-    pbar_val,
-    mode,
-    scratch,
-    params,
-    guard,
-    limit,
-    norms_out,
-    delta_out,
-):
+def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas):
     """One GQ(λ) step for all demons, transactional (few arguments: numba's dispatch costs
     ~0.1 µs per argument, which matters at small sizes).
 
-    state: (3, D, n), θ, w, e (float64 or float32). phi / pbar: dense (1, n) or (D, n)
-    float64 unless sparse, else phi_idx/phi_val (1, k) or (D, k). mode: the bits above.
+    state: (3, D, n), θ, w, e (float64 or float32). phi / pbar, phi_idx / pbar_idx: φ_t and
+    φ̄_{t+1}, each as float64 rows and int64 indices (:func:`horde._learner_base.kernel_args`):
+    dense, the rows (1, n) or (D, n); sparse, the indices (1, k) or (D, k) and their values
+    (the rows, of the same shape, when mode says so). mode: the bits above.
     scratch: (6, max(n, D)) float64 zeros; rows 0 and 1 receive sparse φ_t and φ̄_{t+1}
     scattered (and are cleared again), row 2 a demon's Δθ, row 3 is gq_step_sparse_lam0's Δθ
-    accumulator, rows 4 and 5 receive each feature row's ‖·‖_1. params: (N_PARAMS, D), rows
-    named by RHO … LAM; after a step that wrote, row GAMMA_T holds γ_{t+1} (0 for a reset
-    demon). guard: (N_GUARD, D), rows named by SUM_THETA … W_E. limit: the bound below which
-    a value cannot overflow the state's dtype. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
+    accumulator, rows 4 and 5 receive each feature row's ‖·‖_1. rows: (N_ROWS, D), the
+    per-demon block: parameters named by RHO … LAM (after a step that wrote, row GAMMA_T
+    holds γ_{t+1}, 0 for a reset demon), the guard named by SUM_THETA … W_E, and ‖Δθ‖_1,
+    _2, _∞ (received). limit: the bound below which a value cannot overflow the state's
+    dtype. deltas: (D,) receives δ_t.
 
     Returns OK; PHI_NOT_FINITE / PBAR_NOT_FINITE (nothing changed); BOUND_BROKEN; or the
     first demon whose step is not finite: without RESET_DIVERGED nothing was changed, with
     it the diverged demons (guard STATUS = DIVERGED) were reset and the others stepped.
     """
-    theta = state[0]
-    w = state[1]
-    e = state[2]
-    n_demons, n = theta.shape
-    phi_sparse, phi_has_val, pbar_sparse, pbar_has_val, use_w = _mode_bits(mode)
-    not_finite = _feature_l1(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch)
+    not_finite = _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch)
     if not_finite != OK:
         return not_finite
+    theta, w, e = state[0], state[1], state[2]
+    n_demons, n = theta.shape
+    phi_sparse, phi_has_val, pbar_sparse, pbar_has_val, use_w = _mode_bits(mode)
+    params, guard, status, norms_out = _row_blocks(rows)
     rho, r, z, g_tp1, gamma_t, alpha, eta, lam = _param_rows(params)
-    status = guard[STATUS]
-    # scratch rows: sparse φ_t and φ̄_{t+1}, a demon's Δθ, and (4, 5) the feature norms
-    sp_phi, sp_pbar, dth_row = scratch[0], scratch[1], scratch[2, :n]
-    phi_l1, pbar_l1 = scratch[4], scratch[5]
+    sp_phi, sp_pbar, dth_row, phi_l1, pbar_l1 = _scratch_rows(scratch, n)
     phi_rows = phi_idx.shape[0] if phi_sparse else phi.shape[0]
     pbar_rows = pbar_idx.shape[0] if pbar_sparse else pbar.shape[0]
-    if phi_sparse and phi_rows == 1:
-        _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 1)
-    if pbar_sparse and pbar_rows == 1:
-        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 1)
+    _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, phi_rows, 1)
+    _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 1)
     # Phase 1, nothing written: bound every row; compute the unbounded ones exactly.
     if (mode & SUMS_UNKNOWN) != 0:
         for d in range(n_demons):
@@ -412,82 +456,42 @@ def gq_step(
         rp = 0 if phi_rows == 1 else d
         rb = 0 if pbar_rows == 1 else d
         c = gamma_t[d] * lam[d] * rho[d]
-        if _row_safe(
-            guard[SUM_THETA, d],
-            guard[SUM_W, d],
-            guard[SUM_E, d],
-            phi_l1[rp],
-            pbar_l1[rb],
-            c,
-            r[d],
-            z[d],
-            g_tp1[d],
-            alpha[d],
-            eta[d],
-            lam[d],
-            limit,
-        ):
+        if _row_safe(guard, params, d, phi_l1[rp], pbar_l1[rb], c, limit):
             status[d] = FAST
             continue
-        x = _demon_row(phi, sp_phi, phi_idx, phi_val, phi_has_val, phi_sparse, phi_rows, d)
-        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_sparse, pbar_rows, d)
-        th_phi, th_pbar, w_phi, w_e = _dots(theta[d], w[d], e[d], x, xb, c, n, use_w)
-        g = g_tp1[d]
-        delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
-        a = alpha[d]
-        ae = a * eta[d]
-        ok = abs(delta) <= limit and abs(w_e) <= limit
-        ok = ok and _row_finite(
-            theta[d],
-            w[d],
-            e[d],
-            x,
-            xb,
-            c,
-            n,
-            a * delta,
-            a * g * (1.0 - lam[d]) * w_e,
-            ae * delta,
-            ae * w_phi,
-            use_w,
-            limit,
+        x = _demon_row(phi, sp_phi, phi_idx, phi_has_val, phi_sparse, phi_rows, d)
+        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_has_val, pbar_sparse, pbar_rows, d)
+        first_bad = _check_exactly(
+            guard, params, d, theta[d], w[d], e[d], x, xb, c, n, use_w, False, limit, first_bad
         )
         if phi_sparse:
-            _scatter_row(sp_phi, phi_idx, phi_val, phi_has_val, phi_rows, d, 0)
+            _scatter_row(sp_phi, phi_idx, phi, phi_has_val, phi_rows, d, 0)
         if pbar_sparse:
-            _scatter_row(sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_rows, d, 0)
-        first_bad = _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad)
+            _scatter_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_rows, d, 0)
     if first_bad >= 0 and (mode & RESET_DIVERGED) == 0:
-        if phi_sparse and phi_rows == 1:
-            _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 0)
-        if pbar_sparse and pbar_rows == 1:
-            _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+        _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, phi_rows, 0)
+        _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 0)
         return first_bad
     # Phase 2: write every row (the one fused sweep when every row was bounded).
     broken = False
     for d in range(n_demons):
-        th = theta[d]
-        wd = w[d]
-        ed = e[d]
+        th, wd, ed = theta[d], w[d], e[d]
         if status[d] == DIVERGED:
             th[:] = 0.0
             wd[:] = 0.0
             ed[:] = 0.0
-            _reset_outputs(guard, norms_out, delta_out, d, True)
+            _reset_outputs(guard, norms_out, deltas, d, True)
             continue
         rp = 0 if phi_rows == 1 else d
         rb = 0 if pbar_rows == 1 else d
-        x = _demon_row(phi, sp_phi, phi_idx, phi_val, phi_has_val, phi_sparse, phi_rows, d)
-        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_sparse, pbar_rows, d)
+        x = _demon_row(phi, sp_phi, phi_idx, phi_has_val, phi_sparse, phi_rows, d)
+        xb = _demon_row(pbar, sp_pbar, pbar_idx, pbar_has_val, pbar_sparse, pbar_rows, d)
         lam_d = lam[d]
         c = gamma_t[d] * lam_d * rho[d]
         if status[d] == CHECKED:
-            th_phi = guard[TH_PHI, d]
-            th_pbar = guard[TH_PBAR, d]
-            w_phi = guard[W_PHI, d]
-            w_e = guard[W_E, d]
+            th_phi, th_pbar, w_phi, w_e = _kept_dots(guard, d)
         else:
-            th_phi, th_pbar, w_phi, w_e = _dots(th, wd, ed, x, xb, c, n, use_w)
+            th_phi, th_pbar, w_phi, w_e = _dots(th, wd, ed, x, xb, c, n, use_w, False)
         g = g_tp1[d]
         delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
         a = alpha[d]
@@ -498,7 +502,7 @@ def gq_step(
         ae_wphi = ae * w_phi
         _write_row(th, wd, ed, x, xb, c, n, a_delta, pbar_coef, ae_delta, ae_wphi, dth_row, use_w)
         n1, n2, ninf = _norms(dth_row)
-        delta_out[d] = delta
+        deltas[d] = delta
         norms_out[0, d] = n1
         norms_out[1, d] = n2
         norms_out[2, d] = ninf
@@ -518,13 +522,11 @@ def gq_step(
             guard[SUM_W, d] = _sum_abs(wd) if use_w else 0.0
             guard[SUM_E, d] = _sum_abs(ed)
         if phi_sparse:
-            _scatter_row(sp_phi, phi_idx, phi_val, phi_has_val, phi_rows, rp, 0)
+            _scatter_row(sp_phi, phi_idx, phi, phi_has_val, phi_rows, rp, 0)
         if pbar_sparse:
-            _scatter_row(sp_pbar, pbar_idx, pbar_val, pbar_has_val, pbar_rows, rb, 0)
-    if phi_sparse and phi_rows == 1:
-        _fill(sp_phi, phi_idx, phi_val, phi_has_val, 0, 0)
-    if pbar_sparse and pbar_rows == 1:
-        _fill(sp_pbar, pbar_idx, pbar_val, pbar_has_val, 0, 0)
+            _scatter_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_rows, rb, 0)
+    _shared_row(sp_phi, phi_idx, phi, phi_has_val, phi_sparse, phi_rows, 0)
+    _shared_row(sp_pbar, pbar_idx, pbar, pbar_has_val, pbar_sparse, pbar_rows, 0)
     for d in range(n_demons):
         gamma_t[d] = 0.0 if status[d] == DIVERGED else g_tp1[d]
     if broken:
@@ -534,20 +536,7 @@ def gq_step(
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
 def gq_step_sparse_lam0(
-    state,
-    phi_idx,
-    phi_val,
-    pbar_idx,
-    pbar_val,
-    mode,
-    prev_idx,
-    e_is_sparse,
-    scratch,
-    params,
-    guard,
-    limit,
-    norms_out,
-    delta_out,
+    state, phi, phi_idx, pbar, pbar_idx, mode, prev_idx, scratch, rows, limit, deltas
 ):
     """The O(k) step when every λ = 0 and φ_t, φ̄_{t+1} are sparse: then e_t = φ_t, so
 
@@ -555,18 +544,20 @@ def gq_step_sparse_lam0(
         w_{t+1} = w_t + α η (δ_t − w_tᵀφ_t) φ_t
 
     touch only the active indices. e (which must equal φ_t afterwards) is cleared on the
-    previous support prev_idx (or wholly, when e_is_sparse is False) and φ_t written into it.
+    previous support prev_idx (or wholly, without the mode bit E_SUPPORT_KNOWN) and φ_t
+    written into it.
     scratch row 3 is the Δθ accumulator (zeros, returned zeroed): Δθ is gathered there so
     that repeated and shared indices of φ and φ̄ count once in the norms. ρ is not read: it
     enters only through λ ρ e_{t−1}, which is 0. The transaction is as in gq_step, with the
     row sums kept as upper bounds (Σ|θ_{t+1}| ≤ Σ|θ_t| + ‖Δθ‖_1); a row the bounds do not
     cover is checked by computing its touched entries (w conservatively: |w_j| + |αη(δ −
-    wᵀφ)| ‖φ‖_1). Arguments otherwise as in gq_step.
+    wᵀφ)| ‖φ‖_1). Arguments otherwise as in gq_step (phi, pbar: the sparse values).
     """
     theta = state[0]
     w = state[1]
     e = state[2]
     n_demons = theta.shape[0]
+    params, guard, status, norms_out = _row_blocks(rows)
     phi_has_val = (mode & PHI_HAS_VALUES) != 0
     pbar_has_val = (mode & PBAR_HAS_VALUES) != 0
     r = params[R]
@@ -575,12 +566,11 @@ def gq_step_sparse_lam0(
     gamma_t = params[GAMMA_T]
     alpha = params[ALPHA]
     eta = params[ETA]
-    status = guard[STATUS]
     dtheta_acc = scratch[3]
     phi_l1 = scratch[4]
     pbar_l1 = scratch[5]
-    _values_l1(phi_idx, phi_val, phi_has_val, phi_l1)
-    _values_l1(pbar_idx, pbar_val, pbar_has_val, pbar_l1)
+    _values_l1(phi_idx, phi, phi_has_val, phi_l1)
+    _values_l1(pbar_idx, pbar, pbar_has_val, pbar_l1)
     k_phi = phi_idx.shape[1]
     k_pbar = pbar_idx.shape[1]
     if (mode & SUMS_UNKNOWN) != 0:
@@ -598,43 +588,24 @@ def gq_step_sparse_lam0(
             wd = w[d]
             x1 = phi_l1[rp]
             if pass_ == 0:
-                if _row_safe(
-                    guard[SUM_THETA, d],
-                    guard[SUM_W, d],
-                    0.0,
-                    x1,
-                    pbar_l1[rb],
-                    0.0,
-                    r[d],
-                    z[d],
-                    g_tp1[d],
-                    alpha[d],
-                    eta[d],
-                    0.0,
-                    limit,
-                ):
+                if _row_safe_en(guard, params, d, x1, x1, pbar_l1[rb], limit):  # e_t = φ_t
                     status[d] = FAST
                     continue
             elif status[d] == DIVERGED:
                 th[:] = 0.0
                 wd[:] = 0.0
-                guard[SUM_THETA, d] = 0.0
-                guard[SUM_W, d] = 0.0
-                delta_out[d] = np.nan
-                norms_out[0, d] = 0.0
-                norms_out[1, d] = 0.0
-                norms_out[2, d] = 0.0
+                _reset_outputs(guard, norms_out, deltas, d, False)
                 continue
             th_phi = 0.0
             w_phi = 0.0
             for i in range(k_phi):
                 j = phi_idx[rp, i]
-                v = phi_val[rp, i] if phi_has_val else 1.0
+                v = phi[rp, i] if phi_has_val else 1.0
                 th_phi += th[j] * v
                 w_phi += wd[j] * v
             th_pbar = 0.0
             for i in range(k_pbar):
-                v = pbar_val[rb, i] if pbar_has_val else 1.0
+                v = pbar[rb, i] if pbar_has_val else 1.0
                 th_pbar += th[pbar_idx[rb, i]] * v
             g = g_tp1[d]
             delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
@@ -643,13 +614,13 @@ def gq_step_sparse_lam0(
             k_corr = a * g * w_phi
             w_step = a * eta[d] * (delta - w_phi)
             for i in range(k_phi):
-                v = phi_val[rp, i] if phi_has_val else 1.0
+                v = phi[rp, i] if phi_has_val else 1.0
                 j = phi_idx[rp, i]
                 dtheta_acc[j] += a_delta * v
                 if pass_ == 1:
                     wd[j] += w_step * v
             for i in range(k_pbar):
-                v = pbar_val[rb, i] if pbar_has_val else 1.0
+                v = pbar[rb, i] if pbar_has_val else 1.0
                 dtheta_acc[pbar_idx[rb, i]] -= k_corr * v
             # Apply Δθ once per index: a repeat finds dtheta_acc[j] already cleared and adds 0.
             n1 = 0.0
@@ -678,14 +649,14 @@ def gq_step_sparse_lam0(
                     if first_bad < 0:
                         first_bad = d
                 continue
-            delta_out[d] = delta
+            deltas[d] = delta
             norms_out[0, d] = n1
             norms_out[1, d] = np.sqrt(n2)
             norms_out[2, d] = ninf
             guard[SUM_THETA, d] += n1
             guard[SUM_W, d] += w_reach
     # e_t = φ_t: clear the old support, then scatter (repeats summed).
-    if not e_is_sparse:
+    if (mode & E_SUPPORT_KNOWN) == 0:
         e[:, :] = 0.0
     else:
         for d in range(n_demons):
@@ -699,7 +670,7 @@ def gq_step_sparse_lam0(
         rp = 0 if phi_idx.shape[0] == 1 else d
         guard[SUM_E, d] = phi_l1[rp]
         for i in range(k_phi):
-            e[d, phi_idx[rp, i]] += phi_val[rp, i] if phi_has_val else 1.0
+            e[d, phi_idx[rp, i]] += phi[rp, i] if phi_has_val else 1.0
     for d in range(n_demons):
         gamma_t[d] = 0.0 if status[d] == DIVERGED else g_tp1[d]
     return first_bad

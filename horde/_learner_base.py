@@ -20,7 +20,6 @@ Features = NDArray[np.float64] | SparseFeatures
 Scalars = float | NDArray[np.float64]
 
 INF = float("inf")
-EMPTY_DENSE = np.zeros((1, 1))
 EMPTY_IDX = np.zeros((1, 0), dtype=np.int64)
 EMPTY_VAL = np.zeros((1, 0))
 _THETA, _W, _D_THETA = 0, 1, 5  # state rows every subclass shares
@@ -57,6 +56,19 @@ def raise_range(name: str, arr: NDArray[np.float64], lo: float, hi: float, lo_op
     raise ValueError(
         f"{name} must be {_range_words(lo, hi, lo_open)}; got {float(arr.flat[d])!r}{where}"
     )
+
+
+def sizes_and_rates(
+    n_demons: int, n_features: int, alpha: ArrayLike, eta: ArrayLike, lam: ArrayLike
+) -> tuple[int, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Every learner's first arguments, checked: D > 0, n > 0, and per demon α > 0, η ≥ 0 and
+    λ ∈ [0, 1] as (D,) float64 arrays (a TypeError / ValueError names the argument)."""
+    d = positive_int("n_demons", n_demons)
+    n = positive_int("n_features", n_features)
+    alpha_ = per_demon_param("alpha", alpha, d, 0.0, INF, True)
+    eta_ = per_demon_param("eta", eta, d, 0.0, INF, False)
+    lam_ = per_demon_param("lam", lam, d, 0.0, 1.0, False)
+    return d, n, alpha_, eta_, lam_
 
 
 def _one_per_demon(name: str, x: ArrayLike, n: int) -> NDArray:
@@ -110,16 +122,27 @@ def check_backend(backend: str) -> str:
     return backend
 
 
-def kernel_args(x: Features) -> tuple[NDArray, NDArray, NDArray, int]:
-    """A kernel's (dense, indices, values, mode bits) for a feature argument: bit 1 sparse,
-    bit 2 sparse with values."""
+def kernel_args(x: Features) -> tuple[NDArray, NDArray, int]:
+    """A feature argument as every kernel takes it: (floats, indices, mode bits). Dense: the
+    rows (1, n) or (D, n) and no indices, bits 0. Sparse: the values (empty without values)
+    and the indices, (1, k) or (D, k); bit 1 sparse, bit 2 with values."""
     if isinstance(x, SparseFeatures):
         idx = x.indices if x.indices.ndim == 2 else x.indices.reshape(1, -1)
         if x.values is None:
-            return EMPTY_DENSE, idx, EMPTY_VAL, 1
-        return EMPTY_DENSE, idx, x.values.reshape(idx.shape), 3
+            return EMPTY_VAL, idx, 1
+        return x.values.reshape(idx.shape), idx, 3
     rows = x if x.ndim == 2 else x.reshape(1, -1)
-    return rows, EMPTY_IDX, EMPTY_VAL, 0
+    return rows, EMPTY_IDX, 0
+
+
+def kernel_features(
+    phi_t: Features, phi_bar_tp1: Features
+) -> tuple[NDArray, NDArray, NDArray, NDArray, int]:
+    """The kernels' (phi, phi_idx, pbar, pbar_idx, mode bits) for φ_t and φ̄_{t+1}
+    (:func:`kernel_args`; φ̄'s bits shifted by 2: 4 sparse, 8 with values)."""
+    phi, phi_idx, phi_mode = kernel_args(phi_t)
+    pbar, pbar_idx, pbar_mode = kernel_args(phi_bar_tp1)
+    return phi, phi_idx, pbar, pbar_idx, phi_mode | (pbar_mode << 2)
 
 
 def check_dense_shape(name: str, x: NDArray, n: int, d: int) -> None:
@@ -188,14 +211,23 @@ def store_step_norms(norms: NDArray[np.float64], step: NDArray) -> None:
 
 class ArrayField:
     """A learner attribute that reads ``getattr(learner, source)[row]`` (all of it when row is
-    None): a read-only view when ``view``, else the learner's own array; assigning copies in
+    None): a read-only view when ``view``, else the learner's own array (after calling the
+    learner's method named ``on_read``, if any, with the attribute's name); assigning copies in
     (checked by the learner's ``_set_state``) when ``settable`` and is an AttributeError
     otherwise."""
 
     def __init__(
-        self, source: str, row: int | None, doc: str, *, view: bool = True, settable: bool = False
+        self,
+        source: str,
+        row: int | None,
+        doc: str,
+        *,
+        view: bool = True,
+        settable: bool = False,
+        on_read: str | None = None,
     ) -> None:
         self.source, self.row, self.view, self.settable = source, row, view, settable
+        self.on_read = on_read
         self.__doc__ = doc
         self.name = source
 
@@ -215,6 +247,8 @@ class ArrayField:
     def __get__(self, obj: object, owner: type | None = None) -> ArrayField | NDArray[np.float64]:
         if obj is None:
             return self
+        if self.on_read is not None:
+            getattr(obj, self.on_read)(self.name)
         arr = self._array(obj)
         return read_only(arr) if self.view else arr
 
@@ -261,21 +295,19 @@ class LinearLearnerBase(LearnerReadOuts):
 
     _kernel: ClassVar[Callable[..., int]]
     _what: ClassVar[str]  # the learner in a divergence message, e.g. "true online GQ(λ)"
-    n_demons: int
-    n_features: int
-    backend: str
-    steps: int
-    _state: NDArray[np.float64]
+    _state: NDArray[np.float64]  # (and LearnerReadOuts' sizes, backend, steps and _norms)
     _theta: NDArray[np.float64]
     _params: NDArray[np.float64]
-    _norms: NDArray[np.float64]
     _scratch: NDArray[np.float64]
 
-    def _set_sizes(self, n_demons: int, n_features: int) -> int:
-        """Check and store D and n; returns D."""
-        self.n_demons = positive_int("n_demons", n_demons)
-        self.n_features = positive_int("n_features", n_features)
-        return self.n_demons
+    def _set_sizes(
+        self, n_demons: int, n_features: int, alpha: ArrayLike, eta: ArrayLike, lam: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Check and store D and n (:func:`sizes_and_rates`); returns α, η, λ per demon."""
+        self.n_demons, self.n_features, alpha_, eta_, lam_ = sizes_and_rates(
+            n_demons, n_features, alpha, eta, lam
+        )
+        return alpha_, eta_, lam_
 
     def _allocate(self, backend: str, state_rows: int, param_rows: int) -> None:
         """Check the backend; zero state, parameter, norm and scratch arrays."""
@@ -338,23 +370,10 @@ class LinearLearnerBase(LearnerReadOuts):
         self._params[0:4] = scalars
         delta = np.empty(self.n_demons)
         if self.backend == "numba":
-            p_dense, p_idx, p_val, p_mode = kernel_args(phi_t)
-            b_dense, b_idx, b_val, b_mode = kernel_args(phi_bar_tp1)
+            features = kernel_features(phi_t, phi_bar_tp1)
+            kernel = type(self)._kernel
             bad = int(
-                type(self)._kernel(
-                    self._state,
-                    p_dense,
-                    p_idx,
-                    p_val,
-                    b_dense,
-                    b_idx,
-                    b_val,
-                    p_mode | (b_mode << 2),
-                    self._scratch,
-                    self._params,
-                    self._norms,
-                    delta,
-                )
+                kernel(self._state, *features, self._scratch, self._params, self._norms, delta)
             )
         else:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):

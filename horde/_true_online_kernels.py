@@ -18,45 +18,46 @@ from horde._gq_kernels import _fill as _scatter
 
 
 @nb.njit(cache=True, inline="always")
-def _feature_arg(dense, idx, val, buf, mode, sparse_bit, values_bit):
-    """One feature argument as the tuple the helpers below take: (dense rows, indices, values,
-    scratch row, sparse?, has values?, row count), a row count of 1 meaning shared by all."""
+def _feature_arg(floats, idx, buf, mode, sparse_bit, values_bit):
+    """One feature argument as the tuple the helpers below take: (floats: the dense rows or
+    the sparse values, indices, scratch row, sparse?, has values?, row count), a row count of
+    1 meaning shared by all."""
     sparse = (mode & sparse_bit) != 0
-    rows = idx.shape[0] if sparse else dense.shape[0]
-    return (dense, idx, val, buf, sparse, (mode & values_bit) != 0, rows)
+    rows = idx.shape[0] if sparse else floats.shape[0]
+    return (floats, idx, buf, sparse, (mode & values_bit) != 0, rows)
 
 
 @nb.njit(cache=True, inline="always")
 def _scatter_shared(f, sign):
     """Scatter (sign 1) or clear (sign 0) a sparse feature row that every demon shares."""
-    if f[4] and f[6] == 1:
-        _scatter(f[3], f[1], f[2], f[5], 0, sign)
+    if f[3] and f[5] == 1:
+        _scatter(f[2], f[1], f[0], f[4], 0, sign)
 
 
 @nb.njit(cache=True, inline="always")
 def _demon_features(f, d):
     """Demon d's feature vector: its dense row (or the shared one), or the scratch row holding
     the sparse row, scattered here when the rows are per demon (cleared by _clear_demon)."""
-    if f[4]:
-        if f[6] != 1:
-            _scatter(f[3], f[1], f[2], f[5], d, 1)
-        return f[3]
-    return f[0][0 if f[6] == 1 else d]
+    if f[3]:
+        if f[5] != 1:
+            _scatter(f[2], f[1], f[0], f[4], d, 1)
+        return f[2]
+    return f[0][0 if f[5] == 1 else d]
 
 
 @nb.njit(cache=True, inline="always")
 def _clear_demon(f, d):
     """Clear what :func:`_demon_features` scattered for demon d."""
-    if f[4] and f[6] != 1:
-        _scatter(f[3], f[1], f[2], f[5], d, 0)
+    if f[3] and f[5] != 1:
+        _scatter(f[2], f[1], f[0], f[4], d, 0)
 
 
 @nb.njit(cache=True, inline="always")
-def _begin(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch):
+def _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch):
     """The two feature arguments as :func:`_feature_arg` tuples (φ_t in scratch row 0, φ̄_{t+1}
     in row 1), their shared sparse rows scattered."""
-    f_phi = _feature_arg(phi, phi_idx, phi_val, scratch[0], mode, 1, 2)
-    f_pbar = _feature_arg(pbar, pbar_idx, pbar_val, scratch[1], mode, 4, 8)
+    f_phi = _feature_arg(phi, phi_idx, scratch[0], mode, 1, 2)
+    f_pbar = _feature_arg(pbar, pbar_idx, scratch[1], mode, 4, 8)
     _scatter_shared(f_phi, 1)
     _scatter_shared(f_pbar, 1)
     return f_phi, f_pbar
@@ -114,31 +115,22 @@ def _end(f_phi, f_pbar, gamma_t, g_tp1):
 
 @nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
 def true_online_step(
-    state,
-    phi,
-    phi_idx,
-    phi_val,
-    pbar,
-    pbar_idx,
-    pbar_val,
-    mode,
-    scratch,
-    params,
-    norms_out,
-    delta_out,
+    state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out
 ):
     """One true online GQ(λ) step for all demons, in place.
 
     state: (6, D, n), rows θ, w, e, ē, e^w, Δθ (Δθ = θ_t − θ_{t−1} on entry, θ_{t+1} − θ_t
-    on exit). phi / pbar: dense (1, n) or (D, n), or sparse through phi_idx/phi_val (1, k) or
-    (D, k). mode bits: 1 phi sparse, 2 phi has values, 4 phi_bar sparse, 8 phi_bar has values.
+    on exit). phi / pbar, phi_idx / pbar_idx: φ_t and φ̄_{t+1} as float64 rows and int64
+    indices, as in :func:`horde._gq_kernels.gq_step` (dense (1, n) or (D, n); sparse, the
+    indices (1, k) or (D, k) and their values). mode bits: 1 phi sparse, 2 phi has values,
+    4 phi_bar sparse, 8 phi_bar has values.
     params: (8, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, α, η, λ; row γ_t receives γ_{t+1}.
     scratch: (2, n) zeros, returned zeroed. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
 
     Returns -1, or the first demon whose new weights (or δ) are not finite.
     """
     n_demons, n = state.shape[1], state.shape[2]
-    f_phi, f_pbar = _begin(phi, phi_idx, phi_val, pbar, pbar_idx, pbar_val, mode, scratch)
+    f_phi, f_pbar = _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch)
     # ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t: the transition, rows 0 to 4 in both kernels
     rho, r, z, g_tp1, gamma_t = params[0], params[1], params[2], params[3], params[4]
     alpha, eta, lam = params[5], params[6], params[7]

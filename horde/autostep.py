@@ -128,10 +128,8 @@ class AutostepGQLambda(LinearLearnerBase):
         alpha_max: ArrayLike = float("inf"),
         backend: str = "numba",
     ) -> None:
-        d = self._set_sizes(n_demons, n_features)
-        self._alpha0 = per_demon_param("alpha", alpha, d, 0.0, INF, True)
-        self._eta = per_demon_param("eta", eta, d, 0.0, INF, False)
-        lam_ = per_demon_param("lam", lam, d, 0.0, 1.0, False)
+        self._alpha0, self._eta, lam_ = self._set_sizes(n_demons, n_features, alpha, eta, lam)
+        d = self.n_demons
         mu_ = per_demon_param("mu", mu, d, 0.0, INF, False)
         self._tau = per_demon_param("tau", tau, d, 0.0, INF, True)
         ceiling: ArrayLike = alpha_max  # ∞ means none; the kernel takes the largest float

@@ -95,14 +95,19 @@ from horde._gq_kernels import (
     ALPHA,
     BOUND_BROKEN,
     DIVERGED,
+    E_SUPPORT_KNOWN,
     ETA,
     GAMMA_T,
     GAMMA_TP1,
+    GUARD_ROWS,
     LAM,
-    N_GUARD,
     N_PARAMS,
+    N_ROWS,
+    NORM_ROWS,
     PBAR_NOT_FINITE,
+    PBAR_SPARSE,
     PHI_NOT_FINITE,
+    PHI_SPARSE,
     RESET_DIVERGED,
     RHO,
     SKIP_W,
@@ -126,17 +131,20 @@ from horde._learner_base import (
     EMPTY_IDX,
     EMPTY_VAL,
     INF,
+    ArrayField,
     LearnerReadOuts,
+    check_backend,
     check_dense_shape,
     checked_sparse,
     in_range,
-    kernel_args,
+    kernel_features,
     linear_predict,
     per_demon_param,
     positive_int,
     raise_range,
     read_only,
     rowdot,
+    sizes_and_rates,
     state_value,
 )
 from horde.sparse import SparseFeatures
@@ -162,8 +170,14 @@ _per_demon_param = per_demon_param
 _in_range = in_range
 _check_range = raise_range
 _rowdot = rowdot
-_kernel_args = kernel_args
+_kernel_features = kernel_features
 _read_only = read_only
+
+
+def _state_field(source: str, doc: str) -> ArrayField:
+    """θ or w of a GQLambda: the learner's own array, handed out by ``_hand_out``; assigning
+    copies in (``_assign``)."""
+    return ArrayField(source, None, doc, view=False, settable=True, on_read="_hand_out")
 
 
 class GQLambda(LearnerReadOuts):
@@ -203,7 +217,8 @@ class GQLambda(LearnerReadOuts):
         diverge; otherwise that step is the grouped kernel's, whose transaction (raise, or
         ``"reset"``) is exact. :meth:`predict` with a 1-D SparseFeatures does not
         synchronise; reading ``theta`` does (O(D·n)), and the next step re-reads θ (so
-        in-place edits work). Checkpoint files (:meth:`save`) do not record ``lazy``.
+        in-place edits work). Checkpoints (:meth:`save`) record ``lazy`` and the lazy state as
+        it is, without synchronising, so a loaded learner continues bit for bit.
 
     Attributes:
       theta: (D, n) θ, each demon's answer weights (the seed's w_d).
@@ -248,25 +263,12 @@ class GQLambda(LearnerReadOuts):
         trace_groups: ArrayLike | None = None,
         lazy: bool = False,
     ) -> None:
-        self.n_demons = _positive_int("n_demons", n_demons)
-        self.n_features = _positive_int("n_features", n_features)
-        d = self.n_demons
-        alpha_ = _per_demon_param("alpha", alpha, d, 0.0, _INF, True)
-        eta_ = _per_demon_param("eta", eta, d, 0.0, _INF, False)
-        lam_ = _per_demon_param("lam", lam, d, 0.0, 1.0, False)
-        if backend not in ("numba", "numpy"):
-            raise ValueError(f"backend must be 'numba' or 'numpy'; got {backend!r}")
+        d, n, alpha_, eta_, lam_ = sizes_and_rates(n_demons, n_features, alpha, eta, lam)
+        self.n_demons, self.n_features = d, n
+        self.backend = check_backend(backend)
         if on_divergence not in ON_DIVERGENCE:
             raise ValueError(f"on_divergence must be 'raise' or 'reset'; got {on_divergence!r}")
-        try:
-            dtype_ = np.dtype(dtype)
-        except TypeError:
-            raise TypeError(
-                f"dtype must be numpy.float64 or numpy.float32; got {dtype!r}"
-            ) from None
-        if dtype_.name not in DIVERGENCE_LIMIT:
-            raise ValueError(f"dtype must be numpy.float64 or numpy.float32; got {dtype_.name}")
-        self.backend = backend
+        dtype_ = _state_dtype(dtype)
         self.on_divergence = on_divergence
         self.dtype = dtype_
         self.divergence_limit = DIVERGENCE_LIMIT[dtype_.name]
@@ -283,8 +285,10 @@ class GQLambda(LearnerReadOuts):
             # ê_{t−1} of each group, and the kernel's scratch for ê_t
             self._traces = np.zeros((2, len(self._leaders), self.n_features), dtype=dtype_)
             self._leader_of = self._leaders[self._groups]
-        # Per-demon parameters, one argument for the kernel; rows named in horde._gq_kernels.
-        self._params = np.zeros((N_PARAMS, d))
+        # Every per-demon row the kernels read or write, one argument for them (rows named in
+        # horde._gq_kernels): the parameters, the divergence check's guard and ‖Δθ‖.
+        self._rows = np.zeros((N_ROWS, d))
+        self._params = self._rows[:N_PARAMS]
         self._params[ALPHA], self._params[ETA], self._params[LAM] = alpha_, eta_, lam_
         self._lam_all_zero = not lam_.any()  # selects the O(k) sparse step
         self._eta_all_zero = not eta_.any()  # then w never moves: skip it when it is 0
@@ -293,31 +297,35 @@ class GQLambda(LearnerReadOuts):
         # (D, 4) view of rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}: one assignment for this call's 4
         assert (RHO, R, Z, GAMMA_TP1) == (0, 1, 2, 3)
         self._call_params = self._params[: GAMMA_TP1 + 1].T
-        self._norms = np.zeros((3, d))  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
+        self._norms = self._rows[NORM_ROWS:]  # ‖θ_{t+1} − θ_t‖_1, _2, _∞ of the last update
         self._scratch = np.zeros((6, max(self.n_features, d)))
         # The divergence check's per-demon row sums (bounds) and this call's status.
-        self._guard = np.zeros((N_GUARD, d))
+        self._guard = self._rows[GUARD_ROWS:NORM_ROWS]
         self._last_reset = np.zeros(d, dtype=bool)
         self._n_resets = np.zeros(d, dtype=np.int64)
+        self.lazy = lazy
+        self._lazy = self._lazy_state(lazy)
+        self._lazy_live = False  # the lazy state holds the truth; _theta, _traces[0] are stale
+        self._reset_bookkeeping()
+
+    def _lazy_state(self, lazy: bool) -> LazyState | None:
+        """The lazy weights' state for ``lazy=True`` (checked against the other settings)."""
         if not isinstance(lazy, bool):
             raise TypeError(f"lazy must be a bool; got {type(lazy).__name__} {lazy!r}")
-        self.lazy = lazy
-        self._lazy: LazyState | None = None
-        self._lazy_live = False  # the lazy state holds the truth; _theta, _traces[0] are stale
-        if lazy:
-            why = []
-            if self._groups is None:
-                why.append("trace_groups (got None)")
-            if not self._eta_all_zero:
-                why.append("eta = 0 for every demon")
-            if backend != "numba":
-                why.append(f"backend 'numba' (got {backend!r})")
-            if dtype_.name != "float64":
-                why.append(f"dtype float64 (got {dtype_.name})")
-            if why:
-                raise ValueError("lazy=True needs " + ", ".join(why))
-            self._lazy = LazyState(d, self.n_features, len(self._leaders), LAZY_SYNC_INTERVAL)
-        self._reset_bookkeeping()
+        if not lazy:
+            return None
+        why = []
+        if self._groups is None:
+            why.append("trace_groups (got None)")
+        if not self._eta_all_zero:
+            why.append("eta = 0 for every demon")
+        if self.backend != "numba":
+            why.append(f"backend 'numba' (got {self.backend!r})")
+        if self.dtype.name != "float64":
+            why.append(f"dtype float64 (got {self.dtype.name})")
+        if why:
+            raise ValueError("lazy=True needs " + ", ".join(why))
+        return LazyState(self.n_demons, self.n_features, len(self._leaders), LAZY_SYNC_INTERVAL)
 
     def _sync_lazy(self) -> None:
         """Bring every lazily kept weight up to date into ``_theta`` and ``_traces[0]``."""
@@ -378,26 +386,16 @@ class GQLambda(LearnerReadOuts):
         if w:
             self._w_zero = False
 
-    @property
-    def theta(self) -> NDArray:
-        """θ, shape (D, n): each demon's answer weights (the seed paper's w_d)."""
-        self._sync_lazy()
-        self._handed_out(w=False)
-        return self._theta
+    def _hand_out(self, name: str) -> None:
+        """Before ``theta`` or ``w`` is handed out: θ brought up to date (lazy weights), and
+        the state marked as possibly edited in place (:meth:`_handed_out`)."""
+        if name == "theta":
+            self._sync_lazy()
+        self._handed_out(w=name == "w")
 
-    @theta.setter
-    def theta(self, value: ArrayLike) -> None:
-        self._assign("theta", self._theta, value)
-
-    @property
-    def w(self) -> NDArray:
-        """w, shape (D, n): the secondary weights of Maei & Sutton (2010)."""
-        self._handed_out()
-        return self._w
-
-    @w.setter
-    def w(self, value: ArrayLike) -> None:
-        self._assign("w", self._w, value)
+    _set_state = _assign  # what assigning theta or w does
+    theta = _state_field("_theta", "θ, shape (D, n): each demon's answer weights (the seed's w_d).")
+    w = _state_field("_w", "w, shape (D, n): the secondary weights of Maei & Sutton (2010).")
 
     @property
     def e(self) -> NDArray:
@@ -698,95 +696,74 @@ class GQLambda(LearnerReadOuts):
         return mode
 
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
-        p_dense, p_idx, p_val, p_mode = _kernel_args(phi_t)
-        b_dense, b_idx, b_val, b_mode = _kernel_args(phi_bar_tp1)
-        mode = p_mode | (b_mode << 2) | self._mode()
-        if self._lazy is not None and mode & SKIP_W and p_mode == 1 and b_mode == 1:
-            if phi_t.ndim == 1 and phi_bar_tp1.ndim == 1 and _unique(p_idx[0]):
-                if self._step_lazy(p_idx[0], b_idx[0], delta) != UNSAFE:
-                    return -1
+        phi, phi_idx, pbar, pbar_idx, feature_mode = _kernel_features(phi_t, phi_bar_tp1)
+        mode = feature_mode | self._mode()
+        if (
+            self._lazy is not None
+            and mode & SKIP_W
+            and feature_mode == PHI_SPARSE | PBAR_SPARSE  # both binary
+            and phi_t.ndim == 1
+            and phi_bar_tp1.ndim == 1
+            and _unique(phi_idx[0])
+            and self._step_lazy(phi_idx[0], pbar_idx[0], delta) != UNSAFE
+        ):
+            return -1
         self._sync_lazy()
-        mode = p_mode | (b_mode << 2) | self._mode()  # the sync may have changed SUMS_UNKNOWN
+        mode = feature_mode | self._mode()  # the sync may have changed SUMS_UNKNOWN
+        state, scratch, rows, limit = self._state, self._scratch, self._rows, self.divergence_limit
+        commit = self.on_divergence == "reset"  # then the step writes, whatever the outcome
         if self._groups is not None:
             if phi_t.ndim != 1:
                 raise ValueError(
                     "with trace_groups, phi must be shared by all demons (shape"
                     f" ({self.n_features},) or 1-D SparseFeatures); got one row per demon"
                 )
+            traces, groups, leaders = self._traces, self._groups, self._leaders
             bad = int(
                 gq_step_grouped(
-                    self._state,
-                    self._traces,
-                    self._groups,
-                    self._leaders,
-                    p_dense,
-                    p_idx,
-                    p_val,
-                    b_dense,
-                    b_idx,
-                    b_val,
+                    state,
+                    traces,
+                    groups,
+                    leaders,
+                    phi,
+                    phi_idx,
+                    pbar,
+                    pbar_idx,
                     mode,
-                    self._scratch,
-                    self._params,
-                    self._guard,
-                    self.divergence_limit,
-                    self._norms,
+                    scratch,
+                    rows,
+                    limit,
                     delta,
                 )
             )
-            if bad < 0 or self.on_divergence == "reset":
-                self._sums_known = True
-            return bad
         # The O(k) λ = 0 step beats the dense one only while its scattered reads (a cache
         # line of 8 doubles per active index) are fewer than a row's lines (make bench).
-        if (
-            p_mode & b_mode & 1
+        elif (
+            feature_mode & PHI_SPARSE
+            and feature_mode & PBAR_SPARSE
             and self._lam_all_zero
-            and self._sparse_lines_per_index * (p_idx.shape[1] + b_idx.shape[1]) < self.n_features
+            and self._sparse_lines_per_index * (phi_idx.shape[1] + pbar_idx.shape[1])
+            < self.n_features
         ):
             support = self._e_support
+            if support is None:
+                support = _EMPTY_IDX
+            else:
+                mode |= E_SUPPORT_KNOWN
             bad = int(
                 gq_step_sparse_lam0(
-                    self._state,
-                    p_idx,
-                    p_val,
-                    b_idx,
-                    b_val,
-                    mode,
-                    _EMPTY_IDX if support is None else support,
-                    support is not None,
-                    self._scratch,
-                    self._params,
-                    self._guard,
-                    self.divergence_limit,
-                    self._norms,
-                    delta,
+                    state, phi, phi_idx, pbar, pbar_idx, mode, support, scratch, rows, limit, delta
                 )
             )
-            if bad < 0 or self.on_divergence == "reset":
-                self._e_support = p_idx.copy()  # the caller may reuse its index buffer
-                self._sums_known = True
-            return bad
-        bad = int(
-            gq_step(
-                self._state,
-                p_dense,
-                p_idx,
-                p_val,
-                b_dense,
-                b_idx,
-                b_val,
-                mode,
-                self._scratch,
-                self._params,
-                self._guard,
-                self.divergence_limit,
-                self._norms,
-                delta,
+            if bad < 0 or commit:
+                self._e_support = phi_idx.copy()  # the caller may reuse its index buffer
+        else:
+            bad = int(
+                gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, delta)
             )
-        )
-        if bad < 0 or self.on_divergence == "reset":
-            self._e_support = None
+            if bad < 0 or commit:
+                self._e_support = None
+        if bad < 0 or commit:
             self._sums_known = True
         return bad
 
@@ -958,6 +935,18 @@ def _trace_groups(
             " trace need one λ"
         )
     return groups, leaders, uniq
+
+
+def _state_dtype(dtype: object) -> np.dtype:
+    """``dtype`` as the numpy dtype of θ, w and e: float64 or float32, else a TypeError /
+    ValueError."""
+    try:
+        dtype_ = np.dtype(dtype)  # type: ignore[call-overload]
+    except TypeError:
+        raise TypeError(f"dtype must be numpy.float64 or numpy.float32; got {dtype!r}") from None
+    if dtype_.name not in DIVERGENCE_LIMIT:
+        raise ValueError(f"dtype must be numpy.float64 or numpy.float32; got {dtype_.name}")
+    return dtype_
 
 
 def _unique(idx: NDArray) -> bool:

@@ -83,10 +83,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from horde._learner_base import (
-    INF,
     ArrayField,
     LinearLearnerBase,
-    per_demon_param,
     rowdot,
 )
 from horde._true_online_kernels import true_online_step
@@ -136,10 +134,7 @@ class TrueOnlineGQLambda(LinearLearnerBase):
         lam: ArrayLike,
         backend: str = "numba",
     ) -> None:
-        d = self._set_sizes(n_demons, n_features)
-        alpha_ = per_demon_param("alpha", alpha, d, 0.0, INF, True)
-        eta_ = per_demon_param("eta", eta, d, 0.0, INF, False)
-        lam_ = per_demon_param("lam", lam, d, 0.0, 1.0, False)
+        alpha_, eta_, lam_ = self._set_sizes(n_demons, n_features, alpha, eta, lam)
         # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, α, η, λ (the kernel's one argument)
         self._allocate(backend, 6, 8)
         self._params[5], self._params[6], self._params[7] = alpha_, eta_, lam_
