@@ -3,7 +3,7 @@
 A horde on a robot runs for days; a checkpoint lets it stop and go on. Resuming from a
 checkpoint gives, step for step, the same weights bit for bit as a run that was never stopped.
 
-File format, version 1
+File format, version 2
 ----------------------
 An uncompressed numpy ``.npz`` archive (a zip of ``.npy`` members), read with
 ``np.load(path, allow_pickle=False)``: it holds numbers and text only, and nothing in it is ever
@@ -12,20 +12,27 @@ unpickled, so a checkpoint received from someone else cannot run code. Members:
 ``header``
     a 0-d unicode array holding one JSON object:
 
-    * ``format``: ``"horde checkpoint"``; ``version``: 1; ``kind``: ``"GQLambda"`` or ``"Horde"``;
+    * ``format``: ``"horde checkpoint"``; ``version``: 2; ``kind``: ``"GQLambda"`` or ``"Horde"``;
     * ``learner``: the learner's *settings* (:data:`LEARNER_SETTINGS`: ``n_demons``,
       ``n_features``, ``alpha``, ``eta``, ``lam`` (one value per demon), ``backend``,
-      ``on_divergence``, ``dtype``, ``trace_groups``), each compared one by one with the
-      learner a checkpoint is restored into;
-    * ``learner_state``: ``steps`` (updates done) and ``e_support_known`` (whether
-      ``learner/e_support`` lists e's support, which the λ = 0 sparse step uses);
+      ``on_divergence``, ``dtype``, ``trace_groups`` (the labels, or ``null``), ``lazy``), each
+      compared one by one with the learner a checkpoint is restored into;
+    * ``learner_state``: ``steps`` (updates done), ``e_support_known`` (whether
+      ``learner/e_support`` lists e's support, which the λ = 0 sparse step uses),
+      ``lazy_live`` (whether the ``lazy/`` members below hold the lazy weights of a
+      ``lazy=True`` learner, which then continue from them) and ``lazy_since_sync`` (the
+      steps since the lazy weights were last synchronised);
     * ``horde`` (kind ``Horde`` only): the horde's description (:func:`horde_description`): the
       number of demons, the question names, each question's constant cumulant, outcome and
       continuation (``null`` where it is a function), the target-policy groups and constant
       policies' probabilities, the feature function's class, sizes, ``n_features``,
       ``n_actions``, sparsity, and the curiosity norm. Restoring compares it item by item.
-``learner/theta``, ``learner/w``, ``learner/e``
-    θ, w and e, each (D, n), in the learner's dtype;
+``learner/theta``, ``learner/w``
+    θ and w, each (D, n), in the learner's dtype (of a lazy learner, its θ brought up to date);
+``learner/e`` (a learner without trace groups)
+    the eligibility traces e, (D, n), in the learner's dtype;
+``learner/traces`` (a learner with ``trace_groups``, instead of ``learner/e``)
+    each trace group's shared trace, (G, n), groups in sorted label order (up to date);
 ``learner/gamma_t``
     γ_t, (D,): the γ the next update decays the trace with;
 ``learner/norms``
@@ -34,9 +41,19 @@ unpickled, so a checkpoint received from someone else cannot run code. Members:
     int64: the indices where e is non-zero after a λ = 0 sparse step (empty otherwise);
 ``learner/n_resets``
     int64, (D,): how often ``on_divergence="reset"`` has reset each demon;
+``lazy/theta_t``, ``lazy/u``, ``lazy/scale``, ``lazy/u_sums``, ``lazy/run_sum``, ``lazy/bound``
+    only when ``lazy_live``: the lazy state of :mod:`horde._gq_lazy` as it is, not
+    synchronised (synchronising rounds differently from the steps that would have come, so a
+    resumed learner would drift from an uninterrupted one by rounding): θ̃ (n, D), u (G, n),
+    C (G,), Σu/Σu²/max u (3, G), S (D,)
+    and the bound B (D,), all float64;
 ``sha256``
     a 0-d unicode array: the SHA-256 of the header's JSON text followed by, for every other
     member in name order, its name, dtype, shape and bytes (see :func:`checksum`).
+
+Version 1 files (written before trace groups and lazy learners could be saved: no
+``lazy`` setting, no ``lazy_*`` state, always ``learner/e``) are still read, as a learner
+without trace groups that is not lazy.
 
 Writes are atomic (a temporary file in the same folder, flushed to disk, then renamed), so an
 interrupted save leaves the previous checkpoint whole. A file that is truncated, corrupt, of
@@ -48,11 +65,13 @@ Adding a learner setting (for example a ``dtype`` or ``on_divergence`` option): 
 to :data:`LEARNER_SETTINGS` (how to read it from a learner as JSON, and how to turn the JSON back
 into the constructor's argument of the same name); state that a learner accumulates (a counter,
 say) goes into :func:`_learner_arrays` and :func:`_set_learner_arrays`. Bump
-:data:`FORMAT_VERSION` when an older file can no longer be read the same way.
+:data:`FORMAT_VERSION` when the layout changes, and keep reading the older versions
+(:data:`READABLE_VERSIONS`, :func:`_upgrade_v1`).
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import os
@@ -65,6 +84,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from horde._gq_kernels import ALPHA
+from horde._gq_lazy import LazyState
 from horde.gq import GQLambda
 from horde.provenance import atomic_write
 
@@ -75,6 +96,7 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "LEARNER_SETTINGS",
+    "READABLE_VERSIONS",
     "checksum",
     "horde_description",
     "load_learner",
@@ -86,17 +108,23 @@ __all__ = [
 ]
 
 FORMAT_NAME = "horde checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 _HEADER = "header"
 _CHECKSUM = "sha256"
+#: The members every checkpoint holds; then ``learner/e`` or ``learner/traces``, and the
+#: ``lazy/`` members when the lazy state is live.
 _LEARNER_ARRAYS = (
     "learner/theta",
     "learner/w",
-    "learner/e",
     "learner/gamma_t",
     "learner/norms",
     "learner/e_support",
     "learner/n_resets",
+)
+_TRACE_ARRAYS = ("learner/e", "learner/traces")  # exactly one of them
+_LAZY_ARRAYS = tuple(
+    f"lazy/{name}" for name in ("theta_t", "u", "scale", "u_sums", "run_sum", "bound")
 )
 
 
@@ -120,39 +148,88 @@ LEARNER_SETTINGS: dict[str, tuple[Callable[[GQLambda], Any], Callable[[Any], Any
         lambda learner: None if learner.trace_groups is None else learner.trace_groups.tolist(),
         lambda labels: None if labels is None else np.asarray(labels),
     ),
+    "lazy": (lambda learner: bool(learner.lazy), bool),
 }
 
 
 # --- the learner's state (the one place that knows GQLambda's private fields) ----------------
 def _learner_arrays(learner: GQLambda) -> dict[str, NDArray[Any]]:
+    """The arrays of a checkpoint of ``learner``, read without changing it (a lazy learner is
+    not synchronised: its up-to-date θ and traces are computed on copies)."""
     if type(learner) is not GQLambda:  # another learner's state is not GQLambda's fields
         raise TypeError(f"checkpoints hold a horde.GQLambda learner; got {type(learner).__name__}")
-    if learner.trace_groups is not None:  # its e is a read-only view of the shared traces
-        raise ValueError(
-            "checkpoints of a learner with trace_groups are not supported yet; build it without "
-            "trace_groups to checkpoint it"
-        )
+    arrays = _state_arrays(learner, learner._lazy_live)
+    if learner._lazy_live:
+        assert learner._lazy is not None and learner._groups is not None
+        synced = copy.deepcopy(learner._lazy)
+        theta, traces = np.empty_like(learner._theta), np.empty_like(learner._traces[0])
+        synced.store(theta, traces, learner._params[ALPHA], learner._groups)
+        arrays |= {"learner/theta": theta, "learner/traces": traces}
+    return arrays
+
+
+def _state_arrays(learner: GQLambda, lazy_live: bool) -> dict[str, NDArray[Any]]:
+    """The learner's arrays under their member names (the lazy state's when ``lazy_live``),
+    θ and the traces as stored (stale while the lazy state is live)."""
     support = learner._e_support
+    trace = {"learner/e": learner._e} if learner._groups is None else {}
+    lazy = {}
+    if lazy_live and learner._lazy is not None:
+        lazy = dict(zip(_LAZY_ARRAYS, _lazy_fields(learner._lazy), strict=True))
     return {
-        "learner/theta": learner.theta,
-        "learner/w": learner.w,
-        "learner/e": learner.e,
+        "learner/theta": learner._theta,
+        "learner/w": learner._w,
+        **(trace or {"learner/traces": learner._traces[0]}),
         "learner/gamma_t": learner._gamma_t,
         "learner/norms": learner._norms,
         "learner/e_support": np.zeros((1, 0), np.int64) if support is None else support,
         "learner/n_resets": learner._n_resets,
+        **lazy,
     }
 
 
+def _lazy_fields(lazy: LazyState) -> tuple[NDArray[np.float64], ...]:
+    """The lazy state's arrays, in the order of ``_LAZY_ARRAYS``."""
+    return (lazy.theta_t, lazy.u, lazy.scale, lazy.u_sums, lazy.run_sum, lazy.bound)
+
+
 def _learner_state(learner: GQLambda) -> dict[str, Any]:
-    return {"steps": int(learner.steps), "e_support_known": learner._e_support is not None}
+    lazy = learner._lazy
+    return {
+        "steps": int(learner.steps),
+        "e_support_known": learner._e_support is not None,
+        "lazy_live": learner._lazy_live,
+        "lazy_since_sync": 0 if lazy is None or not learner._lazy_live else int(lazy.since_sync),
+    }
 
 
 def _check_learner_arrays(
     path: Path, learner: GQLambda, arrays: Mapping[str, NDArray[Any]], state: Mapping[str, Any]
 ) -> None:
-    """Raise unless the file's arrays fit ``learner`` exactly (shape, dtype, values)."""
-    expected = _learner_arrays(learner)
+    """Raise unless the file's arrays fit ``learner`` exactly (names, shape, dtype, values)."""
+    steps = state.get("steps")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise ValueError(f"{path}: learner_state.steps must be a non-negative int; got {steps!r}")
+    for key in ("e_support_known", "lazy_live"):
+        if not isinstance(state.get(key), bool):
+            raise ValueError(f"{path}: learner_state.{key} must be true or false")
+    since = state.get("lazy_since_sync")
+    if isinstance(since, bool) or not isinstance(since, int) or since < 0:
+        raise ValueError(
+            f"{path}: learner_state.lazy_since_sync must be a non-negative int; got {since!r}"
+        )
+    if state["lazy_live"] and learner._lazy is None:
+        raise ValueError(f"{path}: learner_state.lazy_live is true but the learner is not lazy")
+    if type(learner) is not GQLambda:
+        raise TypeError(f"checkpoints hold a horde.GQLambda learner; got {type(learner).__name__}")
+    expected = _state_arrays(learner, state["lazy_live"])
+    missing = sorted(set(expected) - set(arrays))
+    extra = sorted(set(arrays) - set(expected))
+    if missing or extra:
+        raise ValueError(
+            f"{path}: checkpoint members differ from what this learner holds: missing {missing},"
+            f" unexpected {extra}"
+        )
     for name, target in expected.items():
         arr = arrays[name]
         if name == "learner/e_support":
@@ -171,26 +248,47 @@ def _check_learner_arrays(
     gamma_t = arrays["learner/gamma_t"]
     if gamma_t.size and (gamma_t.min() < 0 or gamma_t.max() > 1):
         raise ValueError(f"{path}: learner/gamma_t must be in [0, 1]")
-    steps = state.get("steps")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-        raise ValueError(f"{path}: learner_state.steps must be a non-negative int; got {steps!r}")
-    if not isinstance(state.get("e_support_known"), bool):
-        raise ValueError(f"{path}: learner_state.e_support_known must be true or false")
+    groups = learner._groups
+    if groups is not None and (gamma_t != gamma_t[learner._leader_of]).any():
+        raise ValueError(f"{path}: learner/gamma_t differs within a trace group")
 
 
 def _set_learner_arrays(
     learner: GQLambda, arrays: Mapping[str, NDArray[Any]], state: Mapping[str, Any]
 ) -> None:
-    learner.theta[...] = arrays["learner/theta"]
-    learner.w[...] = arrays["learner/w"]
-    learner.e[...] = arrays["learner/e"]
+    learner._lazy_live = False  # whatever the learner held lazily is replaced
+    learner._theta[...] = arrays["learner/theta"]
+    learner._w[...] = arrays["learner/w"]
+    if learner._groups is None:
+        learner._e[...] = arrays["learner/e"]
+    else:
+        learner._traces[0][...] = arrays["learner/traces"]
     learner._gamma_t[...] = arrays["learner/gamma_t"]
     learner._norms[...] = arrays["learner/norms"]
     learner._n_resets[...] = arrays["learner/n_resets"]
+    learner._last_reset.fill(False)
     learner._e_support = (
         np.array(arrays["learner/e_support"], dtype=np.int64) if state["e_support_known"] else None
     )
+    learner._handed_out()  # the divergence check re-derives its bounds from the new state
+    lazy = learner._lazy
+    if state["lazy_live"] and lazy is not None:
+        for target, name in zip(_lazy_fields(lazy), _LAZY_ARRAYS, strict=True):
+            target[...] = arrays[name]
+        lazy.since_sync = int(state["lazy_since_sync"])
+        learner._lazy_live = True
     learner.steps = int(state["steps"])
+
+
+def _upgrade_v1(header: dict[str, Any]) -> dict[str, Any]:
+    """A version 1 header as version 2 reads it: a learner without trace groups (version 1
+    refused them), not lazy (which needs trace groups)."""
+    learner, state = header.get("learner"), header.get("learner_state")
+    if isinstance(learner, dict):
+        learner = {**learner, "lazy": False}
+    if isinstance(state, dict):
+        state = {**state, "lazy_live": False, "lazy_since_sync": 0}
+    return {**header, "learner": learner, "learner_state": state}
 
 
 # --- the horde's description ---------------------------------------------------------------------
@@ -319,15 +417,20 @@ def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray
     if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
         raise ValueError(f"{path}: not a horde checkpoint (format {_get(header, 'format')!r})")
     version = header.get("version")
-    if version != FORMAT_VERSION:
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
         raise ValueError(
-            f"{path}: checkpoint format version {version!r}; this horde reads version "
-            f"{FORMAT_VERSION}"
+            f"{path}: checkpoint format version {version!r}; this horde reads versions "
+            + " and ".join(str(v) for v in READABLE_VERSIONS)
         )
     if checksum(text, arrays) != stored_checksum:
         raise ValueError(f"{path}: corrupt checkpoint (its SHA-256 checksum does not match)")
+    traces = [name for name in _TRACE_ARRAYS if name in arrays]
     missing = sorted(set(_LEARNER_ARRAYS) - set(arrays))
-    extra = sorted(set(arrays) - set(_LEARNER_ARRAYS))
+    missing += [] if traces else ["learner/e or learner/traces"]
+    known = {*_LEARNER_ARRAYS, *_TRACE_ARRAYS, *_LAZY_ARRAYS}
+    if version == 1:  # version 1 had learner/e and nothing lazy
+        known -= {"learner/traces", *_LAZY_ARRAYS}
+    extra = sorted(set(arrays) - known | set(traces[1:]))  # with e, traces is extra
     if missing or extra:
         raise ValueError(
             f"{path}: checkpoint members differ: missing {missing}, unexpected {extra}"
@@ -335,7 +438,7 @@ def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray
     for key in ("learner", "learner_state"):
         if not isinstance(header.get(key), dict):
             raise ValueError(f"{path}: checkpoint header lacks {key!r}")
-    return header, arrays
+    return (_upgrade_v1(header) if version == 1 else header), arrays
 
 
 def _check_kind(path: Path, header: dict[str, Any], kind: str) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import pickle
 import zipfile
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -122,25 +124,35 @@ def _transitions(seed: int, n: int) -> list[tuple[tuple[int], int, float, tuple[
     return out
 
 
-def test_a_restored_horde_resumes_bit_for_bit(tmp_path: Path) -> None:
+def _grouped_horde() -> Horde:
+    """A horde whose learner shares a trace between the demons of one policy and one γ."""
+    questions = [
+        discounted_return_question(lambda obs: float(obs[0]), 0.9, LeanPolicy(), "a"),
+        discounted_return_question(lambda obs: float(obs[0] == 3), 0.9, LeanPolicy(), "b"),
+        Question(constant(0.5), constant(2.0), constant(0.8), DeterministicPolicy(1, 2), "c"),
+    ]
+    learner = partial(GQLambda, trace_groups=["lean", "lean", "stop"])
+    return Horde(OneHotStateAction((4,), 2), questions, alpha=0.1, lam=0.8, learner=learner)
+
+
+@pytest.mark.parametrize("make", [_horde, _grouped_horde])
+def test_a_restored_horde_resumes_bit_for_bit(tmp_path: Path, make: Callable[[], Horde]) -> None:
     stream = _transitions(0, 300)
-    straight = _horde()
+    straight = make()
     steps = [straight.step(*t) for t in stream]
 
-    first = _horde()
+    first = make()
     for t in stream[:150]:
         first.step(*t)
     path = first.save(tmp_path / "horde.npz")
     del first
-    resumed = _horde()  # a fresh process would build it the same way
+    resumed = make()  # a fresh process would build it the same way
     resumed.restore(path)
     resumed_steps = [resumed.step(*t) for t in stream[150:]]
     for name in ("theta", "w", "e"):
-        np.testing.assert_array_equal(
-            getattr(resumed.learner, name), getattr(straight.learner, name)
-        )
+        assert getattr(resumed.learner, name).tobytes() == getattr(straight.learner, name).tobytes()
     for a, b in zip(resumed_steps, steps[150:], strict=True):
-        np.testing.assert_array_equal(a.delta, b.delta)
+        assert a.delta.tobytes() == b.delta.tobytes()
         assert a.curiosity == b.curiosity
     np.testing.assert_array_equal(resumed.predict((2,), 0), straight.predict((2,), 0))
 
@@ -235,10 +247,12 @@ def _rewrite(
     out: Path,
     header_change: dict[str, Any] | None = None,
     arrays_change: dict[str, np.ndarray] | None = None,
+    drop: Callable[[str], bool] = lambda name: False,
 ) -> Path:
-    """A copy of a checkpoint with its header or arrays changed and its checksum made valid."""
+    """A copy of a checkpoint with its header or arrays changed (members ``drop`` names
+    left out) and its checksum made valid."""
     with np.load(path, allow_pickle=False) as z:
-        members = {name: z[name] for name in z.files}
+        members = {name: z[name] for name in z.files if not drop(name)}
     header = json.loads(str(members.pop("header"))) | (header_change or {})
     members.pop("sha256")
     members |= arrays_change or {}
@@ -270,8 +284,8 @@ def test_bad_files_are_a_value_error_naming_the_file(tmp_path: Path) -> None:
     cases["bitflip.npz"] = (bytes(flipped), "corrupt")
     cases["text.npz"] = (b"hello, world\n", "not a horde checkpoint|pickled")
     cases["version.npz"] = (
-        _rewrite(good, tmp_path / "version.npz", {"version": 2}),
-        "checkpoint format version 2; this horde reads version 1",
+        _rewrite(good, tmp_path / "version.npz", {"version": 3}),
+        "checkpoint format version 3; this horde reads versions 1 and 2",
     )
     cases["format.npz"] = (_rewrite(good, tmp_path / "format.npz", {"format": "x"}), "format 'x'")
     cases["size.npz"] = (
@@ -361,16 +375,19 @@ def test_the_checkpoint_has_the_documented_members(tmp_path: Path) -> None:
     path = _horde().save(tmp_path / "h.ckpt")  # any suffix: numpy must not append .npz
     assert path.exists() and not (tmp_path / "h.ckpt.npz").exists()
     header, arrays = checkpoint.read_checkpoint(path)
-    assert sorted(arrays) == sorted(checkpoint._LEARNER_ARRAYS)
-    assert header["format"] == "horde checkpoint" and header["version"] == 1
+    assert sorted(arrays) == sorted([*checkpoint._LEARNER_ARRAYS, "learner/e"])
+    assert header["format"] == "horde checkpoint" and header["version"] == 2
     assert sorted(header["learner"]) == sorted(checkpoint.LEARNER_SETTINGS)
     assert header["horde"]["question_names"] == [q.name for q in _questions()]
     assert header["horde"]["policies"][0] == {
         "class": "DeterministicPolicy",
         "probabilities": [1.0, 0.0],
     }
-    for name in checkpoint._LEARNER_ARRAYS:
+    names = (*checkpoint._LEARNER_ARRAYS, *checkpoint._TRACE_ARRAYS, *checkpoint._LAZY_ARRAYS)
+    for name in names:
         assert f"``{name}``" in checkpoint.__doc__  # type: ignore[operator]
+    for key in ("steps", "e_support_known", "lazy_live", "lazy_since_sync"):
+        assert f"``{key}``" in checkpoint.__doc__  # type: ignore[operator]
 
 
 def test_only_a_gq_lambda_learner_is_checkpointed(tmp_path: Path) -> None:
@@ -398,8 +415,220 @@ def test_dtype_on_divergence_and_reset_counts_survive_a_checkpoint(tmp_path: Pat
         checkpoint.restore_learner(other, path)
 
 
-def test_a_trace_grouped_learner_is_refused_by_name(tmp_path: Path) -> None:
-    learner = GQLambda(2, 4, alpha=0.1, eta=0.0, lam=0.5, trace_groups=[0, 0])
-    with pytest.raises(ValueError, match="trace_groups"):
-        learner.save(tmp_path / "grouped.npz")
-    assert not (tmp_path / "grouped.npz").exists()
+# --- trace groups and lazy learners (format version 2) ------------------------------------------
+GROUPS = ["slow", "slow", "fast", "fast", "fast"]  # demons that share a trace
+GROUP_LAM = {"slow": 0.9, "fast": 0.5}
+
+
+def _grouped_learner(lazy: bool = False, **kw: Any) -> GQLambda:
+    settings: dict[str, Any] = dict(
+        alpha=[0.05, 0.1, 0.02, 0.03, 0.08],
+        eta=0.0 if lazy else 0.4,
+        lam=[GROUP_LAM[g] for g in GROUPS],
+        trace_groups=GROUPS,
+        lazy=lazy,
+    )
+    return GQLambda(5, N_FEATURES, **(settings | kw))
+
+
+def _grouped_stream(seed: int, n: int, kind: str) -> list[tuple[Any, ...]]:
+    """Shared φ_t, and ρ, γ equal within each trace group (the groups' promise). ``binary``:
+    sparse binary φ_t and φ̄_{t+1} (the lazy step's case), γ and ρ sometimes 0 (the trace
+    restarts); ``slow``: binary, γ λ ρ near 1 (the lazy weights synchronise on the interval
+    only); ``dense``: dense φ_t, sparse φ̄_{t+1} with values."""
+    rng = np.random.default_rng(seed)
+    groups = np.asarray(GROUPS)
+    out = []
+    for _ in range(n):
+        per_group = {g: rng.random(2) for g in GROUP_LAM}
+        if kind == "slow":
+            rho = np.ones(5)
+            gamma = np.full(5, 0.999)
+        else:
+            rho = np.array([per_group[g][0] * 2 for g in groups])
+            gamma = np.array([per_group[g][1] for g in groups])
+            if kind == "binary" and rng.random() < 0.05:
+                gamma[groups == "fast"] = 0.0
+        phi_idx = rng.choice(N_FEATURES, 3, replace=False)
+        bar_idx = rng.choice(N_FEATURES, 2, replace=False)
+        if kind == "dense":
+            phi: Any = rng.normal(size=N_FEATURES)
+            phi_bar: Any = SparseFeatures(bar_idx, rng.random(2), N_FEATURES)
+        else:
+            phi = SparseFeatures(phi_idx, None, N_FEATURES)
+            phi_bar = SparseFeatures(bar_idx, None, N_FEATURES)
+        out.append((phi, rho, rng.normal(size=5), rng.normal(size=5), gamma, phi_bar))
+    return out
+
+
+def _assert_same_learner(a: GQLambda, b: GQLambda) -> None:
+    """Every array an update reads or reports, bit for bit (reading θ synchronises a lazy
+    learner; call this only at the end)."""
+    for name in ("theta", "w", "e", "traces", "n_resets"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    for ord in (1, 2, np.inf):
+        assert a.last_theta_change_norm(ord).tobytes() == b.last_theta_change_norm(ord).tobytes()
+    assert a.steps == b.steps
+
+
+@pytest.mark.parametrize(
+    ("lazy", "kind", "n", "k", "backend"),
+    [
+        (False, "dense", 120, 70, "numba"),
+        (False, "binary", 120, 70, "numba"),
+        (False, "dense", 60, 25, "numpy"),
+        (True, "binary", 200, 113, "numba"),
+        (True, "slow", 700, 300, "numba"),
+    ],
+)
+def test_grouped_and_lazy_learners_resume_bit_for_bit(
+    tmp_path: Path, lazy: bool, kind: str, n: int, k: int, backend: str
+) -> None:
+    stream = _grouped_stream(4, n, kind)
+    # "slow": γ λ ρ = 0.999 or 1, so C stays in range and the lazy weights synchronise every
+    # LAZY_SYNC_INTERVAL = 256 steps only: at 256 and 512, and k = 300 is 44 steps after one
+    settings: dict[str, Any] = dict(backend=backend)
+    if kind == "slow":
+        settings["lam"] = [1.0, 1.0, 0.999, 0.999, 0.999]
+        settings["alpha"] = [1e-6, 2e-6, 1e-6, 3e-6, 2e-6]  # the traces grow to ~10²
+    straight = _grouped_learner(lazy, **settings)
+    deltas = [straight.update(*args) for args in stream]
+
+    first = _grouped_learner(lazy, **settings)
+    for args in stream[:k]:
+        first.update(*args)
+    if lazy:  # the lazy state is live at step k, so the file must carry it as it is
+        assert first._lazy_live and first._lazy is not None
+        assert first._lazy.since_sync == (44 if kind == "slow" else first._lazy.since_sync) > 0
+    path = first.save(tmp_path / "grouped.npz")
+    header, arrays = checkpoint.read_checkpoint(path)
+    assert header["learner_state"]["lazy_live"] is lazy
+    assert "learner/traces" in arrays and "learner/e" not in arrays
+    assert arrays["learner/traces"].shape == (2, N_FEATURES)
+
+    resumed = GQLambda.load(path)
+    if lazy:  # the lazy state as it was, to the bit
+        assert resumed._lazy is not None and first._lazy is not None
+        assert resumed._lazy_live and resumed._lazy.since_sync == first._lazy.since_sync
+        for a, b in zip(
+            checkpoint._lazy_fields(resumed._lazy),
+            checkpoint._lazy_fields(first._lazy),
+            strict=True,
+        ):
+            assert a.tobytes() == b.tobytes()
+    assert resumed.lazy is lazy and resumed.trace_groups is not None
+    assert resumed.trace_groups.tolist() == GROUPS
+    resumed_deltas = [resumed.update(*args) for args in stream[k:]]
+    saver_deltas = [first.update(*args) for args in stream[k:]]  # saving changed nothing
+    assert np.array(resumed_deltas).tobytes() == np.array(deltas[k:]).tobytes()
+    assert np.array(saver_deltas).tobytes() == np.array(deltas[k:]).tobytes()
+    _assert_same_learner(resumed, straight)
+    _assert_same_learner(first, straight)
+
+
+def test_a_lazy_checkpoint_holds_the_up_to_date_weights(tmp_path: Path) -> None:
+    """The file's θ and traces are the learner's, synchronised on a copy: what reading
+    ``theta`` then gives, to the bit."""
+    learner = _grouped_learner(lazy=True)
+    for args in _grouped_stream(5, 40, "binary"):
+        learner.update(*args)
+    assert learner._lazy_live
+    _, arrays = checkpoint.read_checkpoint(learner.save(tmp_path / "lazy.npz"))
+    assert learner._lazy_live  # saving did not synchronise
+    assert arrays["learner/theta"].tobytes() == learner.theta.tobytes()
+    assert arrays["learner/traces"].tobytes() == learner.traces.tobytes()
+
+
+@pytest.mark.parametrize(
+    ("other", "match"),
+    [
+        (
+            lambda: _grouped_learner(trace_groups=["slow", "slow", "fast", "fast", "other"]),
+            r"learner setting 'trace_groups' differs: the checkpoint has 'fast' at index 4,"
+            r" this one has 'other'",
+        ),
+        (
+            lambda: _grouped_learner(trace_groups=None),
+            r"learner setting 'trace_groups' differs: the checkpoint has \['slow'.*, this one"
+            r" has None",
+        ),
+        (lambda: _grouped_learner(lazy=True, eta=0.0), "learner setting 'eta' differs"),
+    ],
+)
+def test_restoring_into_other_trace_groups_names_the_file_and_the_difference(
+    tmp_path: Path, other: Any, match: str
+) -> None:
+    source = _grouped_learner()
+    for args in _grouped_stream(7, 10, "dense"):
+        source.update(*args)
+    path = source.save(tmp_path / "g.npz")
+    target = other()
+    with pytest.raises(ValueError, match=match) as info:
+        checkpoint.restore_learner(target, path)
+    assert str(path) in str(info.value)
+
+
+def test_a_lazy_file_does_not_load_into_an_eager_learner(tmp_path: Path) -> None:
+    lazy = _grouped_learner(lazy=True)
+    for args in _grouped_stream(8, 30, "binary"):
+        lazy.update(*args)
+    path = lazy.save(tmp_path / "lazy.npz")
+    with pytest.raises(ValueError, match=r"lazy\.npz.*learner setting 'lazy' differs"):
+        checkpoint.restore_learner(_grouped_learner(lazy=False, eta=0.0), path)
+    # a lazy file whose lazy members were dropped (and its checksum remade) is refused
+    cut = _rewrite(path, tmp_path / "cut.npz", drop=lambda name: name.startswith("lazy/"))
+    with pytest.raises(ValueError, match=r"cut\.npz: checkpoint members differ.*missing \['lazy/"):
+        GQLambda.load(cut)
+
+
+def test_a_grouped_file_without_its_traces_is_refused(tmp_path: Path) -> None:
+    path = _grouped_learner().save(tmp_path / "g.npz")
+    bad = _rewrite(path, tmp_path / "no_traces.npz", drop=lambda name: name == "learner/traces")
+    with pytest.raises(
+        ValueError, match=r"no_traces\.npz.*missing \['learner/e or learner/traces'\]"
+    ):
+        GQLambda.load(bad)
+
+
+V1_FILE = Path(__file__).parent / "checkpoint_files" / "gq_lambda_v1.npz"
+
+
+def _v1_stream(n: int) -> list[tuple[Any, ...]]:
+    """The stream the version 1 file was written after 20 steps of (see its header)."""
+    rng = np.random.default_rng(20261216)
+    return [
+        (
+            rng.normal(size=6),
+            rng.random(3) * 2,
+            rng.normal(size=3),
+            rng.normal(size=3),
+            rng.random(3),
+            rng.normal(size=(3, 6)) * 0.3,
+        )
+        for _ in range(n)
+    ]
+
+
+def test_a_version_1_file_still_loads_and_resumes_bit_for_bit() -> None:
+    """gq_lambda_v1.npz was written by the version 1 code (commit 7940dc7): GQLambda(3, 6,
+    alpha=[0.05, 0.1, 0.02], eta=0.5, lam=0.8) after 20 steps of ``_v1_stream``."""
+    header, arrays = checkpoint.read_checkpoint(V1_FILE)
+    assert header["version"] == 1 and "learner/traces" not in arrays
+    assert header["learner"]["lazy"] is False and header["learner_state"]["lazy_live"] is False
+    loaded = GQLambda.load(V1_FILE)
+    assert loaded.steps == 20 and loaded.trace_groups is None and not loaded.lazy
+    stream = _v1_stream(30)
+    straight = GQLambda(3, 6, alpha=[0.05, 0.1, 0.02], eta=0.5, lam=0.8)
+    for args in stream[:20]:
+        straight.update(*args)
+    for name in ("theta", "w", "e"):
+        assert getattr(loaded, name).tobytes() == getattr(straight, name).tobytes(), name
+    for args in stream[20:]:
+        assert loaded.update(*args).tobytes() == straight.update(*args).tobytes()
+    assert loaded.theta.tobytes() == straight.theta.tobytes()
+
+
+def test_a_version_1_file_cannot_claim_version_2_members(tmp_path: Path) -> None:
+    bad = _rewrite(V1_FILE, tmp_path / "v1_traces.npz", None, {"learner/traces": np.zeros((1, 6))})
+    with pytest.raises(ValueError, match=r"v1_traces\.npz.*unexpected \['learner/traces'\]"):
+        GQLambda.load(bad)
