@@ -27,17 +27,35 @@ Behaviours (the seed paper's Sec. III and its curiosity proposal, Sec. II):
 * :class:`GradientBandit`: a gradient bandit (Sutton & Barto 2018, §2.8) choosing, every
   ``block_steps`` steps, which of several fixed behaviours to follow, rewarded by the mean
   curiosity reward over the block.
+
+Checkpoints: every behaviour here gives ``get_state()`` (what it has learnt or drawn: Q, the
+bandit's preferences and chosen arms, its random generator's state; a flat dict of arrays and
+JSON values, :mod:`horde.state_checkpoint`) and takes it back with ``set_state(state)`` after a
+``reset`` of the same batch size, so that a stream stopped and resumed continues bit for bit.
+A subclass that keeps state of its own must override both (the base class refuses, naming it,
+unless the class declares ``stateless = True``).
 """
 
 from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
+from horde._checks import check_index_array
 from horde._types import FloatArray, IntArray
 from horde.encoding import N_SEED_STATES
+from horde.state_checkpoint import (
+    FlatState,
+    part_of,
+    prefixed,
+    restore_array,
+    rng_state,
+    saved_int,
+    set_rng_state,
+)
 
 __all__ = [
     "Alternation",
@@ -90,6 +108,8 @@ class Behaviour(abc.ABC):
 
     n_actions: int = 2
     name: str = "behaviour"
+    stateless: bool = False
+    """True for a behaviour whose b(·|s_t) depends on nothing but (s_t, t): its state is empty."""
 
     def __init__(self, epsilon: float) -> None:
         self.epsilon = _check_unit("epsilon", epsilon)
@@ -111,11 +131,30 @@ class Behaviour(abc.ABC):
         """Learn from one transition (a fixed behaviour ignores it)."""
         return None
 
+    def get_state(self) -> FlatState:
+        """Everything the behaviour has learnt or drawn since ``reset`` (see the module doc)."""
+        if not self.stateless:
+            raise TypeError(
+                f"{type(self).__name__} cannot be checkpointed: it defines no get_state and "
+                "set_state (define both, or declare stateless = True if it keeps no state)"
+            )
+        return {"batch_size": self.batch_size}
+
+    def set_state(self, state: FlatState) -> None:
+        """Continue from ``get_state()``'s result, after a ``reset`` of the same batch size."""
+        self.get_state()  # the TypeError of a behaviour that cannot checkpoint
+        if saved_int(state, "batch_size", 1) != self.batch_size:
+            raise ValueError(
+                f"batch_size must be this behaviour's {self.batch_size}; the state has "
+                f"{state['batch_size']}"
+            )
+
 
 class UniformRandom(Behaviour):
     """Every action with probability 1 / n_actions."""
 
     name = "random"
+    stateless = True
 
     def __init__(self) -> None:
         super().__init__(epsilon=1.0)
@@ -130,6 +169,8 @@ class Alternation(Behaviour):
     ``half_period = 1`` alternates every step (the seed's "rapid alternation"); with 50 steps at
     10 Hz it is the 5 s / 5 s square wave itself. The phase starts with ROTATE at ``t = 0``.
     """
+
+    stateless = True
 
     def __init__(self, half_period: int, epsilon: float = 0.05) -> None:
         super().__init__(epsilon)
@@ -169,16 +210,7 @@ class _EpsilonGreedyQLearning(Behaviour):
         self._rows = np.arange(self.batch_size)
 
     def probabilities(self, state: IntArray, t: int) -> FloatArray:
-        state = np.asarray(state)
-        if state.shape != (self.batch_size,) or state.dtype.kind not in "iu":
-            raise ValueError(
-                f"state must be an int array of shape ({self.batch_size},); "
-                f"got {state.dtype} shape {state.shape}"
-            )
-        if state.size and (state.min() < 0 or state.max() >= self.n_states):
-            raise ValueError(
-                f"state must be in 0..{self.n_states - 1}; got {state.min()}..{state.max()}"
-            )
+        state = check_index_array("state", state, (self.batch_size,), self.n_states)
         q_s = self.q[self._rows, state]  # (B, n_actions)
         greedy = (q_s == q_s.max(axis=1, keepdims=True)).astype(float)
         greedy /= greedy.sum(axis=1, keepdims=True)
@@ -195,6 +227,12 @@ class _EpsilonGreedyQLearning(Behaviour):
         ].max(axis=1)
         q_sa = self.q[self._rows, state, action]
         self.q[self._rows, state, action] = q_sa + self.step_size * (target - q_sa)
+
+    def get_state(self) -> FlatState:
+        return {"batch_size": self.batch_size, "q": self.q}
+
+    def set_state(self, state: FlatState) -> None:
+        restore_array(state, "q", self.q)
 
 
 class TaskQLearning(_EpsilonGreedyQLearning):
@@ -318,3 +356,26 @@ class GradientBandit(Behaviour):
         self._baseline += (reward - self._baseline) / self._blocks
         self._block_reward[:] = 0.0
         self._choose()
+
+    def get_state(self) -> FlatState:
+        state: dict[str, Any] = {
+            "preferences": self.preferences,
+            "baseline": self._baseline,
+            "blocks": self._blocks,
+            "block_reward": self._block_reward,
+            "chosen": self.chosen,
+            "rng": rng_state(self._rng),
+        }
+        for i, arm in enumerate(self.arms):
+            state.update(prefixed(f"arm{i}", arm.get_state()))
+        return state
+
+    def set_state(self, state: FlatState) -> None:
+        restore_array(state, "preferences", self.preferences)
+        restore_array(state, "baseline", self._baseline)
+        restore_array(state, "block_reward", self._block_reward)
+        restore_array(state, "chosen", self.chosen)
+        self._blocks = saved_int(state, "blocks")
+        set_rng_state(self._rng, state.get("rng"), "rng")
+        for i, arm in enumerate(self.arms):
+            arm.set_state(part_of(f"arm{i}", state))

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from horde._checks import check_index_array, describe
 from horde.features import FeatureFunction, OneHotStateAction
 from horde.gq import GQLambda
 from horde.questions import (
@@ -266,28 +267,16 @@ class Horde:
         ):
             raise ValueError(
                 f"features.dense({name}) must return an array of real numbers of shape "
-                f"({features.n_actions}, {features.n_features}); got {_describe(phi)}"
+                f"({features.n_actions}, {features.n_features}); got {describe(phi)}"
             )
         return phi  # its finiteness is checked by the learner's kernel
 
     def _check_indices(self, idx: Any, name: str) -> NDArray[np.int64]:
         features = self.features
-        if (
-            type(idx) is not np.ndarray
-            or idx.ndim != 2
-            or idx.shape[0] != features.n_actions
-            or idx.dtype.kind not in "iu"
-        ):
-            raise ValueError(
-                f"features.active_indices({name}) must return an int array of shape "
-                f"({features.n_actions}, k); got {_describe(idx)}"
-            )
-        if idx.size and (idx.min() < 0 or idx.max() >= features.n_features):
-            raise ValueError(
-                f"features.active_indices({name}) must be in [0, {features.n_features}); got "
-                f"{idx.min()}..{idx.max()}"
-            )
-        return np.ascontiguousarray(idx, dtype=np.int64)
+        return check_index_array(
+            f"features.active_indices({name})", idx, (features.n_actions, None),
+            features.n_features, verb="return",
+        )  # fmt: skip
 
     def _check_transition(self, action: Any, behaviour_probability: Any) -> tuple[int, float]:
         n_actions = self.features.n_actions
@@ -418,9 +407,3 @@ class Horde:
         from horde.checkpoint import restore_horde
 
         restore_horde(self, path)
-
-
-def _describe(x: Any) -> str:
-    if isinstance(x, np.ndarray):
-        return f"{x.dtype} array of shape {x.shape}"
-    return type(x).__name__

@@ -152,6 +152,20 @@ class StoppingDemons:
         """Q(s, STOP) for every state block entry of every robot: a (B, n_states) view of θ."""
         return stop_block(self.learner.theta, self.n_states)
 
+    def get_state(self) -> dict[str, Any]:
+        """The learner's state, for a checkpoint (:mod:`horde.state_checkpoint`); a learner
+        without ``get_state`` is a ``TypeError`` naming it."""
+        from horde.state_checkpoint import state_of
+
+        return state_of("the demons' learner", self.learner)
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_state`'s result."""
+        from horde.state_checkpoint import state_of
+
+        state_of("the demons' learner", self.learner)  # the TypeError, if it has no state
+        self.learner.set_state(state)  # type: ignore[attr-defined]
+
     def curiosity(self, ord: float = 2) -> NDArray[np.float64]:
         """Each robot's curiosity reward for the last step, ‖θ_{t+1} − θ_t‖ (seed Eq. 1)."""
         return self.learner.last_theta_change_norm(ord)

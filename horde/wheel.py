@@ -609,6 +609,27 @@ class WheelBatch:
         )  # fmt: skip
         return self._ticks, self._levels, {"wheel_speed": self._w, "current": self._i}
 
+    def get_state(self) -> dict[str, Any]:
+        """Everything a checkpoint needs to go on (:mod:`horde.state_checkpoint`): the wheels'
+        physical state, the last reading and the noise generator's state. The parameters
+        (surface, control period, noise) are settings: the caller rebuilds them."""
+        from horde.state_checkpoint import rng_state
+
+        return {
+            "wheel_speed": self._w, "current": self._i, "encoder_residual": self._res,
+            "ticks": self._ticks, "levels": self._levels, "rng": rng_state(self.rng),
+        }  # fmt: skip
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_state`'s result (a batch of the same size and settings)."""
+        from horde.state_checkpoint import restore_array, set_rng_state
+
+        for key, target in (("wheel_speed", self._w), ("current", self._i),
+                            ("encoder_residual", self._res), ("ticks", self._ticks),
+                            ("levels", self._levels)):  # fmt: skip
+            restore_array(state, key, target)
+        set_rng_state(self.rng, state.get("rng"), "rng")
+
     @property
     def state(self) -> WheelState:
         """A copy of the current state."""

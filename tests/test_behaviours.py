@@ -184,7 +184,7 @@ def test_bad_arguments_are_named() -> None:
         UniformRandom().reset(0, np.random.default_rng(0))
     q = TaskQLearning()
     q.reset(2, np.random.default_rng(0))
-    with pytest.raises(ValueError, match=r"state must be in 0\.\.15; got 0\.\.16"):
+    with pytest.raises(ValueError, match=r"state must be in \[0, 16\); got 0\.\.16"):
         q.probabilities(np.array([0, 16]), 0)
     with pytest.raises(ValueError, match=r"state must be an int array of shape \(2,\)"):
         q.probabilities(np.array([0.0, 1.0]), 0)

@@ -37,13 +37,18 @@ How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
                     (curiosity's distractor demons).
     ``divergence=`` a :class:`DivergenceGuard`: resets a demon whose |θ| exceeds a bound and
                     notes when.
+    ``checkpoint=`` a :class:`~experiments.common.stream_checkpoint.StreamCheckpoint`: save
+                    the whole loop every N steps and resume a run of the same settings bit
+                    for bit (off by default; the layout is in that module's doc). Every hook
+                    must then have ``get_state``/``set_state`` (the recorder, the guard and
+                    the behaviours here do); one that has not is refused by name.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -56,10 +61,29 @@ from experiments.common.settings import (
     TaskSettings,
     WheelSettings,
 )
+from experiments.common.stream_checkpoint import (
+    ActionDraws,
+    StreamCheckpoint,
+    StreamPosition,
+    StreamSaver,
+    stream_settings,
+)
+from experiments.common.stream_hooks import (
+    SEED_FEATURES,
+    ActionDemonFeatures,
+    CuriositySource,
+    DemonFeatures,
+    DivergenceGuard,
+    SeedFeatures,
+    StreamObserver,
+    StreamStep,
+    encode,
+)
 from horde._types import FloatArray, IntArray
 from horde.behaviours import Behaviour, sample_actions
-from horde.encoding import N_MODES, N_SEED_STATES, STOP, seed_state, stop_rho
-from horde.stopping import Learner, LearnerFactory, StoppingDemons
+from horde.encoding import STOP, seed_state, stop_rho
+from horde.state_checkpoint import FlatState, restore_array, saved_int
+from horde.stopping import LearnerFactory, StoppingDemons
 from horde.wheel import WheelBatch, WheelState, desired_mode, rest_state
 
 __all__ = [
@@ -69,6 +93,7 @@ __all__ = [
     "DemonFeatures",
     "DivergenceGuard",
     "SeedFeatures",
+    "StreamCheckpoint",
     "StreamObserver",
     "StreamRecord",
     "StreamRecorder",
@@ -76,151 +101,6 @@ __all__ = [
     "record_stream",
     "run_stream",
 ]
-
-
-class DemonFeatures(Protocol):
-    """The demon's state features: ``n_states`` and the active indices of each robot's state."""
-
-    @property
-    def n_states(self) -> int:
-        """The size of the state block (the demon has n_states · 2 features)."""
-        ...
-
-    def encode(self, reading: IntArray, level: IntArray, mode: IntArray) -> IntArray:
-        """Active state indices in [0, n_states), (B,) or (B, k), from the reading at t (ticks
-        per step; 0 at t = 0), the velocity level and the desired mode (a scalar for the whole
-        batch). Return a new array: the inputs are the wheel's buffers."""
-        ...
-
-
-@runtime_checkable
-class ActionDemonFeatures(Protocol):
-    """Demon features that also see the previous action a_{t−1} (e.g. one more bit of state)."""
-
-    @property
-    def n_states(self) -> int:
-        """The size of the state block (the demon has n_states · 2 features)."""
-        ...
-
-    def encode_with_previous_action(
-        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
-    ) -> IntArray:
-        """Like :meth:`DemonFeatures.encode`, with a_{t−1} (B,) (STOP at t = 0)."""
-        ...
-
-
-def _encode(
-    features: DemonFeatures | ActionDemonFeatures,
-    reading: IntArray,
-    level: IntArray,
-    mode: IntArray,
-    previous_action: IntArray,
-) -> IntArray:
-    """The demon's active state indices, giving a_{t−1} to features that ask for it."""
-    if isinstance(features, ActionDemonFeatures):
-        return features.encode_with_previous_action(reading, level, mode, previous_action)
-    return features.encode(reading, level, mode)
-
-
-@dataclass(frozen=True)
-class SeedFeatures:
-    """The seed's 16 states, one active: s = 2 · level + mode."""
-
-    n_states: int = N_SEED_STATES
-
-    def encode(self, reading: IntArray, level: IntArray, mode: IntArray) -> IntArray:
-        # the wheel's levels and the square wave's modes are in range by construction, and the
-        # demons check every index they are given, so this skips seed_state's checks
-        return np.asarray(N_MODES * level + mode, dtype=np.int64)
-
-
-SEED_FEATURES = SeedFeatures()
-
-
-@dataclass
-class StreamStep:
-    """Everything about step t of the batch; arrays (B,), owned by the loop (copy to keep)."""
-
-    t: int
-    surface: str
-    level: IntArray
-    mode: IntArray
-    state: IntArray
-    """the seed state s_t the behaviour saw"""
-    demon_state: IntArray
-    """the demon's active state indices at t"""
-    action: IntArray
-    probabilities: FloatArray
-    """b(·|s_t), (B, n_actions)"""
-    behaviour_probability: FloatArray
-    """b(a_t|s_t)"""
-    before: WheelState
-    """the wheel's physical state before a_t"""
-    reading: IntArray
-    """the velocity reading (ticks) at t + 1"""
-    next_level: IntArray
-    next_mode: IntArray
-    next_state: IntArray
-    next_demon_state: IntArray
-    wheel_speed: FloatArray
-    """the true wheel speed at t + 1 [rad/s]"""
-    current: FloatArray
-    """the true motor current at t + 1 [A]"""
-    encoder_residual: FloatArray
-    """the encoder's fractional count at t + 1"""
-    task_reward: FloatArray
-    delta: FloatArray
-    curiosity: FloatArray
-    """r_c as the behaviour received it (the demon's ‖Δθ‖ plus every extra source's)"""
-    demons: StoppingDemons
-
-
-class StreamObserver:
-    """Sees the stream; override what you need (every method is a no-op here)."""
-
-    def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
-        """Before step 0."""
-
-    def on_step(self, step: StreamStep) -> None:
-        """After step t's learning (and any divergence reset)."""
-
-    def on_phase_end(self, index: int, phase: Phase, behaviour: Behaviour) -> None:
-        """After the last step of phase ``index``."""
-
-
-class CuriositySource(Protocol):
-    """An extra contributor to r_c, e.g. demons whose learning never settles."""
-
-    def start(self, batch_size: int, n_features: int, rng: np.random.Generator) -> None:
-        """Before step 0, with its own random stream."""
-        ...
-
-    def step(self, step: StreamStep) -> FloatArray:
-        """Learn from the step (``step.curiosity`` not yet set); return each robot's share."""
-        ...
-
-
-class DivergenceGuard:
-    """A demon whose |θ| exceeds ``bound`` has diverged: its learner rows are reset to 0 (so the
-    batch's arithmetic stays finite) and ``diverged_at[b]`` keeps the first such step (−1)."""
-
-    def __init__(self, bound: float) -> None:
-        if not bound > 0:
-            raise ValueError(f"bound must be > 0; got {bound!r}")
-        self.bound = bound
-        self.diverged_at: IntArray = np.zeros(0, np.int64)
-
-    def start(self, batch_size: int) -> None:
-        self.diverged_at = np.full(batch_size, -1, np.int64)
-
-    def check(self, t: int, learner: Learner) -> None:
-        blown = np.abs(learner.theta).max(axis=1) > self.bound
-        if blown.any():
-            self.diverged_at[blown & (self.diverged_at < 0)] = t
-            for name in ("theta", "w", "e"):
-                weights = getattr(learner, name, None)
-                if weights is not None:
-                    weights[blown] = 0.0
 
 
 def run_stream(
@@ -237,14 +117,20 @@ def run_stream(
     curiosity_sources: Sequence[CuriositySource] = (),
     divergence: DivergenceGuard | None = None,
     observers: Sequence[StreamObserver] = (),
+    checkpoint: StreamCheckpoint | None = None,
 ) -> StoppingDemons:
     """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons."""
     if not phases:
         raise ValueError("phases must hold at least one Phase; got none")
-    robots, action_rng, demons = _start(
+    robots, actions, demons = _start(
         behaviour, phases[0].surface, batch_size, seed, demon, wheel, features, learner,
         curiosity_sources, divergence,
     )  # fmt: skip
+    saver = None if checkpoint is None else StreamSaver(checkpoint, stream_settings(
+        seed, batch_size, phases, demon=demon, wheel=wheel, task=task, behaviour=behaviour,
+        features=features, learner=learner, curiosity_sources=curiosity_sources,
+        divergence=divergence, observers=observers,
+    ))  # fmt: skip
     total = sum(p.steps for p in phases)
     for observer in observers:
         observer.on_start(total, batch_size, features.n_states)
@@ -252,43 +138,63 @@ def run_stream(
         desired_mode(np.arange(total + 1), task.rotate_steps, task.stop_steps), np.int64
     )
     rows = np.arange(batch_size)
-    level = np.zeros(batch_size, np.int64)
-    state = seed_state(level, modes[0])
-    at_rest = np.full(batch_size, STOP, np.int64)
-    demon_state = _encode(features, np.zeros(batch_size, np.int64), level, modes[0], at_rest)
-    t = 0
+    at = _at_rest(batch_size, features, modes[0])
+    if saver is not None:
+        parts = {"stream": at, "action_draws": actions, "wheel": robots, "behaviour": behaviour,
+                 "demons": demons, "divergence": divergence}  # fmt: skip
+        parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
+        parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
+        saver.start({name: part for name, part in parts.items() if part is not None})
+    resumed_at, phase_end = at.t, 0
     for index, phase in enumerate(phases):
+        phase_first, phase_end = phase_end, phase_end + phase.steps
+        if phase_end <= resumed_at:
+            continue  # done before the checkpoint
         robots.set_surface(phase.surface)
-        uniforms = action_rng.random((phase.steps, batch_size))
-        for k in range(phase.steps):
+        uniforms = actions.phase(phase.steps, batch_size)
+        for k in range(at.t - phase_first, phase.steps):
+            t = at.t
+            if saver is not None and t != resumed_at and saver.due(t):
+                saver.save()
             before = robots.state
-            probabilities = behaviour.probabilities(state, t)
+            probabilities = behaviour.probabilities(at.state, t)
             action = sample_actions(probabilities, uniforms[k])
             ticks, next_level, info = robots.step(action)
             step = StreamStep(
-                t=t, surface=phase.surface, level=level,
-                mode=np.broadcast_to(modes[t], level.shape), state=state,
-                demon_state=demon_state, action=action, probabilities=probabilities,
+                t=t, surface=phase.surface, level=at.level,
+                mode=np.broadcast_to(modes[t], at.level.shape), state=at.state,
+                demon_state=at.demon_state, action=action, probabilities=probabilities,
                 behaviour_probability=probabilities[rows, action], before=before,
                 reading=ticks, next_level=next_level,
-                next_mode=np.broadcast_to(modes[t + 1], level.shape),
+                next_mode=np.broadcast_to(modes[t + 1], at.level.shape),
                 next_state=seed_state(next_level, modes[t + 1]),
-                next_demon_state=_encode(features, ticks, next_level, modes[t + 1], action),
+                next_demon_state=encode(features, ticks, next_level, modes[t + 1], action),
                 wheel_speed=info["wheel_speed"], current=info["current"],
                 encoder_residual=robots.encoder_residual,
                 task_reward=(action == modes[t]).astype(np.float64),
                 delta=np.zeros(0), curiosity=np.zeros(0), demons=demons,
             )  # fmt: skip
             _learn(step, curiosity_sources, divergence)
-            behaviour.observe(state, action, step.task_reward, step.curiosity, step.next_state, t)
+            behaviour.observe(at.state, action, step.task_reward, step.curiosity,
+                              step.next_state, t)  # fmt: skip
             for observer in observers:
                 observer.on_step(step)
-            level = next_level.copy()
-            state, demon_state = step.next_state, step.next_demon_state
-            t += 1
+            at.advance(next_level.copy(), step.next_state, step.next_demon_state)
         for observer in observers:
             observer.on_phase_end(index, phase, behaviour)
+    if saver is not None:
+        saver.finish()
     return demons
+
+
+def _at_rest(
+    batch_size: int, features: DemonFeatures | ActionDemonFeatures, mode: IntArray
+) -> StreamPosition:
+    """Step 0: every robot at rest (level 0, no reading, a_{−1} = STOP)."""
+    level = np.zeros(batch_size, np.int64)
+    at_rest = np.full(batch_size, STOP, np.int64)
+    demon_state = encode(features, np.zeros(batch_size, np.int64), level, mode, at_rest)
+    return StreamPosition(0, level, seed_state(level, mode), demon_state)
 
 
 def _start(
@@ -302,7 +208,7 @@ def _start(
     learner: LearnerFactory | None,
     curiosity_sources: Sequence[CuriositySource],
     divergence: DivergenceGuard | None,
-) -> tuple[WheelBatch, np.random.Generator, StoppingDemons]:
+) -> tuple[WheelBatch, ActionDraws, StoppingDemons]:
     """The wheels, the action stream and the demons, each hook started with its own stream."""
     children = np.random.SeedSequence(seed).spawn(3 + len(curiosity_sources))
     robots = WheelBatch(
@@ -313,7 +219,7 @@ def _start(
         encoder_noise=wheel.encoder_noise,
     )
     behaviour.reset(batch_size, np.random.default_rng(children[1]))
-    action_rng = np.random.default_rng(children[2])
+    actions = ActionDraws(np.random.default_rng(children[2]))
     demons = StoppingDemons(
         batch_size, demon.alpha, demon.eta, demon.lam, n_states=features.n_states, learner=learner
     )
@@ -321,7 +227,7 @@ def _start(
         source.start(batch_size, demons.n_features, np.random.default_rng(child))
     if divergence is not None:
         divergence.start(batch_size)
-    return robots, action_rng, demons
+    return robots, actions, demons
 
 
 def _learn(
@@ -442,6 +348,41 @@ class StreamRecorder(StreamObserver):
         arms = getattr(behaviour, "arm_probabilities", None)
         if self.record is not None and callable(arms):
             self.record.arm_probabilities.append(np.array(arms()))
+
+    def get_state(self) -> FlatState:
+        """The steps recorded so far: every array's first rows, the surfaces, the arms."""
+        rec = self.record
+        assert rec is not None, "on_start was not called"
+        n = len(rec.surface)
+        state: FlatState = {"steps": n, "surface": list(rec.surface)}
+        state |= {name: getattr(rec, name)[:n] for name in _RECORDED_ARRAYS}
+        state["n_arm_probabilities"] = len(rec.arm_probabilities)
+        state |= {f"arm_probabilities/{i}": p for i, p in enumerate(rec.arm_probabilities)}
+        return state
+
+    def set_state(self, state: FlatState) -> None:
+        rec = self.record
+        assert rec is not None, "on_start was not called"
+        n = saved_int(state, "steps")
+        surface = state.get("surface")
+        if not (isinstance(surface, list) and len(surface) == n <= rec.level.shape[0]
+                and all(isinstance(s, str) for s in surface)):  # fmt: skip
+            raise ValueError(f"surface must be {n} surface names; got {surface!r:.80}")
+        rec.surface[:] = surface
+        for name in _RECORDED_ARRAYS:
+            restore_array(state, name, getattr(rec, name)[:n])
+        rec.arm_probabilities[:] = []
+        for i in range(saved_int(state, "n_arm_probabilities")):
+            arms = state.get(f"arm_probabilities/{i}")
+            if not isinstance(arms, np.ndarray) or arms.ndim != 2:
+                raise ValueError(f"arm_probabilities/{i} must be a 2-d array; got {arms!r:.80}")
+            rec.arm_probabilities.append(arms.copy())
+
+
+#: The StreamRecord fields that are (T, B, ...) arrays, filled one row per step.
+_RECORDED_ARRAYS = tuple(
+    f.name for f in fields(StreamRecord) if f.name not in ("surface", "arm_probabilities")
+)
 
 
 def record_stream(

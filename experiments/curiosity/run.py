@@ -28,6 +28,7 @@ from horde.encoding import (
 )
 from horde.gq import GQLambda
 from horde.sparse import SparseFeatures
+from horde.state_checkpoint import part_of, prefixed, rng_state, set_rng_state
 from horde.truth import empirical_stopping_steps, reachable_levels, visit_means
 from horde.wheel import WheelState
 
@@ -86,6 +87,16 @@ class Distractors:
             SparseFeatures(np.repeat(phi_bar, self.per_robot)[:, None], None, learner.n_features),
         )
         return learner.last_theta_change_norm(2).reshape(-1, self.per_robot).sum(axis=1)
+
+    def get_state(self) -> dict[str, Any]:
+        """The distractors' learner and noise generator, for a stream checkpoint."""
+        assert self.learner is not None, "start was not called"
+        return {"rng": rng_state(self.rng), **prefixed("learner", self.learner.get_state())}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        assert self.learner is not None, "start was not called"
+        set_rng_state(self.rng, state.get("rng"), "rng")
+        self.learner.set_state(part_of("learner", state))
 
 
 def reachable_states(surface: str, control_period_s: float = 0.1) -> list[int]:

@@ -1,0 +1,40 @@
+"""Argument checks shared by the library's classes (one wording for one kind of mistake)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["check_index_array", "describe"]
+
+
+def describe(x: Any) -> str:
+    """What ``x`` is, for an error message: an array's dtype and shape, else its type."""
+    if isinstance(x, np.ndarray):
+        return f"{x.dtype} array of shape {x.shape}"
+    return type(x).__name__
+
+
+def check_index_array(
+    name: str, value: Any, shape: tuple[int | None, ...], limit: int, *, verb: str = "be"
+) -> NDArray[np.int64]:
+    """``value`` as a contiguous int64 array of ``shape`` (None: any size) with every entry in
+    [0, ``limit``), or a ``ValueError`` naming ``name`` and what it got.
+
+    ``verb`` words the message for a value a callback returned ("return")."""
+    ok_shape = (
+        type(value) is np.ndarray
+        and value.ndim == len(shape)
+        and all(want is None or got == want for got, want in zip(value.shape, shape, strict=True))
+    )
+    if not ok_shape or value.dtype.kind not in "iu":
+        wanted = ", ".join("k" if n is None else str(n) for n in shape)
+        wanted = f"({wanted},)" if len(shape) == 1 else f"({wanted})"
+        raise ValueError(
+            f"{name} must {verb} an int array of shape {wanted}; got {describe(value)}"
+        )
+    if value.size and (value.min() < 0 or value.max() >= limit):
+        raise ValueError(f"{name} must be in [0, {limit}); got {value.min()}..{value.max()}")
+    return np.ascontiguousarray(value, dtype=np.int64)

@@ -1,0 +1,277 @@
+"""State checkpoints: the state of every part of a long run in one file, to stop and go on.
+
+A long run (a stream of robots, the soak) is made of parts that each keep state: the wheels,
+the behaviour, the demons' learner, random generators, observers. Each part gives its state as
+a *flat state*: a dict from keys to numpy arrays or JSON values (numbers, text, lists, dicts,
+e.g. a ``numpy.random.Generator``'s ``bit_generator.state``), through the
+:class:`Stateful` pair ``get_state()`` / ``set_state(state)``. :func:`save_state` writes the
+states of named parts to one file, with the settings the run was started with;
+:func:`load_state` reads them back, after checking that the file comes from a run of the same
+settings. A part restored with ``set_state`` then continues exactly as the saved one would
+have: same arrays bit for bit, same random draws.
+
+File format, version 1 (:data:`STATE_FORMAT`, :data:`STATE_VERSION`)
+---------------------------------------------------------------------
+An uncompressed numpy ``.npz`` archive, written atomically by :mod:`horde.checkpoint`'s writer
+(a temporary file in the same folder, flushed to disk, then renamed, so that a run killed while
+saving leaves the previous checkpoint whole) and read with ``allow_pickle=False`` (nothing in it
+is ever unpickled). Members:
+
+``header``
+    a 0-d unicode array holding one JSON object: ``format`` (``"horde state checkpoint"``),
+    ``version`` (1), ``kind`` (what run wrote it, e.g. ``"stream"`` or ``"soak fig1_stream"``),
+    ``settings`` (the run's settings and seed, as JSON: a resume compares them item by item),
+    ``parts`` (part name → {key → JSON value}: each part's non-array state), ``arrays`` (part
+    name → the keys of that part's state that are arrays) and ``provenance`` (the horde version
+    and git commit that wrote it, for the record; not compared).
+``<part>/<key>``
+    each array of each part's state (e.g. ``behaviour/q``, ``demons/theta``); a 0-d array is
+    kept in the header as a JSON number.
+``sha256``
+    the SHA-256 of the header text and every array (:func:`horde.checkpoint.checksum`).
+
+A file that is truncated, corrupt, of another format, version or kind, or whose checksum does
+not match is a ``ValueError`` naming the file; so is one whose settings differ from the run
+that reads it (naming the first setting that differs), and one whose state does not fit a
+part (naming the part and key). Bump :data:`STATE_VERSION` when an older file can no longer be
+read the same way.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import zipfile
+import zlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from horde.checkpoint import _write, checksum
+from horde.provenance import git_commit, package_version, to_jsonable
+
+__all__ = [
+    "STATE_FORMAT",
+    "STATE_VERSION",
+    "FlatState",
+    "Stateful",
+    "first_difference",
+    "load_state",
+    "part_of",
+    "prefixed",
+    "restore_array",
+    "rng_state",
+    "save_state",
+    "set_rng_state",
+    "state_of",
+]
+
+STATE_FORMAT = "horde state checkpoint"
+STATE_VERSION = 1
+
+FlatState = dict[str, Any]
+"""A part's state: keys to numpy arrays or JSON values."""
+
+
+@runtime_checkable
+class Stateful(Protocol):
+    """A part of a run that can be checkpointed."""
+
+    def get_state(self) -> FlatState:
+        """Everything needed to continue exactly: arrays and JSON values (copies or not: the
+        state is written before the part changes again)."""
+        ...
+
+    def set_state(self, state: FlatState) -> None:
+        """Continue from ``state`` (a ``ValueError`` naming the key if it does not fit)."""
+        ...
+
+
+def state_of(name: str, part: object) -> FlatState:
+    """``part.get_state()``, or a ``TypeError`` naming the part if it cannot be checkpointed."""
+    if not isinstance(part, Stateful):
+        raise TypeError(
+            f"{name} ({type(part).__name__}) cannot be checkpointed: it has no get_state and "
+            "set_state; give it both, or run without a checkpoint"
+        )
+    return part.get_state()
+
+
+# --- helpers for get_state / set_state --------------------------------------------------------
+def prefixed(prefix: str, state: Mapping[str, Any]) -> FlatState:
+    """A nested part's state under ``prefix/`` (e.g. a bandit's arms, a source's learner)."""
+    return {f"{prefix}/{key}": value for key, value in state.items()}
+
+
+def part_of(prefix: str, state: Mapping[str, Any]) -> FlatState:
+    """The inverse of :func:`prefixed`: the keys under ``prefix/``, without it."""
+    start = f"{prefix}/"
+    return {key[len(start) :]: v for key, v in state.items() if key.startswith(start)}
+
+
+def rng_state(rng: np.random.Generator) -> dict[str, Any]:
+    """A Generator's bit-generator state, a JSON-able dict (its integers are exact in JSON)."""
+    return dict(rng.bit_generator.state)
+
+
+def set_rng_state(rng: np.random.Generator, saved: Any, key: str) -> None:
+    """Put ``rng`` where :func:`rng_state` found it (a ``ValueError`` naming ``key`` if the
+    saved state is not one of this generator's kind)."""
+    kind = type(rng.bit_generator).__name__
+    if not isinstance(saved, Mapping) or saved.get("bit_generator") != kind:
+        raise ValueError(f"{key} must be a {kind} bit-generator state; got {_short(saved)}")
+    try:
+        rng.bit_generator.state = dict(saved)
+    except (TypeError, ValueError, KeyError) as err:
+        raise ValueError(f"{key} is not a valid {kind} state ({err})") from err
+
+
+def restore_array(state: Mapping[str, Any], key: str, target: NDArray[Any]) -> None:
+    """Copy ``state[key]`` into ``target`` in place; it must have target's shape and dtype."""
+    saved = state.get(key)
+    if not isinstance(saved, np.ndarray):
+        raise ValueError(f"{key} is missing (an array of {_what(target)} was expected)")
+    if saved.shape != target.shape or saved.dtype != target.dtype:
+        raise ValueError(f"{key} must be an array of {_what(target)}; got {_what(saved)}")
+    target[...] = saved
+
+
+def saved_int(state: Mapping[str, Any], key: str, low: int = 0) -> int:
+    """``state[key]``, an int ≥ ``low`` (a ``ValueError`` naming the key otherwise)."""
+    value = state.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{key} must be an int >= {low}; got {_short(value)}")
+    return value
+
+
+# --- comparing settings ---------------------------------------------------------------------
+def first_difference(saved: Any, here: Any, where: str = "") -> str | None:
+    """Where two JSON values first differ, as ``'key.sub: X in the file, Y here'`` (or None)."""
+    if isinstance(saved, dict) and isinstance(here, dict):
+        for key in sorted(set(saved) | set(here), key=str):
+            inner = f"{where}.{key}" if where else str(key)
+            if key not in saved or key not in here:
+                side = "the file" if key not in here else "this run"
+                return f"{inner}: only {side} has it"
+            found = first_difference(saved[key], here[key], inner)
+            if found:
+                return found
+        return None
+    if isinstance(saved, list) and isinstance(here, list) and len(saved) == len(here):
+        for i, (a, b) in enumerate(zip(saved, here, strict=True)):
+            found = first_difference(a, b, f"{where}[{i}]")
+            if found:
+                return found
+        return None
+    if saved == here and type(saved) is type(here):
+        return None
+    return f"{where or 'settings'}: {_short(saved)} in the file, {_short(here)} here"
+
+
+# --- the file ---------------------------------------------------------------------------------
+def save_state(path: Path | str, kind: str, settings: Any, parts: Mapping[str, FlatState]) -> Path:
+    """Write every part's state and the run's ``settings`` to ``path`` (atomically)."""
+    json_parts: dict[str, dict[str, Any]] = {}
+    array_keys: dict[str, list[str]] = {}
+    arrays: dict[str, NDArray[Any]] = {}
+    for name, state in parts.items():
+        json_parts[name], array_keys[name] = {}, []
+        for key, value in state.items():
+            if isinstance(value, np.ndarray) and value.ndim == 0:
+                json_parts[name][key] = value.item()  # a 0-d array is a number
+            elif isinstance(value, np.ndarray):
+                array_keys[name].append(key)
+                arrays[f"{name}/{key}"] = value
+            else:
+                json_parts[name][key] = to_jsonable(value)
+    header = {
+        "format": STATE_FORMAT,
+        "version": STATE_VERSION,
+        "kind": kind,
+        "settings": to_jsonable(settings),
+        "parts": json_parts,
+        "arrays": array_keys,
+        "provenance": _provenance(),
+    }
+    try:
+        return _write(path, header, arrays)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from err
+
+
+def load_state(path: Path | str, kind: str, settings: Any) -> dict[str, FlatState] | None:
+    """Every part's state saved at ``path`` by a run of ``kind`` with these ``settings``, or
+    None if there is no file; a ``ValueError`` naming the file if it is not such a checkpoint."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    header, arrays = _read(path)
+    if header.get("kind") != kind:
+        raise ValueError(
+            f"{path}: a checkpoint of a {_short(header.get('kind'))} run, not {kind!r}"
+        )
+    difference = first_difference(header.get("settings"), to_jsonable(settings))
+    if difference:
+        raise ValueError(
+            f"{path}: the checkpoint is of a run with other settings ({difference}); delete it "
+            "to start afresh, or run with its settings"
+        )
+    json_parts, array_keys = header.get("parts"), header.get("arrays")
+    if not isinstance(json_parts, dict) or not isinstance(array_keys, dict):
+        raise ValueError(f"{path}: corrupt checkpoint header (no parts or arrays)")
+    listed = {f"{name}/{key}" for name, keys in array_keys.items() for key in keys}
+    if listed != set(arrays) or set(array_keys) != set(json_parts):
+        raise ValueError(f"{path}: the checkpoint's arrays differ from those its header lists")
+    return {
+        name: {**state, **{key: arrays[f"{name}/{key}"] for key in array_keys[name]}}
+        for name, state in json_parts.items()
+    }
+
+
+def _read(path: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+    """The header and arrays of a state checkpoint, checked for format, version and checksum.
+
+    (:func:`horde.checkpoint.read_checkpoint` reads only a learner's or a horde's members.)"""
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            members = {name: archive[name] for name in archive.files}
+    except (ValueError, OSError, EOFError, KeyError, AttributeError, zipfile.BadZipFile,
+            zlib.error) as err:  # fmt: skip
+        # (a pickled member is a ValueError here: pickles are never loaded)
+        raise ValueError(f"{path}: not a readable state checkpoint ({err})") from err
+    text, stored = members.pop("header", None), members.pop("sha256", None)
+    if any(m is None or m.dtype.kind != "U" or m.shape != () for m in (text, stored)):
+        raise ValueError(f"{path}: not a state checkpoint (no header or sha256 text member)")
+    if checksum(str(text), members) != str(stored):
+        raise ValueError(f"{path}: corrupt checkpoint (its SHA-256 checksum does not match)")
+    try:
+        header = json.loads(str(text))
+    except ValueError as err:
+        raise ValueError(f"{path}: corrupt checkpoint header ({err})") from err
+    found = header.get("format") if isinstance(header, dict) else None
+    if found != STATE_FORMAT:
+        raise ValueError(f"{path}: not a state checkpoint (format {_short(found)})")
+    if header.get("version") != STATE_VERSION:
+        raise ValueError(
+            f"{path}: state checkpoint version {header.get('version')!r}; this horde reads "
+            f"version {STATE_VERSION}"
+        )
+    return header, members
+
+
+@functools.cache
+def _provenance() -> dict[str, str]:
+    """The horde version and commit that write this process's checkpoints (asked git once)."""
+    return {"horde_version": package_version(), "git_commit": git_commit()}
+
+
+def _what(arr: NDArray[Any]) -> str:
+    return f"{arr.dtype} of shape {arr.shape}"
+
+
+def _short(x: Any) -> str:
+    text = repr(x)
+    return text if len(text) <= 120 else text[:117] + "..."
