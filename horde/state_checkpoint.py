@@ -62,7 +62,9 @@ __all__ = [
     "load_state",
     "part_of",
     "prefixed",
+    "remove_checkpoint",
     "restore_array",
+    "restore_parts",
     "rng_state",
     "save_state",
     "set_rng_state",
@@ -229,6 +231,32 @@ def load_state(path: Path | str, kind: str, settings: Any) -> dict[str, FlatStat
         name: {**state, **{key: arrays[f"{name}/{key}"] for key in array_keys[name]}}
         for name, state in json_parts.items()
     }
+
+
+def restore_parts(
+    path: Path | str, saved: Mapping[str, FlatState], parts: Mapping[str, Any]
+) -> None:
+    """``part.set_state(saved[name])`` for every part, after checking that the checkpoint at
+    ``path`` holds exactly these parts; a state that does not fit is a ``ValueError`` naming
+    the file and the part."""
+    if set(saved) != set(parts):
+        raise ValueError(
+            f"{path}: the checkpoint holds the parts {sorted(saved)}; this run has {sorted(parts)}"
+        )
+    for name, part in parts.items():
+        try:
+            part.set_state(saved[name])
+        except (TypeError, ValueError, KeyError) as err:
+            raise ValueError(f"{path}: the part {name!r} does not fit: {err}") from err
+
+
+def remove_checkpoint(path: Path | str) -> None:
+    """Delete a finished run's checkpoint, and any temporary file a run killed while saving
+    left beside it (:func:`horde.provenance.atomic_write` names them ``.<name>.*.tmp<suffix>``)."""
+    path = Path(path)
+    for stale in path.parent.glob(f".{path.name}.*.tmp{path.suffix}"):
+        stale.unlink(missing_ok=True)
+    path.unlink(missing_ok=True)
 
 
 def _read(path: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from experiments import soak
+from experiments.soak import monitor as soak_monitor
 from horde.provenance import REPO_ROOT
 
 SMALL = dict(
@@ -36,7 +37,7 @@ def test_memory_growth_after_warm_up_fails_the_soak(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     readings = iter(range(100_000_000, 10**12, 300_000))  # +300 kB at every sample
-    monkeypatch.setattr(soak, "resident_bytes", lambda: next(readings))
+    monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: next(readings))
     small = SMALL | {"warmup_steps": 1000, "horde_steps": 1500}  # step 500 is before the start
     settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **small)  # type: ignore[arg-type]
     with pytest.raises(SystemExit, match="resident memory grew by more than 1 MB"):
@@ -67,3 +68,120 @@ def test_the_committed_table_is_the_committed_data() -> None:
         assert results[key]["finite"] and results[key]["memory_flat"]
         growth = max(results[key]["rss_growth_bytes"], results[key]["rss_peak_growth_bytes"])
         assert growth <= results["settings"]["max_growth_bytes"] == 1_000_000
+
+
+# --- stopping and going on ------------------------------------------------------------------
+RESUMABLE = SMALL | {"checkpoint_every": 1000, "horde_steps": 2000}
+
+
+def _computed(results: dict) -> dict:
+    """A results file without what it measures of the machine (wall times, memory), nor
+    where it was written."""
+    where = ("out_dir", "table")
+    settings = {k: v for k, v in results["settings"].items() if k not in where}
+    out = {key: value for key, value in results.items() if key not in ("metadata", "settings")}
+    out["settings"] = settings
+    for key in ("fig1_stream", "horde"):
+        run = {k: v for k, v in results[key].items() if k not in soak.MEASURED_KEYS}
+        run["rss_samples"] = [step for step, _ in run["rss_samples"]]  # when, not how much
+        out[key] = run
+    metadata = {k: v for k, v in results["metadata"].items() if k != "created_utc"}
+    out["metadata"] = metadata | {"settings": settings}
+    return out
+
+
+class _Outage(Exception):
+    pass
+
+
+def _stop_at_sample(monkeypatch: pytest.MonkeyPatch, n: int, rss: int = 50_000_000) -> None:
+    """The n-th memory sample raises (the process dies there); the others read ``rss``."""
+    calls = iter(range(1, 10**9))
+
+    def reading() -> int:
+        if next(calls) == n:
+            raise _Outage(f"stopped at sample {n}")
+        return rss
+
+    monkeypatch.setattr(soak_monitor, "resident_bytes", reading)
+
+
+# samples 1-6 are the stream's (steps 500-3000), 7-10 the horde's: stop in each at step 2000
+@pytest.mark.parametrize("stop_at_sample", [4, 10])
+def test_a_stopped_soak_resumes_to_the_same_results(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, stop_at_sample: int
+) -> None:
+    straight = soak.main(soak.SoakSettings(out_dir=tmp_path / "a", table=tmp_path / "a.md",
+                                           **RESUMABLE))  # type: ignore[arg-type]  # fmt: skip
+    settings = soak.SoakSettings(out_dir=tmp_path / "b", table=tmp_path / "b.md", **RESUMABLE)  # type: ignore[arg-type]
+    _stop_at_sample(monkeypatch, stop_at_sample, rss=50_000_000)
+    with pytest.raises(_Outage):
+        soak.main(settings)
+    stream_done = stop_at_sample > 6  # the stream's 6 samples were taken
+    assert soak.checkpoint_path(settings, "fig1_stream").exists()
+    assert soak.checkpoint_path(settings, "horde").exists() == stream_done
+    # the process that resumes sits on another baseline: memory is judged within each one
+    _stop_at_sample(monkeypatch, 0, rss=90_000_000)
+    resumed = soak.main(settings)
+    assert _computed(resumed) == _computed(straight)
+    assert not list((tmp_path / "b").glob("soak_checkpoint_*"))
+    stream = resumed["fig1_stream"]
+    if stream_done:  # finished in the first process: its result is reused, not redone
+        assert len(stream["segments"]) == 1 and stream["rss_start_bytes"] == 50_000_000
+    else:  # the first process saved at step 1000 and died at 2000; the rerun goes on at 1000
+        first, second = stream["segments"]
+        assert (first["first_step"], first["last_step"]) == (0, 1000)
+        assert (second["first_step"], second["last_step"]) == (1000, 3000)
+        assert first["rss_start_bytes"] == 50_000_000 and second["rss_start_bytes"] == 90_000_000
+        assert first["memory_flat"] and second["memory_flat"] and stream["memory_flat"]
+        assert "ran in several processes (fig1_stream in 2)" in (tmp_path / "b.md").read_text()
+
+
+def test_a_soak_checkpoint_of_other_settings_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **RESUMABLE)  # type: ignore[arg-type]
+    _stop_at_sample(monkeypatch, 3)
+    with pytest.raises(_Outage):
+        soak.main(settings)
+    other = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md",
+                              **(RESUMABLE | {"seed": 4}))  # type: ignore[arg-type]  # fmt: skip
+    with pytest.raises(ValueError, match=r"soak_checkpoint_fig1_stream\.npz: .*other settings "
+                                         r"\(seed: 0 in the file, 4 here\)"):  # fmt: skip
+        soak.main(other)
+    with pytest.raises(ValueError, match="checkpoint_every must be 0 or a positive multiple"):
+        soak.SoakSettings(sample_every=1000, checkpoint_every=1500)
+
+
+@pytest.mark.subprocess
+def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    small = RESUMABLE | {"stream_steps": 4000}  # the kill comes at step 1000 or soon after
+    flags = [x for k, v in small.items() for x in (f"--{k.replace('_', '-')}", str(v))]
+
+    def command(out: Path) -> list[str]:
+        return [sys.executable, "-m", "experiments.soak", *flags,
+                "--out-dir", str(out), "--table", str(out / "soak.md")]  # fmt: skip
+
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(command(killed), cwd=REPO_ROOT, stderr=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL)  # fmt: skip
+    checkpoint = killed / "soak_checkpoint_fig1_stream.npz"
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    assert proc.wait() == -signal.SIGKILL
+    assert checkpoint.exists() and not (killed / soak.RESULTS_NAME).exists()  # killed mid-run
+    subprocess.run(command(killed), cwd=REPO_ROOT, check=True, capture_output=True)
+    straight = soak.main(soak.SoakSettings(out_dir=tmp_path / "straight", table=tmp_path / "s.md",
+                                           **small))  # type: ignore[arg-type]  # fmt: skip
+    resumed = json.loads((killed / soak.RESULTS_NAME).read_text())
+    assert _computed(resumed) == _computed(json.loads(json.dumps(straight)))
+    assert len(resumed["fig1_stream"]["segments"]) == 2
+    assert sorted(p.name for p in killed.iterdir()) == sorted([soak.RESULTS_NAME, "soak.md"])

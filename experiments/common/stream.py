@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.common import stream_hooks
 from experiments.common.settings import (
     DEFAULT_DEMON,
     DEFAULT_TASK,
@@ -74,11 +75,11 @@ from experiments.common.stream_hooks import (
     CuriositySource,
     DemonFeatures,
     DivergenceGuard,
-    SeedFeatures,
     StreamObserver,
     StreamStep,
     encode,
 )
+from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
 from horde._types import FloatArray, IntArray
 from horde.behaviours import Behaviour, sample_actions
 from horde.encoding import STOP, seed_state, stop_rho
@@ -87,20 +88,13 @@ from horde.stopping import LearnerFactory, StoppingDemons
 from horde.wheel import WheelBatch, WheelState, desired_mode, rest_state
 
 __all__ = [
-    "SEED_FEATURES",
-    "ActionDemonFeatures",
-    "CuriositySource",
-    "DemonFeatures",
-    "DivergenceGuard",
-    "SeedFeatures",
     "StreamCheckpoint",
-    "StreamObserver",
     "StreamRecord",
     "StreamRecorder",
-    "StreamStep",
     "record_stream",
     "run_stream",
 ]
+__all__ += stream_hooks.__all__  # the hooks are imported from here
 
 
 def run_stream(

@@ -42,7 +42,9 @@ from horde.provenance import to_jsonable
 from horde.state_checkpoint import (
     FlatState,
     load_state,
+    remove_checkpoint,
     restore_array,
+    restore_parts,
     rng_state,
     save_state,
     saved_int,
@@ -163,20 +165,10 @@ class StreamSaver:
         self.parts = dict(parts)
         for name, part in self.parts.items():
             state_of(name, part)
-        path = self.checkpoint.path
-        saved = load_state(path, KIND, self.settings)
+        saved = load_state(self.checkpoint.path, KIND, self.settings)
         if saved is None:
             return False
-        if set(saved) != set(self.parts):
-            raise ValueError(
-                f"{path}: the checkpoint holds the parts {sorted(saved)}; this stream has "
-                f"{sorted(self.parts)}"
-            )
-        for name, part in self.parts.items():
-            try:
-                part.set_state(saved[name])
-            except (TypeError, ValueError) as err:
-                raise ValueError(f"{path}: the part {name!r} does not fit: {err}") from err
+        restore_parts(self.checkpoint.path, saved, self.parts)
         return True
 
     def due(self, t: int) -> bool:
@@ -189,12 +181,8 @@ class StreamSaver:
         save_state(self.checkpoint.path, KIND, self.settings, parts)
 
     def finish(self) -> None:
-        """The run is complete: its checkpoint is no longer needed, nor any temporary file a
-        run killed while saving left beside it (:func:`horde.provenance.atomic_write`'s)."""
-        path = self.checkpoint.path
-        for stale in path.parent.glob(f".{path.name}.*.tmp{path.suffix}"):
-            stale.unlink(missing_ok=True)
-        path.unlink(missing_ok=True)
+        """The run is complete: its checkpoint is no longer needed."""
+        remove_checkpoint(self.checkpoint.path)
 
 
 def stream_settings(

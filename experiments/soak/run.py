@@ -1,0 +1,283 @@
+"""The soak's two runs, their checkpoints, and the results file (see :mod:`experiments.soak`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.soak.monitor import Monitor
+from experiments.soak.settings import RESULTS_NAME, SoakSettings
+from experiments.soak.table import format_kb, format_mb, render_table
+from horde.behaviours import TaskQLearning, sample_actions
+from horde.features import OneHotStateAction
+from horde.horde import Horde
+from horde.progress import progress
+from horde.provenance import atomic_write, atomic_write_json, machine_facts, run_metadata
+from horde.questions import (
+    ConstantPolicy,
+    DeterministicPolicy,
+    Question,
+    constant,
+    discounted_return_question,
+)
+from horde.state_checkpoint import (
+    load_state,
+    remove_checkpoint,
+    restore_parts,
+    rng_state,
+    save_state,
+    set_rng_state,
+)
+from horde.stopping import StoppingDemons
+from horde.wheel import ROTATE, STOP, WheelBatch, desired_mode
+
+__all__ = ["checkpoint_path", "horde_questions", "main", "run_fig1_stream", "run_horde"]
+
+#: The seed's desired mode over one period of its square wave (5 s ROTATE, 5 s STOP at 10 Hz).
+_PERIOD = 100
+MODES = [int(m) for m in desired_mode(np.arange(_PERIOD))]
+
+
+def _surface_at(step: int, total: int) -> str:
+    return "wood" if step < total // 2 else "suspended"
+
+
+def _task_robot(
+    seed: int, epsilon: float, step_size: float
+) -> tuple[WheelBatch, TaskQLearning, np.random.Generator]:
+    """One robot of the Fig. 1 stream: its wheel, the learned square-wave task behaviour, and
+    the generator of its action draws, each from its own child of ``seed``."""
+    wheel_seq, behaviour_seq, action_seq = np.random.SeedSequence(seed).spawn(3)
+    wheel = WheelBatch("wood", 1, rng=np.random.default_rng(wheel_seq))
+    behaviour = TaskQLearning(step_size=step_size, epsilon=epsilon)
+    behaviour.reset(1, np.random.default_rng(behaviour_seq))
+    return wheel, behaviour, np.random.default_rng(action_seq)
+
+
+class _SoakRun:
+    """One soak run: a robot on the Fig. 1 stream and what learns from it, a step at a time.
+
+    Subclasses set ``name``, build their learner and define :meth:`step` and :meth:`theta`;
+    ``parts`` are what a checkpoint saves (:mod:`horde.state_checkpoint`)."""
+
+    name = ""
+
+    def __init__(self, seed: int, epsilon: float, step_size: float) -> None:
+        self.wheel, self.behaviour, self.action_rng = _task_robot(seed, epsilon, step_size)
+        self.level = 0
+        """the velocity level the next step starts from"""
+        self.parts: dict[str, Any] = {"run": self, "wheel": self.wheel, "behaviour": self.behaviour}
+
+    def step(self, t: int, uniform: np.ndarray) -> None:
+        """Step t with the action uniform(s) drawn for it."""
+        raise NotImplementedError
+
+    def theta(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def extra(self) -> dict[str, Any]:
+        """What the results file says of this run besides the monitor's measures."""
+        return {}
+
+    def get_state(self) -> dict[str, Any]:
+        return {"level": self.level, "action_rng": rng_state(self.action_rng)}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.level = int(state["level"])
+        set_rng_state(self.action_rng, state.get("action_rng"), "action_rng")
+
+
+class _Fig1Stream(_SoakRun):
+    """The time-to-stop demon on one robot's Fig. 1 stream."""
+
+    name = "fig1_stream"
+
+    def __init__(self, settings: SoakSettings) -> None:
+        super().__init__(settings.seed, settings.epsilon, settings.behaviour_step_size)
+        self.demons = StoppingDemons(1, settings.alpha, 0.0, settings.lam)
+        self.parts["demons"] = self.demons
+        self._rows = np.zeros(1, np.int64)
+
+    def step(self, t: int, uniform: np.ndarray) -> None:
+        mode_t, mode_tp1 = MODES[t % _PERIOD], MODES[(t + 1) % _PERIOD]
+        state = np.array([2 * self.level + mode_t])
+        probabilities = self.behaviour.probabilities(state, t)
+        action = sample_actions(probabilities, uniform)
+        b = probabilities[self._rows, action]
+        ticks, next_level, _ = self.wheel.step(action)
+        next_state = 2 * next_level + mode_tp1
+        self.demons.update(state, action, b, ticks, next_state)
+        task_reward = (action == mode_t).astype(np.float64)
+        self.behaviour.observe(state, action, task_reward, self.demons.curiosity(), next_state, t)
+        self.level = int(next_level[0])
+
+    def theta(self) -> np.ndarray:
+        return self.demons.learner.theta
+
+    def extra(self) -> dict[str, Any]:
+        return {"prediction_level7_stop": float(self.demons.stop_values()[0, 2 * 7 + STOP])}
+
+
+class _HordeRun(_SoakRun):
+    """A ``horde_questions``-demon :class:`~horde.horde.Horde` on the same kind of stream."""
+
+    name = "horde"
+
+    def __init__(self, settings: SoakSettings) -> None:
+        super().__init__(settings.seed + 1, settings.horde_epsilon, settings.behaviour_step_size)
+        self.horde = Horde(
+            OneHotStateAction((8, 2), 2),
+            horde_questions(settings.horde_questions),
+            alpha=settings.horde_alpha,
+            eta=settings.horde_eta,
+            lam=settings.horde_lam,
+        )
+        self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
+        self._zero = np.zeros(1)
+
+    def step(self, t: int, uniform: np.ndarray) -> None:
+        mode_t, mode_tp1 = MODES[t % _PERIOD], MODES[(t + 1) % _PERIOD]
+        state = np.array([2 * self.level + mode_t])
+        probabilities = self.behaviour.probabilities(state, t)
+        action = sample_actions(probabilities, uniform)
+        a = int(action[0])
+        _, next_level, _ = self.wheel.step(action)
+        next_obs = (int(next_level[0]), mode_tp1)
+        self.horde.step((self.level, mode_t), a, float(probabilities[0, a]), next_obs)
+        task_reward = np.array([float(a == mode_t)])
+        next_state = np.array([2 * next_obs[0] + next_obs[1]])
+        self.behaviour.observe(state, action, task_reward, self._zero, next_state, t)
+        self.level = next_obs[0]
+
+    def theta(self) -> np.ndarray:
+        return self.horde.theta
+
+
+class _Progress:
+    """The ``progress`` part of a soak checkpoint: the next step, or the finished result."""
+
+    def get_state(self) -> dict[str, Any]:
+        return {}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        next_step = state.get("next_step")
+        if isinstance(next_step, bool) or not isinstance(next_step, int) or next_step < 0:
+            raise ValueError(f"next_step must be an int >= 0; got {next_step!r}")
+
+
+def checkpoint_path(settings: SoakSettings, name: str) -> Path:
+    """Where the run ``name`` (``fig1_stream`` or ``horde``) keeps its checkpoint."""
+    return settings.out_dir / f"soak_checkpoint_{name}.npz"
+
+
+def _checkpoint_settings(settings: SoakSettings) -> dict[str, Any]:
+    """The settings a checkpoint is valid for: all but where outputs go and how often to save."""
+    skip = ("out_dir", "table", "checkpoint_every")
+    return {k: v for k, v in dataclasses.asdict(settings).items() if k not in skip}
+
+
+def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
+    """Drive ``run`` for ``total`` steps in chunks of ``sample_every`` (one block of action
+    uniforms, one memory and θ sample each), saving a checkpoint every ``checkpoint_every``
+    steps; resume from the run's checkpoint if there is one, and return its result if it is
+    of a finished run."""
+    monitor = Monitor(settings, run.theta)
+    parts = {**run.parts, "monitor": monitor}
+    path, kind = checkpoint_path(settings, run.name), f"soak {run.name}"
+    identity = _checkpoint_settings(settings)
+    saved = load_state(path, kind, identity)
+    first = 0
+    if saved is not None:
+        done = saved.get("progress", {})
+        if isinstance(done.get("result"), dict):
+            return dict(done["result"])  # the run had finished before the interruption
+        restore_parts(path, saved, {**parts, "progress": _Progress()})
+        first = int(done["next_step"])
+    chunk, every = settings.sample_every, settings.checkpoint_every
+    uniforms = np.empty((chunk, 1))  # reused: nothing is allocated per chunk after warm-up
+    monitor.begin_segment(first)
+    for t0 in progress(range(first, total, chunk), desc=run.name, unit="chunk"):
+        run.wheel.set_surface(_surface_at(t0, total))
+        n = min(chunk, total - t0)
+        run.action_rng.random(out=uniforms[:n])
+        for k in range(n):
+            run.step(t0 + k, uniforms[k])
+        monitor.sample(t0 + n)
+        if every and (t0 + n) % every == 0 and t0 + n < total:
+            states = {name: part.get_state() for name, part in parts.items()}
+            states["progress"] = {"next_step": t0 + n, "result": None}
+            save_state(path, kind, identity, states)
+    result = {**monitor.result(total, run.theta()), **run.extra()}
+    if every:  # a later interruption (in the other run) must not redo this one
+        save_state(path, kind, identity, {"progress": {"next_step": total, "result": result}})
+    return result
+
+
+def run_fig1_stream(settings: SoakSettings) -> dict[str, Any]:
+    """The time-to-stop demon on one robot's Fig. 1 stream for ``stream_steps`` steps."""
+    return _soak(_Fig1Stream(settings), settings, settings.stream_steps)
+
+
+def horde_questions(n: int) -> list[Question]:
+    """``n`` questions over the seed's state (velocity level, desired mode): a tenth nexting the
+    next level, the rest constant cumulants; π cycling through STOP, ROTATE and uniform."""
+    policies = [
+        DeterministicPolicy(STOP, 2, name="STOP"),
+        DeterministicPolicy(ROTATE, 2, name="ROTATE"),
+        ConstantPolicy([0.5, 0.5], name="uniform"),
+    ]
+    gammas = (0.0, 0.5, 0.8, 0.9, 0.95)
+    out = []
+    for i in range(n):
+        policy, gamma = policies[i % 3], gammas[(i // 3) % len(gammas)]
+        if i % 10 == 0:
+            out.append(
+                discounted_return_question(
+                    lambda obs: float(obs[0]), gamma, policy, name=f"level-{policy.name}-{gamma}"
+                )
+            )
+        else:
+            r = float((i % 7) - 3)
+            out.append(Question(constant(r), constant(0.0), constant(gamma), policy, f"r{r}-{i}"))
+    return out
+
+
+def run_horde(settings: SoakSettings) -> dict[str, Any]:
+    """A ``horde_questions``-demon :class:`~horde.horde.Horde` on ``horde_steps`` steps."""
+    return _soak(_HordeRun(settings), settings, settings.horde_steps)
+
+
+def main(settings: SoakSettings) -> dict[str, Any]:
+    """Run both soaks, write the results file and the table; raise if memory grew."""
+    # the commit the run started from, and the machine its wall times were measured on
+    metadata = {**run_metadata(settings, settings.seed), **machine_facts()}
+    results: dict[str, Any] = {
+        "fig1_stream": run_fig1_stream(settings),
+        "horde": run_horde(settings),
+        "settings": metadata["settings"],
+        "metadata": metadata,
+    }
+    atomic_write_json(settings.out_dir / RESULTS_NAME, results)
+    table = render_table(results)
+    atomic_write(settings.table, lambda tmp: tmp.write_text(table))
+    for key in ("fig1_stream", "horde"):  # the soak is done: nothing to resume
+        remove_checkpoint(checkpoint_path(settings, key))
+    for key in ("fig1_stream", "horde"):
+        r = results[key]
+        print(
+            f"{key}: {r['steps']:,} steps in {r['wall_time_s']:.0f} s "
+            f"({r['us_per_step']:.1f} µs/step); memory {format_mb(r['rss_start_bytes'])} -> "
+            f"{format_mb(r['rss_end_bytes'])} MB (growth {format_kb(r['rss_growth_bytes'])} kB, "
+            f"peak {format_kb(r['rss_peak_growth_bytes'])} kB); max |θ| {r['max_abs_theta']:.4g}"
+        )
+    print(f"wrote {settings.out_dir / RESULTS_NAME} and {settings.table}")
+    bad = [k for k in ("fig1_stream", "horde") if not results[k]["memory_flat"]]
+    if bad:
+        raise SystemExit(
+            f"soak failed: resident memory grew by more than 1 MB in {bad} (or no process ran "
+            "long enough after its warm-up to judge it)"
+        )
+    return results
