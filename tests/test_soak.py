@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from experiments import soak
@@ -71,7 +72,8 @@ def test_the_committed_table_is_the_committed_data() -> None:
 
 
 # --- stopping and going on ------------------------------------------------------------------
-RESUMABLE = SMALL | {"checkpoint_every": 1000, "horde_steps": 2000}
+# saves at steps 750, 1500, …: at 750 and 2250 the wheel spins (level 7), at 1500 it is at rest
+RESUMABLE = SMALL | {"sample_every": 250, "checkpoint_every": 750, "horde_steps": 2000}
 
 
 def _computed(results: dict) -> dict:
@@ -106,8 +108,9 @@ def _stop_at_sample(monkeypatch: pytest.MonkeyPatch, n: int, rss: int = 50_000_0
     monkeypatch.setattr(soak_monitor, "resident_bytes", reading)
 
 
-# samples 1-6 are the stream's (steps 500-3000), 7-10 the horde's: stop in each at step 2000
-@pytest.mark.parametrize("stop_at_sample", [4, 10])
+# samples 1-12 are the stream's (steps 250-3000), 13-20 the horde's: stop in the stream at step
+# 2000 (resume at 1500), at 2500 (resume at 2250, the wheel spinning), in the horde at 1750
+@pytest.mark.parametrize("stop_at_sample", [8, 10, 19])
 def test_a_stopped_soak_resumes_to_the_same_results(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, stop_at_sample: int
 ) -> None:
@@ -117,7 +120,7 @@ def test_a_stopped_soak_resumes_to_the_same_results(
     _stop_at_sample(monkeypatch, stop_at_sample, rss=50_000_000)
     with pytest.raises(_Outage):
         soak.main(settings)
-    stream_done = stop_at_sample > 6  # the stream's 6 samples were taken
+    stream_done = stop_at_sample > 12  # the stream's 12 samples were taken
     assert soak.checkpoint_path(settings, "fig1_stream").exists()
     assert soak.checkpoint_path(settings, "horde").exists() == stream_done
     # the process that resumes sits on another baseline: memory is judged within each one
@@ -128,10 +131,13 @@ def test_a_stopped_soak_resumes_to_the_same_results(
     stream = resumed["fig1_stream"]
     if stream_done:  # finished in the first process: its result is reused, not redone
         assert len(stream["segments"]) == 1 and stream["rss_start_bytes"] == 50_000_000
-    else:  # the first process saved at step 1000 and died at 2000; the rerun goes on at 1000
+    else:  # the first process saved at step 1500 or 2250 and died after; the rerun goes on
         first, second = stream["segments"]
-        assert (first["first_step"], first["last_step"]) == (0, 1000)
-        assert (second["first_step"], second["last_step"]) == (1000, 3000)
+        saved_at = 1500 if stop_at_sample == 8 else 2250
+        assert (first["first_step"], first["last_step"]) == (0, saved_at)
+        assert (second["first_step"], second["last_step"]) == (saved_at, 3000)
+        # each process's memory is judged from its own warm-up on (500 steps after it began)
+        assert (first["start_step"], second["start_step"]) == (500, saved_at + 500)
         assert first["rss_start_bytes"] == 50_000_000 and second["rss_start_bytes"] == 90_000_000
         assert first["memory_flat"] and second["memory_flat"] and stream["memory_flat"]
         assert "ran in several processes (fig1_stream in 2)" in (tmp_path / "b.md").read_text()
@@ -141,7 +147,7 @@ def test_a_soak_checkpoint_of_other_settings_is_refused(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **RESUMABLE)  # type: ignore[arg-type]
-    _stop_at_sample(monkeypatch, 3)
+    _stop_at_sample(monkeypatch, 5)
     with pytest.raises(_Outage):
         soak.main(settings)
     other = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md",
@@ -161,7 +167,7 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     import sys
     import time
 
-    small = RESUMABLE | {"stream_steps": 4000}  # the kill comes at step 1000 or soon after
+    small = RESUMABLE | {"stream_steps": 4000}  # the kill comes at step 750 or soon after
     flags = [x for k, v in small.items() for x in (f"--{k.replace('_', '-')}", str(v))]
 
     def command(out: Path) -> list[str]:
@@ -185,3 +191,31 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     assert _computed(resumed) == _computed(json.loads(json.dumps(straight)))
     assert len(resumed["fig1_stream"]["segments"]) == 2
     assert sorted(p.name for p in killed.iterdir()) == sorted([soak.RESULTS_NAME, "soak.md"])
+
+
+def test_the_monitor_keeps_every_measure_across_a_checkpoint(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    readings = iter([7, 5, 9, 6])
+    monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: next(readings))
+    settings = soak.SoakSettings(**(SMALL | {"warmup_steps": 1000, "horde_steps": 2000}))  # type: ignore[arg-type]
+    thetas = iter([np.array([3.0]), np.array([-8.0]), np.array([1.0]), np.array([2.0])])
+    first = soak.Monitor(settings, lambda: next(thetas))
+    first.begin_segment(0)
+    for step in (500, 1000):
+        first.sample(step)
+    state = json.loads(json.dumps(first.get_state()))  # as a checkpoint keeps it
+    second = soak.Monitor(settings, lambda: next(thetas))
+    second.set_state(state)
+    assert second.get_state() == first.get_state()
+    second.begin_segment(1000)
+    for step in (1500, 2000):
+        second.sample(step)
+    result = second.result(2000, np.array([2.0]))
+    assert result["max_abs_theta_sampled"] == 8.0  # at step 1000, before the checkpoint
+    assert result["rss_samples"] == [[500, 7], [1000, 5], [1500, 9], [2000, 6]]
+    # the first process starts at 5 (step 1000) and ends there; the second starts at 6 (2000)
+    assert [(s["start_step"], s["rss_start_bytes"]) for s in result["segments"]] == [
+        (1000, 5),
+        (2000, 6),
+    ]

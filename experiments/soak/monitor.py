@@ -46,7 +46,7 @@ class Monitor:
 
     def begin_segment(self, step: int) -> None:
         self.segments.append({"first_step": step, "last_step": step, "wall_time_s": 0.0,
-                              "rss_start_bytes": None, "rss_max_bytes": None,
+                              "start_step": None, "rss_start_bytes": None, "rss_max_bytes": None,
                               "rss_end_bytes": None})  # fmt: skip
         self._clock = time.perf_counter()
 
@@ -63,7 +63,7 @@ class Monitor:
         self._clock = time.perf_counter()
         if step >= segment["first_step"] + self.settings.warmup_steps:
             if segment["rss_start_bytes"] is None:
-                segment["rss_start_bytes"] = rss
+                segment["rss_start_bytes"], segment["start_step"] = rss, step
             segment["rss_max_bytes"] = max(segment["rss_max_bytes"] or rss, rss)
             segment["rss_end_bytes"] = rss
 
