@@ -108,14 +108,19 @@ def _stop_at_sample(monkeypatch: pytest.MonkeyPatch, n: int, rss: int = 50_000_0
     monkeypatch.setattr(soak_monitor, "resident_bytes", reading)
 
 
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The results of a soak never stopped."""
+    out = tmp_path_factory.mktemp("straight")
+    return soak.main(soak.SoakSettings(out_dir=out, table=out / "soak.md", **RESUMABLE))  # type: ignore[arg-type]
+
+
 # samples 1-12 are the stream's (steps 250-3000), 13-20 the horde's: stop in the stream at step
 # 2000 (resume at 1500), at 2500 (resume at 2250, the wheel spinning), in the horde at 1750
 @pytest.mark.parametrize("stop_at_sample", [8, 10, 19])
 def test_a_stopped_soak_resumes_to_the_same_results(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, stop_at_sample: int
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, stop_at_sample: int, straight: dict
 ) -> None:
-    straight = soak.main(soak.SoakSettings(out_dir=tmp_path / "a", table=tmp_path / "a.md",
-                                           **RESUMABLE))  # type: ignore[arg-type]  # fmt: skip
     settings = soak.SoakSettings(out_dir=tmp_path / "b", table=tmp_path / "b.md", **RESUMABLE)  # type: ignore[arg-type]
     _stop_at_sample(monkeypatch, stop_at_sample, rss=50_000_000)
     with pytest.raises(_Outage):

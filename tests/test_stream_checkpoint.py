@@ -281,3 +281,28 @@ def test_a_stream_killed_with_sigkill_resumes_bit_for_bit(tmp_path: Path) -> Non
         got = {name: resumed[name] for name in resumed.files}
     rec = record_stream(_bandit(), KILL_PHASES, 2, 5, DEMON, NOISY, observers=[StopAt()])
     _assert_identical(got, _arrays(rec))
+
+
+def test_a_state_that_does_not_fit_is_named() -> None:
+    from horde.wheel import WheelBatch
+
+    rng = np.random.default_rng(0)
+    q = TaskQLearning()
+    q.reset(2, rng)
+    with pytest.raises(ValueError, match=r"q must be an array of float64 of shape \(2, 16, 2\); "
+                                         r"got float64 of shape \(3, 16, 2\)"):  # fmt: skip
+        q.set_state({"q": np.zeros((3, 16, 2))})
+    bandit = _bandit()
+    bandit.reset(2, rng)
+    state = bandit.get_state()
+    with pytest.raises(ValueError, match="rng must be a PCG64 bit-generator state"):
+        bandit.set_state(state | {"rng": {"bit_generator": "MT19937"}})
+    with pytest.raises(ValueError, match="blocks must be an int >= 0"):
+        bandit.set_state(state | {"blocks": -1})
+    uniform = UniformRandom()
+    uniform.reset(2, rng)
+    with pytest.raises(ValueError, match=r"batch_size must be this behaviour's 2; the state has 3"):
+        uniform.set_state({"batch_size": 3})
+    wheel = WheelBatch("wood", 2)
+    with pytest.raises(ValueError, match="wheel_speed is missing"):
+        wheel.set_state({})

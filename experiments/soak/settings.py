@@ -50,9 +50,7 @@ class SoakSettings:
     horde_epsilon: float = 0.1
     """the task behaviour's ε in the horde run (ρ ≤ 2/ε for the STOP and ROTATE demons)"""
     checkpoint_every: int = 500_000
-    """steps between two checkpoints of a run (a multiple of sample_every; 0: none). A rerun
-    with the same settings resumes each run from its checkpoint in out_dir, and a finished
-    soak deletes them"""
+    """steps between saves (a multiple of sample_every; 0: none); a rerun resumes from them"""
     out_dir: Path = REPO_ROOT / "data" / "soak"
     """where soak_results.json goes"""
     table: Path = TABLE_PATH
