@@ -50,7 +50,6 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from horde.checkpoint import _write, checksum
 from horde.provenance import git_commit, package_version, to_jsonable
 
 __all__ = [
@@ -198,6 +197,8 @@ def save_state(path: Path | str, kind: str, settings: Any, parts: Mapping[str, F
         "arrays": array_keys,
         "provenance": _provenance(),
     }
+    from horde.checkpoint import _write  # (lazily: it loads the learners' kernels)
+
     try:
         return _write(path, header, arrays)
     except ValueError as err:
@@ -270,6 +271,8 @@ def _read(path: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
             zlib.error) as err:  # fmt: skip
         # (a pickled member is a ValueError here: pickles are never loaded)
         raise ValueError(f"{path}: not a readable state checkpoint ({err})") from err
+    from horde.checkpoint import checksum
+
     text, stored = members.pop("header", None), members.pop("sha256", None)
     if any(m is None or m.dtype.kind != "U" or m.shape != () for m in (text, stored)):
         raise ValueError(f"{path}: not a state checkpoint (no header or sha256 text member)")

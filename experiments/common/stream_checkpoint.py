@@ -21,8 +21,8 @@ What a stream checkpoint holds (a :mod:`horde.state_checkpoint` file, version
     * ``wheel``: :meth:`horde.wheel.WheelBatch.get_state` (physical state, noise generator);
     * ``behaviour``: the behaviour's ``get_state()`` (Q, a bandit's preferences, arms and
       generator, ...);
-    * ``demons``: the learner's settings, counters and θ, w, e, ... (as in
-      :mod:`horde.checkpoint`);
+    * ``demons``: the learner's ``get_state()`` (GQLambda's θ, w, e, γ_t, the last ‖Δθ‖
+      norms, the step and reset counters); a learner without one is refused by name;
     * ``source<i>``, ``divergence``, ``observer<i>``: each curiosity source's, the divergence
       guard's and each observer's ``get_state()`` (the :class:`StreamRecorder`'s arrays up to
       t). An observer or source without ``get_state``/``set_state`` is refused, by name,
