@@ -172,7 +172,7 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     import sys
     import time
 
-    small = RESUMABLE | {"stream_steps": 4000}  # the kill comes at step 750 or soon after
+    small = RESUMABLE | {"stream_steps": 6000}  # the kill comes at step 750 or soon after
     flags = [x for k, v in small.items() for x in (f"--{k.replace('_', '-')}", str(v))]
 
     def command(out: Path) -> list[str]:

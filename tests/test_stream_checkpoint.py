@@ -264,8 +264,8 @@ def test_a_stream_killed_with_sigkill_resumes_bit_for_bit(tmp_path: Path) -> Non
         "killable_run(sys.argv[1], sys.argv[2], float(sys.argv[3]))"
     )
     command = [sys.executable, "-c", code, str(out), str(checkpoint)]
-    # 600 steps of 5 ms: the kill comes after the first save (step 40) and long before the end
-    proc = subprocess.Popen([*command, "0.005"], cwd=repo, stderr=subprocess.PIPE)
+    # 600 steps of 10 ms: the kill comes after the first save (step 40), long before the end
+    proc = subprocess.Popen([*command, "0.01"], cwd=repo, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
