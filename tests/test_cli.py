@@ -19,6 +19,7 @@ from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.nexting.plot import NextingPlotSettings
 from experiments.nexting.run import NextingSettings
 from experiments.report import ReportSettings
+from experiments.soak.settings import SoakSettings
 
 COMMANDS = [
     (Fig1Settings, "experiments.fig1"),
@@ -31,6 +32,7 @@ COMMANDS = [
     (ManyQuestionsSettings, "experiments.many_questions"),
     (ManyQuestionsPlotSettings, "experiments.many_questions.plot"),
     (ReportSettings, "experiments.report"),
+    (SoakSettings, "experiments.soak"),
 ]
 
 

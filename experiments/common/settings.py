@@ -23,6 +23,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from experiments.common.checks import check_positive_int
 from horde.behaviours import TaskQLearning
 from horde.wheel import SURFACES
 
@@ -102,12 +103,6 @@ class Phase:
 
 DEFAULT_WHEEL = WheelSettings()
 DEFAULT_TASK = TaskSettings()
-
-
-def check_positive_int(name: str, value: object) -> None:
-    """Raise a ValueError naming ``name`` unless ``value`` is an int ≥ 1 (a bool is not)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ValueError(f"{name} must be a positive int; got {value!r}")
 
 
 def settings_record(settings: Any) -> dict[str, Any]:

@@ -123,8 +123,7 @@ def run_stream(
     saver = None if checkpoint is None else StreamSaver(checkpoint, stream_settings(
         seed, batch_size, phases, demon=demon, wheel=wheel, task=task, behaviour=behaviour,
         features=features, learner=learner, curiosity_sources=curiosity_sources,
-        divergence=divergence, observers=observers,
-    ))  # fmt: skip
+        divergence=divergence, observers=observers))  # fmt: skip
     total = sum(p.steps for p in phases)
     for observer in observers:
         observer.on_start(total, batch_size, features.n_states)
@@ -134,11 +133,9 @@ def run_stream(
     rows = np.arange(batch_size)
     at = _at_rest(batch_size, features, modes[0])
     if saver is not None:
-        parts = {"stream": at, "action_draws": actions, "wheel": robots, "behaviour": behaviour,
-                 "demons": demons, "divergence": divergence}  # fmt: skip
-        parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
-        parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
-        saver.start({name: part for name, part in parts.items() if part is not None})
+        saver.start(_parts(curiosity_sources, observers, stream=at, action_draws=actions,
+                           wheel=robots, behaviour=behaviour, demons=demons,
+                           divergence=divergence))  # fmt: skip
     resumed_at, phase_end = at.t, 0
     for index, phase in enumerate(phases):
         phase_first, phase_end = phase_end, phase_end + phase.steps
@@ -179,6 +176,17 @@ def run_stream(
     if saver is not None:
         saver.finish()
     return demons
+
+
+def _parts(
+    curiosity_sources: Sequence[CuriositySource],
+    observers: Sequence[StreamObserver],
+    **parts: Any,
+) -> dict[str, Any]:
+    """Every stateful part of a run a checkpoint holds, by name (the absent ones left out)."""
+    parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
+    parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
+    return {name: part for name, part in parts.items() if part is not None}
 
 
 def _at_rest(

@@ -11,7 +11,9 @@ CURIOSITY_RUN_SOURCES := \
   $(ROOT)/experiments/common/stats.py $(ROOT)/horde/encoding.py $(ROOT)/horde/truth.py \
   $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/gq.py \
   $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
-  $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py
+  $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/_learner_base.py \
+  $(ROOT)/horde/_checks.py $(ROOT)/horde/state_checkpoint.py \
+  $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py checks.py)
 
 .PHONY: curiosity
 curiosity: $(CURIOSITY_DATA) $(CURIOSITY_FIGURE)  ## curiosity study: data/curiosity/ and its figure

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments.common.settings import DEFAULT_DEMON
 from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
 from experiments.soak.table import format_kb, format_mb, render_table
@@ -97,7 +98,7 @@ class _Fig1Stream(_SoakRun):
 
     def __init__(self, settings: SoakSettings) -> None:
         super().__init__(settings.seed, settings.epsilon, settings.behaviour_step_size)
-        self.demons = StoppingDemons(1, settings.alpha, 0.0, settings.lam)
+        self.demons = StoppingDemons(1, settings.alpha, DEFAULT_DEMON.eta, settings.lam)
         self.parts["demons"] = self.demons
         self._rows = np.zeros(1, np.int64)
 

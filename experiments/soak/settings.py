@@ -5,6 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from experiments.common.checks import check_positive_int
+from experiments.common.settings import (
+    BEHAVIOUR_EPSILON,
+    DEFAULT_DEMON,
+    TaskPhasesSettings,
+)
 from experiments.paths import REPO_ROOT
 
 __all__ = ["RESULTS_NAME", "TABLE_PATH", "SoakSettings"]
@@ -33,13 +39,13 @@ class SoakSettings:
     """steps between memory and finiteness samples (and the draws of action uniforms)"""
     max_growth_bytes: int = 1_000_000
     """the most the resident memory may grow after warm-up (1 MB)"""
-    alpha: float = 0.005
+    alpha: float = DEFAULT_DEMON.alpha
     """the time-to-stop demon's α (Fig. 1's)"""
-    lam: float = 1.0
+    lam: float = DEFAULT_DEMON.lam
     """the time-to-stop demon's λ (Fig. 1's)"""
-    epsilon: float = 0.01
+    epsilon: float = BEHAVIOUR_EPSILON
     """the task behaviour's exploration ε (Fig. 1's)"""
-    behaviour_step_size: float = 0.5
+    behaviour_step_size: float = TaskPhasesSettings.behaviour_step_size
     """the task behaviour's Q-learning step size (Fig. 1's)"""
     horde_alpha: float = 0.01
     """the horde's α"""
@@ -58,9 +64,7 @@ class SoakSettings:
 
     def __post_init__(self) -> None:
         for name in ("stream_steps", "horde_steps", "horde_questions", "sample_every"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive int; got {value!r}")
+            check_positive_int(name, getattr(self, name))
         every = self.checkpoint_every
         if (
             isinstance(every, bool)
