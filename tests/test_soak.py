@@ -224,3 +224,23 @@ def test_the_monitor_keeps_every_measure_across_a_checkpoint(
         (1000, 5),
         (2000, 6),
     ]
+
+
+def test_answer_bounds_are_each_questions_max_cumulant_over_one_minus_gamma() -> None:
+    questions = soak.horde_questions(60)
+    bounds = soak.answer_bounds(60)
+    obs = (7, 1)  # the top level (the level cumulant's largest value), any mode
+    for question, bound in zip(questions, bounds, strict=True):
+        gamma = question.continuation(obs, 1, obs)
+        assert bound == pytest.approx(abs(question.cumulant(obs, 1, obs)) / (1 - gamma))
+
+
+def test_the_table_names_the_largest_demon_and_counts_those_past_their_bound() -> None:
+    results = json.loads((REPO_ROOT / "data" / "soak" / "soak_results.json").read_text())
+    horde = results["horde"] | {"largest_theta_demon": "level-ROTATE-0.9",
+                                "largest_theta_demon_answer_bound": 70.0}  # fmt: skip
+    for beyond, words in [(0, "no demon ends"), (12, "12 of 1000 demons end")]:
+        text = soak.render_table(results | {"horde": horde | {
+            "demons_beyond_twice_answer_bound": beyond}})  # fmt: skip
+        assert "demon `level-ROTATE-0.9`'s, whose true answer is at most 70" in text
+        assert words in text

@@ -49,6 +49,7 @@ Memory across a resume
 
 from experiments.soak.monitor import MEASURED_KEYS, Monitor, resident_bytes
 from experiments.soak.run import (
+    answer_bounds,
     checkpoint_path,
     horde_questions,
     main,
@@ -64,6 +65,7 @@ __all__ = [
     "TABLE_PATH",
     "Monitor",
     "SoakSettings",
+    "answer_bounds",
     "checkpoint_path",
     "horde_questions",
     "main",

@@ -33,7 +33,7 @@ from horde.state_checkpoint import (
     set_rng_state,
 )
 from horde.stopping import StoppingDemons
-from horde.wheel import ROTATE, STOP, WheelBatch, desired_mode
+from horde.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 
 __all__ = ["checkpoint_path", "horde_questions", "main", "run_fig1_stream", "run_horde"]
 
@@ -136,6 +136,7 @@ class _HordeRun(_SoakRun):
             eta=settings.horde_eta,
             lam=settings.horde_lam,
         )
+        self.answer_bounds = answer_bounds(settings.horde_questions)
         self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
         self._zero = np.zeros(1)
 
@@ -155,6 +156,18 @@ class _HordeRun(_SoakRun):
 
     def theta(self) -> np.ndarray:
         return self.horde.theta
+
+    def extra(self) -> dict[str, Any]:
+        """The demon with the largest |θ| at the end, and the bound on its true answer."""
+        largest = np.abs(self.horde.theta).max(axis=1)
+        i = int(largest.argmax())
+        return {
+            "largest_theta_demon": self.horde.questions[i].name,
+            "largest_theta_demon_answer_bound": self.answer_bounds[i],
+            "demons_beyond_twice_answer_bound": int(
+                (largest > 2.0 * np.asarray(self.answer_bounds)).sum()
+            ),
+        }
 
 
 class _Progress:
@@ -222,6 +235,17 @@ def run_fig1_stream(settings: SoakSettings) -> dict[str, Any]:
     return _soak(_Fig1Stream(settings), settings, settings.stream_steps)
 
 
+#: the horde's discounts, cycled through in blocks of three questions (one per policy)
+HORDE_GAMMAS = (0.0, 0.5, 0.8, 0.9, 0.95)
+
+
+def _question_plan(i: int) -> tuple[int, float, float | None]:
+    """Question i's policy index (STOP, ROTATE, uniform), γ, and constant cumulant (None: the
+    next velocity level, a tenth of the questions)."""
+    gamma = HORDE_GAMMAS[(i // 3) % len(HORDE_GAMMAS)]
+    return i % 3, gamma, None if i % 10 == 0 else float((i % 7) - 3)
+
+
 def horde_questions(n: int) -> list[Question]:
     """``n`` questions over the seed's state (velocity level, desired mode): a tenth nexting the
     next level, the rest constant cumulants; π cycling through STOP, ROTATE and uniform."""
@@ -230,20 +254,29 @@ def horde_questions(n: int) -> list[Question]:
         DeterministicPolicy(ROTATE, 2, name="ROTATE"),
         ConstantPolicy([0.5, 0.5], name="uniform"),
     ]
-    gammas = (0.0, 0.5, 0.8, 0.9, 0.95)
     out = []
     for i in range(n):
-        policy, gamma = policies[i % 3], gammas[(i // 3) % len(gammas)]
-        if i % 10 == 0:
+        p, gamma, r = _question_plan(i)
+        policy = policies[p]
+        if r is None:
             out.append(
                 discounted_return_question(
                     lambda obs: float(obs[0]), gamma, policy, name=f"level-{policy.name}-{gamma}"
                 )
             )
         else:
-            r = float((i % 7) - 3)
             out.append(Question(constant(r), constant(0.0), constant(gamma), policy, f"r{r}-{i}"))
     return out
+
+
+def answer_bounds(n: int) -> list[float]:
+    """max |cumulant| / (1 − γ) of each of :func:`horde_questions`' ``n`` questions: no true
+    answer, and so no exact θ of one-hot features, is larger in magnitude."""
+    bounds = []
+    for i in range(n):
+        _, gamma, r = _question_plan(i)
+        bounds.append((N_LEVELS - 1 if r is None else abs(r)) / (1.0 - gamma))
+    return bounds
 
 
 def run_horde(settings: SoakSettings) -> dict[str, Any]:

@@ -34,6 +34,26 @@ def _segments_note(results: dict[str, Any]) -> str:
     )
 
 
+def _largest_note(results: dict[str, Any]) -> str:
+    """Which horde demon holds the largest |θ|, against the bound on its true answer."""
+    h = results["horde"]
+    if "largest_theta_demon" not in h:  # results written before the soak recorded it
+        return ""
+    beyond = h["demons_beyond_twice_answer_bound"]
+    which = (
+        "no demon ends with a |θ| more than twice its bound"
+        if beyond == 0
+        else f"{beyond} of {results['settings']['horde_questions']} demons end with a |θ| more"
+        " than twice their bound: finite, but far from any true answer (off-policy GQ(λ) at"
+        " this α, with ρ up to 2/ε)"
+    )
+    return (
+        f"In the horde it is demon `{h['largest_theta_demon']}`'s, whose true answer is at most"
+        f" {h['largest_theta_demon_answer_bound']:.4g} in magnitude (max |cumulant| / (1 − γ));"
+        f" {which}. "
+    )
+
+
 def render_table(results: dict[str, Any]) -> str:
     """``paper/soak.md`` from the results file's content."""
     rows = []
@@ -76,7 +96,8 @@ def render_table(results: dict[str, Any]) -> str:
             f' "at start" is after {s["warmup_steps"]:,} steps of warm-up. Flat means that'
             f" neither the end nor any sample exceeds the start by more than"
             f" {s['max_growth_bytes'] / 1e6:g} MB. Half of each run is on wood, half suspended."
-            f" Max abs θ is the largest |θ| at the end. {size}{_segments_note(results)}",
+            f" Max abs θ is the largest |θ| at the end. {_largest_note(results)}{size}"
+            f"{_segments_note(results)}",
             "",
             f"Commit `{meta['git_commit']}`, horde {meta['horde_version']}, Python"
             f" {meta['python']}, numpy {meta['numpy']}, on `{meta['platform']}`"
