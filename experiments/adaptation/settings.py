@@ -6,7 +6,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from experiments.common.settings import RobotsSettings, TaskPhasesSettings
+from experiments.common.settings import (
+    BandConvergenceSettings,
+    RobotsSettings,
+    TaskPhasesSettings,
+)
 from experiments.paths import DATA_DIR
 
 __all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings", "AlphaSelectionSettings"]
@@ -63,7 +67,7 @@ class AlphaSelectionSettings(RobotsSettings):
 
 
 @dataclass(frozen=True)
-class AdaptationSettings(TaskPhasesSettings, AlphaSelectionSettings):
+class AdaptationSettings(BandConvergenceSettings, TaskPhasesSettings, AlphaSelectionSettings):
     """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α.
 
     Every learner learns from the same robots' streams, with Fig. 1's η and λ; a robot not
@@ -72,21 +76,14 @@ class AdaptationSettings(TaskPhasesSettings, AlphaSelectionSettings):
 
     wood_steps: int = 30_000
     suspended_steps: int = 30_000
-    band: float = 0.05
-    """relative error band of convergence (the curiosity study's 5 %)"""
-    min_hold_steps: int = 1_000
-    """a convergence must hold for at least this many steps before the phase ends"""
     curve_every: int = 100
-    """keep the error curves every this many steps"""
     swing_periods: int = 20
     """task periods at each phase's end over which the prediction's within-period swing is
     averaged"""
     out_dir: Path = DATA_DIR / "adaptation"
     """where the data files are written"""
 
-    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("min_hold_steps", "curve_every", "swing_periods")
+    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("swing_periods",)
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not 0 < self.band < 1:
-            raise ValueError(f"band must be in (0, 1); got {self.band!r}")

@@ -8,6 +8,9 @@ settings from the flat field groups below, as Fig. 1 and the studies grown from 
 * :class:`StepSizeSettings`: the demon's α (Fig. 1's);
 * :class:`OffPolicySettings`: the demon's η and λ and the behaviour's ε (Fig. 1's);
 * :class:`TaskPhasesSettings`: the task Q-learner, wood then suspended;
+* :class:`BandConvergenceSettings`: the per-robot band criterion of convergence
+  (:func:`experiments.common.convergence.convergence_step`), shared by the curiosity study and
+  the adaptation study;
 * :class:`Fig1RunSettings`: Fig. 1's protocol (every other surface alone, the window
   convergence criterion), the base of ``experiments.fig1`` and ``experiments.fig1_full_speed``.
 
@@ -32,6 +35,7 @@ __all__ = [
     "DEFAULT_DEMON",
     "DEFAULT_TASK",
     "DEFAULT_WHEEL",
+    "BandConvergenceSettings",
     "DemonSettings",
     "Fig1RunSettings",
     "OffPolicySettings",
@@ -241,3 +245,26 @@ class Fig1RunSettings(TaskPhasesSettings, StepSizeSettings):
 
     def wheel(self) -> WheelSettings:
         return WheelSettings(encoder_noise=self.encoder_noise)
+
+
+@dataclass(frozen=True)
+class BandConvergenceSettings:
+    """The per-robot band criterion of convergence
+    (:func:`experiments.common.convergence.convergence_step`) and the error curves kept."""
+
+    band: float = 0.05
+    """relative error band of convergence: a robot has converged at the first step from which
+    its error stays within it to the end of the phase"""
+    min_hold_steps: int = 1_000
+    """a convergence must hold for at least this many steps before the phase ends"""
+    curve_every: int = 200
+    """keep the error curves every this many steps"""
+
+    def __post_init__(self) -> None:
+        parent = getattr(super(), "__post_init__", None)  # the next group's checks, if any
+        if parent is not None:
+            parent()
+        for name in ("min_hold_steps", "curve_every"):
+            check_positive_int(name, getattr(self, name))
+        if not 0 < self.band < 1:
+            raise ValueError(f"band must be in (0, 1); got {self.band!r}")

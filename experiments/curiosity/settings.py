@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+from experiments.common.checks import check_positive_int
 from experiments.common.settings import (
     BEHAVIOUR_EPSILON,
+    BandConvergenceSettings,
     DemonSettings,
     Phase,
     TaskSettings,
@@ -35,8 +37,9 @@ if get_args(Executor) != EXECUTORS:
 
 
 @dataclass(frozen=True)
-class RunSettings:
-    """One run: one behaviour, one condition, a batch of robots through wood then suspended."""
+class RunSettings(BandConvergenceSettings):
+    """One run: one behaviour, one condition, a batch of robots through wood then suspended
+    (the convergence criterion's ``band``, ``min_hold_steps`` and ``curve_every`` come first)."""
 
     behaviour: BehaviourName = "square_wave_task"
     """the behaviour that drives the robots"""
@@ -65,16 +68,11 @@ class RunSettings:
     """relative encoder noise in the "encoder_noise" condition"""
     n_distractors: int = 3
     """noise-predicting demons per robot in the "distractors" condition"""
-    band: float = 0.05
-    """relative error band of convergence"""
-    min_hold_steps: int = 1_000
-    """a convergence must hold for at least this many steps before the phase ends"""
     divergence_bound: float = 1e6
     """|θ| above this is divergence (stopping times are tens of steps)"""
-    curve_every: int = 200
-    """keep the error curves every this many steps"""
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not 0 < self.epsilon <= 1:
             raise ValueError(
                 f"epsilon must be in (0, 1] so that STOP has b > 0; got {self.epsilon!r}"
@@ -84,16 +82,10 @@ class RunSettings:
         make_behaviour(self.behaviour, self.epsilon)  # validates the name
         if self.condition not in CONDITIONS:
             raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
-        for name in ("batch_size", "wood_steps", "suspended_steps", "curve_every"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be a positive int; got {value!r}")
+        for name in ("batch_size", "wood_steps", "suspended_steps"):
+            check_positive_int(name, getattr(self, name))
         if not isinstance(self.n_distractors, int) or self.n_distractors < 0:
             raise ValueError(f"n_distractors must be an int >= 0; got {self.n_distractors!r}")
-        if not isinstance(self.min_hold_steps, int) or self.min_hold_steps < 1:
-            raise ValueError(f"min_hold_steps must be a positive int; got {self.min_hold_steps!r}")
-        if not 0 < self.band < 1:
-            raise ValueError(f"band must be in (0, 1); got {self.band!r}")
         if not 0 <= self.encoder_noise < 1:
             raise ValueError(f"encoder_noise must be in [0, 1); got {self.encoder_noise!r}")
         if not self.divergence_bound > 0:
