@@ -85,8 +85,6 @@ counts them per demon, and every other demon steps exactly as it would have.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -535,13 +533,6 @@ class GQLambda(LearnerReadOuts):
         self._n_resets[:] = n_resets
         self.steps = steps
 
-    @classmethod
-    def from_state(cls, settings: dict[str, object], state: dict[str, ArrayLike]) -> GQLambda:
-        """A learner built from :meth:`settings` and loaded with :meth:`get_state`'s dict."""
-        learner = cls(**settings)  # type: ignore[arg-type]
-        learner.set_state(state)
-        return learner
-
     # --- argument checks -------------------------------------------------------------------
     def _scalars(self, row: int, name: str, x: Scalars, lo: float, hi: float) -> None:
         """Write a per-demon scalar argument into ``self._params[row]``, checking it."""
@@ -895,20 +886,6 @@ class GQLambda(LearnerReadOuts):
         if isinstance(x, np.ndarray) and not _finite(x if x.ndim == 2 else x.reshape(1, -1)):
             _raise_not_finite("phi", x)
         return linear_predict(self._theta, x)
-
-    # --- checkpoints (the format and its checks live in horde.checkpoint) ---------------------
-    def save(self, path: Path | str) -> Path:
-        """Write this learner's settings and state to ``path`` atomically (``.npz``)."""
-        from horde.checkpoint import save_learner
-
-        return save_learner(self, path)
-
-    @classmethod
-    def load(cls, path: Path | str) -> GQLambda:
-        """A learner with the settings and state saved by :meth:`save`, bit for bit."""
-        from horde.checkpoint import load_learner
-
-        return load_learner(path)
 
 
 def _trace_groups(
