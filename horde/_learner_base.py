@@ -8,8 +8,9 @@ helpers, which another branch is reworking; once that lands the two can share on
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, ClassVar, overload
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Self, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -282,6 +283,29 @@ class LearnerReadOuts:
             f" backend={self.backend!r}, steps={self.steps})"
         )
 
+    # --- checkpoints (the format and its checks live in horde.checkpoint) ---------------------
+    # (each learner has ``settings()``, ``get_state()`` and ``set_state(state)``)
+    @classmethod
+    def from_state(cls, settings: Mapping[str, object], state: Mapping[str, ArrayLike]) -> Self:
+        """A learner built from :meth:`settings` and loaded with :meth:`get_state`'s dict."""
+        learner = cls(**settings)
+        learner.set_state(state)  # type: ignore[attr-defined]
+        return learner
+
+    def save(self, path: Path | str) -> Path:
+        """Write this learner's class, settings and state to ``path`` atomically (``.npz``)."""
+        from horde.checkpoint import save_learner
+
+        return save_learner(self, path)  # type: ignore[arg-type]
+
+    @classmethod
+    def load(cls, path: Path | str) -> Self:
+        """A learner with the settings and state saved by :meth:`save`, bit for bit (a
+        checkpoint of another learner class is a ValueError naming the file)."""
+        from horde.checkpoint import load_learner
+
+        return load_learner(path, cls)  # type: ignore[arg-type, return-value]
+
 
 class LinearLearnerBase(LearnerReadOuts):
     """D true online GQ(λ) demons θ_d with GQLambda's argument contract; a subclass supplies
@@ -294,6 +318,11 @@ class LinearLearnerBase(LearnerReadOuts):
     """
 
     _kernel: ClassVar[Callable[..., int]]
+    #: the names of the ``_state`` rows, in row order, as :meth:`get_state` returns them
+    _state_rows: ClassVar[tuple[str, ...]] = ("theta", "w", "e", "e_bar", "e_w", "theta_change")
+    alpha: ClassVar[ArrayField]  # α, η, λ per demon, (D,) (each subclass's)
+    eta: ClassVar[ArrayField]
+    lam: ClassVar[ArrayField]
     _what: ClassVar[str]  # the learner in a divergence message, e.g. "true online GQ(λ)"
     _state: NDArray[np.float64]  # (and LearnerReadOuts' sizes, backend, steps and _norms)
     _theta: NDArray[np.float64]
@@ -345,6 +374,71 @@ class LinearLearnerBase(LearnerReadOuts):
     theta_change = ArrayField(
         "_state", _D_THETA, "θ_{t+1} − θ_t of the last update, shape (D, n), read-only."
     )
+
+    # --- checkpoints ---------------------------------------------------------------------------
+    def _base_settings(self) -> dict[str, object]:
+        """The settings every such learner has: sizes, α, η, λ (copies) and the backend."""
+        return {
+            "n_demons": self.n_demons,
+            "n_features": self.n_features,
+            "alpha": np.array(self.alpha),
+            "eta": np.array(self.eta),
+            "lam": np.array(self.lam),
+            "backend": self.backend,
+        }
+
+    def settings(self) -> dict[str, object]:
+        """The constructor's arguments, as plain values and (D,) float64 copies."""
+        return self._base_settings()
+
+    @classmethod
+    def state_keys(cls) -> tuple[str, ...]:
+        """The keys of :meth:`get_state`, in order."""
+        return (*cls._state_rows, "gamma_t", "norms", "steps")
+
+    def get_state(self) -> dict[str, NDArray]:
+        """Copies of everything an update reads besides its arguments.
+
+        Keys: every state row (``theta``, ``w``, ``e``, ``e_bar``, ``e_w``, ``theta_change``
+        and the subclass's, each (D, n)), ``gamma_t`` ((D,), the γ_{t+1} of the last update),
+        ``norms`` ((3, D), the last ‖Δθ‖_1, _2, _∞) and ``steps`` (an int64 scalar array).
+        """
+        return {
+            **{name: row.copy() for name, row in zip(self._state_rows, self._state, strict=True)},
+            "gamma_t": self._params[_GAMMA_T].copy(),
+            "norms": self._norms.copy(),
+            "steps": np.array(self.steps, dtype=np.int64),
+        }
+
+    def set_state(self, state: Mapping[str, ArrayLike]) -> None:
+        """Load what :meth:`get_state` returned. Every key, shape and value is checked
+        (finite, γ_t ∈ [0, 1], steps ≥ 0, and the subclass's ranges) before anything is
+        written, so a state that does not fit is a ValueError that changes nothing."""
+        d, n = self.n_demons, self.n_features
+        keys = self.state_keys()
+        if set(state) != set(keys):
+            raise ValueError(f"state must have keys {sorted(keys)}; got {sorted(state)}")
+        shapes = {**dict.fromkeys(self._state_rows, (d, n)), "gamma_t": (d,), "norms": (3, d)}
+        arrays = {}
+        for key, shape in shapes.items():
+            arr = np.asarray(state[key])
+            if arr.shape != shape:
+                raise ValueError(f"state[{key!r}] must have shape {shape}; got {arr.shape}")
+            arrays[key] = state_value(f"state[{key!r}]", shape, arr)
+        if not in_range(arrays["gamma_t"], 0.0, 1.0, False):
+            raise ValueError("state['gamma_t'] must be in [0, 1]")
+        steps = np.asarray(state["steps"])
+        if steps.shape != () or steps.dtype.kind not in "iu" or int(steps) < 0:
+            raise ValueError(f"state['steps'] must be an int >= 0; got {state['steps']!r}")
+        self._check_state(arrays)
+        for name, row in zip(self._state_rows, self._state, strict=True):
+            row[...] = arrays[name]
+        self._params[_GAMMA_T] = arrays["gamma_t"]
+        self._norms[...] = arrays["norms"]
+        self.steps = int(steps)
+
+    def _check_state(self, arrays: Mapping[str, NDArray[np.float64]]) -> None:
+        """A subclass's checks of a state's values (a ValueError naming the key)."""
 
     def _reset_common(self) -> None:
         """Zero every state row, the stored γ_t and the norms; ``steps`` to 0."""

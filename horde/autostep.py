@@ -73,6 +73,8 @@ Two backends compute the same step: ``"numba"`` (default, :mod:`horde._autostep_
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -81,6 +83,7 @@ from horde._learner_base import (
     INF,
     ArrayField,
     LinearLearnerBase,
+    in_range,
     per_demon_param,
     rowdot,
 )
@@ -111,10 +114,17 @@ class AutostepGQLambda(LinearLearnerBase):
       h, v: (D, n), Autostep's h_i and v_i (read-only).
       alpha, eta, lam, mu, tau, alpha_max: (D,) arrays, read-only.
       steps: number of updates since construction or :meth:`reset`.
+
+    Checkpoints: :meth:`settings` and :meth:`get_state` (every state row above, γ_t, the last
+    ‖Δθ‖ norms and ``steps``) return plain values and copies that :meth:`from_state` (or
+    :meth:`set_state` on a learner built with the same settings) turns back into a learner
+    that continues bit for bit; :meth:`save` and :meth:`load` write and read them as a file
+    (:mod:`horde.checkpoint`).
     """
 
     _kernel = staticmethod(autostep_step)
     _what = "Autostep GQ(λ)"
+    _state_rows = (*LinearLearnerBase._state_rows, "step_size", "h", "v")  # rows 6, 7, 8
 
     def __init__(
         self,
@@ -170,6 +180,23 @@ class AutostepGQLambda(LinearLearnerBase):
     )
     h = ArrayField("_state", _H, "Autostep's h, shape (D, n), read-only.")
     v = ArrayField("_state", _V, "Autostep's v, shape (D, n), read-only.")
+
+    def settings(self) -> dict[str, object]:
+        """The constructor's arguments, as plain values and (D,) float64 copies (``alpha``
+        is α_0; ``alpha_max`` the largest float where there is no ceiling)."""
+        return {
+            **self._base_settings(),
+            "mu": np.array(self.mu),
+            "tau": np.array(self.tau),
+            "alpha_max": np.array(self.alpha_max),
+        }
+
+    def _check_state(self, arrays: Mapping[str, NDArray[np.float64]]) -> None:
+        """Autostep's own: every step size > 0 (it is multiplied, never reset) and v ≥ 0."""
+        if not in_range(arrays["step_size"], 0.0, INF, True):
+            raise ValueError("state['step_size'] must be > 0")
+        if not in_range(arrays["v"], 0.0, INF, False):
+            raise ValueError("state['v'] must be >= 0")
 
     def reset(self) -> None:
         """Weights, traces, h, v to 0, step sizes to α_0, the stored γ_t to 0, steps to 0."""

@@ -1,9 +1,11 @@
-"""Checkpoints: save a :class:`~horde.gq.GQLambda` or a :class:`~horde.horde.Horde`, resume it.
+"""Checkpoints: save a learner (:data:`LEARNER_CLASSES`: :class:`~horde.gq.GQLambda`,
+:class:`~horde.true_online.TrueOnlineGQLambda`, :class:`~horde.autostep.AutostepGQLambda`) or a
+:class:`~horde.horde.Horde` built with any of them, and resume it.
 
 A horde on a robot runs for days; a checkpoint lets it stop and go on. Resuming from a
 checkpoint gives, step for step, the same weights bit for bit as a run that was never stopped.
 
-File format, version 2
+File format, version 3
 ----------------------
 An uncompressed numpy ``.npz`` archive (a zip of ``.npy`` members), read with
 ``np.load(path, allow_pickle=False)``: it holds numbers and text only, and nothing in it is ever
@@ -12,12 +14,17 @@ unpickled, so a checkpoint received from someone else cannot run code. Members:
 ``header``
     a 0-d unicode array holding one JSON object:
 
-    * ``format``: ``"horde checkpoint"``; ``version``: 2; ``kind``: ``"GQLambda"`` or ``"Horde"``;
-    * ``learner``: the learner's *settings* (:data:`LEARNER_SETTINGS`: ``n_demons``,
-      ``n_features``, ``alpha``, ``eta``, ``lam`` (one value per demon), ``backend``,
-      ``on_divergence``, ``dtype``, ``trace_groups`` (the labels, or ``null``), ``lazy``), each
-      compared one by one with the learner a checkpoint is restored into;
-    * ``learner_state``: ``steps`` (updates done), ``e_support_known`` (whether
+    * ``format``: ``"horde checkpoint"``; ``version``: 3; ``kind``: the learner's class name
+      (``"GQLambda"``, ``"TrueOnlineGQLambda"``, ``"AutostepGQLambda"``) or ``"Horde"``;
+    * ``learner_class``: the learner's class name (a horde's too); a learner of another
+      class refuses the file, naming both;
+    * ``learner``: the learner's *settings*, its ``settings()`` as JSON (arrays as lists),
+      each a constructor argument, compared one by one with the learner a checkpoint is
+      restored into. GQLambda: ``n_demons``, ``n_features``, ``alpha``, ``eta``, ``lam`` (one
+      value per demon), ``backend``, ``on_divergence``, ``dtype``, ``trace_groups`` (the
+      labels, or ``null``), ``lazy``; TrueOnlineGQLambda: the first six; AutostepGQLambda:
+      those and ``mu``, ``tau``, ``alpha_max``;
+    * ``learner_state``: ``steps`` (updates done); for GQLambda also ``e_support_known`` (whether
       ``learner/e_support`` lists e's support, which the λ = 0 sparse step uses),
       ``lazy_live`` (whether the ``lazy/`` members below hold the lazy weights of a
       ``lazy=True`` learner, which then continue from them) and ``lazy_since_sync`` (the
@@ -27,6 +34,8 @@ unpickled, so a checkpoint received from someone else cannot run code. Members:
       continuation (``null`` where it is a function), the target-policy groups and constant
       policies' probabilities, the feature function's class, sizes, ``n_features``,
       ``n_actions``, sparsity, and the curiosity norm. Restoring compares it item by item.
+Then, for a GQLambda:
+
 ``learner/theta``, ``learner/w``
     θ and w, each (D, n), in the learner's dtype (of a lazy learner, its θ brought up to date);
 ``learner/e`` (a learner without trace groups)
@@ -47,13 +56,21 @@ unpickled, so a checkpoint received from someone else cannot run code. Members:
     resumed learner would drift from an uninterrupted one by rounding): θ̃ (n, D), u (G, n),
     C (G,), Σu/Σu²/max u (3, G), S (D,)
     and the bound B (D,), all float64;
+
+for a TrueOnlineGQLambda or an AutostepGQLambda, ``learner/<key>`` for every array its
+``get_state()`` returns (all float64): ``theta``, ``w``, ``e``, ``e_bar``, ``e_w``,
+``theta_change`` (θ_t − θ_{t−1}, which the next step's correction reads), each (D, n), then
+``gamma_t`` (D,) and ``norms`` (3, D); an AutostepGQLambda's also ``step_size`` (its per-weight
+α_i), ``h`` and ``v``, each (D, n). And in every file:
+
 ``sha256``
     a 0-d unicode array: the SHA-256 of the header's JSON text followed by, for every other
     member in name order, its name, dtype, shape and bytes (see :func:`checksum`).
 
-Version 1 files (written before trace groups and lazy learners could be saved: no
-``lazy`` setting, no ``lazy_*`` state, always ``learner/e``) are still read, as a learner
-without trace groups that is not lazy.
+Version 2 files (written before the other learners could be saved: no ``learner_class``)
+are still read, as a GQLambda's. Version 1 files (written before trace groups and lazy
+learners could be saved: no ``lazy`` setting, no ``lazy_*`` state, always ``learner/e``) are
+read as a GQLambda without trace groups that is not lazy.
 
 Writes are atomic (a temporary file in the same folder, flushed to disk, then renamed), so an
 interrupted save leaves the previous checkpoint whole. A file that is truncated, corrupt, of
@@ -61,23 +78,26 @@ another version, of another kind, whose arrays have the wrong size or dtype, or 
 does not match is a ``ValueError`` that names the file; so is a checkpoint whose settings or
 description differ from the learner or horde it is restored into, naming what differs.
 
-Adding a learner setting (for example a ``dtype`` or ``on_divergence`` option): add one entry
-to :data:`LEARNER_SETTINGS` (how to read it from a learner as JSON, and how to turn the JSON back
-into the constructor's argument of the same name); state that a learner accumulates (a counter,
-say) goes into :func:`_learner_arrays` and :func:`_set_learner_arrays`. Bump
-:data:`FORMAT_VERSION` when the layout changes, and keep reading the older versions
-(:data:`READABLE_VERSIONS`, :func:`_upgrade_v1`).
+Adding a learner setting (for example a ``dtype`` or ``on_divergence`` option): return it from
+the learner's ``settings()`` under the constructor argument's name. State that a learner
+accumulates (a counter, say): for the true online learners, a row of ``_state_rows`` or a key
+of their ``get_state()``; for GQLambda, :func:`_learner_arrays` and :func:`_set_learner_arrays`.
+Adding a learner class: give it ``settings()``, ``get_state()``, ``set_state()`` and
+``state_keys()`` (as :class:`horde._learner_base.LinearLearnerBase` does) and list it in
+:data:`LEARNER_CLASSES`. Bump :data:`FORMAT_VERSION` when the layout changes, and keep reading
+the older versions (:data:`READABLE_VERSIONS`, :func:`_upgrade_v1`, :func:`_upgrade_v2`).
 """
 
 from __future__ import annotations
 
 import copy
 import hashlib
+import inspect
 import json
 import os
 import zipfile
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -86,8 +106,11 @@ from numpy.typing import NDArray
 
 from horde._gq_kernels import ALPHA
 from horde._gq_lazy import LazyState
+from horde._learner_base import LinearLearnerBase
+from horde.autostep import AutostepGQLambda
 from horde.gq import GQLambda
 from horde.provenance import atomic_write
+from horde.true_online import TrueOnlineGQLambda
 
 if TYPE_CHECKING:
     from horde.horde import Horde
@@ -95,7 +118,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
-    "LEARNER_SETTINGS",
+    "LEARNER_CLASSES",
     "READABLE_VERSIONS",
     "checksum",
     "horde_description",
@@ -108,8 +131,13 @@ __all__ = [
 ]
 
 FORMAT_NAME = "horde checkpoint"
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
+Learner = GQLambda | LinearLearnerBase
+#: The learners a checkpoint can hold, by the class name its header records.
+LEARNER_CLASSES: dict[str, type[GQLambda] | type[LinearLearnerBase]] = {
+    cls.__name__: cls for cls in (GQLambda, TrueOnlineGQLambda, AutostepGQLambda)
+}
 _HEADER = "header"
 _CHECKSUM = "sha256"
 #: The members every checkpoint holds; then ``learner/e`` or ``learner/traces``, and the
@@ -128,36 +156,38 @@ _LAZY_ARRAYS = tuple(
 )
 
 
-def _per_demon(values: NDArray[np.float64]) -> list[float]:
-    return [float(v) for v in values]
+def _jsonable(value: Any) -> Any:
+    """A setting as JSON: arrays as lists (floats survive JSON exactly: Python writes the
+    shortest repr that reads back equal)."""
+    return value.tolist() if isinstance(value, np.ndarray) else value
 
 
-#: The settings that define a learner, in the order they are checked: name -> (read it from a
-#: learner as JSON; turn that JSON back into the ``GQLambda`` constructor's argument of the same
-#: name). Floats survive JSON exactly (Python writes the shortest repr that reads back equal).
-LEARNER_SETTINGS: dict[str, tuple[Callable[[GQLambda], Any], Callable[[Any], Any]]] = {
-    "n_demons": (lambda learner: int(learner.n_demons), int),
-    "n_features": (lambda learner: int(learner.n_features), int),
-    "alpha": (lambda learner: _per_demon(learner.alpha), np.asarray),
-    "eta": (lambda learner: _per_demon(learner.eta), np.asarray),
-    "lam": (lambda learner: _per_demon(learner.lam), np.asarray),
-    "backend": (lambda learner: str(learner.backend), str),
-    "on_divergence": (lambda learner: str(learner.on_divergence), str),
-    "dtype": (lambda learner: learner.dtype.name, np.dtype),
-    "trace_groups": (
-        lambda learner: None if learner.trace_groups is None else learner.trace_groups.tolist(),
-        lambda labels: None if labels is None else np.asarray(labels),
-    ),
-    "lazy": (lambda learner: bool(learner.lazy), bool),
-}
+def _settings(learner: Learner) -> dict[str, Any]:
+    """The learner's :meth:`settings` as JSON, compared one by one on restoring."""
+    return {name: _jsonable(value) for name, value in learner.settings().items()}
+
+
+def _learner_class(learner: object) -> str:
+    """The name under which a checkpoint records ``learner``'s class, or a TypeError."""
+    return _learner_class_name(type(learner))
+
+
+def _learner_class_name(cls: type) -> str:
+    """``cls``'s name, if it is one of :data:`LEARNER_CLASSES`, else a TypeError."""
+    if LEARNER_CLASSES.get(cls.__name__) is not cls:
+        raise TypeError(
+            f"checkpoints hold a learner of the classes {sorted(LEARNER_CLASSES)}; got "
+            f"{cls.__module__}.{cls.__qualname__}"
+        )
+    return cls.__name__
 
 
 # --- the learner's state (the one place that knows GQLambda's private fields) ----------------
-def _learner_arrays(learner: GQLambda) -> dict[str, NDArray[Any]]:
+def _learner_arrays(learner: Learner) -> dict[str, NDArray[Any]]:
     """The arrays of a checkpoint of ``learner``, read without changing it (a lazy learner is
     not synchronised: its up-to-date θ and traces are computed on copies)."""
-    if type(learner) is not GQLambda:  # another learner's state is not GQLambda's fields
-        raise TypeError(f"checkpoints hold a horde.GQLambda learner; got {type(learner).__name__}")
+    if not isinstance(learner, GQLambda):  # the others: their get_state, but for steps
+        return {f"learner/{k}": v for k, v in learner.get_state().items() if k != "steps"}
     arrays = _state_arrays(learner, learner._lazy_live)
     if learner._lazy_live:
         assert learner._lazy is not None and learner._groups is not None
@@ -193,7 +223,9 @@ def _lazy_fields(lazy: LazyState) -> tuple[NDArray[np.float64], ...]:
     return (lazy.theta_t, lazy.u, lazy.scale, lazy.u_sums, lazy.run_sum, lazy.bound)
 
 
-def _learner_state(learner: GQLambda) -> dict[str, Any]:
+def _learner_state(learner: Learner) -> dict[str, Any]:
+    if not isinstance(learner, GQLambda):
+        return {"steps": int(learner.steps)}
     lazy = learner._lazy
     return {
         "steps": int(learner.steps),
@@ -203,13 +235,34 @@ def _learner_state(learner: GQLambda) -> dict[str, Any]:
     }
 
 
+def _restore_arrays(
+    path: Path, learner: Learner, arrays: Mapping[str, NDArray[Any]], state: Mapping[str, Any]
+) -> None:
+    """Load the file's arrays and state into ``learner`` after checking that they fit it
+    exactly (names, shape, dtype, values): a ValueError naming the file changes nothing."""
+    steps = state.get("steps")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise ValueError(f"{path}: learner_state.steps must be a non-negative int; got {steps!r}")
+    if isinstance(learner, GQLambda):
+        _check_learner_arrays(path, learner, arrays, state)
+        _set_learner_arrays(learner, arrays, state)
+        return
+    if set(state) != {"steps"}:
+        raise ValueError(f"{path}: learner_state must hold only steps; got {sorted(state)}")
+    for name, arr in arrays.items():
+        if arr.dtype != np.float64:
+            raise ValueError(f"{path}: {name} must be float64; the file has {_what(arr)}")
+    saved = {name.removeprefix("learner/"): arr for name, arr in arrays.items()}
+    try:
+        learner.set_state({**saved, "steps": np.int64(steps)})
+    except ValueError as err:
+        raise ValueError(f"{path}: the checkpoint does not fit this learner: {err}") from err
+
+
 def _check_learner_arrays(
     path: Path, learner: GQLambda, arrays: Mapping[str, NDArray[Any]], state: Mapping[str, Any]
 ) -> None:
     """Raise unless the file's arrays fit ``learner`` exactly (names, shape, dtype, values)."""
-    steps = state.get("steps")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-        raise ValueError(f"{path}: learner_state.steps must be a non-negative int; got {steps!r}")
     for key in ("e_support_known", "lazy_live"):
         if not isinstance(state.get(key), bool):
             raise ValueError(f"{path}: learner_state.{key} must be true or false")
@@ -220,8 +273,6 @@ def _check_learner_arrays(
         )
     if state["lazy_live"] and learner._lazy is None:
         raise ValueError(f"{path}: learner_state.lazy_live is true but the learner is not lazy")
-    if type(learner) is not GQLambda:
-        raise TypeError(f"checkpoints hold a horde.GQLambda learner; got {type(learner).__name__}")
     expected = _state_arrays(learner, state["lazy_live"])
     missing = sorted(set(expected) - set(arrays))
     extra = sorted(set(arrays) - set(expected))
@@ -280,6 +331,11 @@ def _set_learner_arrays(
     learner.steps = int(state["steps"])
 
 
+def _upgrade_v2(header: dict[str, Any]) -> dict[str, Any]:
+    """A version 2 header as version 3 reads it: every version 2 file holds a GQLambda."""
+    return {**header, "learner_class": "GQLambda"}
+
+
 def _upgrade_v1(header: dict[str, Any]) -> dict[str, Any]:
     """A version 1 header as version 2 reads it: a learner without trace groups (version 1
     refused them), not lazy (which needs trace groups)."""
@@ -288,7 +344,7 @@ def _upgrade_v1(header: dict[str, Any]) -> dict[str, Any]:
         learner = {**learner, "lazy": False}
     if isinstance(state, dict):
         state = {**state, "lazy_live": False, "lazy_since_sync": 0}
-    return {**header, "learner": learner, "learner_state": state}
+    return _upgrade_v2({**header, "learner": learner, "learner_state": state})
 
 
 # --- the horde's description ---------------------------------------------------------------------
@@ -420,10 +476,35 @@ def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray
     if isinstance(version, bool) or version not in READABLE_VERSIONS:
         raise ValueError(
             f"{path}: checkpoint format version {version!r}; this horde reads versions "
-            + " and ".join(str(v) for v in READABLE_VERSIONS)
+            + ", ".join(str(v) for v in READABLE_VERSIONS[:-1])
+            + f" and {READABLE_VERSIONS[-1]}"
         )
     if checksum(text, arrays) != stored_checksum:
         raise ValueError(f"{path}: corrupt checkpoint (its SHA-256 checksum does not match)")
+    for key in ("learner", "learner_state"):
+        if not isinstance(header.get(key), dict):
+            raise ValueError(f"{path}: checkpoint header lacks {key!r}")
+    header = {1: _upgrade_v1, 2: _upgrade_v2}.get(version, dict)(header)
+    cls = LEARNER_CLASSES.get(header.get("learner_class"))  # type: ignore[arg-type]
+    if cls is None:
+        raise ValueError(
+            f"{path}: the checkpoint's learner_class {_short(header.get('learner_class'))} is "
+            f"not one of {sorted(LEARNER_CLASSES)}"
+        )
+    if not issubclass(cls, LinearLearnerBase):
+        _check_gq_members(path, version, arrays)
+    else:
+        expected = {f"learner/{key}" for key in cls.state_keys() if key != "steps"}
+        missing, extra = sorted(expected - set(arrays)), sorted(set(arrays) - expected)
+        if missing or extra:
+            raise ValueError(
+                f"{path}: checkpoint members differ: missing {missing}, unexpected {extra}"
+            )
+    return header, arrays
+
+
+def _check_gq_members(path: Path, version: int, arrays: Mapping[str, NDArray[Any]]) -> None:
+    """Raise unless the members are those of a GQLambda checkpoint of ``version``."""
     traces = [name for name in _TRACE_ARRAYS if name in arrays]
     missing = sorted(set(_LEARNER_ARRAYS) - set(arrays))
     missing += [] if traces else ["learner/e or learner/traces"]
@@ -435,10 +516,6 @@ def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray
         raise ValueError(
             f"{path}: checkpoint members differ: missing {missing}, unexpected {extra}"
         )
-    for key in ("learner", "learner_state"):
-        if not isinstance(header.get(key), dict):
-            raise ValueError(f"{path}: checkpoint header lacks {key!r}")
-    return (_upgrade_v1(header) if version == 1 else header), arrays
 
 
 def _check_kind(path: Path, header: dict[str, Any], kind: str) -> None:
@@ -481,17 +558,14 @@ def _get(header: Any, key: str) -> Any:
     return header.get(key) if isinstance(header, dict) else None
 
 
-def _settings(learner: GQLambda) -> dict[str, Any]:
-    return {name: read(learner) for name, (read, _) in LEARNER_SETTINGS.items()}
-
-
-def _write_learner(path: Path | str, kind: str, learner: GQLambda, **described: Any) -> Path:
-    """Write a checkpoint of ``kind``: the header (format, version, kind, ``described``, the
-    learner's settings and state description) and the learner's arrays."""
+def _write_learner(path: Path | str, kind: str, learner: Learner, **described: Any) -> Path:
+    """Write a checkpoint of ``kind``: the header (format, version, kind, the learner's class,
+    ``described``, the learner's settings and state description) and the learner's arrays."""
     header = {
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
         "kind": kind,
+        "learner_class": _learner_class(learner),
         **described,
         "learner": _settings(learner),
         "learner_state": _learner_state(learner),
@@ -500,34 +574,41 @@ def _write_learner(path: Path | str, kind: str, learner: GQLambda, **described: 
 
 
 # --- the public entry points ----------------------------------------------------------------------
-def save_learner(learner: GQLambda, path: Path | str) -> Path:
-    """Write ``learner``'s settings and state to ``path`` atomically; return the path."""
-    return _write_learner(path, "GQLambda", learner)
+def save_learner(learner: Learner, path: Path | str) -> Path:
+    """Write ``learner``'s class, settings and state to ``path`` atomically; return the path."""
+    return _write_learner(path, _learner_class(learner), learner)
 
 
-def restore_learner(learner: GQLambda, path: Path | str, kind: str = "GQLambda") -> None:
-    """Load a checkpoint into ``learner``, whose settings must equal the checkpoint's."""
+def restore_learner(learner: Learner, path: Path | str, kind: str | None = None) -> None:
+    """Load a checkpoint of a learner (``kind`` None: of ``learner``'s class) or of a horde
+    (``kind="Horde"``) into ``learner``, whose class and settings must equal the checkpoint's."""
     path = Path(path)
     header, arrays = read_checkpoint(path)
-    _check_kind(path, header, kind)
+    here = _learner_class(learner)
+    _check_kind(path, header, here if kind is None else kind)
+    if header["learner_class"] != here:
+        raise ValueError(
+            f"{path}: a checkpoint of a {header['learner_class']} learner, not of a {here}"
+        )
     _check_items(path, "learner setting", header["learner"], _settings(learner))
-    _check_learner_arrays(path, learner, arrays, header["learner_state"])
-    _set_learner_arrays(learner, arrays, header["learner_state"])
+    _restore_arrays(path, learner, arrays, header["learner_state"])
 
 
-def load_learner(path: Path | str) -> GQLambda:
-    """A new :class:`~horde.gq.GQLambda` with the settings and state saved in ``path``."""
+def load_learner(path: Path | str, cls: type[Learner] = GQLambda) -> Learner:
+    """A new learner of class ``cls`` with the settings and state saved in ``path`` (a
+    checkpoint of another class is a ValueError naming the file and both classes)."""
     path = Path(path)
     header, _ = read_checkpoint(path)
-    _check_kind(path, header, "GQLambda")
+    _check_kind(path, header, _learner_class_name(cls))
     saved = header["learner"]
-    kwargs = {}
-    for name, (_, to_argument) in LEARNER_SETTINGS.items():
+    for name in inspect.signature(cls).parameters:  # every setting is a constructor argument
         if name not in saved:
             raise ValueError(f"{path}: the checkpoint lacks the learner setting {name!r}")
-        kwargs[name] = to_argument(saved[name])
+    kwargs: dict[str, Any] = {
+        name: np.asarray(v) if isinstance(v, list) else v for name, v in saved.items()
+    }
     try:
-        learner = GQLambda(**kwargs)
+        learner = cls(**kwargs)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{path}: the checkpoint's learner settings are invalid ({err})") from err
     restore_learner(learner, path)
@@ -535,20 +616,18 @@ def load_learner(path: Path | str) -> GQLambda:
 
 
 def save_horde(horde: Horde, path: Path | str) -> Path:
-    """Write ``horde``'s description and its learner's settings and state to ``path``."""
+    """Write ``horde``'s description and its learner's class, settings and state to ``path``."""
     return _write_learner(path, "Horde", horde.learner, horde=horde_description(horde))
 
 
 def restore_horde(horde: Horde, path: Path | str) -> None:
-    """Load a checkpoint into ``horde``, built with the same questions, features and learner
-    settings as the one saved; anything that differs is a ``ValueError`` naming it."""
+    """Load a checkpoint into ``horde``, built with the same questions, features, learner class
+    and learner settings as the one saved; anything that differs is a ``ValueError`` naming it."""
     path = Path(path)
-    header, arrays = read_checkpoint(path)
+    header, _ = read_checkpoint(path)
     _check_kind(path, header, "Horde")
     saved = header.get("horde")
     if not isinstance(saved, dict):
         raise ValueError(f"{path}: the checkpoint header lacks the horde's description")
     _check_items(path, "horde item", saved, horde_description(horde))
-    _check_items(path, "learner setting", header["learner"], _settings(horde.learner))
-    _check_learner_arrays(path, horde.learner, arrays, header["learner_state"])
-    _set_learner_arrays(horde.learner, arrays, header["learner_state"])
+    restore_learner(horde.learner, path, kind="Horde")

@@ -284,8 +284,8 @@ def test_bad_files_are_a_value_error_naming_the_file(tmp_path: Path) -> None:
     cases["bitflip.npz"] = (bytes(flipped), "corrupt")
     cases["text.npz"] = (b"hello, world\n", "not a horde checkpoint|pickled")
     cases["version.npz"] = (
-        _rewrite(good, tmp_path / "version.npz", {"version": 3}),
-        "checkpoint format version 3; this horde reads versions 1 and 2",
+        _rewrite(good, tmp_path / "version.npz", {"version": 4}),
+        "checkpoint format version 4; this horde reads versions 1, 2 and 3",
     )
     cases["format.npz"] = (_rewrite(good, tmp_path / "format.npz", {"format": "x"}), "format 'x'")
     cases["size.npz"] = (
@@ -376,8 +376,9 @@ def test_the_checkpoint_has_the_documented_members(tmp_path: Path) -> None:
     assert path.exists() and not (tmp_path / "h.ckpt.npz").exists()
     header, arrays = checkpoint.read_checkpoint(path)
     assert sorted(arrays) == sorted([*checkpoint._LEARNER_ARRAYS, "learner/e"])
-    assert header["format"] == "horde checkpoint" and header["version"] == 2
-    assert sorted(header["learner"]) == sorted(checkpoint.LEARNER_SETTINGS)
+    assert header["format"] == "horde checkpoint" and header["version"] == 3
+    assert header["kind"] == "Horde" and header["learner_class"] == "GQLambda"
+    assert sorted(header["learner"]) == sorted(GQLambda(1, 1, 0.1, 0.0, 0.0).settings())
     assert header["horde"]["question_names"] == [q.name for q in _questions()]
     assert header["horde"]["policies"][0] == {
         "class": "DeterministicPolicy",
@@ -390,12 +391,16 @@ def test_the_checkpoint_has_the_documented_members(tmp_path: Path) -> None:
         assert f"``{key}``" in checkpoint.__doc__  # type: ignore[operator]
 
 
-def test_only_a_gq_lambda_learner_is_checkpointed(tmp_path: Path) -> None:
+def test_only_a_known_learner_class_is_checkpointed(tmp_path: Path) -> None:
     class Other(GQLambda):
         pass
 
     other = Other(2, 3, alpha=0.1, eta=0.0, lam=0.0)
-    with pytest.raises(TypeError, match=r"checkpoints hold a horde\.GQLambda learner; got Other"):
+    with pytest.raises(
+        TypeError,
+        match=r"checkpoints hold a learner of the classes \['AutostepGQLambda', 'GQLambda', "
+        r"'TrueOnlineGQLambda'\]; got tests\.test_checkpoint\..*Other",
+    ):
         other.save(tmp_path / "o.npz")
     assert not (tmp_path / "o.npz").exists()
 
@@ -632,3 +637,38 @@ def test_a_version_1_file_cannot_claim_version_2_members(tmp_path: Path) -> None
     bad = _rewrite(V1_FILE, tmp_path / "v1_traces.npz", None, {"learner/traces": np.zeros((1, 6))})
     with pytest.raises(ValueError, match=r"v1_traces\.npz.*unexpected \['learner/traces'\]"):
         GQLambda.load(bad)
+
+
+V2_FILE = Path(__file__).parent / "checkpoint_files" / "gq_lambda_v2_groups.npz"
+
+
+def _v2_stream(n: int) -> list[tuple[Any, ...]]:
+    """The stream the version 2 file was written after 20 steps of (ρ and γ shared, so that
+    the trace groups' promise holds)."""
+    rng = np.random.default_rng(20261217)
+    out = []
+    for _ in range(n):
+        phi, rho, r = rng.normal(size=6), rng.random(4) * 2, rng.normal(size=4)
+        z, gamma, phi_bar = rng.normal(size=4), rng.random(4), rng.normal(size=6) * 0.3
+        out.append((phi, float(rho[0]), r, z, float(gamma[0]), phi_bar))
+    return out
+
+
+def test_a_version_2_file_still_loads_and_resumes_bit_for_bit() -> None:
+    """gq_lambda_v2_groups.npz was written by the version 2 code (commit 75096db):
+    GQLambda(4, 6, alpha=[0.05, 0.1, 0.02, 0.03], eta=0.5, lam=0.8, trace_groups=[0, 0, 1, 1])
+    after 20 steps of ``_v2_stream``."""
+    header, arrays = checkpoint.read_checkpoint(V2_FILE)
+    assert header["version"] == 2 and header["learner_class"] == "GQLambda"
+    assert "learner/traces" in arrays
+    loaded = GQLambda.load(V2_FILE)
+    assert loaded.steps == 20 and loaded.trace_groups is not None
+    stream = _v2_stream(30)
+    straight = GQLambda(4, 6, [0.05, 0.1, 0.02, 0.03], 0.5, 0.8, trace_groups=[0, 0, 1, 1])
+    for args in stream[:20]:
+        straight.update(*args)
+    for name in ("theta", "w", "traces"):
+        assert getattr(loaded, name).tobytes() == getattr(straight, name).tobytes(), name
+    for args in stream[20:]:
+        assert loaded.update(*args).tobytes() == straight.update(*args).tobytes()
+    assert loaded.theta.tobytes() == straight.theta.tobytes()
