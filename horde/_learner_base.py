@@ -1,7 +1,9 @@
 """What every linear horde learner beside :class:`horde.gq.GQLambda` shares (private).
 
-The argument checks, the state setters, ``predict`` and ``last_theta_change_norm`` of the
-learners in :mod:`horde.true_online` and :mod:`horde.autostep`, written once. They follow
+The argument checks, the state setters, ``predict``, ``last_theta_change_norm`` and the
+checkpoint methods (``settings``, ``get_state``, ``set_state``) of the learners in
+:mod:`horde.true_online` and :mod:`horde.autostep`, written once; ``from_state``, ``save`` and
+``load`` (:class:`LearnerReadOuts`) are GQLambda's too. They follow
 ``GQLambda``'s contract (the same shapes, ranges and messages) without importing its private
 helpers, which another branch is reworking; once that lands the two can share one base.
 """

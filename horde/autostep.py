@@ -115,11 +115,8 @@ class AutostepGQLambda(LinearLearnerBase):
       alpha, eta, lam, mu, tau, alpha_max: (D,) arrays, read-only.
       steps: number of updates since construction or :meth:`reset`.
 
-    Checkpoints: :meth:`settings` and :meth:`get_state` (every state row above, γ_t, the last
-    ‖Δθ‖ norms and ``steps``) return plain values and copies that :meth:`from_state` (or
-    :meth:`set_state` on a learner built with the same settings) turns back into a learner
-    that continues bit for bit; :meth:`save` and :meth:`load` write and read them as a file
-    (:mod:`horde.checkpoint`).
+    Checkpoints: as :class:`~horde.true_online.TrueOnlineGQLambda`'s; the state also holds
+    ``step_size``, ``h`` and ``v``, and the settings ``mu``, ``tau`` and ``alpha_max``.
     """
 
     _kernel = staticmethod(autostep_step)

@@ -622,11 +622,18 @@ def test_a_version_1_file_still_loads_and_resumes_bit_for_bit() -> None:
     assert header["learner"]["lazy"] is False and header["learner_state"]["lazy_live"] is False
     loaded = GQLambda.load(V1_FILE)
     assert loaded.steps == 20 and loaded.trace_groups is None and not loaded.lazy
-    stream = _v1_stream(30)
     straight = GQLambda(3, 6, alpha=[0.05, 0.1, 0.02], eta=0.5, lam=0.8)
+    _assert_resumes_as_saved_after_20_steps(loaded, straight, _v1_stream(30), ("theta", "w", "e"))
+
+
+def _assert_resumes_as_saved_after_20_steps(
+    loaded: GQLambda, straight: GQLambda, stream: list[tuple[Any, ...]], names: tuple[str, ...]
+) -> None:
+    """``loaded`` (saved after ``stream[:20]``) equals ``straight`` run through them, and both
+    continue alike, bit for bit."""
     for args in stream[:20]:
         straight.update(*args)
-    for name in ("theta", "w", "e"):
+    for name in names:
         assert getattr(loaded, name).tobytes() == getattr(straight, name).tobytes(), name
     for args in stream[20:]:
         assert loaded.update(*args).tobytes() == straight.update(*args).tobytes()
@@ -663,12 +670,7 @@ def test_a_version_2_file_still_loads_and_resumes_bit_for_bit() -> None:
     assert "learner/traces" in arrays
     loaded = GQLambda.load(V2_FILE)
     assert loaded.steps == 20 and loaded.trace_groups is not None
-    stream = _v2_stream(30)
     straight = GQLambda(4, 6, [0.05, 0.1, 0.02, 0.03], 0.5, 0.8, trace_groups=[0, 0, 1, 1])
-    for args in stream[:20]:
-        straight.update(*args)
-    for name in ("theta", "w", "traces"):
-        assert getattr(loaded, name).tobytes() == getattr(straight, name).tobytes(), name
-    for args in stream[20:]:
-        assert loaded.update(*args).tobytes() == straight.update(*args).tobytes()
-    assert loaded.theta.tobytes() == straight.theta.tobytes()
+    _assert_resumes_as_saved_after_20_steps(
+        loaded, straight, _v2_stream(30), ("theta", "w", "traces")
+    )

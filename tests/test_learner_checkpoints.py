@@ -14,7 +14,7 @@ import pytest
 from numpy.typing import ArrayLike
 
 from experiments.common.settings import DemonSettings, Phase
-from experiments.common.stream import StreamCheckpoint, StreamObserver, StreamStep, run_stream
+from experiments.common.stream import StreamCheckpoint, run_stream
 from horde import checkpoint
 from horde.autostep import AutostepGQLambda
 from horde.features import OneHotStateAction
@@ -23,6 +23,8 @@ from horde.horde import Horde
 from horde.questions import ConstantPolicy, discounted_return_question, stopping_time_question
 from horde.sparse import SparseFeatures
 from horde.true_online import TrueOnlineGQLambda
+from tests.test_checkpoint import _transitions
+from tests.test_stream_checkpoint import Interrupt, StopAt
 
 D, N = 3, 8
 Learner = TrueOnlineGQLambda | AutostepGQLambda
@@ -197,22 +199,11 @@ def _horde(kind: str) -> Horde:
     return Horde(features, questions, alpha=0.1, eta=0.3, lam=0.8, learner=LEARNERS[kind])
 
 
-def _transitions(n: int) -> list[tuple[tuple[int], int, float, tuple[int]]]:
-    rng = np.random.default_rng(3)
-    states = rng.integers(0, 4, n + 1)
-    out = []
-    for t in range(n):
-        p = 0.3 if states[t] % 2 else 0.8
-        a = int(rng.random() < p)
-        out.append(((int(states[t]),), a, p if a else 1 - p, (int(states[t + 1]),)))
-    return out
-
-
 @pytest.mark.parametrize("kind", list(LEARNERS))
 def test_a_horde_with_each_learner_saves_and_restores_bit_for_bit(
     tmp_path: Path, kind: str
 ) -> None:
-    stream, k = _transitions(200), 120
+    stream, k = _transitions(3, 200), 120
     straight = _horde(kind)
     for step in stream:
         straight.step(*step)
@@ -238,27 +229,6 @@ def test_a_horde_with_each_learner_saves_and_restores_bit_for_bit(
 # --- a stream run with each learner ---------------------------------------------------------------
 PHASES = [Phase("wood", 150), Phase("suspended", 100)]
 DEMON = DemonSettings(alpha=0.1, eta=0.01, lam=0.9)
-
-
-class Interrupt(Exception):
-    """The outage the observer simulates."""
-
-
-class StopAt(StreamObserver):
-    """Raises at step ``stop_at`` (None: never); private, so both runs have the same settings."""
-
-    def __init__(self, stop_at: int | None = None) -> None:
-        self._stop_at = stop_at
-
-    def on_step(self, step: StreamStep) -> None:
-        if step.t == self._stop_at:
-            raise Interrupt(f"stopped at step {step.t}")
-
-    def get_state(self) -> dict[str, Any]:
-        return {}
-
-    def set_state(self, state: dict[str, Any]) -> None:
-        return None
 
 
 @pytest.mark.parametrize("kind", list(LEARNERS))
