@@ -418,15 +418,9 @@ def _write(path: Path | str, header: dict[str, Any], arrays: dict[str, NDArray[A
     return atomic_write(path, write)
 
 
-def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
-    """The header and arrays of a checkpoint, after checking its format, version and checksum.
-
-    Raises:
-        FileNotFoundError: there is no file at ``path``.
-        ValueError: the file is not a horde checkpoint of this version, is truncated or
-            corrupt, holds a pickled object, or its checksum does not match (names the file).
-    """
-    path = Path(path)
+def load_arrays(path: Path) -> dict[str, NDArray[Any]]:
+    """Every member of the ``.npz`` at ``path``, never unpickling: a ValueError naming the file
+    for anything that is not a readable archive of plain arrays."""
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such checkpoint")
     if not path.is_file():
@@ -458,14 +452,32 @@ def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray
         raise ValueError(f"{path}: corrupt checkpoint (member {name!r}: {err})") from err
     except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
         raise ValueError(f"{path}: truncated or corrupt checkpoint ({err})") from err
+    return arrays
+
+
+def pop_text_members(path: Path, arrays: dict[str, NDArray[Any]]) -> tuple[str, str]:
+    """Remove and return the header text and the stored checksum from ``arrays`` (a
+    ValueError naming the file if either text member is missing)."""
+    texts = {}
     for special in (_HEADER, _CHECKSUM):
         arr = arrays.pop(special, None)
         if arr is None or arr.dtype.kind != "U" or arr.shape != ():
             raise ValueError(f"{path}: not a horde checkpoint (no {special!r} text member)")
-        if special == _HEADER:
-            text = str(arr)
-        else:
-            stored_checksum = str(arr)
+        texts[special] = str(arr)
+    return texts[_HEADER], texts[_CHECKSUM]
+
+
+def read_checkpoint(path: Path | str) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
+    """The header and arrays of a checkpoint, after checking its format, version and checksum.
+
+    Raises:
+        FileNotFoundError: there is no file at ``path``.
+        ValueError: the file is not a horde checkpoint of this version, is truncated or
+            corrupt, holds a pickled object, or its checksum does not match (names the file).
+    """
+    path = Path(path)
+    arrays = load_arrays(path)
+    text, stored_checksum = pop_text_members(path, arrays)
     try:
         header = json.loads(text)
     except ValueError as err:

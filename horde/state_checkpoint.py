@@ -41,8 +41,6 @@ from __future__ import annotations
 
 import functools
 import json
-import zipfile
-import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -264,22 +262,14 @@ def _read(path: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
     """The header and arrays of a state checkpoint, checked for format, version and checksum.
 
     (:func:`horde.checkpoint.read_checkpoint` reads only a learner's or a horde's members.)"""
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            members = {name: archive[name] for name in archive.files}
-    except (ValueError, OSError, EOFError, KeyError, AttributeError, zipfile.BadZipFile,
-            zlib.error) as err:  # fmt: skip
-        # (a pickled member is a ValueError here: pickles are never loaded)
-        raise ValueError(f"{path}: not a readable state checkpoint ({err})") from err
-    from horde.checkpoint import checksum
+    from horde.checkpoint import checksum, load_arrays, pop_text_members
 
-    text, stored = members.pop("header", None), members.pop("sha256", None)
-    if any(m is None or m.dtype.kind != "U" or m.shape != () for m in (text, stored)):
-        raise ValueError(f"{path}: not a state checkpoint (no header or sha256 text member)")
-    if checksum(str(text), members) != str(stored):
+    members = load_arrays(path)  # never unpickles: a pickled member is a ValueError
+    text, stored = pop_text_members(path, members)
+    if checksum(text, members) != stored:
         raise ValueError(f"{path}: corrupt checkpoint (its SHA-256 checksum does not match)")
     try:
-        header = json.loads(str(text))
+        header = json.loads(text)
     except ValueError as err:
         raise ValueError(f"{path}: corrupt checkpoint header ({err})") from err
     found = header.get("format") if isinstance(header, dict) else None

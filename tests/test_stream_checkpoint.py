@@ -156,7 +156,10 @@ def test_a_corrupt_or_truncated_checkpoint_is_refused_naming_the_file(tmp_path: 
     for broken in (whole[: len(whole) // 2], whole[:-1], b"", bytes(flipped),
                    whole.replace(step, '"t": 40'.encode("utf-32-le"))):  # fmt: skip
         checkpoint.path.write_bytes(broken)
-        with pytest.raises(ValueError, match=r"stream\.npz: (not a readable|corrupt)"):
+        with pytest.raises(
+            ValueError,
+            match=r"stream\.npz: (not a readable|truncated or corrupt|corrupt)",
+        ):
             _stream("task", [StopAt()], checkpoint=checkpoint)
     # a member changed and the zip rewritten whole (its CRCs right): only the checksum sees it
     checkpoint.path.write_bytes(whole)
@@ -170,7 +173,7 @@ def test_a_corrupt_or_truncated_checkpoint_is_refused_naming_the_file(tmp_path: 
     members["pickled"] = np.array([{"a": 1}], dtype=object)
     with open(checkpoint.path, "wb") as f:
         np.savez(f, **members)  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"stream\.npz: not a readable .*pickle"):
+    with pytest.raises(ValueError, match=r"stream\.npz: .*pickle"):
         _stream("task", [StopAt()], checkpoint=checkpoint)
 
 
