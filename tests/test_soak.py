@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 from experiments import soak
 from experiments.soak import monitor as soak_monitor
+from experiments.soak import run as soak_run
 from horde.provenance import REPO_ROOT
 
 SMALL = dict(
@@ -164,6 +166,16 @@ def test_a_soak_checkpoint_of_other_settings_is_refused(
         soak.SoakSettings(sample_every=1000, checkpoint_every=1500)
 
 
+def _saved_step(checkpoint: Path) -> int:
+    """The step a soak checkpoint resumes at (-1: no whole checkpoint yet)."""
+    try:
+        with np.load(checkpoint, allow_pickle=False) as archive:
+            header = json.loads(str(archive["header"]))
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return -1
+    return int(header["parts"]["progress"]["next_step"])
+
+
 @pytest.mark.subprocess
 def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: Path) -> None:
     import os
@@ -184,7 +196,8 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
                             stdout=subprocess.DEVNULL)  # fmt: skip
     checkpoint = killed / "soak_checkpoint_fig1_stream.npz"
     deadline = time.monotonic() + 120
-    while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
+    # the first save is at step 0 (before memory at start is read): wait for a later one
+    while _saved_step(checkpoint) <= 0 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.005)
     os.kill(proc.pid, signal.SIGKILL)
     assert proc.wait() == -signal.SIGKILL
@@ -244,3 +257,22 @@ def test_the_table_names_the_largest_demon_and_counts_those_past_their_bound() -
             "demons_beyond_twice_answer_bound": beyond}})  # fmt: skip
         assert "demon `level-ROTATE-0.9`'s, whose true answer is at most 70" in text
         assert words in text
+
+
+def test_the_first_checkpoint_is_saved_before_memory_at_start_is_read(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the first save makes its buffers (the full soak saw +1.5 MB once, at its first save):
+    # it must come before the baseline, or a flat run would be judged as growing
+    events: list[str] = []
+    real_save = soak_run.save_state
+
+    def recording_save(*args: object, **kwargs: object) -> None:
+        events.append("save")
+        real_save(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(soak_run, "save_state", recording_save)
+    monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: events.append("rss") or 1)
+    soak.main(soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **RESUMABLE))  # type: ignore[arg-type]
+    first_rss = events.index("rss")
+    assert "save" in events[:first_rss]

@@ -44,7 +44,9 @@ Memory across a resume
     end and peak (``segments`` in the results), and a run is flat when every segment long
     enough to be judged is, and at least one is. The table shows the segment that grew most,
     and says how many processes a run took. Saving a checkpoint happens inside the measured
-    loop, so its memory is part of what is judged.
+    loop, so its memory is part of what is judged; but each process saves once when it begins,
+    before its memory at start is read, since the first save makes the archive's buffers (once,
+    about 1.5 MB in the full soak, flat over every later save), as warm-up makes the kernels.
 """
 
 from experiments.soak.monitor import MEASURED_KEYS, Monitor, resident_bytes

@@ -211,6 +211,17 @@ def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
         restore_parts(path, saved, {**parts, "progress": _Progress()})
         first = int(done["next_step"])
     chunk, every = settings.sample_every, settings.checkpoint_every
+
+    def save(next_step: int) -> None:
+        states = {name: part.get_state() for name, part in parts.items()}
+        states["progress"] = {"next_step": next_step, "result": None}
+        save_state(path, kind, identity, states)
+
+    if every:
+        # Save once before the memory at start is read: the first save makes its buffers (the
+        # archive's, zlib's; about 1.5 MB), as warm-up makes the kernels. The full soak saw
+        # that step at its first save after warm-up, and flat memory for the 16 saves after.
+        save(first)
     uniforms = np.empty((chunk, 1))  # reused: nothing is allocated per chunk after warm-up
     monitor.begin_segment(first)
     for t0 in progress(range(first, total, chunk), desc=run.name, unit="chunk"):
@@ -221,9 +232,7 @@ def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
             run.step(t0 + k, uniforms[k])
         monitor.sample(t0 + n)
         if every and (t0 + n) % every == 0 and t0 + n < total:
-            states = {name: part.get_state() for name, part in parts.items()}
-            states["progress"] = {"next_step": t0 + n, "result": None}
-            save_state(path, kind, identity, states)
+            save(t0 + n)
     result = {**monitor.result(total, run.theta()), **run.extra()}
     if every:  # a later interruption (in the other run) must not redo this one
         save_state(path, kind, identity, {"progress": {"next_step": total, "result": result}})
