@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import zipfile
 from pathlib import Path
@@ -17,10 +18,18 @@ from horde.provenance import REPO_ROOT
 SMALL = dict(
     stream_steps=3000, horde_steps=1000, horde_questions=20, warmup_steps=500, sample_every=500
 )
+_MEMORY_FIELDS = {f.name for f in dataclasses.fields(soak.MemoryCheckSettings)}
+
+
+def soak_settings(spec: dict, **where: Path) -> soak.SoakSettings:
+    """Settings from a flat ``spec``: the memory check's fields go to its group."""
+    memory = soak.MemoryCheckSettings(**{k: v for k, v in spec.items() if k in _MEMORY_FIELDS})
+    rest = {k: v for k, v in spec.items() if k not in _MEMORY_FIELDS}
+    return soak.SoakSettings(memory=memory, **rest, **where)
 
 
 def test_a_small_soak_runs_finite_and_writes_its_table(tmp_path: Path) -> None:
-    settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **SMALL)  # type: ignore[arg-type]
+    settings = soak_settings(SMALL, out_dir=tmp_path, table=tmp_path / "soak.md")
     results = soak.main(settings)
     for key, steps in (("fig1_stream", 3000), ("horde", 1000)):
         r = results[key]
@@ -42,7 +51,7 @@ def test_memory_growth_after_warm_up_fails_the_soak(
     readings = iter(range(100_000_000, 10**12, 300_000))  # +300 kB at every sample
     monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: next(readings))
     small = SMALL | {"warmup_steps": 1000, "horde_steps": 1500}  # step 500 is before the start
-    settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **small)  # type: ignore[arg-type]
+    settings = soak_settings(small, out_dir=tmp_path, table=tmp_path / "soak.md")
     with pytest.raises(SystemExit, match="resident memory grew by more than 1 MB"):
         soak.main(settings)
     results = json.loads((tmp_path / soak.RESULTS_NAME).read_text())
@@ -59,8 +68,25 @@ def test_resident_memory_is_read_from_proc() -> None:
 def test_bad_soak_settings_are_named() -> None:
     with pytest.raises(ValueError, match="stream_steps must be a positive int"):
         soak.SoakSettings(stream_steps=0)
-    with pytest.raises(ValueError, match="warmup_steps must be in"):
-        soak.SoakSettings(horde_steps=100, warmup_steps=100)
+    with pytest.raises(ValueError, match=r"memory\.warmup_steps must be in"):
+        soak_settings({"horde_steps": 100, "warmup_steps": 100})
+    with pytest.raises(ValueError, match="sample_every must be a positive int"):
+        soak.MemoryCheckSettings(sample_every=0)
+    with pytest.raises(ValueError, match="max_growth_bytes must be an int >= 0"):
+        soak.MemoryCheckSettings(max_growth_bytes=-1)
+
+
+def test_results_from_before_the_memory_group_still_render() -> None:
+    results = json.loads((REPO_ROOT / "data" / "soak" / soak.RESULTS_NAME).read_text())
+    settings = dict(results["settings"])
+    memory = settings.pop("memory", None)
+    if memory is None:  # the committed file is itself of the flat layout
+        memory = {k: settings[k] for k in _MEMORY_FIELDS}
+    flat = results | {"settings": settings | memory}
+    nested = results | {"settings": settings | {"memory": memory}}
+    assert soak.render_table(flat) == soak.render_table(nested)
+    odd = nested | {"settings": settings | {"memory": memory | {"sample_every": 12_345}}}
+    assert "read every 12,345 steps" in soak.render_table(odd)
 
 
 def test_the_committed_table_is_the_committed_data() -> None:
@@ -70,7 +96,8 @@ def test_the_committed_table_is_the_committed_data() -> None:
     for key in ("fig1_stream", "horde"):
         assert results[key]["finite"] and results[key]["memory_flat"]
         growth = max(results[key]["rss_growth_bytes"], results[key]["rss_peak_growth_bytes"])
-        assert growth <= results["settings"]["max_growth_bytes"] == 1_000_000
+        memory = results["settings"].get("memory", results["settings"])
+        assert growth <= memory["max_growth_bytes"] == 1_000_000
 
 
 # --- stopping and going on ------------------------------------------------------------------
@@ -114,7 +141,7 @@ def _stop_at_sample(monkeypatch: pytest.MonkeyPatch, n: int, rss: int = 50_000_0
 def straight(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """The results of a soak never stopped."""
     out = tmp_path_factory.mktemp("straight")
-    return soak.main(soak.SoakSettings(out_dir=out, table=out / "soak.md", **RESUMABLE))  # type: ignore[arg-type]
+    return soak.main(soak_settings(RESUMABLE, out_dir=out, table=out / "soak.md"))
 
 
 # samples 1-12 are the stream's (steps 250-3000), 13-20 the horde's: stop in the stream at step
@@ -123,7 +150,7 @@ def straight(tmp_path_factory: pytest.TempPathFactory) -> dict:
 def test_a_stopped_soak_resumes_to_the_same_results(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, stop_at_sample: int, straight: dict
 ) -> None:
-    settings = soak.SoakSettings(out_dir=tmp_path / "b", table=tmp_path / "b.md", **RESUMABLE)  # type: ignore[arg-type]
+    settings = soak_settings(RESUMABLE, out_dir=tmp_path / "b", table=tmp_path / "b.md")
     _stop_at_sample(monkeypatch, stop_at_sample, rss=50_000_000)
     with pytest.raises(_Outage):
         soak.main(settings)
@@ -153,17 +180,16 @@ def test_a_stopped_soak_resumes_to_the_same_results(
 def test_a_soak_checkpoint_of_other_settings_is_refused(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    settings = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **RESUMABLE)  # type: ignore[arg-type]
+    settings = soak_settings(RESUMABLE, out_dir=tmp_path, table=tmp_path / "soak.md")
     _stop_at_sample(monkeypatch, 5)
     with pytest.raises(_Outage):
         soak.main(settings)
-    other = soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md",
-                              **(RESUMABLE | {"seed": 4}))  # type: ignore[arg-type]  # fmt: skip
+    other = soak_settings(RESUMABLE | {"seed": 4}, out_dir=tmp_path, table=tmp_path / "soak.md")
     with pytest.raises(ValueError, match=r"soak_checkpoint_fig1_stream\.npz: .*other settings "
                                          r"\(seed: 0 in the file, 4 here\)"):  # fmt: skip
         soak.main(other)
     with pytest.raises(ValueError, match="checkpoint_every must be 0 or a positive multiple"):
-        soak.SoakSettings(sample_every=1000, checkpoint_every=1500)
+        soak_settings({"sample_every": 1000, "checkpoint_every": 1500})
 
 
 def _saved_step(checkpoint: Path) -> int:
@@ -185,7 +211,10 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     import time
 
     small = RESUMABLE | {"stream_steps": 6000}  # the kill comes at step 750 or soon after
-    flags = [x for k, v in small.items() for x in (f"--{k.replace('_', '-')}", str(v))]
+    group = {k: "memory." for k in _MEMORY_FIELDS}  # the memory check's flags are --memory.*
+    flags = [
+        x for k, v in small.items() for x in (f"--{group.get(k, '')}{k.replace('_', '-')}", str(v))
+    ]
 
     def command(out: Path) -> list[str]:
         return [sys.executable, "-m", "experiments.soak", *flags,
@@ -203,8 +232,8 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     assert proc.wait() == -signal.SIGKILL
     assert checkpoint.exists() and not (killed / soak.RESULTS_NAME).exists()  # killed mid-run
     subprocess.run(command(killed), cwd=REPO_ROOT, check=True, capture_output=True)
-    straight = soak.main(soak.SoakSettings(out_dir=tmp_path / "straight", table=tmp_path / "s.md",
-                                           **small))  # type: ignore[arg-type]  # fmt: skip
+    straight_dir = tmp_path / "straight"
+    straight = soak.main(soak_settings(small, out_dir=straight_dir, table=straight_dir / "s.md"))
     resumed = json.loads((killed / soak.RESULTS_NAME).read_text())
     assert _computed(resumed) == _computed(json.loads(json.dumps(straight)))
     assert len(resumed["fig1_stream"]["segments"]) == 2
@@ -216,7 +245,7 @@ def test_the_monitor_keeps_every_measure_across_a_checkpoint(
 ) -> None:
     readings = iter([7, 5, 9, 6])
     monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: next(readings))
-    settings = soak.SoakSettings(**(SMALL | {"warmup_steps": 1000, "horde_steps": 2000}))  # type: ignore[arg-type]
+    settings = soak_settings(SMALL | {"warmup_steps": 1000, "horde_steps": 2000}).memory
     thetas = iter([np.array([3.0]), np.array([-8.0]), np.array([1.0]), np.array([2.0])])
     first = soak.Monitor(settings, lambda: next(thetas))
     first.begin_segment(0)
@@ -273,6 +302,6 @@ def test_the_first_checkpoint_is_saved_before_memory_at_start_is_read(
 
     monkeypatch.setattr(soak_run, "save_state", recording_save)
     monkeypatch.setattr(soak_monitor, "resident_bytes", lambda: events.append("rss") or 1)
-    soak.main(soak.SoakSettings(out_dir=tmp_path, table=tmp_path / "soak.md", **RESUMABLE))  # type: ignore[arg-type]
+    soak.main(soak_settings(RESUMABLE, out_dir=tmp_path, table=tmp_path / "soak.md"))
     first_rss = events.index("rss")
     assert "save" in events[:first_rss]

@@ -52,15 +52,19 @@ __all__ = [
 
 @dataclass(frozen=True)
 class DemonSettings:
-    """GQ(λ) settings of the time-to-stop demon (Fig. 1's choices, shared by every study)."""
+    """A demon's GQ(λ) settings; the defaults are Fig. 1's time-to-stop demon's, shared by every
+    study."""
 
     alpha: float = 0.005
-    """GQ(λ) step size α: small, because online accumulating traces bias the estimate of an
-    aliased state visited n times in a row by about −α n²/2 steps (n ≈ 9 on suspended)"""
+    """GQ(λ) step size α; Fig. 1's 0.005 is small, because online accumulating traces bias the
+    estimate of an aliased state visited n times in a row by about −α n²/2 steps (n ≈ 9 on
+    suspended)"""
     eta: float = 0.0
-    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    """GQ(λ) η, the secondary weights' step size relative to α; Fig. 1's λ = 1 makes the
+    gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanish, so η is moot there"""
     lam: float = 1.0
-    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    """GQ(λ) trace decay λ; Fig. 1's 1 is a Monte-Carlo average, no bootstrapping through
+    aliased states"""
 
 
 DEFAULT_DEMON = DemonSettings()

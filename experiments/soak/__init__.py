@@ -18,10 +18,10 @@ Two runs, one after the other, in this process:
     constant-cumulant questions; target policies STOP, ROTATE and uniform; γ from 0 to 0.95.
 
 For each run: no exception and no NaN (θ is checked at every sample), and the resident memory
-(``VmRSS`` of ``/proc/self/status``) sampled every ``sample_every`` steps; the memory "at
-start" is taken after ``warmup_steps``, when every lazily made buffer and compiled kernel
+(``VmRSS`` of ``/proc/self/status``) sampled every ``memory.sample_every`` steps; the memory
+"at start" is taken after ``memory.warmup_steps``, when every lazily made buffer and compiled kernel
 exists, and the growth from it to the end and to the largest sample must stay within
-``max_growth_bytes`` (1 MB). The results, with the settings and git commit, go to
+``memory.max_growth_bytes`` (1 MB). The results, with the settings and git commit, go to
 ``data/soak/soak_results.json``, and a table of them to ``paper/soak.md``.
 
 Stopping and going on
@@ -40,7 +40,7 @@ Stopping and going on
 Memory across a resume
     A resumed process starts from its own baseline: comparing its memory with the killed
     process's would say nothing about a leak. So memory is judged per *segment*, the steps one
-    process ran: each segment has its own warm-up (``warmup_steps`` after it began), start,
+    process ran: each segment has its own warm-up (``memory.warmup_steps`` after it began), start,
     end and peak (``segments`` in the results), and a run is flat when every segment long
     enough to be judged is, and at least one is. The table shows the segment that grew most,
     and says how many processes a run took. Saving a checkpoint happens inside the measured
@@ -58,13 +58,14 @@ from experiments.soak.run import (
     run_fig1_stream,
     run_horde,
 )
-from experiments.soak.settings import RESULTS_NAME, TABLE_PATH, SoakSettings
+from experiments.soak.settings import RESULTS_NAME, TABLE_PATH, MemoryCheckSettings, SoakSettings
 from experiments.soak.table import render_table
 
 __all__ = [
     "MEASURED_KEYS",
     "RESULTS_NAME",
     "TABLE_PATH",
+    "MemoryCheckSettings",
     "Monitor",
     "SoakSettings",
     "answer_bounds",

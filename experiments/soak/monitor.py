@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.soak.settings import SoakSettings
+from experiments.soak.settings import MemoryCheckSettings
 
 __all__ = ["MEASURED_KEYS", "Monitor", "resident_bytes"]
 
@@ -38,7 +38,7 @@ class Monitor:
     memory with the killed one's would measure nothing; within each process, growth means a
     leak. A segment too short to reach its start is not judged (``memory_flat`` null)."""
 
-    def __init__(self, settings: SoakSettings, theta: Callable[[], np.ndarray]) -> None:
+    def __init__(self, settings: MemoryCheckSettings, theta: Callable[[], np.ndarray]) -> None:
         self.settings, self.theta = settings, theta
         self.samples: list[list[int]] = []
         self.max_abs_theta = 0.0

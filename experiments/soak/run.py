@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from experiments.common.settings import DEFAULT_DEMON
 from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
 from experiments.soak.table import format_kb, format_mb, render_table
@@ -98,7 +97,8 @@ class _Fig1Stream(_SoakRun):
 
     def __init__(self, settings: SoakSettings) -> None:
         super().__init__(settings.seed, settings.epsilon, settings.behaviour_step_size)
-        self.demons = StoppingDemons(1, settings.alpha, DEFAULT_DEMON.eta, settings.lam)
+        demon = settings.stream_demon
+        self.demons = StoppingDemons(1, demon.alpha, demon.eta, demon.lam)
         self.parts["demons"] = self.demons
         self._rows = np.zeros(1, np.int64)
 
@@ -132,9 +132,9 @@ class _HordeRun(_SoakRun):
         self.horde = Horde(
             OneHotStateAction((8, 2), 2),
             horde_questions(settings.horde_questions),
-            alpha=settings.horde_alpha,
-            eta=settings.horde_eta,
-            lam=settings.horde_lam,
+            alpha=settings.horde_demon.alpha,
+            eta=settings.horde_demon.eta,
+            lam=settings.horde_demon.lam,
         )
         self.answer_bounds = answer_bounds(settings.horde_questions)
         self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
@@ -194,11 +194,11 @@ def _checkpoint_settings(settings: SoakSettings) -> dict[str, Any]:
 
 
 def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
-    """Drive ``run`` for ``total`` steps in chunks of ``sample_every`` (one block of action
+    """Drive ``run`` for ``total`` steps in chunks of ``memory.sample_every`` (one block of action
     uniforms, one memory and θ sample each), saving a checkpoint every ``checkpoint_every``
     steps; resume from the run's checkpoint if there is one, and return its result if it is
     of a finished run."""
-    monitor = Monitor(settings, run.theta)
+    monitor = Monitor(settings.memory, run.theta)
     parts = {**run.parts, "monitor": monitor}
     path, kind = checkpoint_path(settings, run.name), f"soak {run.name}"
     identity = _checkpoint_settings(settings)
@@ -210,7 +210,7 @@ def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
             return dict(done["result"])  # the run had finished before the interruption
         restore_parts(path, saved, {**parts, "progress": _Progress()})
         first = int(done["next_step"])
-    chunk, every = settings.sample_every, settings.checkpoint_every
+    chunk, every = settings.memory.sample_every, settings.checkpoint_every
 
     def save(next_step: int) -> None:
         states = {name: part.get_state() for name, part in parts.items()}
@@ -320,7 +320,8 @@ def main(settings: SoakSettings) -> dict[str, Any]:
     bad = [k for k in ("fig1_stream", "horde") if not results[k]["memory_flat"]]
     if bad:
         raise SystemExit(
-            f"soak failed: resident memory grew by more than 1 MB in {bad} (or no process ran "
-            "long enough after its warm-up to judge it)"
+            f"soak failed: resident memory grew by more than "
+            f"{settings.memory.max_growth_bytes / 1e6:g} MB in {bad} (or no process ran long "
+            "enough after its warm-up to judge it)"
         )
     return results

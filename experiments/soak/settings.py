@@ -2,23 +2,47 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from experiments.common.checks import check_positive_int
 from experiments.common.settings import (
     BEHAVIOUR_EPSILON,
-    DEFAULT_DEMON,
+    DemonSettings,
     TaskPhasesSettings,
 )
 from experiments.paths import REPO_ROOT
 
-__all__ = ["RESULTS_NAME", "TABLE_PATH", "SoakSettings"]
+__all__ = ["RESULTS_NAME", "TABLE_PATH", "MemoryCheckSettings", "SoakSettings"]
 
 #: The paper's rendering of the results file.
 TABLE_PATH = REPO_ROOT / "paper" / "soak.md"
 #: The results file (not ``results.json``: the report merges those, and the soak is no result).
 RESULTS_NAME = "soak_results.json"
+
+
+@dataclass(frozen=True)
+class MemoryCheckSettings:
+    """When the soak's monitor samples a run, and how much growth it still calls flat."""
+
+    warmup_steps: int = 100_000
+    """steps before the memory "at start" is read (buffers made, kernels compiled)"""
+    sample_every: int = 100_000
+    """steps between memory and finiteness samples (and the draws of action uniforms)"""
+    max_growth_bytes: int = 1_000_000
+    """the most the resident memory may grow after warm-up (1 MB)"""
+
+    def __post_init__(self) -> None:
+        check_positive_int("sample_every", self.sample_every)
+        for name in ("warmup_steps", "max_growth_bytes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be an int >= 0; got {value!r}")
+
+
+def _horde_demon() -> DemonSettings:
+    """The horde's GQ(λ): λ = 0.5 bootstraps, so η = 0.1 corrects the gradient."""
+    return DemonSettings(alpha=0.01, eta=0.1, lam=0.5)
 
 
 @dataclass(frozen=True)
@@ -29,55 +53,45 @@ class SoakSettings:
     """seed of both runs' wheel noise, behaviour and action draws"""
     stream_steps: int = 10_000_000
     """control steps of the Fig. 1 stream (half on wood, then half suspended)"""
+    stream_demon: DemonSettings = field(default_factory=DemonSettings)
+    """the time-to-stop demon's GQ(λ) (Fig. 1's)"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the task behaviour's exploration ε in the stream (Fig. 1's)"""
+    behaviour_step_size: float = TaskPhasesSettings.behaviour_step_size
+    """the task behaviour's Q-learning step size, both runs (Fig. 1's)"""
     horde_steps: int = 1_000_000
     """steps of the horde run (half on wood, then half suspended)"""
     horde_questions: int = 1000
     """demons in the horde run"""
-    warmup_steps: int = 100_000
-    """steps before the memory "at start" is read (buffers made, kernels compiled)"""
-    sample_every: int = 100_000
-    """steps between memory and finiteness samples (and the draws of action uniforms)"""
-    max_growth_bytes: int = 1_000_000
-    """the most the resident memory may grow after warm-up (1 MB)"""
-    alpha: float = DEFAULT_DEMON.alpha
-    """the time-to-stop demon's α (Fig. 1's)"""
-    lam: float = DEFAULT_DEMON.lam
-    """the time-to-stop demon's λ (Fig. 1's)"""
-    epsilon: float = BEHAVIOUR_EPSILON
-    """the task behaviour's exploration ε (Fig. 1's)"""
-    behaviour_step_size: float = TaskPhasesSettings.behaviour_step_size
-    """the task behaviour's Q-learning step size (Fig. 1's)"""
-    horde_alpha: float = 0.01
-    """the horde's α"""
-    horde_eta: float = 0.1
-    """the horde's η"""
-    horde_lam: float = 0.5
-    """the horde's λ"""
+    horde_demon: DemonSettings = field(default_factory=_horde_demon)
+    """every horde demon's GQ(λ)"""
     horde_epsilon: float = 0.1
     """the task behaviour's ε in the horde run (ρ ≤ 2/ε for the STOP and ROTATE demons)"""
+    memory: MemoryCheckSettings = field(default_factory=MemoryCheckSettings)
+    """when memory and θ are sampled, and the growth allowed (:mod:`experiments.soak.monitor`)"""
     checkpoint_every: int = 500_000
-    """steps between saves (a multiple of sample_every; 0: none); a rerun resumes from them"""
+    """steps between saves (a multiple of memory.sample_every; 0: none); a rerun resumes from
+    them"""
     out_dir: Path = REPO_ROOT / "data" / "soak"
     """where soak_results.json goes"""
     table: Path = TABLE_PATH
     """where the markdown table goes"""
 
     def __post_init__(self) -> None:
-        for name in ("stream_steps", "horde_steps", "horde_questions", "sample_every"):
+        for name in ("stream_steps", "horde_steps", "horde_questions"):
             check_positive_int(name, getattr(self, name))
-        every = self.checkpoint_every
-        if (
-            isinstance(every, bool)
-            or not isinstance(every, int)
-            or every < 0
-            or every % (self.sample_every)
-        ):
+        every, sample_every = self.checkpoint_every, self.memory.sample_every
+        if isinstance(every, bool) or not isinstance(every, int) or every < 0:
+            every_ok = False
+        else:
+            every_ok = every % sample_every == 0
+        if not every_ok:
             raise ValueError(
-                f"checkpoint_every must be 0 or a positive multiple of sample_every "
-                f"({self.sample_every}); got {every!r}"
+                f"checkpoint_every must be 0 or a positive multiple of memory.sample_every "
+                f"({sample_every}); got {every!r}"
             )
-        if not 0 <= self.warmup_steps < min(self.stream_steps, self.horde_steps):
+        if not self.memory.warmup_steps < min(self.stream_steps, self.horde_steps):
             raise ValueError(
-                f"warmup_steps must be in [0, min(stream_steps, horde_steps)); got "
-                f"{self.warmup_steps}"
+                f"memory.warmup_steps must be in [0, min(stream_steps, horde_steps)); got "
+                f"{self.memory.warmup_steps}"
             )

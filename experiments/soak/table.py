@@ -71,6 +71,7 @@ def render_table(results: dict[str, Any]) -> str:
             f"{'yes' if r['memory_flat'] else 'NO'} |"
         )
     s = results["settings"]
+    memory = s.get("memory", s)  # results written before the memory check had its own group
     meta = results["metadata"]
     full = SoakSettings()
     size = (
@@ -92,10 +93,12 @@ def render_table(results: dict[str, Any]) -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
-            f"Memory is the resident set size (`VmRSS`), read every {s['sample_every']:,} steps;"
-            f' "at start" is after {s["warmup_steps"]:,} steps of warm-up. Flat means that'
+            "Memory is the resident set size (`VmRSS`), read every"
+            f" {memory['sample_every']:,} steps;"
+            f' "at start" is after {memory["warmup_steps"]:,} steps of warm-up. Flat means that'
             f" neither the end nor any sample exceeds the start by more than"
-            f" {s['max_growth_bytes'] / 1e6:g} MB. Half of each run is on wood, half suspended."
+            f" {memory['max_growth_bytes'] / 1e6:g} MB. Half of each run is on wood, half"
+            " suspended."
             f" Max abs θ is the largest |θ| at the end. {_largest_note(results)}{size}"
             f"{_segments_note(results)}",
             "",
