@@ -381,8 +381,9 @@ def test_state_attributes_and_reset(spec: LearnerSpec) -> None:
     assert learner.steps == 2 and learner.theta.any() and learner.last_theta_change_norm().all()
     learner.reset()
     assert learner.steps == 0
-    for name in spec.state:  # as built: zeros (Autostep's step sizes: α_0)
-        np.testing.assert_array_equal(getattr(learner, name), getattr(fresh, name), err_msg=name)
+    # as built, the stored γ_t too (it is seen only through a trace, which reset zeroes)
+    for key, value in fresh.get_state().items():
+        np.testing.assert_array_equal(learner.get_state()[key], value, err_msg=key)
     assert not (learner.theta.any() or learner.w.any() or learner.e.any())
     np.testing.assert_array_equal(learner.last_theta_change_norm(np.inf), [0.0, 0.0])
     learner.update(*step)
