@@ -5,8 +5,9 @@ and changes nothing, overflow raises with step and demon, reset, read-outs, and 
 where off-policy TD diverges. What differs between learners (their state arrays, their extra
 constructor arguments, tolerances) is data in ``LearnerSpec``, not a second copy of a check.
 
-Also the streams and the forward view the per-learner files share (tests/test_gq.py,
-tests/test_true_online.py, tests/test_autostep.py keep the learner-specific tests).
+Also the helpers the per-learner files share (streams, features, the walk through a
+hand-computed table, the forward view); tests/test_gq.py, tests/test_true_online.py and
+tests/test_autostep.py keep the learner-specific tests.
 """
 
 from __future__ import annotations
@@ -201,7 +202,8 @@ class LearnerSpec:
     overflow: tuple[Mapping[str, Any], tuple]
     """Constructor keywords and a second update whose weights overflow at demon 1."""
     fused_values: str = "normal"
-    """The Generator method drawing feature values in the fused = numpy tests."""
+    """The Generator method drawing feature values in the fused = numpy tests ("random":
+    uniform on [0, 1), the non-negative features Autostep's tests were written with)."""
     fused_extra: Callable[[np.random.Generator, int], dict] = _no_extra_arguments
     """Extra constructor keywords of the fused = numpy grid test, drawn after α, η, λ."""
     property_hyper: Mapping[str, st.SearchStrategy] = field(default_factory=lambda: _GQ_HYPER)
