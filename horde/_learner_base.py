@@ -10,6 +10,7 @@ helpers, which another branch is reworking; once that lands the two can share on
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Self, overload
@@ -68,10 +69,35 @@ def sizes_and_rates(
     λ ∈ [0, 1] as (D,) float64 arrays (a TypeError / ValueError names the argument)."""
     d = positive_int("n_demons", n_demons)
     n = positive_int("n_features", n_features)
+    check_weights_fit(d, n)
     alpha_ = per_demon_param("alpha", alpha, d, 0.0, INF, True)
     eta_ = per_demon_param("eta", eta, d, 0.0, INF, False)
     lam_ = per_demon_param("lam", lam, d, 0.0, 1.0, False)
     return d, n, alpha_, eta_, lam_
+
+
+def machine_memory_bytes() -> int | None:
+    """This machine's physical memory in bytes (None where the platform does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_weights_fit(n_demons: int, n_features: int) -> None:
+    """A ValueError naming both sizes unless one (D, n) float64 array fits in this machine's
+    memory (every learner keeps several: θ, w, e, ...), rather than numpy's error or a
+    MemoryError that names neither."""
+    need = n_demons * n_features * 8  # Python ints: no overflow
+    memory = machine_memory_bytes()
+    limit = np.iinfo(np.intp).max if memory is None else min(memory, np.iinfo(np.intp).max)
+    if need > limit:
+        where = "numpy's largest array" if memory is None else "this machine's memory"
+        raise ValueError(
+            f"n_demons × n_features = {n_demons:,} × {n_features:,} is too large: one"
+            f" (n_demons, n_features) float64 array takes {need / 2**30:,.1f} GiB, more than"
+            f" {where} ({limit / 2**30:,.1f} GiB), and the learner keeps several"
+        )
 
 
 def _one_per_demon(name: str, x: ArrayLike, n: int) -> NDArray:

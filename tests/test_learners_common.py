@@ -437,6 +437,8 @@ BAD_CONSTRUCTOR_ARGS = [
     (dict(n_demons=True), TypeError, "n_demons"),
     (dict(n_features=-1), ValueError, "n_features"),
     (dict(n_features=True), TypeError, "n_features"),
+    (dict(n_demons=2**60), ValueError, r"n_demons × n_features = .* is too large"),
+    (dict(n_features=2**40), ValueError, r"n_demons × n_features = .*this machine's memory"),
     (dict(alpha=0.0), ValueError, "alpha"),
     (dict(alpha=np.array([0.1, -0.1, 0.1])), ValueError, "alpha.*demon 1"),
     (dict(alpha=np.nan), ValueError, "alpha"),
@@ -598,3 +600,25 @@ def test_off_policy_tabular_converges_to_q_pi(spec: LearnerSpec) -> None:
         s = s_next
     estimate = total / (n_steps - n_steps // 2)
     assert np.abs(estimate - q_pi).max() < 0.03 * np.abs(q_pi).max()
+
+
+def test_sizes_past_numpys_largest_array_are_named_where_memory_is_unknown(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import horde._learner_base as base
+
+    monkeypatch.setattr(base, "machine_memory_bytes", lambda: None)
+    base.check_weights_fit(10**6, 10**4)  # 75 GiB: more than this machine, less than numpy's
+    with pytest.raises(ValueError, match=r"n_demons × n_features = .*numpy's largest array"):
+        base.check_weights_fit(2**40, 2**30)
+
+
+def test_the_size_check_allows_one_array_exactly_as_large_as_memory(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import horde._learner_base as base
+
+    monkeypatch.setattr(base, "machine_memory_bytes", lambda: 8 * 100)  # 100 float64s
+    base.check_weights_fit(10, 10)
+    with pytest.raises(ValueError, match=r"10 × 11 is too large.*than this machine's memory"):
+        base.check_weights_fit(10, 11)
