@@ -81,11 +81,12 @@ class SoakSettings:
         for name in ("stream_steps", "horde_steps", "horde_questions"):
             check_positive_int(name, getattr(self, name))
         every, sample_every = self.checkpoint_every, self.memory.sample_every
-        if isinstance(every, bool) or not isinstance(every, int) or every < 0:
-            every_ok = False
-        else:
-            every_ok = every % sample_every == 0
-        if not every_ok:
+        if (
+            isinstance(every, bool)
+            or not isinstance(every, int)
+            or every < 0
+            or every % sample_every
+        ):
             raise ValueError(
                 f"checkpoint_every must be 0 or a positive multiple of memory.sample_every "
                 f"({sample_every}); got {every!r}"
