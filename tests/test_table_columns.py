@@ -4,6 +4,7 @@ bad input fails with a ValueError that names the column."""
 from __future__ import annotations
 
 import math
+import textwrap
 
 import pytest
 from hypothesis import given
@@ -161,13 +162,11 @@ def test_keyed_records_puts_each_name_in_its_record_in_the_asked_order() -> None
 def test_the_module_docstring_example_writes_what_it_shows() -> None:
     import experiments.table_columns as module
 
-    columns = (
-        Column("surface", "{surface}"),
-        Column("predicted (95% t-interval)", "{predicted_steps:.2f} ± {predicted_ci95:.2f}"),
-        Column("error", "{relative_error:+.1%}"),
-        Column("agrees", lambda r: "yes" if r["agrees"] else "**no**"),
-        Column("converged after (steps)", "{converged_after_steps}", missing="not met"),
-    )
+    # the example's own code, up to the decorated function (whose names it does not define)
+    example = (module.__doc__ or "").split("Example::", 1)[1].split("@table", 1)[0]
+    namespace: dict[str, object] = {}
+    exec(textwrap.dedent(example), namespace)  # the docstring is ours: run what it shows
+    columns = namespace["SURFACE_COLUMNS"]
     fig1 = {
         "wood": {k: v for k, v in WOOD.items() if k != "surface"},
         "suspended": {
