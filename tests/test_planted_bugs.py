@@ -119,7 +119,7 @@ def test_the_sparse_lam0_norms_are_those_of_the_weight_change(
 ) -> None:
     """Catches: horde/_gq_kernels.py, ``gq_step_sparse_lam0``,
     ``norms_out[1, d] = np.sqrt(n2)`` → ``norms_out[1, d] = n2`` (the square root of ‖Δθ‖_2
-    dropped), and the like for ‖Δθ‖_1 and ‖Δθ‖_∞.
+    dropped), and ``adth = abs(dth)`` → ``adth = dth`` (‖Δθ‖_1 and ‖Δθ‖_∞ of signed entries).
 
     n = 512 with k_φ = 2 and k_φ̄ = 3 selects that kernel (the spy checks it was called); φ and
     φ̄ share an index and φ̄ repeats one, so Δθ must be gathered before it is measured. The norms
@@ -128,17 +128,19 @@ def test_the_sparse_lam0_norms_are_those_of_the_weight_change(
     calls = _spy_on_sparse_lam0(monkeypatch)
     rng = np.random.default_rng(7)
     learner = GQLambda(3, N_BIG, alpha=[0.3, 0.1, 0.05], eta=[0.0, 0.5, 1.0], lam=0.0)
-    for _ in range(6):
+    negative = 0  # the steps with a Δθ_i < 0
+    for r in (3.0, -4.0, 2.0, -5.0, 1.0, -2.0):  # both signs, so that |Δθ_i| ≠ Δθ_i
         j = rng.choice(N_BIG, 3, replace=False)
         phi = SparseFeatures(j[:2], rng.uniform(0.5, 2.0, 2), N_BIG)
         phi_bar = SparseFeatures(np.array([j[0], j[2], j[2]]), rng.uniform(0.1, 1.0, 3), N_BIG)
         before = learner.theta.copy()
-        learner.update(phi, 1.0, rng.normal(3.0, 1.0), 0.0, 0.9, phi_bar)
+        learner.update(phi, 1.0, r, 0.0, 0.9, phi_bar)
         change = learner.theta - before
+        negative += int((change < 0).any())
         for ord_ in (1, 2, np.inf):
             expected = np.linalg.norm(change, ord=ord_, axis=1)
             np.testing.assert_allclose(learner.last_theta_change_norm(ord_), expected, rtol=1e-12)
-    assert len(calls) == 6
+    assert len(calls) == 6 and negative >= 3
 
 
 def test_the_curiosity_reward_on_the_sparse_lam0_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
