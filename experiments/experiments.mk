@@ -1,55 +1,66 @@
-# Experiment targets. Each experiment owns a fragment experiments/<name>/<name>.mk that defines the
-# target `<name>` (and adds it to FIGURE_TARGETS); `make figures` runs them all, then the report.
-FIGURE_TARGETS :=
+# The experiments' make rules, plain: one line per experiment in EXPERIMENTS, one pattern rule
+# for every run and one for every figure. Adding an experiment NAME (a package experiments/NAME/
+# with `python -m experiments.NAME` writing data/NAME/results.json last, and, if it draws,
+# `python -m experiments.NAME.plot` drawing its figures from that data) is one word below.
+EXPERIMENTS := fig1 fig1_full_speed stopping_curve curiosity adaptation many_questions nexting critterbot
+# The experiments whose data are drawn by experiments/NAME/plot.py.
+PLOTTED := $(filter-out critterbot,$(EXPERIMENTS))
+FIGURE_TARGETS := $(EXPERIMENTS)
 
-# The sources every experiment's run depends on: the library, the shared experiment code and the
-# repository's paths.
-EXPERIMENT_RUN_SOURCES := $(wildcard $(ROOT)/horde/*.py) $(wildcard $(ROOT)/experiments/common/*.py) \
+# What a run computes from: the library, the shared experiment code, the paths, and the
+# experiment's own modules but its plot and its report tables (a change to those reruns nothing).
+LIBRARY_SOURCES := $(shell find $(ROOT)/horde $(ROOT)/experiments/common -name '*.py' 2>/dev/null) \
   $(ROOT)/experiments/paths.py
+.SECONDEXPANSION:
+$(ROOT)/data/%/results.json: $(STAMP) $(LIBRARY_SOURCES) \
+  $$(filter-out %/plot.py %/tables.py,$$(wildcard $(ROOT)/experiments/$$*/*.py))
+	cd $(ROOT) && $(PY) -m experiments.$*
 
-# $(eval $(call experiment_rules,NAME,FIGURE,MORE_FIGURE_PREREQUISITES)): the rules of an
-# experiment experiments/NAME/ that writes data/NAME/ (results.json last) and draws
-# figures/FIGURE.{pdf,png} from that data with experiments/NAME/plot.py. The run is redone when
-# its sources change: EXPERIMENT_RUN_SOURCES and every module of experiments/NAME/ but its plot,
-# its tables and its checks (a change to those reruns nothing); the figure is redrawn when the
-# data, the plot or experiments/plotting.py change. It defines NAME_DATA and NAME_FIGURE, adds
-# NAME to FIGURE_TARGETS and declares NAME phony; the fragment writes the target `NAME:
-# $(NAME_FIGURE)  ## ...` itself, so that `make help` lists it.
-define experiment_rules
-$(1)_DATA := $(ROOT)/data/$(1)/results.json
-$(1)_FIGURE := $(ROOT)/figures/$(2).pdf
+# A figure stamp per plotted experiment: its plot draws every figure of the experiment from the
+# data (figures/*.pdf and .png); the stamp lives beside the data so that `make clean` removes it.
+$(ROOT)/data/%/figures.done: $(ROOT)/data/%/results.json $(ROOT)/experiments/%/plot.py \
+  $(ROOT)/experiments/plotting.py $(STAMP)
+	cd $(ROOT) && $(PY) -m experiments.$*.plot
+	touch $@
 
-$$($(1)_DATA): $(STAMP) $(EXPERIMENT_RUN_SOURCES) \
-  $(filter-out %/plot.py %/tables.py %_check.py,$(wildcard $(ROOT)/experiments/$(1)/*.py))
-	cd $(ROOT) && $(PY) -m experiments.$(1)
+# The exceptions, as extra prerequisites: the Critterbot replay reads the vendored log;
+# fig1_full_speed's figure draws Fig. 1's seed-state lines beside its own.
+$(ROOT)/data/critterbot/results.json: $(ROOT)/data/raw/critterbot/wandering-2010-10-05.crtrlog.gz
+$(ROOT)/data/fig1_full_speed/figures.done: $(ROOT)/data/fig1/results.json
 
-$$($(1)_FIGURE): $$($(1)_DATA) $(ROOT)/experiments/$(1)/plot.py $(ROOT)/experiments/plotting.py \
-  $(STAMP) $(3)
-	cd $(ROOT) && $(PY) -m experiments.$(1).plot
+.PHONY: $(EXPERIMENTS) adaptation-rerun-check
+$(PLOTTED): %: $(ROOT)/data/%/figures.done
+critterbot: $(ROOT)/data/critterbot/results.json
+fig1:  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
+fig1_full_speed:  ## Fig. 1 from full speed (data/fig1_full_speed/, figures/fig1_full_speed.*)
+stopping_curve:  ## stopping-time curves T(v) (data/stopping_curve/, figures/stopping_curve.*)
+curiosity:  ## curiosity study (data/curiosity/, figures/curiosity_*.*)
+adaptation:  ## adaptation after the surface change (data/adaptation/, figures/adaptation.*)
+many_questions:  ## many questions on the wheel (data/many_questions/, figures/many_questions.*)
+nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
+critterbot:  ## the time-to-stop demon replayed on each wheel of the real Critterbot log
 
-.PHONY: $(1)
-FIGURE_TARGETS += $(1)
-endef
-
--include $(ROOT)/experiments/fig1/fig1.mk
--include $(ROOT)/experiments/curiosity/curiosity.mk
--include $(ROOT)/experiments/nexting/nexting.mk
--include $(ROOT)/experiments/critterbot/critterbot.mk
--include $(ROOT)/experiments/many_questions/many_questions.mk
--include $(ROOT)/experiments/adaptation/adaptation.mk
--include $(ROOT)/experiments/fig1_full_speed/fig1_full_speed.mk
--include $(ROOT)/experiments/stopping_curve/stopping_curve.mk
+adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed, 10 robots
+	cd $(ROOT) && $(PY) -m experiments.adaptation.rerun_check
 
 # The experiments are independent single-core runs that each write only their own data/<name>/
 # and figures, so they run side by side, one per core (FIGURE_JOBS=1 runs them one at a time).
 FIGURE_JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 
 figures: $(STAMP)  ## regenerate every figure, data file and the report (one experiment per core)
-	@if [ -z "$(strip $(FIGURE_TARGETS))" ]; then echo "horde: no experiments are defined yet; nothing to build."; \
-	else $(MAKE) --no-print-directory -j$(FIGURE_JOBS) $(FIGURE_TARGETS) && $(MAKE) --no-print-directory paper; fi
+	$(MAKE) --no-print-directory -j$(FIGURE_JOBS) $(EXPERIMENTS) && $(MAKE) --no-print-directory paper
 
 data: figures  ## alias: the data files are made together with the figures
 
 paper: $(STAMP)  ## fill the report's numbers from data/results.json (paper/report.md)
-	@if [ -f $(ROOT)/paper/report.md.in ]; then cd $(ROOT) && $(PY) -m experiments.report; \
-	else echo "horde: no report template yet; nothing to build."; fi
+	cd $(ROOT) && $(PY) -m experiments.report
+
+# The curiosity sweep reuses the run files of the same settings (horde.sweep), so that a stopped
+# sweep resumes; a change to what a run computes voids them all.
+CURIOSITY_RUNS_STAMP := $(ROOT)/data/curiosity/runs/.sources
+$(ROOT)/data/curiosity/results.json: $(CURIOSITY_RUNS_STAMP)
+$(CURIOSITY_RUNS_STAMP): $(LIBRARY_SOURCES) $(filter-out %/plot.py %/tables.py %/analysis.py \
+  %/study.py %/__main__.py,$(wildcard $(ROOT)/experiments/curiosity/*.py))
+	rm -rf $(ROOT)/data/curiosity/runs
+	mkdir -p $(ROOT)/data/curiosity/runs
+	touch $@
