@@ -19,14 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import tyro
 
 from experiments.report import render
-from experiments.table_columns import Column, keyed_records, records_table
-from experiments.tables import table
 from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, git_commit
 
-__all__ = ["summarise"]
+__all__ = ["gq", "lam0", "nexting", "render_page", "summarise", "wheel"]
 
 
 def _size(n_bytes: int) -> str:
@@ -163,74 +162,82 @@ _NEXTING_LABELS = {
     "lam0_sparse_kernel": ("λ = 0: the O(k) sparse kernel forced", "128·3k·D"),
 }
 
-# columns of more than one table
-SIZE = Column("D × n", "{n_demons} × {n_features}")
-BOUND = Column("bound steps/s", "{bound_steps_per_s:.3g}")
-OF_BOUND = Column("of bound", "{fraction_of_bound:.2f}")
 
-NEXTING_COLUMNS = (
-    Column("update", lambda r: _NEXTING_LABELS[r["update"]][0]),
-    Column("ms/step (median)", "{ms_per_step:.1f}"),
-    Column("horde steps/s (median)", "{steps_per_s:.3g}"),
-    Column("steps/s (mean)", "{mean_steps_per_s:.3g}"),
-    Column(
-        "bytes per step",
-        lambda r: f"{_NEXTING_LABELS[r['update']][1]} = {r['bytes_per_step'] / 1e6:.0f} MB",
-    ),
-    BOUND,
-    OF_BOUND,
-)
-
-LAM0_COLUMNS = (
-    SIZE,
-    Column("active", "{n_active}"),
-    Column("kernel for sparse", "{kernel}"),
-    Column("dense kernel steps/s", "{dense_steps_per_s:.3g}"),
-    Column("sparse steps/s", "{sparse_steps_per_s:.3g}"),
-    Column("dense / sparse time", "{ratio:.2f}"),
-)
-
-GQ_COLUMNS = (
-    SIZE,
-    Column("features", "{features}"),
-    Column("µs/step", "{us_per_step:.1f}"),
-    Column("horde steps/s", "{steps_per_s:.3g}"),
-    Column("demon-feature updates/s", "{updates_per_s:.3g}"),
-    Column("× per-demon loop", "{speedup_vs_loop:.1f}"),
-    Column("state (MB)", lambda r: f"{r['state_bytes'] / 1e6:.3g}"),
-    Column("state fits in", "{state_fits_in}"),
-    Column("stream GB/s", "{stream_GB_per_s:.1f}"),
-    BOUND,
-    OF_BOUND,
-)
-
-WHEEL_COLUMNS = (
-    Column("batch", "{batch_size}"),
-    Column("half period", "{half_period}"),
-    Column("encoder noise", "{noise:g}"),
-    Column("µs per control step", "{us_per_step:.1f}"),
-    Column("wheel-steps/s", "{wheel_steps_per_s:.3g}"),
-)
+def _size_cell(r: dict[str, Any]) -> str:
+    return f"{r['n_demons']} × {r['n_features']}"
 
 
-@table("bench_nexting")
-def _nexting_table(summary: dict[str, Any]) -> str:
-    return records_table(NEXTING_COLUMNS, keyed_records(summary["nexting"]["rows"], "update"))
+def _bound(r: dict[str, Any]) -> dict[str, str]:
+    return {
+        "bound steps/s": f"{r['bound_steps_per_s']:.3g}",
+        "of bound": f"{r['fraction_of_bound']:.2f}",
+    }
 
 
-@table("bench_lam0")
-def _lam0_table(summary: dict[str, Any]) -> str:
-    return records_table(LAM0_COLUMNS, summary["lam0"]["rows"])
+def gq(summary: dict[str, Any]) -> pd.DataFrame:
+    """One GQ(λ) update of D demons over n features, against the in-place stream's bound."""
+    return pd.DataFrame(
+        {
+            "D × n": _size_cell(r),
+            "features": r["features"],
+            "µs/step": f"{r['us_per_step']:.1f}",
+            "horde steps/s": f"{r['steps_per_s']:.3g}",
+            "demon-feature updates/s": f"{r['updates_per_s']:.3g}",
+            "× per-demon loop": f"{r['speedup_vs_loop']:.1f}",
+            "state (MB)": f"{r['state_bytes'] / 1e6:.3g}",
+            "state fits in": r["state_fits_in"],
+            "stream GB/s": f"{r['stream_GB_per_s']:.1f}",
+            **_bound(r),
+        }
+        for r in summary["gq"]
+    )
 
 
-@table("bench_gq")
-def _gq_table(summary: dict[str, Any]) -> str:
-    return records_table(GQ_COLUMNS, summary["gq"])
+def lam0(summary: dict[str, Any]) -> pd.DataFrame:
+    """λ = 0 on sparse features against the dense kernel, per size."""
+    return pd.DataFrame(
+        {
+            "D × n": _size_cell(r),
+            "active": r["n_active"],
+            "kernel for sparse": r["kernel"],
+            "dense kernel steps/s": f"{r['dense_steps_per_s']:.3g}",
+            "sparse steps/s": f"{r['sparse_steps_per_s']:.3g}",
+            "dense / sparse time": f"{r['ratio']:.2f}",
+        }
+        for r in summary["lam0"]["rows"]
+    )
 
 
-@table("bench_wheel")
-def _wheel_table(summary: dict[str, Any]) -> str:
-    return records_table(WHEEL_COLUMNS, summary["wheel"])
+def nexting(summary: dict[str, Any]) -> pd.DataFrame:
+    """The nexting-size horde under each update."""
+    return pd.DataFrame(
+        {
+            "update": _NEXTING_LABELS[name][0],
+            "ms/step (median)": f"{r['ms_per_step']:.1f}",
+            "horde steps/s (median)": f"{r['steps_per_s']:.3g}",
+            "steps/s (mean)": f"{r['mean_steps_per_s']:.3g}",
+            "bytes per step": f"{_NEXTING_LABELS[name][1]} = {r['bytes_per_step'] / 1e6:.0f} MB",
+            **_bound(r),
+        }
+        for name, r in summary["nexting"]["rows"].items()
+    )
+
+
+def wheel(summary: dict[str, Any]) -> pd.DataFrame:
+    """One control step of B wheels."""
+    return pd.DataFrame(
+        {
+            "batch": r["batch_size"],
+            "half period": r["half_period"],
+            "encoder noise": f"{r['noise']:g}",
+            "µs per control step": f"{r['us_per_step']:.1f}",
+            "wheel-steps/s": f"{r['wheel_steps_per_s']:.3g}",
+        }
+        for r in summary["wheel"]
+    )
+
+
+PAGE_TEMPLATE = REPO_ROOT / "paper" / "benchmarks.md.j2"
 
 
 @dataclass
@@ -241,10 +248,15 @@ class BenchReportSettings:
     """pytest-benchmark's --benchmark-json output"""
     summary: Path = REPO_ROOT / "data" / "bench" / "summary.json"
     """the condensed summary (committed)"""
-    template: Path = REPO_ROOT / "paper" / "benchmarks.md.in"
-    """the page with placeholders"""
+    template: Path = PAGE_TEMPLATE
+    """the page's template (its tables are this module's functions)"""
     output: Path = REPO_ROOT / "paper" / "benchmarks.md"
     """the filled-in page"""
+
+
+def render_page(summary: dict[str, Any], template: Path = PAGE_TEMPLATE) -> str:
+    """``paper/benchmarks.md`` from the summary (a pure function of it)."""
+    return render(template.read_text(), summary, template.parent)
 
 
 def main(settings: BenchReportSettings) -> None:
@@ -252,7 +264,7 @@ def main(settings: BenchReportSettings) -> None:
         raise SystemExit(f"{settings.bench_json} is missing: run `make bench`")
     summary = summarise(json.loads(settings.bench_json.read_text()))
     atomic_write_json(settings.summary, summary)
-    text = render(settings.template.read_text(), summary, settings.template.parent)
+    text = render_page(summary, settings.template)
     atomic_write(settings.output, lambda tmp: tmp.write_text(text))
     print(f"wrote {settings.summary} and {settings.output}")
 

@@ -1,121 +1,92 @@
-"""Fill the report's numbers from the data: ``paper/report.md.in`` → ``paper/report.md``.
+"""Fill the report from the data with Jinja2: ``paper/report.md.j2`` → ``paper/report.md``.
 
-Every number in ``paper/`` comes from ``data/results.json``, which this module assembles from
-the experiments' own result files (``data/<experiment>/results.json``, one top-level key each).
-The template refers to values by their path in ``results.json``::
+Every number in ``paper/`` comes from ``data/results.json``, the merge of the experiments' own
+``data/<name>/results.json`` (one top-level key each, :func:`collect_results`). A template sees
+its keys as variables and writes a number with the ``fmt`` filter, a Python format spec::
 
-    {{ fig1.wood.predicted_steps :.2f }}
+    {{ fig1.wood.predicted_steps|fmt(".2f") }} of {{ fig1.wood.n_seeds }} seeds
+    {{ curiosity["curiosity_q@distractors"].fig1_state.n_converged }}
+    {% if curiosity_study.overall.no %}No{% endif %}
 
-to tables that are built from the data by the functions in ``experiments.tables.TABLES``::
+The environment is ``StrictUndefined``: a key that is not in the data is an error, never a
+blank; and a key wins over a dict method of the same name (``x.values`` is ``x["values"]``).
 
-    {{ table:fig1_surfaces }}
+The conventions, so that adding an experiment ``<name>`` touches only its own package, its make
+rule and its report section:
 
-to other template files, relative to the including one (each experiment owns a section)::
+- **Sections.** Every ``paper/sections/NN_<name>.md.j2`` is a section; ``report.md.j2`` includes
+  them all in the order of their file names (its ``sections`` loop). There is no list to keep.
+- **Tables.** ``{{ table("fig1.surfaces") }}`` calls ``surfaces(results)`` in
+  ``experiments/fig1/tables.py`` (or in ``experiments/fig1.py``, a single-module experiment such
+  as :mod:`experiments.benchmarks`). The function returns a :class:`pandas.DataFrame` whose cells
+  it has written as text from the data, so each number's rounding is in that one function; it
+  is written with ``DataFrame.to_markdown``. A cell that is not text (an int is fine), or that
+  holds ``|`` or a line break, is an error.
 
-    {{ include:sections/fig1.md.in }}
-
-and chooses words by a boolean of the data (results.json holds numbers and booleans; the
-words are the template's)::
-
-    {% if curiosity_study.overall.no %}No{% else %}not no{% end %}
-
-(``{% if not PATH %}`` negates; blocks nest; a non-boolean value is an error).
-
-An unknown path or table is an error, never a blank. ``tests/test_report.py`` re-renders the
-report from the data and fails if the committed report differs.
-
-Run ``python -m experiments.report --help``.
+``tests/test_report.py`` re-renders the report from the data and fails if the committed one
+differs. Run ``python -m experiments.report --help``.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import jinja2
+import pandas as pd
+
 from experiments.common.cli import cli
 from experiments.paths import REPO_ROOT
-from experiments.tables import TABLES
 from horde.provenance import atomic_write, atomic_write_json
 
-__all__ = ["choose", "collect_results", "render", "resolve"]
+__all__ = ["ReportSettings", "collect_results", "markdown", "render", "table"]
 
-_PLACEHOLDER = re.compile(r"\{\{\s*([^{}]+?)\s*\}\}")
-_BLOCK = re.compile(r"\{%\s*(if\s+(?:not\s+)?[\w.@]+|else|end)\s*%\}")
-
-
-def resolve(results: dict[str, Any], path: str) -> Any:
-    """The value at a dotted ``path`` (``"fig1.wood.predicted_steps"``) in ``results``."""
-    node: Any = results
-    for i, part in enumerate(path.split(".")):
-        if not isinstance(node, dict) or part not in node:
-            where = ".".join(path.split(".")[:i]) or "<top>"
-            keys = sorted(node) if isinstance(node, dict) else type(node).__name__
-            raise KeyError(f"report placeholder {path!r}: no {part!r} under {where}; has {keys}")
-        node = node[part]
-    return node
+PAPER = REPO_ROOT / "paper"
 
 
-def choose(template: str, results: dict[str, Any]) -> str:
-    """Resolve every ``{% if PATH %}…{% else %}…{% end %}`` block of ``template``."""
-    out: list[str] = []
-    stack: list[tuple[bool, bool]] = []  # (this block's condition, in its else part)
-    position = 0
-
-    def active() -> bool:
-        return all(cond != in_else for cond, in_else in stack)
-
-    for match in _BLOCK.finditer(template):
-        if active():
-            out.append(template[position : match.start()])
-        position = match.end()
-        word = match.group(1)
-        if word.startswith("if"):
-            path = word.split()[-1]
-            value = resolve(results, path)
-            if not isinstance(value, bool):
-                raise TypeError(f"report condition {path!r} must be a boolean; got {value!r}")
-            stack.append((value != word.startswith("if not"), False))
-        elif not stack:
-            raise ValueError(f"report template: {{% {word} %}} without an open {{% if %}}")
-        elif word == "else":
-            stack[-1] = (stack[-1][0], True)
-        else:
-            stack.pop()
-    if stack:
-        raise ValueError("report template: an {% if %} block is not closed by {% end %}")
-    out.append(template[position:])
-    return "".join(out)
+def markdown(frame: pd.DataFrame) -> str:
+    """``frame`` as a GitHub Markdown table; its cells are text already, never re-parsed."""
+    header = [("header", h) for h in frame.columns]
+    body = [(f"row {i}", c) for i, row in enumerate(frame.itertuples(index=False)) for c in row]
+    for where, cell in header + body:
+        if not isinstance(cell, str | int) or isinstance(cell, bool):
+            raise ValueError(f"table {where}: {cell!r} is not written as text")
+        if isinstance(cell, str) and ("|" in cell or "\n" in cell):
+            raise ValueError(f"table {where}: {cell!r} holds '|' or a line break")
+    return str(frame.to_markdown(index=False, disable_numparse=True))
 
 
-def render(template: str, results: dict[str, Any], base: Path | None = None) -> str:
-    """Replace every placeholder of ``template`` with its value from ``results``.
+def table(name: str, results: dict[str, Any]) -> str:
+    """The Markdown of table ``"<experiment>.<function>"`` built from ``results``."""
+    experiment, _, function = name.rpartition(".")
+    try:
+        module = importlib.import_module(f"experiments.{experiment}.tables")
+    except ModuleNotFoundError as err:  # a single-module experiment holds its own tables
+        if err.name != f"experiments.{experiment}.tables":
+            raise
+        module = importlib.import_module(f"experiments.{experiment}")
+    return markdown(getattr(module, function)(results))
 
-    ``base`` is the folder that ``include:`` paths are relative to (the template's own).
-    Conditional blocks are resolved first (:func:`choose`).
-    """
 
-    def substitute(match: re.Match[str]) -> str:
-        body = match.group(1).strip()
-        if body.startswith("include:"):
-            if base is None:
-                raise ValueError(f"{body!r}: include needs the template's folder (base)")
-            included = base / body.removeprefix("include:").strip()
-            if not included.exists():
-                raise FileNotFoundError(f"report include {included} does not exist")
-            return render(included.read_text(), results, included.parent).rstrip("\n")
-        if body.startswith("table:"):
-            name = body.removeprefix("table:").strip()
-            if name not in TABLES:
-                raise KeyError(f"report table {name!r} is not defined; known: {sorted(TABLES)}")
-            return TABLES[name](results)
-        path, _, spec = body.partition(":")
-        value = resolve(results, path.strip())
-        return format(value, spec.strip()) if spec.strip() else str(value)
+class _Environment(jinja2.Environment):
+    def getattr(self, obj: Any, attribute: str) -> Any:  # the data's keys before dict methods
+        return self.getitem(obj, attribute)
 
-    return _PLACEHOLDER.sub(substitute, choose(template, results))
+
+def render(template: str, results: dict[str, Any], folder: Path = PAPER) -> str:
+    """``template``'s text rendered from ``results``; includes are relative to ``folder``."""
+    env = _Environment(
+        loader=jinja2.FileSystemLoader(folder),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+    env.filters["fmt"] = format
+    env.globals["table"] = lambda name: table(name, results)
+    sections = sorted(p.relative_to(folder).as_posix() for p in folder.glob("sections/*.md.j2"))
+    return env.from_string(template).render(results, sections=sections)
 
 
 def collect_results(data_dir: Path) -> dict[str, Any]:
@@ -136,35 +107,13 @@ class ReportSettings:
 
     data_dir: Path = REPO_ROOT / "data"
     """folder holding one sub-folder per experiment, each with a results.json"""
-    template: Path = REPO_ROOT / "paper" / "report.md.in"
-    """the report with placeholders"""
-    output: Path = REPO_ROOT / "paper" / "report.md"
+    template: Path = PAPER / "report.md.j2"
+    """the report's template; its sections are paper/sections/*.md.j2"""
+    output: Path = PAPER / "report.md"
     """the filled-in report"""
 
 
-#: Experiment modules whose ``@table`` builders the report uses; imported on demand so that
-#: the report machinery itself does not depend on any one experiment.
-EXPERIMENT_MODULES: tuple[str, ...] = (
-    "experiments.nexting.tables",
-    "experiments.fig1.tables",
-    "experiments.curiosity.tables",
-    "experiments.critterbot.tables",
-    "experiments.many_questions.tables",
-    "experiments.adaptation.tables",
-    "experiments.fig1_full_speed.tables",
-)
-
-
-def import_experiment_tables() -> None:
-    """Import every experiment module so that its table builders are registered."""
-    import importlib
-
-    for module in EXPERIMENT_MODULES:
-        importlib.import_module(module)
-
-
 def main(settings: ReportSettings) -> None:
-    import_experiment_tables()
     results = collect_results(settings.data_dir)
     if not results:
         raise SystemExit(f"no results under {settings.data_dir}: run `make figures` first")

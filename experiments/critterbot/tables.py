@@ -4,24 +4,27 @@ from __future__ import annotations
 
 from typing import Any
 
-from experiments.table_columns import Column, keyed_records, records_table
-from experiments.tables import table
+import pandas as pd
+
 from horde.encoding import FIG1_LEVEL
 
-__all__ = ["wheels_table"]
-
-WHEEL_COLUMNS = (
-    Column("wheel", "{wheel}"),
-    Column("predicted (steps of 10 ms)", "{predicted_steps:.1f}", missing="–"),
-    Column("log's time at the visits", "{empirical_steps:.1f}", missing="–"),
-    Column("visits (censored)", "{visits} ({censored_visits})"),
-    Column("log's time from STOP onsets", "{segment_start_steps:.1f}", missing="–"),
-    Column(f"STOP onsets at level {FIG1_LEVEL}", "{segment_starts}"),
-)
+__all__ = ["wheels"]
 
 
-@table("critterbot_wheels")
-def wheels_table(results: dict[str, Any]) -> str:
+def _steps(x: float | None) -> str:
+    return "–" if x is None else f"{x:.1f}"
+
+
+def wheels(results: dict[str, Any]) -> pd.DataFrame:
     """The demon on each wheel of the real Critterbot log, against the log's own stop times."""
-    wheels = results["critterbot"]["wheels"]
-    return records_table(WHEEL_COLUMNS, keyed_records(wheels, "wheel"))
+    return pd.DataFrame(
+        {
+            "wheel": wheel,
+            "predicted (steps of 10 ms)": _steps(r["predicted_steps"]),
+            "log's time at the visits": _steps(r["empirical_steps"]),
+            "visits (censored)": f"{r['visits']} ({r['censored_visits']})",
+            "log's time from STOP onsets": _steps(r["segment_start_steps"]),
+            f"STOP onsets at level {FIG1_LEVEL}": r["segment_starts"],
+        }
+        for wheel, r in results["critterbot"]["wheels"].items()
+    )

@@ -1,18 +1,28 @@
 """The curiosity study's report tables, from data/results.json alone
-(``{{ table:curiosity_… }}``)."""
+(``{{ table("curiosity.fig1_state") }}``; see :mod:`experiments.report`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from experiments.table_columns import Column, Record, records_table
-from experiments.tables import table
+import pandas as pd
 
-__all__ = ["MIN_ROBOTS_FOR_SHOWN_CI", "shown_ci"]
+__all__ = [
+    "MIN_ROBOTS_FOR_SHOWN_CI",
+    "all_states",
+    "fig1_state",
+    "headline",
+    "noise",
+    "shown_ci",
+    "tests",
+    "verdict_words",
+]
 
 #: tables and the figure show a convergence interval only over at least this many robots: a
 #: t-interval over two (t = 12.7) says nothing useful; results.json holds it from two on
 MIN_ROBOTS_FOR_SHOWN_CI = 3
+
+Record = dict[str, Any]
 
 
 def _fmt(x: float | None, spec: str = ".0f") -> str:
@@ -37,52 +47,51 @@ def _mean_with_ci(s: Record) -> str:
     return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
 
 
-BEHAVIOUR = Column("behaviour", "`{behaviour}`")
-
-#: one record per behaviour: its summary after the change, with ``from_scratch`` inside
-CONVERGENCE_COLUMNS = (
-    BEHAVIOUR,
-    Column("from scratch: converged", "{from_scratch.n_converged}/{from_scratch.n_seeds}"),
-    Column("mean steps [95% CI]", lambda s: _mean_with_ci(s["from_scratch"])),
-    Column("after change: converged", "{n_converged}/{n_seeds}"),
-    Column("mean steps [95% CI]", _mean_with_ci),
-    Column(
+def _convergence(results: dict[str, Any], measure: str, clean: bool) -> pd.DataFrame:
+    """Per behaviour, clean (``clean``) or under a condition (``name@condition``): its summary
+    after the change, with ``from_scratch`` inside."""
+    columns = [
+        "behaviour",
+        "from scratch: converged",
+        "mean steps [95% CI]",
+        "after change: converged",
+        "mean steps [95% CI]",
         "restricted mean after change",
-        lambda s: f"{s['restricted_mean_steps']:.0f} {_ci(s['restricted_mean_ci95'])}",
-    ),
-    Column("task reward", "{task_reward_mean:.3f}"),
-)
-
-
-def _convergence_table(results: dict[str, Any], measure: str, clean: bool) -> str:
-    """Per behaviour, clean (``clean``) or under a condition (``name@condition``)."""
-    records = [
-        {"behaviour": name, **entry[measure]}
+        "task reward",
+    ]
+    rows = [
+        [
+            f"`{name}`",
+            f"{s['from_scratch']['n_converged']}/{s['from_scratch']['n_seeds']}",
+            _mean_with_ci(s["from_scratch"]),
+            f"{s['n_converged']}/{s['n_seeds']}",
+            _mean_with_ci(s),
+            f"{s['restricted_mean_steps']:.0f} {_ci(s['restricted_mean_ci95'])}",
+            f"{s['task_reward_mean']:.3f}",
+        ]
         for name, entry in results["curiosity"].items()
         if ("@" in name) != clean
+        for s in [entry[measure]]
     ]
-    return records_table(CONVERGENCE_COLUMNS, records)
+    return pd.DataFrame(rows, columns=columns)
 
 
-@table("curiosity_fig1_state")
-def fig1_state_table(results: dict[str, Any]) -> str:
+def fig1_state(results: dict[str, Any]) -> pd.DataFrame:
     """Convergence of Q((7, STOP), STOP) per behaviour (clean condition)."""
-    return _convergence_table(results, "fig1_state", clean=True)
+    return _convergence(results, "fig1_state", clean=True)
 
 
-@table("curiosity_all_states")
-def all_states_table(results: dict[str, Any]) -> str:
+def all_states(results: dict[str, Any]) -> pd.DataFrame:
     """Convergence over every reachable state per behaviour (clean condition)."""
-    return _convergence_table(results, "all_states", clean=True)
+    return _convergence(results, "all_states", clean=True)
 
 
-@table("curiosity_noise")
-def noise_table(results: dict[str, Any]) -> str:
+def noise(results: dict[str, Any]) -> pd.DataFrame:
     """Fig. 1 state convergence under encoder noise and distractor demons."""
-    return _convergence_table(results, "fig1_state", clean=False)
+    return _convergence(results, "fig1_state", clean=False)
 
 
-def _tests(results: dict[str, Any]) -> list[dict[str, Any]]:
+def _tests(results: dict[str, Any]) -> list[Record]:
     """One record per measure and phase: the study's tests, with ``measure`` and ``phase``."""
     return [
         {"measure": measure, "phase": phase, **t}
@@ -104,25 +113,6 @@ def _p_with_holm(test: Record) -> str:
     return f"{test['p_value']:.3g} [{_fmt(test.get('p_holm'), '.3g')}]"
 
 
-TESTS_COLUMNS = (
-    Column("measure, phase", lambda t: f"{t['measure']}.{t['phase']}".replace(".", ", ")),
-    Column("best curiosity", lambda t: _best(t, "curiosity")),
-    Column("best alternation", lambda t: _best(t, "alternation")),
-    Column("log-rank p (vs alt.) [Holm]", lambda t: _p_with_holm(t["curiosity_vs_alternation"])),
-    Column(
-        "log-rank p (vs square wave) [Holm]",
-        lambda t: _p_with_holm(t["curiosity_vs_square_wave"]),
-    ),
-    Column("at least as efficient?", lambda t: verdict_words(t)),
-)
-
-
-@table("curiosity_tests")
-def tests_table(results: dict[str, Any]) -> str:
-    """Best curiosity behaviour against the best alternation and the square wave."""
-    return records_table(TESTS_COLUMNS, _tests(results))
-
-
 def verdict_words(t: Record) -> str:
     """A cell's answer to "at least as efficient as the best alternation?", in words."""
     v = t["verdict"]
@@ -133,6 +123,21 @@ def verdict_words(t: Record) -> str:
     if not v["significant"]:
         return f"no significant difference (Holm p = {t['curiosity_vs_alternation']['p_holm']:.2g})"
     return "yes" if v["curiosity_at_least_as_fast"] else "no"
+
+
+def tests(results: dict[str, Any]) -> pd.DataFrame:
+    """Best curiosity behaviour against the best alternation and the square wave."""
+    return pd.DataFrame(
+        {
+            "measure, phase": f"{t['measure']}, {t['phase']}",
+            "best curiosity": _best(t, "curiosity"),
+            "best alternation": _best(t, "alternation"),
+            "log-rank p (vs alt.) [Holm]": _p_with_holm(t["curiosity_vs_alternation"]),
+            "log-rank p (vs square wave) [Holm]": _p_with_holm(t["curiosity_vs_square_wave"]),
+            "at least as efficient?": verdict_words(t),
+        }
+        for t in _tests(results)
+    )
 
 
 def _converged(summary: dict[str, Any], name: str, measure: str, phase: str) -> str:
@@ -155,27 +160,28 @@ def _who_converged(summary: dict[str, Any], t: Record) -> str:
     return who
 
 
-@table("curiosity_headline")
-def headline_table(results: dict[str, Any]) -> str:
+def headline(results: dict[str, Any]) -> pd.DataFrame:
     """Per measure and phase: who converged, the log-rank test and the phase-mean errors."""
-    summary = results["curiosity"]
-    columns = (
-        Column("measure, phase", lambda t: f"{t['measure']}, {t['phase']}".replace("_", " ")),
-        Column("converged (robots, mean steps)", lambda t: _who_converged(summary, t)),
-        Column(
-            "log-rank p, curiosity vs alt. [Holm]",
-            "{curiosity_vs_alternation.p_value:.2g} [{curiosity_vs_alternation.p_holm:.2g}]",
-            missing="—",
-        ),
-        Column(
-            "phase-mean error: best curiosity vs best alternation",
-            "{best_curiosity_mean_error:.3f} (`{best_curiosity_by_error}`) vs "
-            "{best_alternation_mean_error:.3f} (`{best_alternation_by_error}`)",
-        ),
-        Column(
-            "Mann-Whitney p [Holm]",
-            "{mean_error_mannwhitney_p_vs_alternation:.2g}"
-            " [{mean_error_holm_p_vs_alternation:.2g}]",
-        ),
-    )
-    return records_table(columns, _tests(results))
+    rows = []
+    for t in _tests(results):
+        alt = t["curiosity_vs_alternation"]
+        rows.append(
+            {
+                "measure, phase": f"{t['measure']}, {t['phase']}".replace("_", " "),
+                "converged (robots, mean steps)": _who_converged(results["curiosity"], t),
+                "log-rank p, curiosity vs alt. [Holm]": (
+                    "—"
+                    if alt["p_value"] is None and alt["p_holm"] is None
+                    else f"{alt['p_value']:.2g} [{alt['p_holm']:.2g}]"
+                ),
+                "phase-mean error: best curiosity vs best alternation": (
+                    f"{t['best_curiosity_mean_error']:.3f} (`{t['best_curiosity_by_error']}`) vs "
+                    f"{t['best_alternation_mean_error']:.3f} (`{t['best_alternation_by_error']}`)"
+                ),
+                "Mann-Whitney p [Holm]": (
+                    f"{t['mean_error_mannwhitney_p_vs_alternation']:.2g}"
+                    f" [{t['mean_error_holm_p_vs_alternation']:.2g}]"
+                ),
+            }
+        )
+    return pd.DataFrame(rows)

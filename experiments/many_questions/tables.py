@@ -4,12 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from experiments.table_columns import Column, keyed_records, records_table
-from experiments.tables import table
+import pandas as pd
 
-__all__ = ["family_table"]
-
-NOT_WITHIN = "not within at the end"
+__all__ = ["families"]
 
 
 def _family(name: str) -> str:
@@ -18,32 +15,31 @@ def _family(name: str) -> str:
     return f"{signal}, π = {policy}" if policy else name.replace("_", " ")
 
 
-def _within(phase: str) -> Column:
-    """The share of the questions within 10% of their truth at the end of ``phase``."""
-    return Column(
-        f"within 10%, end of {phase}",
-        lambda f: f"{f['by_phase'][phase]['fraction_within_10pct']:.0%}",
-    )
+def _steps(x: float | None) -> str:
+    return "not within at the end" if x is None else f"{x:.0f}"
 
 
-@table("many_questions_families")
-def family_table(results: dict[str, Any]) -> str:
+def families(results: dict[str, Any]) -> pd.DataFrame:
     """One row per family and one for all questions: size, the fraction within 10% at the end
     of each phase, the median error, and the (re-)convergence steps."""
     r = results["many_questions"]
     phases = list(r["by_phase"])
-    columns = (
-        Column("family", lambda f: _family(f["family"])),
-        Column("questions", "{n}"),
-        Column("off-policy", "{n_off_policy}"),
-        *[_within(p) for p in phases],
-        Column("median error (worse phase)", "{median_relative_error:.1%}", missing="∞"),
-        Column(f"steps to converge ({phases[0]})", "{convergence_steps:.0f}", missing=NOT_WITHIN),
-        Column(
-            f"steps to re-converge ({phases[-1]})", "{reconvergence_steps:.0f}", missing=NOT_WITHIN
-        ),
+    everything = {**r, "n": r["n_questions"]}
+    rows = [*r["families"].items(), ("**all**", everything)]
+    return pd.DataFrame(
+        {
+            "family": _family(name),
+            "questions": f["n"],
+            "off-policy": f.get("n_off_policy", 0),  # a family may leave out a count of 0
+            **{
+                f"within 10%, end of {p}": f"{f['by_phase'][p]['fraction_within_10pct']:.0%}"
+                for p in phases
+            },
+            "median error (worse phase)": (
+                "∞" if f["median_relative_error"] is None else f"{f['median_relative_error']:.1%}"
+            ),
+            f"steps to converge ({phases[0]})": _steps(f["convergence_steps"]),
+            f"steps to re-converge ({phases[-1]})": _steps(f["reconvergence_steps"]),
+        }
+        for name, f in rows
     )
-    everything = {**r, "n": r["n_questions"], "family": "**all**"}
-    families = [*keyed_records(r["families"], "family"), everything]
-    # a family without off-policy questions may leave the count out
-    return records_table(columns, [{"n_off_policy": 0, **f} for f in families])
