@@ -2,12 +2,14 @@
 
 ``make bench`` runs the benchmarks (``benchmarks/``) with ``--benchmark-json
 data/bench/bench.json``; this module condenses that file into ``data/bench/summary.json`` (the
-machine, and one row per case) and renders ``paper/benchmarks.md.in`` from it, so every speed
+machine, and one row per case) and renders ``paper/benchmarks.md.j2`` from it, so every speed
 quoted in ``paper/`` comes from a run anyone can repeat with ``make bench``. Speeds are stated
 as ratios against baselines measured in the same run (a per-demon Python loop, and an in-place
 stream over as much memory as the learner's state, the fastest a dense step can be), and with
 the machine they were measured on, including its caches, so the page can say whether a case's
-bound is set by a cache or by DRAM.
+bound is set by a cache or by DRAM. The page's tables are this module's functions ``gq``,
+``lam0``, ``nexting`` and ``wheel`` (``{{ table("benchmarks.gq") }}``, the conventions of
+:mod:`experiments.report`); :func:`render_page` renders the page from a summary alone.
 
 Run ``python -m experiments.benchmarks --help``.
 """

@@ -2,7 +2,7 @@
 
 Every number in ``paper/`` is filled in from ``data/results.json``; the sentences around the
 numbers make claims ("curiosity helps after the change", "the demon has not converged"). Each
-test here names a sentence of ``paper/report.md.in`` or ``paper/sections/*.md.in`` and fails if
+test here names a sentence of ``paper/report.md.j2`` or ``paper/sections/*.md.j2`` and fails if
 the data no longer support it, so the prose cannot drift from a rerun. (Nexting's claims are in
 ``tests/test_nexting.py``.)
 """
@@ -26,7 +26,7 @@ def results() -> dict[str, Any]:
     return json.loads(RESULTS.read_text())
 
 
-# --- Fig. 1 (paper/report.md.in, paper/sections/fig1.md.in) ----------------------------------
+# --- Fig. 1 (paper/report.md.j2, paper/sections/10_fig1.md.j2) ------------------------------
 def test_fig1_adapts_and_is_not_the_time_from_full_speed(results: dict[str, Any]) -> None:
     fig1 = results["fig1"]
     # "It adapts after the surface change."
@@ -65,7 +65,7 @@ def test_critterbot_replay_has_not_converged(results: dict[str, Any]) -> None:
         assert gap > 0.25, (wheel, row)
 
 
-# --- Curiosity (paper/sections/curiosity.md.in) ------------------------------------------------
+# --- Curiosity (paper/sections/30_curiosity.md.j2) ---------------------------------------------
 def test_rapid_alternation_never_converges(results: dict[str, Any]) -> None:
     # "Alternating every step, or every 2 or 5 steps, never lets the demon converge."
     for h in (1, 2, 5):
