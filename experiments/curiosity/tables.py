@@ -103,14 +103,14 @@ def _tests(results: dict[str, Any]) -> list[Record]:
 def _best(t: Record, kind: str) -> str:
     """The best behaviour of ``kind`` ("curiosity", "alternation") with its restricted mean."""
     name, mean = t[f"best_{kind}"], t[f"best_{kind}_restricted_mean"]
-    label = "all tie" if t.get("all_tied", False) else "tie for best" if name is None else None
+    label = "all tie" if t["all_tied"] else "tie for best" if name is None else None
     return f"{label or f'`{name}`'} ({mean:.0f})"
 
 
 def _p_with_holm(test: Record) -> str:
     if test["p_value"] is None:
         return "—"
-    return f"{test['p_value']:.3g} [{_fmt(test.get('p_holm'), '.3g')}]"
+    return f"{test['p_value']:.3g} [{_fmt(test['p_holm'], '.3g')}]"
 
 
 def verdict_words(t: Record) -> str:

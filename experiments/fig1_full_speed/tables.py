@@ -15,26 +15,23 @@ __all__ = ["surfaces", "top_level"]
 def surfaces(results: dict[str, Any]) -> pd.DataFrame:
     """The full-speed state's converged prediction against the time from steady full speed."""
     out = results["fig1_full_speed"]
-    seed = results.get("fig1", {})
-    rows = []
-    for s in SURFACES:
-        r, seed_state = out[s], seed.get(s, {}).get("predicted_steps")
-        rows.append(
-            {
-                "surface": s,
-                "predicted (95% t-interval)": predicted(r),
-                "from steady full speed": f"{r['empirical_steps']:.2f}",
-                "error": f"{r['relative_error']:+.1%}",
-                f"within {100 * out['agreement']:.0f}%": yes(r["agrees"]),
-                "seed state (Fig. 1)": "—" if seed_state is None else f"{seed_state:.2f}",
-                "empirical at the visits": f"{r['visit_empirical_steps']:.2f}",
-                "converged after (steps)": (
-                    "not met" if r["converged_after_steps"] is None else r["converged_after_steps"]
-                ),
-                "seeds": r["n_seeds"],
-            }
-        )
-    return pd.DataFrame(rows)
+    return pd.DataFrame(
+        {
+            "surface": s,
+            "predicted (95% t-interval)": predicted(r),
+            "from steady full speed": f"{r['empirical_steps']:.2f}",
+            "error": f"{r['relative_error']:+.1%}",
+            f"within {100 * out['agreement']:.0f}%": yes(r["agrees"]),
+            "seed state (Fig. 1)": f"{results['fig1'][s]['predicted_steps']:.2f}",
+            "empirical at the visits": f"{r['visit_empirical_steps']:.2f}",
+            "converged after (steps)": (
+                "not met" if r["converged_after_steps"] is None else r["converged_after_steps"]
+            ),
+            "seeds": r["n_seeds"],
+        }
+        for s in SURFACES
+        for r in [out[s]]
+    )
 
 
 def top_level(results: dict[str, Any]) -> pd.DataFrame:

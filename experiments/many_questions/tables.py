@@ -30,7 +30,7 @@ def families(results: dict[str, Any]) -> pd.DataFrame:
         {
             "family": _family(name),
             "questions": f["n"],
-            "off-policy": f.get("n_off_policy", 0),  # a family may leave out a count of 0
+            "off-policy": f["n_off_policy"],
             **{
                 f"within 10%, end of {p}": f"{f['by_phase'][p]['fraction_within_10pct']:.0%}"
                 for p in phases
