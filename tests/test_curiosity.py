@@ -205,8 +205,9 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
 
     # the report's tables and the figure come from these files alone
     text = render(
-        "{{ table:curiosity_fig1_state }}\n{{ table:curiosity_all_states }}\n"
-        "{{ table:curiosity_noise }}\n{{ table:curiosity_tests }}\n{{ table:curiosity_headline }}\n"
+        '{{ table("curiosity.fig1_state") }}\n{{ table("curiosity.all_states") }}\n'
+        '{{ table("curiosity.noise") }}\n{{ table("curiosity.tests") }}\n'
+        '{{ table("curiosity.headline") }}\n'
         "{{ curiosity.square_wave_task.fig1_state.n_seeds }}",
         results,
     )

@@ -15,10 +15,11 @@ from experiments.common.convergence import converged_at
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
+from experiments.fig1 import tables
 from experiments.fig1.analysis import plotted_state_truth
 from experiments.fig1.run import main
 from experiments.fig1.settings import Fig1Settings
-from experiments.fig1.tables import ablation_table, settings_table, surfaces_table, visits_table
+from experiments.report import markdown
 from horde.behaviours import TaskQLearning
 from horde.encoding import FIG1_STATE
 from horde.logs import read_log
@@ -176,17 +177,17 @@ def test_a_run_that_misses_the_criterion_says_so_and_still_writes(tmp_path, caps
     err = capsys.readouterr().err
     assert "did not meet the convergence criterion" in err and "'wood'" in err
     assert (tmp_path / "results.json").exists() and (tmp_path / "truths.csv").exists()
-    assert "not converged" in surfaces_table({"fig1": fig1})
+    assert "not converged" in tables.surfaces({"fig1": fig1}).to_numpy()
 
 
 def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
     settings, fig1 = short_run
-    text = surfaces_table({"fig1": fig1})
+    text = markdown(tables.surfaces({"fig1": fig1}))
     assert text.count("\n") == 1 + len(SURFACES)
     assert f"{fig1['suspended']['empirical_steps']:.2f}" in text
-    assert ablation_table({"fig1": fig1}).count("\n") == 1 + 1
-    assert visits_table({"fig1": fig1}).count("\n") == 1 + len(SURFACES)
-    assert "`alpha` | 0.05" in settings_table({"fig1": fig1})
+    assert len(tables.ablation({"fig1": fig1})) == 1
+    assert len(tables.visits({"fig1": fig1})) == len(SURFACES)
+    assert dict(tables.settings({"fig1": fig1}).to_numpy())["`alpha`"] == "0.05"
     pdf = tmp_path / "fig.pdf"
     fig1_plot.main(fig1_plot.PlotSettings(data_dir=settings.out_dir, output=pdf))
     assert pdf.stat().st_size > 0 and pdf.with_suffix(".png").stat().st_size > 0
