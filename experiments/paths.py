@@ -2,7 +2,7 @@
 
 ``REPO_ROOT`` is the folder holding ``experiments/``; every default output path of an experiment
 is built from it, and the vendored Critterbot log is read from ``CRITTERBOT_LOG``. Read that log
-only through :func:`horde.critterbot.read_critterbot_log` (the library's validating reader,
+only through :func:`horde.logs.critterbot.read_critterbot_log` (the library's validating reader,
 re-exported here: one reader for nexting and critterbot).
 """
 
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from horde.critterbot import read_critterbot_log
+from horde.logs.critterbot import read_critterbot_log
 
 __all__ = ["CRITTERBOT_LOG", "DATA_DIR", "FIGURES_DIR", "REPO_ROOT", "read_critterbot_log"]
 

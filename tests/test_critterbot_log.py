@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from horde.critterbot import read_critterbot_log
 from horde.logs import LogFormatError
+from horde.logs.critterbot import read_critterbot_log
 from horde.provenance import REPO_ROOT
 
 REAL_LOG = REPO_ROOT / "data" / "raw" / "critterbot" / "wandering-2010-10-05.crtrlog.gz"

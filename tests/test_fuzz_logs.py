@@ -3,7 +3,7 @@
 Random files (CSV-like text and raw bytes) and valid logs with random mutations (a byte
 changed, a range cut out or repeated, text inserted, the file cut short, compressed bytes
 damaged) go through :func:`horde.logs.read_log` and
-:func:`horde.critterbot.read_critterbot_log`. The only exception allowed is
+:func:`horde.logs.critterbot.read_critterbot_log`. The only exception allowed is
 :class:`horde.logs.LogFormatError` (a ``ValueError``) whose message starts with the file and,
 for any file with content, names a line of it. A value broken on a known line is named there.
 """
@@ -22,8 +22,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from horde.critterbot import read_critterbot_log
 from horde.logs import LogFormatError, RobotLog, read_log
+from horde.logs.critterbot import read_critterbot_log
 
 FUZZ = settings(
     max_examples=120,

@@ -1,4 +1,4 @@
-"""Replay (``python -m horde.replay``): a simulated run's log reproduces the simulator-run
+"""Replay (``python -m horde.logs.replay``): a simulated run's log reproduces the simulator-run
 result, every malformed input is one line on stderr, and the command says when to doubt it."""
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from horde.logs import (
     stopping_steps,
     write_log,
 )
-from horde.replay import (
+from horde.logs.replay import (
     EXIT_DIVERGED,
     EXIT_INPUT,
     DivergedError,
@@ -109,7 +109,7 @@ def test_help_lists_values_one_default_and_python_m(capsys) -> None:
         main(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    assert "usage: python -m horde.replay" in text
+    assert "usage: python -m horde.logs.replay" in text
     assert "{auto,log,estimate,estimate_given_previous}" in text
     assert "{0,1,2,3,4,5,6,7}" in text and "{0,1}" in text
     output_help = text[text.index("--output") : text.index("--plot")]
@@ -184,7 +184,7 @@ def test_each_malformed_log_is_one_line_on_stderr(case, tmp_path, capsys) -> Non
     captured = capsys.readouterr()
     lines = captured.err.splitlines()
     assert len(lines) == 1, captured.err
-    assert lines[0].startswith(f"python -m horde.replay: error: {path}")
+    assert lines[0].startswith(f"python -m horde.logs.replay: error: {path}")
     assert __import__("re").search(message, lines[0]), lines[0]
     assert captured.out == ""
     assert not (tmp_path / "out").exists()  # nothing half-written
@@ -194,7 +194,7 @@ def test_a_directory_is_one_line_on_stderr(tmp_path, capsys) -> None:
     out = tmp_path / "out" / "summary.json"
     assert main([str(tmp_path), "--output", str(out)]) == EXIT_INPUT
     err = capsys.readouterr().err.splitlines()
-    assert err == [f"python -m horde.replay: error: {tmp_path} is a directory, not a log file"]
+    assert err == [f"python -m horde.logs.replay: error: {tmp_path} is a directory, not a log file"]
     assert not out.parent.exists()
 
 
@@ -202,7 +202,7 @@ def test_a_missing_path_is_one_line_on_stderr(tmp_path, capsys) -> None:
     missing = tmp_path / "nope.csv"
     assert main([str(missing), "--output", str(tmp_path / "out.json")]) == EXIT_INPUT
     err = capsys.readouterr().err.splitlines()
-    assert err == [f"python -m horde.replay: error: log {missing} does not exist"]
+    assert err == [f"python -m horde.logs.replay: error: log {missing} does not exist"]
     assert not (tmp_path / "out.json").exists()
 
 
@@ -210,7 +210,14 @@ def test_the_real_command_prints_no_traceback(tmp_path) -> None:
     path = tmp_path / "bad.csv"
     path.write_text("time_s,velocity,action\n0,0,1\n0.1,7000,2\n")
     done = subprocess.run(
-        [sys.executable, "-m", "horde.replay", str(path), "--output", str(tmp_path / "o.json")],
+        [
+            sys.executable,
+            "-m",
+            "horde.logs.replay",
+            str(path),
+            "--output",
+            str(tmp_path / "o.json"),
+        ],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -321,7 +328,7 @@ def test_a_critterbot_wheel_converts_to_the_log_format(tmp_path) -> None:
 
 def test_divergence_bound_is_the_logs_length() -> None:
     from horde.logs import ReplayResult
-    from horde.replay import check_divergence
+    from horde.logs.replay import check_divergence
 
     def result(q: float) -> ReplayResult:
         values = np.zeros((9, 16))

@@ -5,7 +5,7 @@
 (modules: ``run``, the conversion and the replay; ``tables``, the report's table)
 
 Converts each wheel of the real Critterbot log (``data/raw/critterbot/``, 100 Hz; see its
-README) to the log format of :mod:`horde.logs` and replays it (:mod:`horde.replay`):
+README) to the log format of :mod:`horde.logs` and replays it (:mod:`horde.logs.replay`):
 
 * ``time_s`` = (LocalTime − first LocalTime) / 1000, after the header rows (PowerSource < 0)
   are dropped;

@@ -12,8 +12,8 @@ import pandas as pd
 
 from experiments.paths import CRITTERBOT_LOG, DATA_DIR, read_critterbot_log
 from horde.logs import RobotLog, write_log
+from horde.logs.replay import ReplaySettings, replay
 from horde.provenance import atomic_write_json, run_metadata
-from horde.replay import ReplaySettings, replay
 
 __all__ = ["CritterbotSettings", "convert", "main"]
 

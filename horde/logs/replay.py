@@ -1,6 +1,6 @@
 """Replay a robot's log through the seed's time-to-stop demon, and say how far to trust it.
 
-    python -m horde.replay LOG.csv [--alpha 0.005 --lam 1.0 --plot ...]   (or: horde-replay)
+    python -m horde.logs.replay LOG.csv [--alpha 0.005 --lam 1.0 --plot ...]   (or: horde-replay)
 
 The log is a CSV (or ``.csv.gz``) in the format of :mod:`horde.logs`: one row per control step
 with the time, the measured wheel velocity, the commanded action and, if known, the behaviour's
@@ -55,7 +55,7 @@ import numpy as np
 import pandas as pd
 import tyro
 
-from horde.logs import (
+from horde.logs.format import (
     PROBABILITY_SOURCES,
     ReplayResult,
     RobotLog,
@@ -557,7 +557,7 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     return record
 
 
-def main(argv: Sequence[str] | None = None, prog: str = "python -m horde.replay") -> int:
+def main(argv: Sequence[str] | None = None, prog: str = "python -m horde.logs.replay") -> int:
     """The command line: parse ``argv``, :func:`run`, and turn a bad input into one line."""
     try:
         settings = tyro.cli(ReplaySettings, args=argv, prog=prog)

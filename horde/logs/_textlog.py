@@ -1,7 +1,7 @@
 """Reading a text log, plain or gzip-compressed, with errors that name the file and its line.
 
 Both log readers (:func:`horde.logs.read_log` for the CSV robot-log format and
-:func:`horde.critterbot.read_critterbot_log` for Critterbot logs) read their file through
+:func:`horde.logs.critterbot.read_critterbot_log` for Critterbot logs) read their file through
 :func:`read_lines` and report every malformed input as a :class:`LogFormatError`: a
 ``ValueError`` whose message starts with the file, the 1-based line of the file (comment
 lines and the header count) and, where there is one, the column, as an editor or a compiler

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from horde._textlog import (
+from horde.logs._textlog import (
     LogFormatError,
     TextTable,
     check_column_names,

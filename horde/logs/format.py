@@ -1,8 +1,8 @@
 r"""Robot logs: a documented CSV format, the time-to-stop demon learnt from one, and the
 empirical stopping times measured from the log's own STOP segments.
 
-A user with a real robot runs the same demon over their own log (``python -m horde.replay
-LOG.csv``, see :mod:`horde.replay`); the simulator writes its runs in the same format.
+A user with a real robot runs the same demon over their own log (``python -m horde.logs.replay
+LOG.csv``, see :mod:`horde.logs.replay`); the simulator writes its runs in the same format.
 
 The log format (version 1)
 --------------------------
@@ -68,7 +68,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
-from horde._textlog import (
+from horde.logs._textlog import (
     LogFormatError,
     TextTable,
     check_column_names,
