@@ -16,6 +16,9 @@ Executors:
   cluster path on one machine.
 * ``"slurm"``: submitit's ``AutoExecutor`` submitting one Slurm job array; pass Slurm options
   through ``slurm_parameters`` (e.g. ``{"slurm_partition": "cpu", "timeout_min": 30}``).
+
+The last two need submitit, which horde installs only with its sweep extra (``pip install
+'horde[sweep]'``); without it they raise an ImportError that says so.
 """
 
 from __future__ import annotations
@@ -71,10 +74,16 @@ def _execute(run: RunFunction, spec: RunSpec, path: Path) -> Path:
     return atomic_write(path, write)
 
 
-def _temporary_files(out: Path, spec: RunSpec) -> list[Path]:
-    """The temporary files a killed writer of ``spec``'s result may have left (see
-    :func:`horde.provenance.atomic_write`); they are never read as results."""
-    return sorted(out.glob(f".{spec.name}.json.*.tmp.json"))
+def _submitit(executor: str) -> Any:
+    """The submitit module, which horde installs only with its sweep extra."""
+    try:
+        import submitit
+    except ImportError:
+        raise ImportError(
+            f"executor {executor!r} runs through submitit, which is not installed: "
+            "pip install 'horde[sweep]'"
+        ) from None
+    return submitit
 
 
 def is_done(spec: RunSpec, path: Path) -> bool:
@@ -127,7 +136,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{s.name}.json" for s in specs]
     for spec in specs:  # left by a writer that was killed (kill -9 skips its clean-up)
-        for tmp in _temporary_files(out, spec):
+        for tmp in out.glob(f".{spec.name}.json.*.tmp.json"):  # see provenance.atomic_write
             tmp.unlink(missing_ok=True)
     todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not is_done(s, p)]
     bar = progress(total=len(specs), initial=len(specs) - len(todo), desc=description, unit="run")
@@ -144,8 +153,7 @@ def run_sweep(
                     future.result()
                     bar.update()
         else:
-            import submitit
-
+            submitit = _submitit(executor)
             folder = out / "_submitit"
             ex: Any
             if executor == "submitit-local":

@@ -6,19 +6,22 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
-import tyro
 
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.simulated_log import record_to_log
 from experiments.common.stream import record_stream
+from experiments.critterbot import CritterbotSettings, convert
 from horde.behaviours import TaskQLearning
 from horde.logs import (
+    ReplayResult,
     RobotLog,
     empirical_stopping_times,
     learn_stopping_demon,
@@ -31,7 +34,10 @@ from horde.logs.replay import (
     EXIT_INPUT,
     DivergedError,
     ReplaySettings,
+    _replay,
+    check_divergence,
     main,
+    parse_args,
     replay,
     run,
     stretches,
@@ -83,7 +89,7 @@ def test_log_stopping_times_equal_the_simulators_measurement(stream, log_path) -
 def test_the_command_prints_and_writes_both_numbers(log_path, tmp_path, capsys) -> None:
     out = tmp_path / "summary.json"
     args = [str(log_path), "--alpha", "0.05", "--output", str(out)]
-    written = run(tyro.cli(ReplaySettings, args=args))
+    written = run(parse_args(args))
     printed = capsys.readouterr().out
     assert "wood" in printed and "suspended" in printed and "predicted steps" in printed
     assert json.loads(out.read_text()) == written
@@ -112,7 +118,9 @@ def test_help_lists_values_one_default_and_python_m(capsys) -> None:
     assert "usage: python -m horde.logs.replay" in text
     assert "{auto,log,estimate,estimate_given_previous}" in text
     assert "{0,1,2,3,4,5,6,7}" in text and "{0,1}" in text
-    output_help = text[text.index("--output") : text.index("--plot")]
+    options = text[text.index("--alpha ALPHA  ") :]  # the options' help, after the usage
+    assert "--plot, --no-plot" in options and "horde[plot]" in options
+    output_help = options[options.index("--output") : options.index("--plot")]
     assert output_help.count("default") == 1, output_help
 
 
@@ -122,7 +130,7 @@ def test_bad_settings(tmp_path) -> None:
     with pytest.raises(ValueError, match="velocity_scale must be finite and > 0"):
         ReplaySettings(log=tmp_path / "x.csv", velocity_scale=0.0)
     with pytest.raises(ValueError, match=r"level must be an int in 0\.\.7"):
-        ReplaySettings(log=tmp_path / "x.csv", level=8)  # type: ignore[arg-type]
+        ReplaySettings(log=tmp_path / "x.csv", level=8)
     with pytest.raises(ValueError, match="alpha must be > 0"):
         ReplaySettings(log=tmp_path / "x.csv", alpha=0.0)
 
@@ -185,7 +193,7 @@ def test_each_malformed_log_is_one_line_on_stderr(case, tmp_path, capsys) -> Non
     lines = captured.err.splitlines()
     assert len(lines) == 1, captured.err
     assert lines[0].startswith(f"python -m horde.logs.replay: error: {path}")
-    assert __import__("re").search(message, lines[0]), lines[0]
+    assert re.search(message, lines[0]), lines[0]
     assert captured.out == ""
     assert not (tmp_path / "out").exists()  # nothing half-written
 
@@ -281,8 +289,6 @@ def test_plot_draws_the_trace_it_writes(log_path, tmp_path) -> None:
     assert main([str(log_path), "--alpha", "0.05", "--plot", "--output", str(out)]) == 0
     png, trace_path = tmp_path / "summary.png", tmp_path / "summary.trace.csv"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    import pandas as pd
-
     trace = pd.read_csv(trace_path)
     log = read_log(log_path)
     assert len(trace) == len(log)
@@ -301,10 +307,6 @@ def test_stretches_split_on_surface_labels(stream) -> None:
 
 
 def test_a_critterbot_wheel_converts_to_the_log_format(tmp_path) -> None:
-    import pandas as pd
-
-    from experiments.critterbot import CritterbotSettings, convert
-
     frame = pd.DataFrame(
         {
             "LocalTime": [1000, 1010, 1020, 1031, 1040],
@@ -327,14 +329,12 @@ def test_a_critterbot_wheel_converts_to_the_log_format(tmp_path) -> None:
 
 
 def test_divergence_bound_is_the_logs_length() -> None:
-    from horde.logs import ReplayResult
-    from horde.logs.replay import check_divergence
-
     def result(q: float) -> ReplayResult:
         values = np.zeros((9, 16))
         values[4, 14] = q
-        return ReplayResult(np.zeros(10, np.int64), values, np.zeros(9), np.zeros(9),
-                            np.ones(9), "log")  # fmt: skip
+        return ReplayResult(
+            np.zeros(10, np.int64), values, np.zeros(9), np.zeros(9), np.ones(9), "log"
+        )
 
     check_divergence(result(10.0), 10)  # a stop as long as the log: possible
     check_divergence(result(-10.0), 10)
@@ -374,3 +374,28 @@ def test_a_failed_write_leaves_no_partial_outputs(log_path, tmp_path, capsys) ->
     assert main([str(log_path), "--alpha", "0.05", "--plot", "--output", str(out)]) == EXIT_INPUT
     assert len(capsys.readouterr().err.splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]  # no trace, no PNG
+
+
+def test_the_final_prediction_is_the_value_after_the_last_update() -> None:
+    # two STOP steps at full speed (s = 14), b = 1, then a zero reading; α = 0.5, λ = η = 0:
+    # θ(14, STOP) = 0.5 after update 0 (γ = 1, δ = 1) and 0.75 after update 1 (γ = 0, δ = 0.5)
+    velocity = np.array([8000.0, 8000.0, 0.0])
+    log = RobotLog(np.arange(3.0), velocity, np.zeros(3, np.int64), np.ones(3))
+    settings = ReplaySettings(log=Path("two-stops.csv"), alpha=0.5, lam=0.0, window=1)
+    summary, trace = _replay(log, settings)
+    assert summary["states"][14]["final_prediction"] == 0.75
+    assert summary["stretches"][0]["predicted_steps"] == 0.75  # the mean of the last 1 step
+    np.testing.assert_array_equal(trace["predicted_steps"], [0.5, 0.75, np.nan])
+
+
+def test_plot_without_matplotlib_is_one_line_naming_the_extra(
+    log_path, tmp_path, capsys, monkeypatch
+) -> None:
+    monkeypatch.setitem(sys.modules, "matplotlib.figure", None)  # import fails: not installed
+    out = tmp_path / "out" / "summary.json"
+    assert main([str(log_path), "--plot", "--output", str(out)]) == EXIT_INPUT
+    assert capsys.readouterr().err.splitlines() == [
+        "python -m horde.logs.replay: error: --plot draws with matplotlib, which is not "
+        "installed: pip install 'horde[plot]'"
+    ]
+    assert not out.parent.exists()

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from horde.provenance import atomic_write_json
 from horde.sweep import RunSpec, load_results, run_sweep
 
 
@@ -89,11 +90,15 @@ def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
         run_sweep(square_run, _specs(1, scale=1), tmp_path, max_workers=0)
 
 
+def test_the_submitit_executors_without_submitit_name_the_extra(tmp_path, monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "submitit", None)  # import fails: not installed
+    message = r"^executor '.*' runs through submitit, which is not installed: .*'horde\[sweep\]'$"
+    for executor in ("submitit-local", "slurm"):
+        with pytest.raises(ImportError, match=message):
+            run_sweep(square_run, _specs(1, scale=1), tmp_path, executor=executor)
+
+
 def test_atomic_writes_get_ordinary_file_permissions(tmp_path: Path) -> None:
-    import os
-
-    from horde.provenance import atomic_write_json
-
     path = atomic_write_json(tmp_path / "x.json", {"a": 1})
     umask = os.umask(0)
     os.umask(umask)

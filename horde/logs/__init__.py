@@ -7,19 +7,16 @@
 """
 
 from horde.logs.critterbot import read_critterbot_log
-from horde.logs.format import (
-    LogFormatError,
+from horde.logs.demon import (
     ReplayResult,
-    RobotLog,
     StoppingTimes,
     empirical_stopping_times,
     estimate_behaviour_probabilities,
     learn_stopping_demon,
-    read_log,
     stopping_steps,
     velocity_levels,
-    write_log,
 )
+from horde.logs.format import LogFormatError, RobotLog, read_log, write_log
 
 __all__ = [
     "LogFormatError",

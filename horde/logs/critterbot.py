@@ -11,7 +11,7 @@ sensor: they come before the robot's data starts, and are recognised by ``PowerS
 :func:`read_critterbot_log` drops those leading rows and checks the rest: one finite number per
 column on every line, ``LocalTime`` (milliseconds since the Unix epoch) a whole number that
 increases strictly from line to line, and no placeholder row (``PowerSource < 0``) once the
-data has begun. Every malformed input raises a :class:`~horde.logs.LogFormatError` (a
+data has begun. Every malformed input raises a :class:`~horde.logs.format.LogFormatError` (a
 ``ValueError``) naming the file, its 1-based line (the header is line 1) and the column.
 """
 
@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from horde.logs._textlog import (
+from horde.logs.format import (
     LogFormatError,
     TextTable,
     check_column_names,
     check_field_count,
-    read_nonblank_lines,
+    read_lines,
 )
 
 __all__ = ["REQUIRED_COLUMNS", "read_critterbot_log"]
@@ -55,7 +55,7 @@ def read_critterbot_log(path: Path | str) -> pd.DataFrame:
             short, text that is not UTF-8.
     """
     path = Path(path)
-    lines = read_nonblank_lines(path)
+    lines = read_lines(path)
     header = _header(path, lines)
     rows = []
     for number, line in enumerate(lines[1:], start=2):
@@ -96,7 +96,7 @@ def _data_start(table: TextTable, power_source: np.ndarray) -> int:
     placeholder row follows it."""
     placeholder = power_source < 0
     if placeholder.all():
-        table.fail(
+        raise table.error(
             len(table.rows) - 1,
             "PowerSource",
             "every step is a placeholder row (PowerSource < 0): the robot's data never begins",
@@ -105,10 +105,10 @@ def _data_start(table: TextTable, power_source: np.ndarray) -> int:
     later = placeholder[first:]
     if later.any():
         i = first + int(np.argmax(later))
-        table.fail(
+        raise table.error(
             i,
             "PowerSource",
-            f"a placeholder row (PowerSource {table.field(i, 'PowerSource')}) after the robot's "
+            f"a placeholder row (PowerSource {table.texts('PowerSource')[i]}) after the robot's "
             f"data began on line {table.lines[first]}",
         )
     return first
@@ -119,15 +119,15 @@ def _check_local_time(table: TextTable, first: int, local: np.ndarray) -> None:
     fractional = (local % 1 != 0) | (np.abs(local) >= 2.0**53)  # 2⁵³: exact in float64
     if fractional.any():
         i = first + int(np.argmax(fractional))
-        table.fail(
+        raise table.error(
             i,
             "LocalTime",
-            f"{table.field(i, 'LocalTime')!r} is not a whole number of milliseconds (below 2^53)",
+            f"{table.texts('LocalTime')[i]!r} is not a whole number of milliseconds (below 2^53)",
         )
     backwards = np.diff(local) <= 0
     if backwards.any():
         i = first + 1 + int(np.argmax(backwards))
-        table.fail(
+        raise table.error(
             i,
             "LocalTime",
             f"time goes backwards or stands still: {int(local[i - first])} ms after "
