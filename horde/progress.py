@@ -9,21 +9,15 @@ from typing import Any, TypeVar
 
 from tqdm.auto import tqdm
 
-__all__ = ["progress", "progress_enabled"]
+__all__ = ["progress"]
 
 T = TypeVar("T")
 
 
-def progress_enabled() -> bool:
-    """True unless ``CI`` is set (to anything but ``""``/``0``/``false``) or stderr is no TTY."""
-    ci = os.environ.get("CI", "").strip().lower()
-    if ci not in ("", "0", "false", "no"):
-        return False
-    return sys.stderr.isatty()
-
-
 def progress(iterable: Iterable[T] | None = None, **kwargs: Any) -> tqdm:
-    """``tqdm(iterable, **kwargs)``, disabled by :func:`progress_enabled` unless told otherwise."""
-    kwargs.setdefault("disable", not progress_enabled())
+    """``tqdm(iterable, **kwargs)``, disabled unless told otherwise when ``CI`` is set (to
+    anything but ``""``/``0``/``false``/``no``) or stderr is no terminal."""
+    ci = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+    kwargs.setdefault("disable", ci or not sys.stderr.isatty())
     kwargs.setdefault("dynamic_ncols", True)
     return tqdm(iterable, **kwargs)

@@ -35,9 +35,13 @@ import platform
 import subprocess
 import sys
 import tempfile
+import tomllib
 from collections.abc import Callable, Mapping
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
+
+import numpy
 
 __all__ = [
     "REPO_ROOT",
@@ -52,9 +56,8 @@ __all__ = [
     "to_jsonable",
 ]
 
-#: The checkout horde was imported from when it is used from one (``pip install -e``). Kept
-#: for the experiments' default paths until they take their root from ``experiments/``;
-#: the functions below take the root as an argument and only fall back to this.
+#: The checkout horde was imported from when it is used from one (``pip install -e``): the
+#: default root of the functions below, which take the root as an argument.
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 #: Git pathspecs of the tracked inputs that decide what a run computes (see the module
@@ -73,15 +76,13 @@ SOURCE_PATHS: tuple[str, ...] = (
 
 
 def package_version() -> str:
-    """The installed horde version, or the source tree's if it is not installed."""
-    from importlib.metadata import PackageNotFoundError, version
-
+    """The installed horde version, or the source tree's (its pyproject.toml) if it is not
+    installed."""
     try:
         return version("horde")
     except PackageNotFoundError:  # running from a bare source tree
-        from horde import __version__
-
-        return __version__
+        pyproject = REPO_ROOT / "pyproject.toml"
+        return str(tomllib.loads(pyproject.read_text())["project"]["version"])
 
 
 def _git(root: Path, *args: str) -> str:
@@ -122,13 +123,9 @@ def git_commit(root: Path | None = None, paths: tuple[str, ...] = SOURCE_PATHS) 
 
 def _relative(path: Path, root: Path | None) -> str:
     if root is not None and path.is_absolute():
-        try:
-            return path.relative_to(root.resolve()).as_posix()
-        except ValueError:
-            try:
-                return path.resolve().relative_to(root.resolve()).as_posix()
-            except ValueError:
-                pass
+        for candidate in (path, path.resolve()):
+            if candidate.is_relative_to(root.resolve()):
+                return candidate.relative_to(root.resolve()).as_posix()
     return str(path)
 
 
@@ -161,8 +158,6 @@ def run_metadata(
     machine, so a rebuild writes the same bytes; for clock time and the kernel see
     :func:`machine_facts`.
     """
-    import numpy
-
     root = REPO_ROOT if root is None else Path(root)
     return {
         "settings": to_jsonable(settings, root),
@@ -187,13 +182,10 @@ def machine_facts() -> dict[str, Any]:
     }
 
 
-def file_sha256(path: Path | str, chunk_bytes: int = 1 << 20) -> str:
+def file_sha256(path: Path | str) -> str:
     """The SHA-256 of the bytes of the file at ``path`` (as stored: compressed if it is)."""
-    digest = hashlib.sha256()
     with open(path, "rb") as handle:
-        while chunk := handle.read(chunk_bytes):
-            digest.update(chunk)
-    return digest.hexdigest()
+        return hashlib.file_digest(handle, "sha256").hexdigest()
 
 
 def atomic_write(path: Path | str, write: Callable[[Path], object]) -> Path:

@@ -67,6 +67,7 @@ from horde.logs.demon import (
     stopping_steps,
 )
 from horde.logs.format import RobotLog, read_log
+from horde.logs.plot import draw_trace, new_figure
 from horde.provenance import (
     REPO_ROOT,
     atomic_write,
@@ -280,12 +281,6 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
         "probability_source": result.probability_source,
         "rows": len(log),
         "step_s": round(step_s, 6),
-        "criteria": {
-            "window": settings.window,
-            "tolerance": settings.tolerance,
-            "initial_weight": INITIAL_WEIGHT,
-            "min_visits": settings.min_visits,
-        },
         "stretches": [
             _stretch_summary(log, part, prediction, visit, edges, step_s, settings)
             for part in stretches(log)
@@ -385,12 +380,12 @@ def _steps(steps: float | None, step_s: float) -> str:
     return "–" if steps is None else f"{steps:.2f} ({steps * step_s:.3g} s)"
 
 
-def report(summary: dict[str, Any], log_name: str) -> tuple[str, list[str]]:
+def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list[str]]:
     """The printed table and the warnings (each one line) of a summary."""
     s, step_s = summary["state"], summary["step_s"]
-    tol, w0 = 100 * summary["criteria"]["tolerance"], INITIAL_WEIGHT
+    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
     lines = [
-        f"{log_name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
+        f"{settings.log.name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
         f"{s['level']}, mode {s['mode']}; b(a|s) from {summary['probability_source']}",
         f"{'surface':<12}{'predicted steps':>22}{'measured steps':>22}{'visits':>8}"
         f"{'censored':>9}  converged",
@@ -419,7 +414,7 @@ def report(summary: dict[str, Any], log_name: str) -> tuple[str, list[str]]:
         if p["too_few_visits"]:
             warnings.append(
                 f"{name}: only {p['stop_visits']} STOP step(s) in the reported state (fewer "
-                f"than --min-visits {summary['criteria']['min_visits']}): the prediction rests "
+                f"than --min-visits {settings.min_visits}): the prediction rests "
                 "on few samples"
             )
         if p["suggested_alpha"] is not None:
@@ -438,48 +433,6 @@ def report(summary: dict[str, Any], log_name: str) -> tuple[str, list[str]]:
     return "\n".join(lines), warnings
 
 
-def _figure() -> Any:
-    """An empty matplotlib figure; without matplotlib, an ImportError naming the extra."""
-    try:
-        from matplotlib.figure import Figure
-    except ImportError:
-        raise ImportError(
-            "--plot draws with matplotlib, which is not installed: pip install 'horde[plot]'"
-        ) from None
-    return Figure(figsize=(7.5, 4.3), layout="constrained")
-
-
-def _plot(fig: Any, trace_path: Path, png: Path, summary: dict[str, Any]) -> None:
-    """The prediction over time against the measured stopping times, drawn from the trace CSV."""
-    trace = pd.read_csv(trace_path)
-    time_s, step_s = trace["time_s"], summary["step_s"]
-    ax = fig.add_subplot()
-    measured = trace.dropna(subset=["measured_steps"])
-    ax.scatter(measured["time_s"], measured["measured_steps"], s=6, color="tab:gray", alpha=0.5,
-               label="measured in the log (each STOP step)", zorder=1)  # fmt: skip
-    ax.plot(time_s, trace["predicted_steps"], color="tab:blue", lw=1.6,
-            label="demon's prediction", zorder=3)  # fmt: skip
-    for i, p in enumerate(summary["stretches"]):
-        start, end = p["rows"]
-        if p["empirical_steps"] is not None:
-            label = "measured mean (last half of each stretch)" if i == 0 else "_nolegend_"
-            ax.hlines(p["empirical_steps"], time_s.iloc[start + (end - start) // 2],
-                      time_s.iloc[end - 1], color="tab:orange", lw=2.0, ls=(0, (4, 2)),
-                      label=label, zorder=4)  # fmt: skip
-        if start > 0:
-            ax.axvline(time_s.iloc[start], color="black", lw=0.8, ls="--")
-        ax.annotate(p["surface"], (time_s.iloc[start], 1.0), xycoords=("data", "axes fraction"),
-                    xytext=(4, -4), textcoords="offset points", va="top")  # fmt: skip
-    s = summary["state"]
-    ax.set_xlabel("time in the log [s]")
-    ax.set_ylabel(f"steps to stop from level {s['level']}, mode {s['mode']} [steps]")
-    seconds = ax.secondary_yaxis("right", functions=(lambda k: k * step_s, lambda t: t / step_s))
-    seconds.set_ylabel(f"seconds to stop (at {step_s:.3g} s per step)")
-    ax.set_ylim(bottom=min(0.0, float(trace["predicted_steps"].min())))
-    fig.legend(loc="outside lower center", ncols=3, fontsize="small", frameon=False)
-    atomic_write(png, lambda tmp: fig.savefig(tmp, format="png", dpi=150))
-
-
 def run(settings: ReplaySettings) -> dict[str, Any]:
     """Read the log, replay it, print the table and warnings, and write the outputs.
 
@@ -487,10 +440,10 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     for a malformed log, :class:`DivergedError`, and an ImportError for ``--plot`` without
     matplotlib; in each case nothing is written.
     """
-    fig = _figure() if settings.plot else None  # before the work: a missing extra fails fast
+    fig = new_figure() if settings.plot else None  # before the work: a missing extra fails fast
     log = read_log(settings.log)
     summary, trace = _replay(log, settings)
-    table, warnings = report(summary, settings.log.name)
+    table, warnings = report(summary, settings)
     name = settings.log.name.removesuffix(".gz").removesuffix(".csv")
     output = Path.cwd() / Path(str(settings.output).replace("{log}", name))
     record = {
@@ -505,8 +458,7 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
             written.append(
                 atomic_write(trace_path, lambda tmp: trace.to_csv(tmp, index=False, na_rep=""))
             )
-            _plot(fig, trace_path, output.with_suffix(".png"), summary)
-            written.append(output.with_suffix(".png"))
+            written.append(draw_trace(fig, trace_path, summary, output.with_suffix(".png")))
         written.append(atomic_write_json(output, record))
     except BaseException:
         for path in written:
