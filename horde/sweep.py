@@ -95,12 +95,11 @@ def is_done(spec: RunSpec, path: Path) -> bool:
         metadata, result = record["metadata"], record["result"]
     except (OSError, ValueError, KeyError, TypeError):
         return False  # unreadable, cut short or foreign: redo it
-    return bool(
-        isinstance(result, dict)
-        and isinstance(metadata, dict)
-        and metadata.get("seed") == spec.seed
-        and metadata.get("settings") == to_jsonable(spec.settings)
-    )
+    if not (isinstance(result, dict) and isinstance(metadata, dict)):
+        return False
+    # compared as JSON text, where 1, 1.0 and True differ (as Python values they are equal)
+    recorded = json.dumps([metadata.get("seed"), metadata.get("settings")], sort_keys=True)
+    return recorded == json.dumps([spec.seed, to_jsonable(spec.settings)], sort_keys=True)
 
 
 def run_sweep(

@@ -77,6 +77,14 @@ def test_a_result_from_other_settings_or_seed_is_redone_not_reused(tmp_path: Pat
     assert load_results([path]) == [{"value": 5 * 49, "seed": 7}]
 
 
+def test_settings_equal_only_as_python_values_are_redone(tmp_path: Path) -> None:
+    # 1 == 1.0 == True in Python; as recorded settings they are three different sweeps
+    for scale in (1, 1.0, True, 1):
+        (path,) = run_sweep(square_run, _specs(1, scale=scale), tmp_path, executor="serial")
+        recorded = json.loads(path.read_text())["metadata"]["settings"]["scale"]
+        assert type(recorded) is type(scale)
+
+
 def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="executor must be one of"):
         run_sweep(square_run, _specs(1, scale=1), tmp_path, executor="cloud")
