@@ -392,13 +392,13 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
     ]
     warnings = []
     for p in summary["stretches"]:
-        name = p["surface"]
+        name, n, change = p["surface"], p["stop_visits"], p["relative_change"]
         if p["converged"] is None:
             verdict = f"undetermined ({p['undetermined']})"
             warnings.append(f"{name}: convergence undetermined: {p['undetermined']}")
         else:
-            change = f"{100 * p['relative_change']:.2g}% change over the last {p['window_steps']}"
-            verdict = ("yes" if p["converged"] else "NO") + f" ({change})"
+            verdict = "yes" if p["converged"] else "NO"
+            verdict += f" ({100 * change:.2g}% change over the last {p['window_steps']})"
         lines.append(
             f"{name:<12}{_steps(p['predicted_steps'], step_s):>22}"
             f"{_steps(p['empirical_steps'], step_s):>22}{p['empirical_visits']:>8}"
@@ -407,22 +407,19 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
         if p["converged"] is False:
             warnings.append(
                 f"{name}: not converged: the last two windows' mean predictions differ by "
-                f"{100 * p['relative_change']:.2g}% (criterion < {tol:.2g}%) and the stretch's "
-                f"starting value still weighs (1 − α)^n = {p['initial_weight']:.2g} "
-                f"(criterion ≤ {w0:g})"
+                f"{100 * change:.2g}% (criterion < {tol:.2g}%) and the stretch's starting value "
+                f"still weighs (1 − α)^n = {p['initial_weight']:.2g} (criterion ≤ {w0:g})"
             )
         if p["too_few_visits"]:
             warnings.append(
-                f"{name}: only {p['stop_visits']} STOP step(s) in the reported state (fewer "
-                f"than --min-visits {settings.min_visits}): the prediction rests "
-                "on few samples"
+                f"{name}: only {n} STOP step(s) in the reported state (fewer than --min-visits "
+                f"{settings.min_visits}): the prediction rests on few samples"
             )
         if p["suggested_alpha"] is not None:
             warnings.append(
-                f"{name}: short log for this α: after n = {p['stop_visits']} visits the initial "
-                f"guess still weighs (1 − α)^n > {w0:g}; suggested --alpha "
-                f"{p['suggested_alpha']:g} = min(1 − {w0:g}^(1/n), 1/L), L = "
-                f"{p['longest_stop_run']} the longest STOP run in the state"
+                f"{name}: short log for this α: after n = {n} visits the initial guess still "
+                f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
+                f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
             )
     lines.append(
         "steps are the log's control steps; seconds are at its median step. Measured: the "
