@@ -4,6 +4,7 @@ changes make it dirty; paths are relative to the checkout."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -50,8 +51,6 @@ def test_outputs_regenerated_or_deleted_never_make_it_dirty(checkout: Path) -> N
     # a data-only commit of the regenerated outputs does not change what is recorded
     assert _commit_all(checkout, "outputs regenerated") != source
     assert git_commit(checkout) == source
-    import shutil
-
     shutil.rmtree(checkout / "data" / "fig1")  # make clean
     assert git_commit(checkout) == source
 

@@ -206,12 +206,11 @@ def test_a_write_interrupted_before_its_rename_leaves_no_result_file(
 ) -> None:
     """The bytes are written, but the process dies before the rename (here: at the fsync):
     the result path must not exist, and the next sweep redoes the run."""
-    import horde.sweep as sweep
 
     def killed(fd: int) -> None:
         raise KeyboardInterrupt("killed while writing")
 
-    monkeypatch.setattr(sweep.os, "fsync", killed)
+    monkeypatch.setattr(os, "fsync", killed)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(square_run, _specs(1, scale=4), tmp_path, executor="serial")
     assert not (tmp_path / "run-seed=0.json").exists()
