@@ -86,26 +86,16 @@ def package_version() -> str:
 
 
 def _git(root: Path, *args: str) -> str:
+    command = ["git", "-C", str(root), *args]
     return subprocess.run(
-        ["git", "-C", str(root), *args],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=10,
+        command, capture_output=True, text=True, check=True, timeout=10
     ).stdout.strip()
 
 
 def git_commit(root: Path | None = None, paths: tuple[str, ...] = SOURCE_PATHS) -> str:
-    """The source commit of the checkout at ``root``, with ``-dirty`` if its sources differ.
-
-    The last commit that changed ``paths`` (``git log -1 -- paths``), plus ``-dirty`` when
-    one of ``paths`` differs from it in the work tree or the index, or holds a new file that
-    git does not ignore. Generated outputs are outside ``paths``: regenerating or deleting them
-    changes nothing here. ``root`` defaults to :data:`REPO_ROOT`.
-
-    Returns ``"unknown"`` unless ``root`` is the top of a git work tree (an installed wheel,
-    say), never raises.
-    """
+    """The source commit of the checkout at ``root`` (default :data:`REPO_ROOT`), with
+    ``-dirty`` if its sources differ (see the module docstring); ``"unknown"`` unless ``root``
+    is the top of a git work tree (an installed wheel, say). Never raises."""
     root = REPO_ROOT if root is None else Path(root)
     try:
         # Only the checkout itself: an installed horde inside some other repository (a venv in
