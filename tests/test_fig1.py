@@ -23,7 +23,7 @@ from experiments.report import markdown
 from horde.behaviours import TaskQLearning
 from horde.encoding import FIG1_STATE
 from horde.logs import read_log
-from horde.replay import ReplaySettings, replay
+from horde.logs.replay import ReplaySettings, replay
 from horde.truth import empirical_stopping_steps
 from horde.wheel import SURFACES
 

@@ -42,22 +42,20 @@ SH_BLOCKS = re.findall(r"```sh\n(.*?)```", (REPO_ROOT / "README.md").read_text()
 def test_readme_replay_commands_parse(tmp_path) -> None:
     import shlex
 
-    import tyro
-
-    from horde.replay import ReplaySettings
+    from horde.logs.replay import parse_args
 
     commands = [
         shlex.split(line.split("#")[0])
         for block in SH_BLOCKS
         for line in block.splitlines()
-        if line.startswith("python -m horde.replay")
+        if line.startswith("python -m horde.logs.replay")
     ]
-    assert commands, "README.md shows no python -m horde.replay command"
+    assert commands, "README.md shows no python -m horde.logs.replay command"
     for words in commands:
         args = words[3:]
         if args == ["--help"]:
             continue
-        settings = tyro.cli(ReplaySettings, args=args)
+        settings = parse_args(args)
         assert settings.log.name.startswith("my_robot.csv")
 
 
