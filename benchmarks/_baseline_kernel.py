@@ -4,7 +4,7 @@ state to measure what the check costs. Not used by the library.
 
 Its original description follows.
 
-Fused numba kernel for one GQ(λ) step of every demon (private; see :mod:`horde.gq`).
+Fused numba kernel for one GQ(λ) step of every demon (private; see :mod:`horde.learners.gq`).
 
 One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
 pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),

@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 # (D demons, n features, active indices of the sparse cases); the last is nexting's size

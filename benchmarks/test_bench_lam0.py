@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from test_bench_gq import SIZES
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 

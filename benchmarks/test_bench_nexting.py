@@ -11,7 +11,7 @@ round-robin (so that machine noise hits them alike) and compared by medians:
 * ``grouped``: ``GQLambda(trace_groups=γ's index)``, 4 shared traces;
 * ``grouped_float32``: the same with ``dtype=np.float32``;
 * ``lazy``: ``GQLambda(trace_groups=..., lazy=True)``, the O(k·D) lazy step
-  (:mod:`horde._gq_lazy`), whose periodic synchronisations (O(D·n), about every 21 steps
+  (:mod:`horde.learners._gq_lazy`), whose periodic synchronisations (O(D·n), about every 21 steps
   here, when the γ = 0.8 group's trace scale (γλ)^t reaches 2^−10) fall inside the timed
   steps: its throughput is stated from the mean step time as well as the median;
 * ``lam0`` and ``lam0_sparse_kernel``: every λ = 0 instead, through ``GQLambda`` (which picks
@@ -32,7 +32,7 @@ import numpy as np
 from _baseline_kernel import gq_step_unchecked
 from test_bench_gq import _stream_seconds
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 N_DEMONS, N_FEATURES, N_ACTIVE = 2_000, 6_000, 457

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from _baseline_kernel import gq_step_unchecked
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 
 N_DEMONS, N_FEATURES = 1_000, 10_000
 ROUNDS = 30

@@ -10,11 +10,12 @@ from typing import Any
 
 import gymnasium as _gym
 
-from horde.autostep import AutostepGQLambda
 from horde.encoding import FIG1_STATE, N_SEED_STATES, seed_state, stop_rho
 from horde.features import FeatureFunction, OneHotStateAction, seed_features
-from horde.gq import GQLambda
 from horde.horde import Horde, HordeStep
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.questions import (
     ConstantPolicy,
     DeterministicPolicy,
@@ -26,7 +27,6 @@ from horde.questions import (
 )
 from horde.sparse import SparseFeatures
 from horde.stopping import StoppingDemons
-from horde.true_online import TrueOnlineGQLambda
 from horde.truth import StoppingTime, empirical_stopping_steps, roll_out, stopping_steps
 from horde.wheel import (
     ROTATE,

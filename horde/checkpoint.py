@@ -1,5 +1,5 @@
-"""Checkpoints: save a learner (:data:`LEARNER_CLASSES`: :class:`~horde.gq.GQLambda`,
-:class:`~horde.true_online.TrueOnlineGQLambda`, :class:`~horde.autostep.AutostepGQLambda`) or a
+"""Checkpoints: save a learner (:data:`LEARNER_CLASSES`: :class:`~horde.learners.GQLambda`,
+:class:`~horde.learners.TrueOnlineGQLambda`, :class:`~horde.learners.AutostepGQLambda`) or a
 :class:`~horde.horde.Horde` built with any of them, and resume it.
 
 A horde on a robot runs for days; a checkpoint lets it stop and go on. Resuming from a
@@ -51,7 +51,7 @@ Then, for a GQLambda:
 ``learner/n_resets``
     int64, (D,): how often ``on_divergence="reset"`` has reset each demon;
 ``lazy/theta_t``, ``lazy/u``, ``lazy/scale``, ``lazy/u_sums``, ``lazy/run_sum``, ``lazy/bound``
-    only when ``lazy_live``: the lazy state of :mod:`horde._gq_lazy` as it is, not
+    only when ``lazy_live``: the lazy state of :mod:`horde.learners._gq_lazy` as it is, not
     synchronised (synchronising rounds differently from the steps that would have come, so a
     resumed learner would drift from an uninterrupted one by rounding): θ̃ (n, D), u (G, n),
     C (G,), Σu/Σu²/max u (3, G), S (D,)
@@ -83,7 +83,7 @@ the learner's ``settings()`` under the constructor argument's name. State that a
 accumulates (a counter, say): for the true online learners, a row of ``_state_rows`` or a key
 of their ``get_state()``; for GQLambda, :func:`_learner_arrays` and :func:`_set_learner_arrays`.
 Adding a learner class: give it ``settings()``, ``get_state()``, ``set_state()`` and
-``state_keys()`` (as :class:`horde._learner_base.LinearLearnerBase` does) and list it in
+``state_keys()`` (as :class:`horde.learners.base.LinearLearnerBase` does) and list it in
 :data:`LEARNER_CLASSES`. Bump :data:`FORMAT_VERSION` when the layout changes, and keep reading
 the older versions (:data:`READABLE_VERSIONS`, :func:`_upgrade_v1`, :func:`_upgrade_v2`).
 """
@@ -104,13 +104,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from horde._gq_kernels import ALPHA
-from horde._gq_lazy import LazyState
-from horde._learner_base import LinearLearnerBase
-from horde.autostep import AutostepGQLambda
-from horde.gq import GQLambda
+from horde.learners._gq_kernels import ALPHA
+from horde.learners._gq_lazy import LazyState
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.base import LinearLearnerBase
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.provenance import atomic_write
-from horde.true_online import TrueOnlineGQLambda
 
 if TYPE_CHECKING:
     from horde.horde import Horde

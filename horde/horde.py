@@ -1,6 +1,6 @@
 """The horde: many demons learning off-policy from one sensorimotor stream.
 
-One :class:`Horde` owns the feature function φ(s, a) and a :class:`~horde.gq.GQLambda`
+One :class:`Horde` owns the feature function φ(s, a) and a :class:`~horde.learners.gq.GQLambda`
 learner with one row per demon. Each time step the robot does one thing, with behaviour
 probability b(a_t|s_t), and every demon d learns about its own question
 q_d = ⟨r_d, z_d, γ_d, π_d⟩ from it, with the importance-sampling ratio
@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from horde._checks import check_index_array, describe
 from horde.features import FeatureFunction, OneHotStateAction
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.questions import (
     _PROBABILITY_TOLERANCE,
     ConstantPolicy,
@@ -144,10 +144,10 @@ class Horde:
         alpha, eta, lam: GQ(λ)'s step size α, the secondary step-size ratio η and the trace
             decay λ; scalars or one value per demon.
         norm: the norm in the curiosity reward: 1, 2 or ``numpy.inf`` (or ``"inf"``).
-        backend: the learner's backend (see :class:`~horde.gq.GQLambda`).
+        backend: the learner's backend (see :class:`~horde.learners.gq.GQLambda`).
         learner: the learner class (or a factory with its signature), called as
             ``learner(D, n, alpha=, eta=, lam=, backend=)``; any learner with GQLambda's
-            contract, e.g. :class:`~horde.true_online.TrueOnlineGQLambda`. Default GQ(λ).
+            contract, e.g. :class:`~horde.learners.true_online.TrueOnlineGQLambda`. Default GQ(λ).
     """
 
     def __init__(
@@ -329,7 +329,7 @@ class Horde:
             ValueError / TypeError: a bad argument, or a question, policy or feature function
                 gave a bad value (the message names it); no demon has changed.
             FloatingPointError: the learner's weights became non-finite (see
-                :meth:`horde.gq.GQLambda.update`).
+                :meth:`horde.learners.gq.GQLambda.update`).
         """
         action, b = self._check_transition(action, behaviour_probability)
         groups = self._group_of_demon

@@ -36,7 +36,7 @@ from horde.encoding import (
     stop_block,
     stop_rho,
 )
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 __all__ = ["N_SEED_STATES", "STOP", "Learner", "LearnerFactory", "StoppingDemons", "seed_state"]

@@ -1,4 +1,4 @@
-"""Tests of horde.autostep.AutostepGQLambda's own behaviour: hand-computed steps, μ = 0 is the
+"""Tests of AutostepGQLambda's own behaviour: hand-computed steps, μ = 0 is the
 base method, the step sizes' adaptation and ceiling, the forward view with the adapted step
 sizes, reset of the step sizes. The checks every learner shares (fused = numpy, bad input,
 including μ, τ and α_max, reset, convergence) are in tests/test_learners_common.py."""
@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from horde.autostep import AutostepGQLambda
-from horde.true_online import TrueOnlineGQLambda
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from tests import test_learners_common as common
 
 BACKENDS = ["numba", "numpy"]

@@ -15,8 +15,8 @@ import pytest
 
 from horde import checkpoint
 from horde.features import OneHotStateAction
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.gq import GQLambda
 from horde.questions import (
     ConstantPolicy,
     DeterministicPolicy,

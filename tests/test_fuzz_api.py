@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from horde.features import FeatureFunction, OneHotStateAction
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.gq import GQLambda
 from horde.questions import ConstantPolicy, Policy, Question, constant
 from horde.sparse import SparseFeatures
 from horde.wheel import SURFACES, WheelBatch

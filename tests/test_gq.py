@@ -1,4 +1,4 @@
-"""Tests of horde.gq.GQLambda's own behaviour: hand-computed steps, limiting cases (off-policy
+"""Tests of GQLambda's own behaviour: hand-computed steps, limiting cases (off-policy
 TD(λ), TDC) and the λ ≡ 0 sparse fast path. The checks every learner shares (fused = numpy,
 bad input, reset, convergence) are in tests/test_learners_common.py."""
 
@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 from tests import test_learners_common as common
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 

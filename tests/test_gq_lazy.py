@@ -1,4 +1,4 @@
-"""GQLambda(lazy=True): the O(k·D) step (horde._gq_lazy) equals the dense grouped step."""
+"""GQLambda(lazy=True): the O(k·D) step (horde.learners._gq_lazy) equals the dense grouped step."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from horde._gq_lazy import RENORM_LOW
-from horde.gq import GQLambda
+from horde.learners._gq_lazy import RENORM_LOW
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 
 RTOL = 1e-10

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from horde.gq import DIVERGENCE_LIMIT, GQLambda
+from horde.learners.gq import DIVERGENCE_LIMIT, GQLambda
 from horde.sparse import SparseFeatures
 
 D, N = 5, 64

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from horde.features import FeatureFunction, OneHotStateAction, seed_features
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.gq import GQLambda
 from horde.questions import (
     ConstantPolicy,
     DeterministicPolicy,

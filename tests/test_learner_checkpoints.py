@@ -16,13 +16,13 @@ from numpy.typing import ArrayLike
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stream import StreamCheckpoint, run_stream
 from horde import checkpoint
-from horde.autostep import AutostepGQLambda
 from horde.features import OneHotStateAction
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.questions import ConstantPolicy, discounted_return_question, stopping_time_question
 from horde.sparse import SparseFeatures
-from horde.true_online import TrueOnlineGQLambda
 from tests.test_checkpoint import _transitions
 from tests.test_stream_checkpoint import Interrupt, StopAt
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.autostep import AutostepGQLambda
 from horde.features import OneHotStateAction
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.questions import ConstantPolicy, discounted_return_question, stopping_time_question
 from horde.stopping import N_SEED_STATES, StoppingDemons
-from horde.true_online import TrueOnlineGQLambda
 
 LEARNERS = [GQLambda, TrueOnlineGQLambda, AutostepGQLambda]
 

@@ -1,5 +1,5 @@
 """The checks every horde learner must pass, written once and run for each learner class
-(horde.gq.GQLambda, horde.true_online.TrueOnlineGQLambda, horde.autostep.AutostepGQLambda):
+(GQLambda, TrueOnlineGQLambda, AutostepGQLambda):
 the fused numba kernel equals the numpy reference, bad input raises an error naming the argument
 and changes nothing, overflow raises with step and demon, reset, read-outs, and convergence
 where off-policy TD diverges. What differs between learners (their state arrays, their extra
@@ -21,10 +21,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from horde.autostep import AutostepGQLambda
-from horde.gq import GQLambda
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.sparse import SparseFeatures
-from horde.true_online import TrueOnlineGQLambda
 
 BACKENDS = ["numba", "numpy"]
 KINDS = ["dense1", "dense2", "sparse1", "sparse2"]
@@ -89,7 +89,7 @@ def forward_view_theta(
     h: int,
 ) -> np.ndarray:
     """θ^h_h of true online GQ(λ)'s interim forward view (module docstring of
-    horde.true_online), from θ_0, bootstrapping with the online weights θ_k of each time
+    horde.learners.true_online), from θ_0, bootstrapping with the online weights θ_k of each time
     (``thetas[k]``), step k taking the step size(s) ``alphas[k]``."""
     phi, rho, r, z, gamma, pbar = (np.asarray(a) for a in zip(*stream[:h], strict=True))
     returns = np.zeros(h)
@@ -605,7 +605,7 @@ def test_off_policy_tabular_converges_to_q_pi(spec: LearnerSpec) -> None:
 def test_sizes_past_numpys_largest_array_are_named_where_memory_is_unknown(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import horde._learner_base as base
+    import horde.learners.base as base
 
     monkeypatch.setattr(base, "machine_memory_bytes", lambda: None)
     base.check_weights_fit(10**6, 10**4)  # 75 GiB: more than this machine, less than numpy's
@@ -616,7 +616,7 @@ def test_sizes_past_numpys_largest_array_are_named_where_memory_is_unknown(
 def test_the_size_check_allows_one_array_exactly_as_large_as_memory(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import horde._learner_base as base
+    import horde.learners.base as base
 
     monkeypatch.setattr(base, "machine_memory_bytes", lambda: 8 * 100)  # 100 float64s
     base.check_weights_fit(10, 10)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from horde.features import FeatureFunction
-from horde.gq import GQLambda
 from horde.horde import Horde
+from horde.learners.gq import GQLambda
 from horde.logs import RobotLog, empirical_stopping_times, estimate_behaviour_probabilities
 from horde.questions import ConstantPolicy, Policy, Question, constant, stopping_time_question
 from horde.sparse import SparseFeatures

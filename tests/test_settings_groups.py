@@ -146,7 +146,7 @@ def _prerequisites(target: str) -> set[str]:
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
     assert {f"experiments/{name}/settings.py", "experiments/common/settings.py",
-            "experiments/paths.py", "horde/gq.py"} <= run  # fmt: skip
+            "experiments/paths.py", "horde/learners/gq.py"} <= run  # fmt: skip
     assert not {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
     others = {p for p in run if p.startswith("experiments/") and p.count("/") == 2}
     assert all(p.startswith((f"experiments/{name}/", "experiments/common/")) for p in others)

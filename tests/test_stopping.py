@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.stopping import N_SEED_STATES, StoppingDemons, seed_state
 
 

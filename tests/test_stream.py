@@ -18,7 +18,7 @@ from experiments.common.stream import (
 from experiments.curiosity.run import Distractors
 from horde.behaviours import Alternation, TaskQLearning
 from horde.encoding import N_LEVELS, seed_state
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 
 PHASES = [Phase("wood", 120), Phase("suspended", 80)]
 

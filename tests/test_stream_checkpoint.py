@@ -206,7 +206,7 @@ def test_a_checkpoint_of_another_version_or_format_is_refused(
                                          r"reads version 1"):  # fmt: skip
         _stream("task", [StopAt()], checkpoint=checkpoint)
     from horde.checkpoint import read_checkpoint
-    from horde.gq import GQLambda
+    from horde.learners.gq import GQLambda
 
     GQLambda(1, 2, 0.1, 0.0, 0.0).save(checkpoint.path)  # a learner's checkpoint, not a stream's
     with pytest.raises(ValueError, match=r"stream\.npz: not a state checkpoint \(format "

@@ -1,4 +1,4 @@
-"""Tests of horde.true_online.TrueOnlineGQLambda's own behaviour: hand-computed steps, limiting
+"""Tests of TrueOnlineGQLambda's own behaviour: hand-computed steps, limiting
 cases (GQ(0), true online Sarsa(λ)) and the forward-view equivalence. The checks every learner
 shares (fused = numpy, bad input, reset, convergence) are in tests/test_learners_common.py."""
 
@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.gq import GQLambda
-from horde.true_online import TrueOnlineGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from tests import test_learners_common as common
 
 BACKENDS = ["numba", "numpy"]

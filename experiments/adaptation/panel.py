@@ -21,11 +21,11 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.autostep import AutostepGQLambda
-from horde.gq import GQLambda
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
 from horde.sparse import SparseFeatures
 from horde.stopping import Learner, LearnerFactory
-from horde.true_online import TrueOnlineGQLambda
 
 __all__ = [
     "AUTOSTEP_CAPPED_ALPHA_MAX",

@@ -9,9 +9,9 @@ CURIOSITY_RUN_SOURCES := \
   $(addprefix $(ROOT)/experiments/curiosity/,behaviours.py settings.py run.py) \
   $(ROOT)/experiments/common/stream.py $(ROOT)/experiments/common/settings.py \
   $(ROOT)/experiments/common/stats.py $(ROOT)/horde/encoding.py $(ROOT)/horde/truth.py \
-  $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/gq.py \
-  $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
-  $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/_learner_base.py \
+  $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/learners/gq.py \
+  $(ROOT)/horde/learners/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
+  $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/learners/base.py \
   $(ROOT)/horde/_checks.py $(ROOT)/horde/state_checkpoint.py \
   $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py checks.py)
 

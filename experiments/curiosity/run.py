@@ -26,7 +26,7 @@ from horde.encoding import (
     state_action_index,
     stop_rho,
 )
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
 from horde.state_checkpoint import part_of, prefixed, rng_state, set_rng_state
 from horde.truth import empirical_stopping_steps, reachable_levels, visit_means

@@ -11,7 +11,7 @@ import pandas as pd
 
 from experiments.common.files import write_csv
 from experiments.paths import CRITTERBOT_LOG, DATA_DIR, read_critterbot_log
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.progress import progress
 from horde.provenance import atomic_write_json, run_metadata
 from horde.sparse import SparseFeatures

@@ -1,5 +1,5 @@
 r"""Lazy GQ(λ) weights for demons that share traces over sparse binary features (private; see
-:mod:`horde.gq`, ``lazy=True``).
+:mod:`horde.learners.gq`, ``lazy=True``).
 
 The exact case covered: η = 0 and w ≡ 0 for every demon (so GQ(λ) is off-policy TD(λ) and
 Δθ_d = α_d δ_d e_t), trace groups (the demons of a group share λ and receive equal ρ and γ),

@@ -1,4 +1,4 @@
-"""Fused numba kernels for one GQ(λ) step of every demon (private; see :mod:`horde.gq`).
+"""Fused numba kernels for one GQ(λ) step of every demon (private; see :mod:`horde.learners.gq`).
 
 One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
 pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),
@@ -417,7 +417,7 @@ def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, del
     ~0.1 µs per argument, which matters at small sizes).
 
     state: (3, D, n), θ, w, e (float64 or float32). phi / pbar, phi_idx / pbar_idx: φ_t and
-    φ̄_{t+1}, each as float64 rows and int64 indices (:func:`horde._learner_base.kernel_args`):
+    φ̄_{t+1}, each as float64 rows and int64 indices (:func:`horde.learners.base.kernel_args`):
     dense, the rows (1, n) or (D, n); sparse, the indices (1, k) or (D, k) and their values
     (the rows, of the same shape, when mode says so). mode: the bits above.
     scratch: (6, max(n, D)) float64 zeros; rows 0 and 1 receive sparse φ_t and φ̄_{t+1}

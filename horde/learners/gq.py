@@ -39,7 +39,7 @@ The curiosity reward of the seed's Eq. 1, r_c = Σ_d ‖θ_{d,t} − θ_{d,t−1
 ``learner.last_theta_change_norm(ord).sum()``; the norms are accumulated inside the update.
 
 Two backends compute the same step: ``"numba"`` (default) fuses it into two passes per demon
-row over θ, w, e (:mod:`horde._gq_kernels`); ``"numpy"`` is the plain reference, written
+row over θ, w, e (:mod:`horde.learners._gq_kernels`); ``"numpy"`` is the plain reference, written
 like the equations and tested equal to the fused one. The numba backend also takes these
 shortcuts, each tested equal to the plain step (to rounding, or bit for bit where stated):
 
@@ -48,9 +48,9 @@ shortcuts, each tested equal to the plain step (to rounding, or bit for bit wher
   (O(k) per demon instead of O(n));
 * every η = 0 and w ≡ 0 (w then stays 0): w is neither read nor written (bit for bit);
 * ``trace_groups``: demons that share λ and receive the same ρ and γ at every step, over one
-  shared φ_t, share one trace (:mod:`horde._gq_grouped`), so only θ (and w) are streamed;
+  shared φ_t, share one trace (:mod:`horde.learners._gq_grouped`), so only θ (and w) are streamed;
 * ``dtype=np.float32``: θ, w, e stored in float32 (sums and dot products in float64).
-* ``lazy=True`` (opt-in; :mod:`horde._gq_lazy`): with trace groups, η = 0 and w ≡ 0 (so
+* ``lazy=True`` (opt-in; :mod:`horde.learners._gq_lazy`): with trace groups, η = 0 and w ≡ 0 (so
   Δθ_d = α_d δ_d e_t) and one binary sparse φ_t and φ̄_{t+1} shared by all demons, a group's
   trace is kept as e_t = C_t u_t with the scalar C_t = Π_s γ_s λ ρ_s, and each demon's weights
   as θ_d[i] = θ̃_d[i] + α_d u[i] S_d with the running sum S_{d,t} = Σ_s δ_{d,s} C_s:
@@ -74,7 +74,7 @@ shortcuts, each tested equal to the plain step (to rounding, or bit for bit wher
 **Divergence is transactional.** A demon *diverges* at a step when that step would make any
 entry of its θ, w, e or its δ non-finite or larger in magnitude than ``DIVERGENCE_LIMIT``
 (1e300 for float64 state, 1e36 for float32: the margin that lets the fused kernel prove a row
-safe from bounds, see :mod:`horde._gq_kernels`). With ``on_divergence="raise"`` (default)
+safe from bounds, see :mod:`horde.learners._gq_kernels`). With ``on_divergence="raise"`` (default)
 :meth:`~GQLambda.update` then raises :class:`FloatingPointError` naming the step and the
 first diverging demon, and changes nothing: θ, w, e, the stored γ_t, the norms and ``steps``
 are bit for bit as before the call. With ``on_divergence="reset"`` the diverging demons are
@@ -88,8 +88,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._gq_grouped import gq_step_grouped
-from horde._gq_kernels import (
+from horde.learners._gq_grouped import gq_step_grouped
+from horde.learners._gq_kernels import (
     ALPHA,
     BOUND_BROKEN,
     DIVERGED,
@@ -117,7 +117,7 @@ from horde._gq_kernels import (
     gq_step,
     gq_step_sparse_lam0,
 )
-from horde._gq_lazy import (
+from horde.learners._gq_lazy import (
     RENORM_HIGH,
     RENORM_LOW,
     UNSAFE,
@@ -125,7 +125,7 @@ from horde._gq_lazy import (
     lazy_predict,
     lazy_step,
 )
-from horde._learner_base import (
+from horde.learners.base import (
     EMPTY_IDX,
     EMPTY_VAL,
     INF,
@@ -137,8 +137,6 @@ from horde._learner_base import (
     in_range,
     kernel_features,
     linear_predict,
-    per_demon_param,
-    positive_int,
     raise_range,
     read_only,
     rowdot,
@@ -159,17 +157,6 @@ Features = NDArray[np.float64] | SparseFeatures
 Scalars = float | NDArray[np.float64]
 
 _FACTOR_LOW = 2.0**-500  # a lazy step's γλρ within [this, 1/this] (after a sync)
-_EMPTY_IDX = EMPTY_IDX
-_EMPTY_VAL = EMPTY_VAL
-_INF = INF
-# The checks and helpers GQLambda shares with the true online learners (horde._learner_base).
-_positive_int = positive_int
-_per_demon_param = per_demon_param
-_in_range = in_range
-_check_range = raise_range
-_rowdot = rowdot
-_kernel_features = kernel_features
-_read_only = read_only
 
 
 def _state_field(source: str, doc: str) -> ArrayField:
@@ -284,7 +271,7 @@ class GQLambda(LearnerReadOuts):
             self._traces = np.zeros((2, len(self._leaders), self.n_features), dtype=dtype_)
             self._leader_of = self._leaders[self._groups]
         # Every per-demon row the kernels read or write, one argument for them (rows named in
-        # horde._gq_kernels): the parameters, the divergence check's guard and ‖Δθ‖.
+        # horde.learners._gq_kernels): the parameters, the divergence check's guard and ‖Δθ‖.
         self._rows = np.zeros((N_ROWS, d))
         self._params = self._rows[:N_PARAMS]
         self._params[ALPHA], self._params[ETA], self._params[LAM] = alpha_, eta_, lam_
@@ -336,7 +323,7 @@ class GQLambda(LearnerReadOuts):
     def _reset_bookkeeping(self) -> None:
         # With λ ≡ 0 and sparse features the step is O(k) and e_t = φ_t is sparse: the
         # indices of e's support when known (e is then zero elsewhere), else None.
-        self._e_support: NDArray[np.int64] | None = _EMPTY_IDX
+        self._e_support: NDArray[np.int64] | None = EMPTY_IDX
         self._sums_known = True  # the state is zero: the guard's zero sums are exact
         self._w_zero = True  # w ≡ 0 is known
         self._guard.fill(0.0)
@@ -347,27 +334,27 @@ class GQLambda(LearnerReadOuts):
     @property
     def alpha(self) -> NDArray[np.float64]:
         """α per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[ALPHA])
+        return read_only(self._params[ALPHA])
 
     @property
     def eta(self) -> NDArray[np.float64]:
         """η per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[ETA])
+        return read_only(self._params[ETA])
 
     @property
     def lam(self) -> NDArray[np.float64]:
         """λ per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[LAM])
+        return read_only(self._params[LAM])
 
     @property
     def last_reset(self) -> NDArray[np.bool_]:
         """(D,) bool, read-only: the demons the last update reset (``on_divergence="reset"``)."""
-        return _read_only(self._last_reset)
+        return read_only(self._last_reset)
 
     @property
     def n_resets(self) -> NDArray[np.int64]:
         """(D,) int64, read-only: resets per demon since construction or :meth:`reset`."""
-        return _read_only(self._n_resets)
+        return read_only(self._n_resets)
 
     # --- state -----------------------------------------------------------------------------
     def _assign(self, name: str, target: NDArray, value: ArrayLike) -> None:
@@ -401,7 +388,7 @@ class GQLambda(LearnerReadOuts):
         groups a read-only copy, each demon's row its group's trace."""
         self._sync_lazy()
         if self._groups is not None:
-            return _read_only(self._traces[0][self._groups])
+            return read_only(self._traces[0][self._groups])
         self._handed_out(w=False)
         return self._e
 
@@ -429,19 +416,19 @@ class GQLambda(LearnerReadOuts):
         if self._groups is None:
             raise AttributeError("traces: this learner has no trace_groups (read e)")
         self._sync_lazy()
-        return _read_only(self._traces[0])
+        return read_only(self._traces[0])
 
     @property
     def trace_groups(self) -> NDArray | None:
         """(D,) the trace-group labels given to the constructor, or None."""
         if self._groups is None:
             return None
-        return _read_only(self._group_labels[self._groups])
+        return read_only(self._group_labels[self._groups])
 
     @property
     def group_index(self) -> NDArray[np.int64] | None:
         """(D,) each demon's trace group, an index into :attr:`traces`; None without groups."""
-        return None if self._groups is None else _read_only(self._groups)
+        return None if self._groups is None else read_only(self._groups)
 
     def reset(self) -> None:
         """Zero θ, w, e, the stored γ_t and the last Δθ norms; zero ``steps`` and ``n_resets``."""
@@ -512,7 +499,7 @@ class GQLambda(LearnerReadOuts):
             if arrays[key].shape != shape:
                 raise ValueError(f"state[{key!r}] must have shape {shape}; got {arrays[key].shape}")
         gamma_t = arrays["gamma_t"]
-        if not _in_range(gamma_t.astype(np.float64), 0.0, 1.0, False):
+        if not in_range(gamma_t.astype(np.float64), 0.0, 1.0, False):
             raise ValueError("state['gamma_t'] must be in [0, 1]")
         steps, n_resets = int(arrays["steps"]), arrays["n_resets"]
         if steps < 0 or (n_resets < 0).any():
@@ -537,9 +524,9 @@ class GQLambda(LearnerReadOuts):
     def _scalars(self, row: int, name: str, x: Scalars, lo: float, hi: float) -> None:
         """Write a per-demon scalar argument into ``self._params[row]``, checking it."""
         if type(x) is float or type(x) is int or isinstance(x, float | np.floating):
-            if not (lo <= x <= hi) or x == _INF:  # NaN fails the chained comparison
-                what = "finite" if lo == -_INF else f"in [{lo:g}, {hi:g}]"
-                if hi == _INF and lo != -_INF:
+            if not (lo <= x <= hi) or x == INF:  # NaN fails the chained comparison
+                what = "finite" if lo == -INF else f"in [{lo:g}, {hi:g}]"
+                if hi == INF and lo != -INF:
                     what = f"finite and >= {lo:g}"
                 raise ValueError(f"{name} must be {what}; got {float(x)!r}")
             self._params[row] = x
@@ -553,8 +540,8 @@ class GQLambda(LearnerReadOuts):
                 )
             if x.dtype.kind not in "iuf":
                 raise TypeError(f"{name} must be real; got dtype {x.dtype}")
-            if not _in_range(x, lo, hi, False):
-                _check_range(name, x, lo, hi, False)
+            if not in_range(x, lo, hi, False):
+                raise_range(name, x, lo, hi, False)
             self._params[row] = x
             return
         if isinstance(x, int | np.integer) and not isinstance(x, bool):
@@ -612,16 +599,16 @@ class GQLambda(LearnerReadOuts):
             and type(r) is float
             and type(z) is float
             and type(gamma) is float
-            and 0.0 <= rho < _INF
-            and -_INF < r < _INF
-            and -_INF < z < _INF
+            and 0.0 <= rho < INF
+            and -INF < r < INF
+            and -INF < z < INF
             and 0.0 <= gamma <= 1.0
         ):  # the common case, checked with plain comparisons (NaN fails them all)
             self._call_params[...] = (rho, r, z, gamma)
         else:
-            self._scalars(RHO, "rho", rho, 0.0, _INF)
-            self._scalars(R, "r", r, -_INF, _INF)
-            self._scalars(Z, "z", z, -_INF, _INF)
+            self._scalars(RHO, "rho", rho, 0.0, INF)
+            self._scalars(R, "r", r, -INF, INF)
+            self._scalars(Z, "z", z, -INF, INF)
             self._scalars(GAMMA_TP1, "gamma", gamma, 0.0, 1.0)
             if self._groups is not None:
                 self._check_promise()
@@ -687,7 +674,7 @@ class GQLambda(LearnerReadOuts):
         return mode
 
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
-        phi, phi_idx, pbar, pbar_idx, feature_mode = _kernel_features(phi_t, phi_bar_tp1)
+        phi, phi_idx, pbar, pbar_idx, feature_mode = kernel_features(phi_t, phi_bar_tp1)
         mode = feature_mode | self._mode()
         if (
             self._lazy is not None
@@ -738,7 +725,7 @@ class GQLambda(LearnerReadOuts):
         ):
             support = self._e_support
             if support is None:
-                support = _EMPTY_IDX
+                support = EMPTY_IDX
             else:
                 mode |= E_SUPPORT_KNOWN
             bad = int(
@@ -759,7 +746,7 @@ class GQLambda(LearnerReadOuts):
         return bad
 
     def _step_lazy(self, phi_idx: NDArray, pbar_idx: NDArray, delta: NDArray) -> int:
-        """The lazy step (:mod:`horde._gq_lazy`); UNSAFE means: take the dense step instead."""
+        """The lazy step (:mod:`._gq_lazy`); UNSAFE means: take the dense step instead."""
         lazy, groups, leaders, params = self._lazy, self._groups, self._leaders, self._params
         assert lazy is not None and groups is not None
         alpha = params[ALPHA]
@@ -822,10 +809,10 @@ class GQLambda(LearnerReadOuts):
         col = np.newaxis
         e_t = x + (self._gamma_t * lam * rho_t)[:, col] * e
         delta[:] = (
-            r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * _rowdot(theta, xb) - _rowdot(theta, x)
+            r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * rowdot(theta, xb) - rowdot(theta, x)
         )
-        w_e = _rowdot(w, e_t)
-        w_phi = _rowdot(w, x)
+        w_e = rowdot(w, e_t)
+        w_phi = rowdot(w, x)
         d_theta = alpha[:, col] * (
             delta[:, col] * e_t - (gamma_tp1 * (1.0 - lam) * w_e)[:, col] * xb
         )
@@ -876,7 +863,7 @@ class GQLambda(LearnerReadOuts):
                 self._params[ALPHA],
                 self._groups,
                 x.indices,
-                x.values if x.values is not None else _EMPTY_VAL[0],
+                x.values if x.values is not None else EMPTY_VAL[0],
                 has_val,
                 out,
             )

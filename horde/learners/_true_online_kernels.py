@@ -1,5 +1,5 @@
 """Fused numba kernel for one true online GQ(λ) step of every demon (private; see
-:mod:`horde.true_online`).
+:mod:`horde.learners.true_online`).
 
 One demon row at a time, two passes over its six state rows (θ, w, e, ē, e^w, Δθ):
 pass 1 forms the seven dot products the step needs (θᵀφ_t, θᵀφ̄_{t+1}, Δθ_{t−1}ᵀφ_t,
@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 
 # sign 1 adds a sparse row into a dense buffer, sign 0 clears what it wrote (GQ's own helper)
-from horde._gq_kernels import _fill as _scatter
+from horde.learners._gq_kernels import _fill as _scatter
 
 
 @nb.njit(cache=True, inline="always")
@@ -121,7 +121,7 @@ def true_online_step(
 
     state: (6, D, n), rows θ, w, e, ē, e^w, Δθ (Δθ = θ_t − θ_{t−1} on entry, θ_{t+1} − θ_t
     on exit). phi / pbar, phi_idx / pbar_idx: φ_t and φ̄_{t+1} as float64 rows and int64
-    indices, as in :func:`horde._gq_kernels.gq_step` (dense (1, n) or (D, n); sparse, the
+    indices, as in :func:`horde.learners._gq_kernels.gq_step` (dense (1, n) or (D, n); sparse, the
     indices (1, k) or (D, k) and their values). mode bits: 1 phi sparse, 2 phi has values,
     4 phi_bar sparse, 8 phi_bar has values.
     params: (8, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, α, η, λ; row γ_t receives γ_{t+1}.

@@ -1,6 +1,6 @@
 r"""Autostep true online GQ(λ): per-feature step sizes adapted online, for D demons at once.
 
-:class:`~horde.true_online.TrueOnlineGQLambda` with its scalar α replaced by a vector of step
+:class:`~horde.learners.TrueOnlineGQLambda` with its scalar α replaced by a vector of step
 sizes α_t (one per demon and feature) that Autostep (Mahmood, Sutton, Degris & Pilarski,
 ICASSP 2012, "Tuning-free step-size adaptation") adapts at every step. The true online
 equivalence survives a diagonal step size A_t = diag(α_t) chosen at time t: the forward view
@@ -26,7 +26,7 @@ Each call to :meth:`AutostepGQLambda.update` does, for every demon and every fea
     w_{t+1}  = w_t + δ_t e^w_t − η (w_tᵀ φ_t) α ∘ φ_t
     h_i      ← h_i [1 − α_i ē_{t,i} φ_{t,i}]⁺ + α_i δ_t ē_{t,i}
 
-with the conventions of :mod:`horde.gq` (φ_t = φ(s_t, a_t), φ̄_{t+1} = Σ_a π(a|s_{t+1})
+with the conventions of :mod:`horde.learners.gq` (φ_t = φ(s_t, a_t), φ̄_{t+1} = Σ_a π(a|s_{t+1})
 φ(s_{t+1}, a), ρ_t = π(a_t|s_t)/b(a_t|s_t), γ_t the previous update's γ, 0 at first), α_i
 starting at α_0, h = v = 0. w's step sizes are η α_t, so that the secondary weights stay η
 times faster than θ however Autostep moves α (GQ(λ)'s two time scales; a fixed step for w
@@ -54,7 +54,7 @@ robot of three seeds of 10, and on 29 of 30 on a fourth seed (the 30th ended 38%
 Symbols, here / Mahmood et al. (2012) / the true online learner:
 
 ==============  =============================  =========================================
-here            Autostep paper                 :mod:`horde.true_online`
+here            Autostep paper                 :mod:`horde.learners.true_online`
 ==============  =============================  =========================================
 ``step_size``   α_i (a vector)                 α (there one scalar per demon)
 ``alpha``  α_0  α_i(0), the initial value      α
@@ -64,11 +64,11 @@ here            Autostep paper                 :mod:`horde.true_online`
 ``h``           h_i                            —
 ``v``           v_i                            —
 ``theta``  θ    w                              θ
-``e``, ``e_bar``, ``e_w``, ``w``, ``theta_change``: as in :mod:`horde.true_online`
+``e``, ``e_bar``, ``e_w``, ``w``, ``theta_change``: as in :mod:`horde.learners.true_online`
 ==============  =============================  =========================================
 
-Two backends compute the same step: ``"numba"`` (default, :mod:`horde._autostep_kernels`) and
-``"numpy"``, the plain reference, tested equal.
+Two backends compute the same step: ``"numba"`` (default,
+:mod:`horde.learners._autostep_kernels`) and ``"numpy"``, the plain reference, tested equal.
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._autostep_kernels import autostep_step
-from horde._learner_base import (
+from horde.learners._autostep_kernels import autostep_step
+from horde.learners.base import (
     INF,
     ArrayField,
     LinearLearnerBase,
@@ -109,13 +109,13 @@ class AutostepGQLambda(LinearLearnerBase):
       backend: ``"numba"`` (fused, default) or ``"numpy"`` (the plain reference).
 
     Attributes:
-      theta, w, e, e_bar, e_w, theta_change: as :class:`~horde.true_online.TrueOnlineGQLambda`'s.
+      theta, w, e, e_bar, e_w, theta_change: as :class:`~horde.learners.TrueOnlineGQLambda`'s.
       step_size: (D, n), the α_i used by the last update (read-only).
       h, v: (D, n), Autostep's h_i and v_i (read-only).
       alpha, eta, lam, mu, tau, alpha_max: (D,) arrays, read-only.
       steps: number of updates since construction or :meth:`reset`.
 
-    Checkpoints: as :class:`~horde.true_online.TrueOnlineGQLambda`'s; the state also holds
+    Checkpoints: as :class:`~horde.learners.TrueOnlineGQLambda`'s; the state also holds
     ``step_size``, ``h`` and ``v``, and the settings ``mu``, ``tau`` and ``alpha_max``.
     """
 

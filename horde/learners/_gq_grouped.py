@@ -1,5 +1,5 @@
 """Fused numba kernel for GQ(λ) demons that share eligibility traces (private; see
-:mod:`horde.gq`, ``trace_groups``).
+:mod:`horde.learners.gq`, ``trace_groups``).
 
 Demons whose λ is equal and whose ρ_t and γ_t are equal at every step, over one φ_t shared
 by all, have equal traces: e_t = φ_t + γ_t λ ρ_t e_{t−1} is the same vector for each. A group
@@ -8,11 +8,11 @@ of them keeps one trace ê (G traces for G groups, instead of D), so a step is
 .. code-block:: text
 
     ê_t(g)  = φ_t + c_g ê_{t−1}(g)          c_g = γ_t λ ρ_t of the group (once per group)
-    then, per demon d of group g, exactly the GQ(λ) step of horde.gq with e_t = ê_t(g).
+    then, per demon d of group g, exactly the GQ(λ) step of horde.learners.gq with e_t = ê_t(g).
 
 The traces are computed first into a scratch block (G · n, in cache), checked, and copied
 over the old ones only when the step commits. Per demon the row passes are those of
-:func:`horde._gq_kernels.gq_step` without e: pass 1 reads θ (and w) for θᵀφ_t, θᵀφ̄_{t+1}
+:func:`horde.learners._gq_kernels.gq_step` without e: pass 1 reads θ (and w) for θᵀφ_t, θᵀφ̄_{t+1}
 (wᵀφ_t, wᵀê_t), pass 2 writes θ_{t+1} (and w_{t+1}). Main memory sees 16·D·n bytes per step
 in float64 (32·D·n with w), against 48·D·n for the ungrouped kernel.
 
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from horde._gq_kernels import (
+from horde.learners._gq_kernels import (
     BOUND_BROKEN,
     CHECKED,
     DIVERGED,
@@ -80,7 +80,7 @@ def gq_step_grouped(
     commits, ê_t; traces[1] is scratch. group: (D,) int64, each demon's group; leader: (G,)
     int64, a member of each group (whose ρ, γ, λ stand for the group's: the caller checked
     that they are equal). phi, phi_idx: the shared φ_t, dense (1, n) or sparse (1, k). Other
-    arguments as in :func:`horde._gq_kernels.gq_step` (scratch rows 4 and 5 hold feature
+    arguments as in :func:`horde.learners._gq_kernels.gq_step` (scratch rows 4 and 5 hold feature
     norms, guard's SUM_E row is not used: ‖ê_t‖_1 is computed exactly).
 
     Returns as gq_step: OK, PHI_NOT_FINITE / PBAR_NOT_FINITE, BOUND_BROKEN or the first

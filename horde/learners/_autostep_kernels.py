@@ -1,5 +1,5 @@
 """Fused numba kernel for one Autostep true online GQ(λ) step of every demon (private; see
-:mod:`horde.autostep`).
+:mod:`horde.learners.autostep`).
 
 Three passes per demon row: pass 1 forms the dot products (θᵀφ_t, θᵀφ̄_{t+1}, Δθ_{t−1}ᵀφ_t,
 e_{t−1}ᵀφ_t, e^w_{t−1}ᵀφ_t, wᵀφ_t, wᵀē_t); pass 2, which needs δ_t, adapts every step size and
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from horde._true_online_kernels import _begin, _demon_rows, _dots, _end, _finish_demon
+from horde.learners._true_online_kernels import _begin, _demon_rows, _dots, _end, _finish_demon
 
 
 @nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
@@ -20,7 +20,7 @@ def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, no
     """One Autostep true online GQ(λ) step for all demons, in place.
 
     state: (9, D, n), rows θ, w, e, ē, e^w, Δθ, α (step sizes), h, v. Features and mode bits
-    as in :func:`horde._true_online_kernels.true_online_step`. params: (10, D), rows ρ_t,
+    as in :func:`horde.learners._true_online_kernels.true_online_step`. params: (10, D), rows ρ_t,
     r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max; row γ_t receives γ_{t+1}.
     scratch: (2, n) zeros, returned zeroed. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
 

@@ -2,8 +2,8 @@ r"""True online GQ(λ) for a horde of D demons that share one feature vector per
 
 True online GTD(λ) (van Hasselt, Mahmood & Sutton, UAI 2014, "Off-policy TD(λ) with a true
 online equivalence"; the true online method of van Seijen, Mahmood, Pilarski, Machado & Sutton,
-JMLR 2016) written for action values in the GQ(λ) convention of :mod:`horde.gq`. Each call to
-:meth:`TrueOnlineGQLambda.update` does, for every demon d at once:
+JMLR 2016) written for action values in the GQ(λ) convention of :mod:`horde.learners.gq`. Each
+call to :meth:`TrueOnlineGQLambda.update` does, for every demon d at once:
 
 .. code-block:: text
 
@@ -18,7 +18,7 @@ JMLR 2016) written for action values in the GQ(λ) convention of :mod:`horde.gq`
 
 with φ_t = φ(s_t, a_t), φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a), ρ_t = π(a_t|s_t) / b(a_t|s_t),
 γ_t the γ of the *previous* update (0 before the first) and θ_{−1} = θ_0, exactly as in
-:class:`~horde.gq.GQLambda` (same arguments, same meaning).
+:class:`~horde.learners.GQLambda` (same arguments, same meaning).
 
 Where the action-value form differs from the paper's state-value one: for state values the
 λ-return carries ρ_t of the current action in front, so the paper's traces are
@@ -73,8 +73,8 @@ The curiosity reward of the seed's Eq. 1, r_c = Σ_d ‖θ_{d,t+1} − θ_{d,t}�
 ``learner.last_theta_change_norm(ord).sum()``, as for GQ(λ).
 
 Two backends compute the same step: ``"numba"`` (default) fuses it into two passes per demon
-row (:mod:`horde._true_online_kernels`); ``"numpy"`` is the plain reference, written like the
-equations and tested equal to the fused one.
+row (:mod:`horde.learners._true_online_kernels`); ``"numpy"`` is the plain reference, written
+like the equations and tested equal to the fused one.
 """
 
 from __future__ import annotations
@@ -82,12 +82,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._learner_base import (
+from horde.learners._true_online_kernels import true_online_step
+from horde.learners.base import (
     ArrayField,
     LinearLearnerBase,
     rowdot,
 )
-from horde._true_online_kernels import true_online_step
 
 __all__ = ["TrueOnlineGQLambda"]
 

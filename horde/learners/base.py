@@ -1,11 +1,11 @@
-"""What every linear horde learner beside :class:`horde.gq.GQLambda` shares (private).
+"""What the horde's linear learners share: argument checks, state setters and read-outs.
 
-The argument checks, the state setters, ``predict``, ``last_theta_change_norm`` and the
-checkpoint methods (``settings``, ``get_state``, ``set_state``) of the learners in
-:mod:`horde.true_online` and :mod:`horde.autostep`, written once; ``from_state``, ``save`` and
-``load`` (:class:`LearnerReadOuts`) are GQLambda's too. They follow
-``GQLambda``'s contract (the same shapes, ranges and messages) without importing its private
-helpers, which another branch is reworking; once that lands the two can share one base.
+:class:`LearnerReadOuts` (``last_theta_change_norm``, the repr) is every learner's, GQLambda's
+too; :class:`LinearLearnerBase` is the rest of :mod:`horde.learners.true_online` and
+:mod:`horde.learners.autostep`, written once: the constructor's checks, ``predict``, and the
+state as data (``settings``, ``get_state``, ``set_state``, which :mod:`horde.checkpoint`
+writes and reads). The module functions are GQLambda's checks as well, so all three learners
+word one mistake one way.
 """
 
 from __future__ import annotations
@@ -341,7 +341,7 @@ class LinearLearnerBase(LearnerReadOuts):
 
     ``_state`` is (rows, D, n) with rows 0 to 5 θ, w, e, ē, e^w, Δθ; ``_params`` is (rows, D)
     with rows 0 to 4 ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, as ``_kernel`` (the fused step,
-    :func:`horde._true_online_kernels.true_online_step`'s arguments) reads them. ``_norms``
+    :func:`horde.learners._true_online_kernels.true_online_step`'s arguments) reads them. ``_norms``
     (3, D) holds ‖Δθ‖_1, _2, _∞ of the last update.
     """
 
@@ -481,7 +481,7 @@ class LinearLearnerBase(LearnerReadOuts):
     ) -> NDArray[np.float64]:
         """One step for every demon; returns δ_t, shape (D,).
 
-        Arguments, shapes and ranges as :meth:`horde.gq.GQLambda.update` (φ_t, ρ_t, r_{t+1},
+        Arguments, shapes and ranges as :meth:`horde.learners.GQLambda.update` (φ_t, ρ_t, r_{t+1},
         z_{t+1}, γ_{t+1}, kept as the next γ_t, and φ̄_{t+1}). A ValueError / TypeError for a
         bad argument changes nothing; a FloatingPointError names the step and the demon
         whose θ, w or δ became non-finite.
