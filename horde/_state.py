@@ -20,6 +20,7 @@ __all__ = [
     "prefixed",
     "restore_array",
     "rng_state",
+    "saved_int",
     "set_rng_state",
     "state_of",
 ]
@@ -62,6 +63,14 @@ def part_of(prefix: str, state: Mapping[str, Any]) -> FlatState:
     """The inverse of :func:`prefixed`: the keys under ``prefix/``, without it."""
     start = f"{prefix}/"
     return {key[len(start) :]: v for key, v in state.items() if key.startswith(start)}
+
+
+def saved_int(state: Mapping[str, Any], key: str, low: int = 0) -> int:
+    """``state[key]``, an int ≥ ``low`` (a ``ValueError`` naming the key otherwise)."""
+    value = state.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise ValueError(f"{key} must be an int >= {low}; got {_short(value)}")
+    return int(value)
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:

@@ -45,9 +45,7 @@ from typing import Any
 import numpy as np
 
 from horde._checks import check_index_array
-from horde._types import FloatArray, IntArray
-from horde.encoding import N_SEED_STATES
-from horde.state_checkpoint import (
+from horde._state import (
     FlatState,
     part_of,
     prefixed,
@@ -56,6 +54,8 @@ from horde.state_checkpoint import (
     saved_int,
     set_rng_state,
 )
+from horde._types import FloatArray, IntArray
+from horde.encoding import N_SEED_STATES
 
 __all__ = [
     "Alternation",

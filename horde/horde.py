@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -393,17 +392,47 @@ class Horde:
             )
         return self.learner.predict(phi_all[action])
 
-    # --- checkpoints ----------------------------------------------------------------------------
-    def save(self, path: Path | str) -> Path:
-        """Write every demon's learner state and this horde's description to ``path``
-        (atomically; the format is :mod:`horde.checkpoint`'s)."""
-        from horde.checkpoint import save_horde
+    # --- checkpoints: settings and state as data (horde.checkpoint writes them) -------------
+    def settings(self) -> dict[str, Any]:
+        """What a horde must share with the one a checkpoint came from, item by item: the
+        questions (names; each constant cumulant, outcome and continuation, None where it is
+        a function), the target-policy groups and constant policies' probabilities, the
+        feature function (class, sizes, sparsity), the curiosity norm, and the learner's class
+        and ``settings()``."""
+        features = self.features
+        policies = []
+        for policy in self._policies:
+            if type(policy).probabilities is ConstantPolicy.probabilities:
+                probabilities = [float(p) for p in policy.probabilities(None)]
+                policies.append({"class": type(policy).__name__, "probabilities": probabilities})
+            else:
+                policies.append({"class": f"{type(policy).__module__}.{type(policy).__qualname__}"})
+        constants = {}
+        for name, signal in zip(("cumulant", "outcome", "gamma"), self._signals, strict=True):
+            called = {d for d, _ in signal.calls}
+            constants[f"constant_{name}"] = [
+                None if d in called else float(signal.base[d]) for d in range(self.n_demons)
+            ]
+        return {
+            "n_demons": self.n_demons,
+            "question_names": [q.name for q in self.questions],
+            **constants,
+            "policy_group_of_demon": [int(g) for g in self._group_of_demon],
+            "policies": policies,
+            "n_features": int(features.n_features),
+            "n_actions": int(features.n_actions),
+            "is_sparse": bool(features.is_sparse),
+            "features_class": f"{type(features).__module__}.{type(features).__qualname__}",
+            "features_sizes": [int(s) for s in getattr(features, "sizes", ())],
+            "norm": "inf" if self.norm == np.inf else float(self.norm),
+            "learner_class": type(self.learner).__name__,
+            "learner": self.learner.settings(),
+        }
 
-        return save_horde(self, path)
+    def get_state(self) -> dict[str, Any]:
+        """The learner's state (:meth:`horde.learners.GQLambda.get_state`): all a horde keeps."""
+        return self.learner.get_state()
 
-    def restore(self, path: Path | str) -> None:
-        """Load a checkpoint written by :meth:`save` from a horde built with the same
-        questions, features and learner settings; a mismatch is a ``ValueError``."""
-        from horde.checkpoint import restore_horde
-
-        restore_horde(self, path)
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_state`'s state (the learner checks it)."""
+        self.learner.set_state(state)

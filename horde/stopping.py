@@ -155,13 +155,13 @@ class StoppingDemons:
     def get_state(self) -> dict[str, Any]:
         """The learner's state, for a checkpoint (:mod:`horde.state_checkpoint`); a learner
         without ``get_state`` is a ``TypeError`` naming it."""
-        from horde.state_checkpoint import state_of
+        from horde._state import state_of
 
         return state_of("the demons' learner", self.learner)
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`get_state`'s result."""
-        from horde.state_checkpoint import state_of
+        from horde._state import state_of
 
         state_of("the demons' learner", self.learner)  # the TypeError, if it has no state
         self.learner.set_state(state)  # type: ignore[attr-defined]

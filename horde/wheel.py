@@ -613,7 +613,7 @@ class WheelBatch:
         """Everything a checkpoint needs to go on (:mod:`horde.state_checkpoint`): the wheels'
         physical state, the last reading and the noise generator's state. The parameters
         (surface, control period, noise) are settings: the caller rebuilds them."""
-        from horde.state_checkpoint import rng_state
+        from horde._state import rng_state
 
         return {
             "wheel_speed": self._w, "current": self._i, "encoder_residual": self._res,
@@ -622,7 +622,7 @@ class WheelBatch:
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from :meth:`get_state`'s result (a batch of the same size and settings)."""
-        from horde.state_checkpoint import restore_array, set_rng_state
+        from horde._state import restore_array, set_rng_state
 
         for key, target in (("wheel_speed", self._w), ("current", self._i),
                             ("encoder_residual", self._res), ("ticks", self._ticks),

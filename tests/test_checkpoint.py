@@ -66,8 +66,8 @@ def test_a_loaded_learner_resumes_bit_for_bit(
     first = _learner(lam, backend)
     for args in stream[:70]:
         first.update(*args)
-    path = first.save(tmp_path / "learner.npz")
-    resumed = GQLambda.load(path)
+    path = checkpoint.save(first, tmp_path / "learner.npz")
+    resumed = checkpoint.load(path)
     assert resumed.steps == 70 and resumed.backend == backend
     np.testing.assert_array_equal(resumed.alpha, first.alpha)
     resumed_deltas = [resumed.update(*args) for args in stream[70:]]
@@ -84,7 +84,7 @@ def test_a_checkpoint_holds_the_last_step_curiosity(tmp_path: Path) -> None:
     learner = _learner(0.5)
     for args in _learner_stream(1, 5, False):
         learner.update(*args)
-    loaded = GQLambda.load(learner.save(tmp_path / "c.npz"))
+    loaded = checkpoint.load(checkpoint.save(learner, tmp_path / "c.npz"))
     np.testing.assert_array_equal(
         loaded.last_theta_change_norm(2), learner.last_theta_change_norm(2)
     )
@@ -144,10 +144,10 @@ def test_a_restored_horde_resumes_bit_for_bit(tmp_path: Path, make: Callable[[],
     first = make()
     for t in stream[:150]:
         first.step(*t)
-    path = first.save(tmp_path / "horde.npz")
+    path = checkpoint.save(first, tmp_path / "horde.npz")
     del first
     resumed = make()  # a fresh process would build it the same way
-    resumed.restore(path)
+    checkpoint.restore(resumed, path)
     resumed_steps = [resumed.step(*t) for t in stream[150:]]
     for name in ("theta", "w", "e"):
         assert getattr(resumed.learner, name).tobytes() == getattr(straight.learner, name).tobytes()
@@ -160,7 +160,10 @@ def test_a_restored_horde_resumes_bit_for_bit(tmp_path: Path, make: Callable[[],
 @pytest.mark.parametrize(
     ("other", "match"),
     [
-        (lambda: _horde(_questions()[:3]), "'n_demons' differs"),
+        (
+            lambda: _horde(_questions()[:3]),
+            r"constant_cumulant: \[1.0, None, None, 0.5\] in the file, \[1.0, None, None\] here",
+        ),
         (
             lambda: _horde(
                 [
@@ -174,38 +177,38 @@ def test_a_restored_horde_resumes_bit_for_bit(tmp_path: Path, make: Callable[[],
                     ),
                 ]
             ),
-            r"'question_names' differs: the checkpoint has 'mixed' at index 3",
+            r"question_names\[3\]: 'mixed' in the file, 'renamed' here",
         ),
-        (lambda: _horde(_questions(gamma=0.95)), r"'constant_gamma' differs.*index 1"),
+        (lambda: _horde(_questions(gamma=0.95)), r"constant_gamma\[1\]: "),
         (
             lambda: Horde(OneHotStateAction((5,), 2), _questions(), alpha=0.1, eta=0.3, lam=0.8),
-            "'n_features' differs",
+            r"features_sizes\[0\]: ",
         ),
-        (lambda: _horde(alpha=0.2), r"learner setting 'alpha' differs: the checkpoint has 0.1"),
-        (lambda: _horde(lam=0.0), "learner setting 'lam' differs"),
-        (lambda: _horde(norm=1), "'norm' differs"),
-        (lambda: _horde(backend="numpy"), "learner setting 'backend' differs"),
+        (lambda: _horde(alpha=0.2), r"learner.alpha\[0\]: 0.1 in the file, 0.2 here"),
+        (lambda: _horde(lam=0.0), r"learner.lam\[0\]: "),
+        (lambda: _horde(norm=1), "norm: 2.0 in the file, 1.0 here"),
+        (lambda: _horde(backend="numpy"), "learner.backend: 'numba' in the file, 'numpy' here"),
     ],
 )
 def test_restoring_into_a_different_horde_names_the_file_and_the_difference(
     tmp_path: Path, other: Any, match: str
 ) -> None:
-    path = _horde().save(tmp_path / "h.npz")
+    path = checkpoint.save(_horde(), tmp_path / "h.npz")
     target = other()
     before = target.learner.theta.copy()
     with pytest.raises(ValueError, match=match) as info:
-        target.restore(path)
+        checkpoint.restore(target, path)
     assert str(path) in str(info.value)
     np.testing.assert_array_equal(target.learner.theta, before)  # nothing half-restored
 
 
 def test_a_learner_file_is_not_a_horde_file(tmp_path: Path) -> None:
     horde = _horde()
-    path = horde.learner.save(tmp_path / "l.npz")
-    with pytest.raises(ValueError, match="a checkpoint of a 'GQLambda', not of a 'Horde'"):
-        horde.restore(path)
-    with pytest.raises(ValueError, match="not of a 'GQLambda'"):
-        GQLambda.load(horde.save(tmp_path / "h.npz"))
+    path = checkpoint.save(horde.learner, tmp_path / "l.npz")
+    with pytest.raises(ValueError, match="a checkpoint of a 'GQLambda', not of 'Horde'"):
+        checkpoint.restore(horde, path)
+    with pytest.raises(ValueError, match="a checkpoint of a 'Horde', not of a learner"):
+        checkpoint.load(checkpoint.save(horde, tmp_path / "h.npz"))
 
 
 class _Payload:
@@ -221,24 +224,24 @@ class _Payload:
 def test_a_file_holding_a_pickled_object_is_refused_without_running_it(tmp_path: Path) -> None:
     marker = tmp_path / "code-ran"
     payload = np.array([_Payload(marker)], dtype=object)
-    good = _learner(0.9).save(tmp_path / "good.npz")
+    good = checkpoint.save(_learner(0.9), tmp_path / "good.npz")
     with np.load(good, allow_pickle=False) as z:
         members = {name: z[name] for name in z.files}
     # a checkpoint whose θ was replaced by an object array (np.savez pickles it)
     evil = tmp_path / "evil.npz"
     with open(evil, "wb") as f:
-        np.savez(f, **(members | {"learner/theta": payload}))  # type: ignore[arg-type]
+        np.savez(f, **(members | {"state/theta": payload}))  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"evil\.npz.*pickled object"):
-        GQLambda.load(evil)
+        checkpoint.load(evil)
     # a bare pickle, and a bare .npy of objects
     bare = tmp_path / "bare.npz"
     bare.write_bytes(pickle.dumps(_Payload(marker)))
     with pytest.raises(ValueError, match=r"bare\.npz.*pickled"):
-        GQLambda.load(bare)
+        checkpoint.load(bare)
     npy = tmp_path / "objects.npy"
     np.save(npy, payload, allow_pickle=True)
     with pytest.raises(ValueError, match=r"objects\.npy.*pickled"):
-        GQLambda.load(npy)
+        checkpoint.load(npy)
     assert not marker.exists()
 
 
@@ -271,7 +274,7 @@ def test_bad_files_are_a_value_error_naming_the_file(tmp_path: Path) -> None:
     learner = _learner(0.9)
     for args in _learner_stream(2, 10, False):
         learner.update(*args)
-    good = learner.save(tmp_path / "good.npz")
+    good = checkpoint.save(learner, tmp_path / "good.npz")
     data = good.read_bytes()
     cases: dict[str, tuple[bytes | Path, str]] = {}
     for cut in (0, 10, len(data) // 3, len(data) - 30):
@@ -284,33 +287,34 @@ def test_bad_files_are_a_value_error_naming_the_file(tmp_path: Path) -> None:
     cases["bitflip.npz"] = (bytes(flipped), "corrupt")
     cases["text.npz"] = (b"hello, world\n", "not a horde checkpoint|pickled")
     cases["version.npz"] = (
-        _rewrite(good, tmp_path / "version.npz", {"version": 4}),
-        "checkpoint format version 4; this horde reads versions 1, 2 and 3",
+        _rewrite(good, tmp_path / "version.npz", {"version": 3}),
+        "checkpoint format version 3; this horde reads version 4",
     )
     cases["format.npz"] = (_rewrite(good, tmp_path / "format.npz", {"format": "x"}), "format 'x'")
     cases["size.npz"] = (
-        _rewrite(good, tmp_path / "size.npz", None, {"learner/theta": np.zeros((3, 5))}),
-        r"learner/theta has the wrong size or type: the file has float64 of shape \(3, 5\)",
+        _rewrite(good, tmp_path / "size.npz", None, {"state/theta": np.zeros((3, 5))}),
+        r"state\['theta'\] must have shape \(3, 12\) and dtype float64; got float64 of shape"
+        r" \(3, 5\)",
     )
     cases["dtype.npz"] = (
         _rewrite(
-            good, tmp_path / "dtype.npz", None, {"learner/w": np.zeros((3, N_FEATURES), np.float32)}
+            good, tmp_path / "dtype.npz", None, {"state/w": np.zeros((3, N_FEATURES), np.float32)}
         ),
-        "learner/w has the wrong size or type",
+        r"state\['w'\] must have shape \(3, 12\) and dtype float64; got float32",
     )
     cases["nan.npz"] = (
-        _rewrite(good, tmp_path / "nan.npz", None, {"learner/e": np.full((3, N_FEATURES), np.nan)}),
-        "learner/e holds NaN",
+        _rewrite(good, tmp_path / "nan.npz", None, {"state/e": np.full((3, N_FEATURES), np.nan)}),
+        "e must be finite",
     )
+    header = json.loads(str(np.load(good)["header"]))
+    steps = {"parts": {"state": header["parts"]["state"] | {"steps": -1}}}
     cases["steps.npz"] = (
-        _rewrite(
-            good, tmp_path / "steps.npz", {"learner_state": {"steps": -1, "e_support_known": False}}
-        ),
-        "steps must be a non-negative int",
+        _rewrite(good, tmp_path / "steps.npz", steps),
+        "part 'state' does not fit: steps must be an int >= 0; got -1",
     )
     cases["settings.npz"] = (
-        _rewrite(good, tmp_path / "settings.npz", {"learner": {"n_demons": 3}}),
-        "lacks the learner setting",
+        _rewrite(good, tmp_path / "settings.npz", {"settings": {"n_demons": 3}}),
+        "the checkpoint's learner settings are invalid",
     )
     no_checksum = tmp_path / "nosum.npz"
     with zipfile.ZipFile(good) as src, zipfile.ZipFile(no_checksum, "w") as dst:
@@ -323,31 +327,31 @@ def test_bad_files_are_a_value_error_naming_the_file(tmp_path: Path) -> None:
         if isinstance(content, bytes):
             path.write_bytes(content)
         with pytest.raises(ValueError, match=match) as info:
-            GQLambda.load(path)
+            checkpoint.load(path)
         assert str(path) in str(info.value), name
     with pytest.raises(ValueError, match="must be a file"):
-        GQLambda.load(tmp_path)
+        checkpoint.load(tmp_path)
     with pytest.raises(FileNotFoundError, match=r"missing\.npz"):
-        GQLambda.load(tmp_path / "missing.npz")
+        checkpoint.load(tmp_path / "missing.npz")
 
 
 def test_a_checksum_mismatch_is_refused(tmp_path: Path) -> None:
-    good = _learner(0.9).save(tmp_path / "good.npz")
+    good = checkpoint.save(_learner(0.9), tmp_path / "good.npz")
     with np.load(good, allow_pickle=False) as z:
         members = {name: z[name] for name in z.files}
-    members["learner/theta"] = members["learner/theta"] + 1.0  # valid zip, stale checksum
+    members["state/theta"] = members["state/theta"] + 1.0  # valid zip, stale checksum
     bad = tmp_path / "stale.npz"
     with open(bad, "wb") as f:
         np.savez(f, **members)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"stale\.npz: corrupt checkpoint \(its SHA-256"):
-        GQLambda.load(bad)
+        checkpoint.load(bad)
 
 
 def test_a_failed_save_leaves_the_previous_checkpoint_whole(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     learner = _learner(0.9)
-    path = learner.save(tmp_path / "c.npz")
+    path = checkpoint.save(learner, tmp_path / "c.npz")
     before = path.read_bytes()
     for args in _learner_stream(3, 5, False):
         learner.update(*args)
@@ -358,7 +362,7 @@ def test_a_failed_save_leaves_the_previous_checkpoint_whole(
 
     monkeypatch.setattr(np, "savez", broken_savez)
     with pytest.raises(OSError, match="disk full"):
-        learner.save(path)
+        checkpoint.save(learner, path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["c.npz"]  # no temporary file left
 
@@ -366,28 +370,27 @@ def test_a_failed_save_leaves_the_previous_checkpoint_whole(
 def test_a_non_finite_learner_is_not_saved(tmp_path: Path) -> None:
     learner = _learner(0.9)
     learner.theta[1, 2] = np.inf
-    with pytest.raises(ValueError, match="cannot checkpoint learner/theta: it holds NaN"):
-        learner.save(tmp_path / "c.npz")
+    with pytest.raises(ValueError, match="cannot checkpoint state/theta: it holds NaN"):
+        checkpoint.save(learner, tmp_path / "c.npz")
     assert not (tmp_path / "c.npz").exists()
 
 
 def test_the_checkpoint_has_the_documented_members(tmp_path: Path) -> None:
-    path = _horde().save(tmp_path / "h.ckpt")  # any suffix: numpy must not append .npz
+    path = checkpoint.save(_horde(), tmp_path / "h.ckpt")  # any suffix: numpy must not append .npz
     assert path.exists() and not (tmp_path / "h.ckpt.npz").exists()
-    header, arrays = checkpoint.read_checkpoint(path)
-    assert sorted(arrays) == sorted([*checkpoint._LEARNER_ARRAYS, "learner/e"])
-    assert header["format"] == "horde checkpoint" and header["version"] == 3
-    assert header["kind"] == "Horde" and header["learner_class"] == "GQLambda"
-    assert sorted(header["learner"]) == sorted(GQLambda(1, 1, 0.1, 0.0, 0.0).settings())
-    assert header["horde"]["question_names"] == [q.name for q in _questions()]
-    assert header["horde"]["policies"][0] == {
+    header, arrays = checkpoint._read(Path(path))
+    state = ("theta", "w", "e", "gamma_t", "norms", "n_resets", "e_support")
+    assert sorted(arrays) == sorted(f"state/{key}" for key in state)
+    assert header["format"] == "horde checkpoint" and header["version"] == 4
+    assert header["kind"] == "Horde" and header["settings"]["learner_class"] == "GQLambda"
+    assert sorted(header["parts"]["state"]) == ["steps"]
+    assert sorted(header["settings"]["learner"]) == sorted(GQLambda(1, 1, 0.1, 0.0, 0.0).settings())
+    assert header["settings"]["question_names"] == [q.name for q in _questions()]
+    assert header["settings"]["policies"][0] == {
         "class": "DeterministicPolicy",
         "probabilities": [1.0, 0.0],
     }
-    names = (*checkpoint._LEARNER_ARRAYS, *checkpoint._TRACE_ARRAYS, *checkpoint._LAZY_ARRAYS)
-    for name in names:
-        assert f"``{name}``" in checkpoint.__doc__  # type: ignore[operator]
-    for key in ("steps", "e_support_known", "lazy_live", "lazy_since_sync"):
+    for key in ("format", "version", "kind", "settings", "parts", "arrays", "provenance"):
         assert f"``{key}``" in checkpoint.__doc__  # type: ignore[operator]
 
 
@@ -398,10 +401,10 @@ def test_only_a_known_learner_class_is_checkpointed(tmp_path: Path) -> None:
     other = Other(2, 3, alpha=0.1, eta=0.0, lam=0.0)
     with pytest.raises(
         TypeError,
-        match=r"checkpoints hold a learner of the classes \['AutostepGQLambda', 'GQLambda', "
-        r"'TrueOnlineGQLambda'\]; got tests\.test_checkpoint\..*Other",
+        match=r"checkpoints hold a Horde or a learner of the classes \['AutostepGQLambda', "
+        r"'GQLambda', 'TrueOnlineGQLambda'\]; got tests\.test_checkpoint\..*Other",
     ):
-        other.save(tmp_path / "o.npz")
+        checkpoint.save(other, tmp_path / "o.npz")
     assert not (tmp_path / "o.npz").exists()
 
 
@@ -410,14 +413,14 @@ def test_dtype_on_divergence_and_reset_counts_survive_a_checkpoint(tmp_path: Pat
     phi = np.eye(4)[[0, 1, 2]]
     learner.update(phi, np.ones(3), np.ones(3), np.zeros(3), np.full(3, 0.9), phi)
     learner._n_resets[1] = 2  # as if demon 1 had diverged twice
-    path = learner.save(tmp_path / "learner.npz")
-    loaded = GQLambda.load(path)
+    path = checkpoint.save(learner, tmp_path / "learner.npz")
+    loaded = checkpoint.load(path)
     assert loaded.dtype == np.float32 and loaded.on_divergence == "reset"
     assert loaded.theta.tobytes() == learner.theta.tobytes()
     assert loaded.n_resets.tolist() == [0, 2, 0]
     other = GQLambda(3, 4, alpha=0.1, eta=0.0, lam=0.5, dtype=np.float32)  # raise, not reset
-    with pytest.raises(ValueError, match="on_divergence"):
-        checkpoint.restore_learner(other, path)
+    with pytest.raises(ValueError, match="on_divergence: 'reset' in the file, 'raise' here"):
+        checkpoint.restore(other, path)
 
 
 # --- trace groups and lazy learners (format version 2) ------------------------------------------
@@ -505,22 +508,20 @@ def test_grouped_and_lazy_learners_resume_bit_for_bit(
     if lazy:  # the lazy state is live at step k, so the file must carry it as it is
         assert first._lazy_live and first._lazy is not None
         assert first._lazy.since_sync == (44 if kind == "slow" else first._lazy.since_sync) > 0
-    path = first.save(tmp_path / "grouped.npz")
-    header, arrays = checkpoint.read_checkpoint(path)
-    assert header["learner_state"]["lazy_live"] is lazy
-    assert "learner/traces" in arrays and "learner/e" not in arrays
-    assert arrays["learner/traces"].shape == (2, N_FEATURES)
+    path = checkpoint.save(first, tmp_path / "grouped.npz")
+    header, arrays = checkpoint._read(Path(path))
+    assert header["parts"]["state"].get("lazy_live", False) is lazy
+    assert "state/traces" in arrays and "state/e" not in arrays
+    assert arrays["state/traces"].shape == (2, N_FEATURES)
 
-    resumed = GQLambda.load(path)
+    resumed = checkpoint.load(path)
     if lazy:  # the lazy state as it was, to the bit
         assert resumed._lazy is not None and first._lazy is not None
         assert resumed._lazy_live and resumed._lazy.since_sync == first._lazy.since_sync
-        for a, b in zip(
-            checkpoint._lazy_fields(resumed._lazy),
-            checkpoint._lazy_fields(first._lazy),
-            strict=True,
-        ):
-            assert a.tobytes() == b.tobytes()
+        for key, value in first._lazy.get_state().items():
+            assert (
+                np.asarray(value).tobytes() == np.asarray(resumed._lazy.get_state()[key]).tobytes()
+            )
     assert resumed.lazy is lazy and resumed.trace_groups is not None
     assert resumed.trace_groups.tolist() == GROUPS
     resumed_deltas = [resumed.update(*args) for args in stream[k:]]
@@ -538,10 +539,10 @@ def test_a_lazy_checkpoint_holds_the_up_to_date_weights(tmp_path: Path) -> None:
     for args in _grouped_stream(5, 40, "binary"):
         learner.update(*args)
     assert learner._lazy_live
-    _, arrays = checkpoint.read_checkpoint(learner.save(tmp_path / "lazy.npz"))
+    _, arrays = checkpoint._read(Path(checkpoint.save(learner, tmp_path / "lazy.npz")))
     assert learner._lazy_live  # saving did not synchronise
-    assert arrays["learner/theta"].tobytes() == learner.theta.tobytes()
-    assert arrays["learner/traces"].tobytes() == learner.traces.tobytes()
+    assert arrays["state/theta"].tobytes() == learner.theta.tobytes()
+    assert arrays["state/traces"].tobytes() == learner.traces.tobytes()
 
 
 @pytest.mark.parametrize(
@@ -549,15 +550,13 @@ def test_a_lazy_checkpoint_holds_the_up_to_date_weights(tmp_path: Path) -> None:
     [
         (
             lambda: _grouped_learner(trace_groups=["slow", "slow", "fast", "fast", "other"]),
-            r"learner setting 'trace_groups' differs: the checkpoint has 'fast' at index 4,"
-            r" this one has 'other'",
+            r"trace_groups\[4\]: 'fast' in the file, 'other' here",
         ),
         (
             lambda: _grouped_learner(trace_groups=None),
-            r"learner setting 'trace_groups' differs: the checkpoint has \['slow'.*, this one"
-            r" has None",
+            r"trace_groups: \['slow'.*\] in the file, None here",
         ),
-        (lambda: _grouped_learner(lazy=True, eta=0.0), "learner setting 'eta' differs"),
+        (lambda: _grouped_learner(lazy=True, eta=0.0), r"eta\[0\]: 0.4 in the file, 0.0 here"),
     ],
 )
 def test_restoring_into_other_trace_groups_names_the_file_and_the_difference(
@@ -566,10 +565,10 @@ def test_restoring_into_other_trace_groups_names_the_file_and_the_difference(
     source = _grouped_learner()
     for args in _grouped_stream(7, 10, "dense"):
         source.update(*args)
-    path = source.save(tmp_path / "g.npz")
+    path = checkpoint.save(source, tmp_path / "g.npz")
     target = other()
     with pytest.raises(ValueError, match=match) as info:
-        checkpoint.restore_learner(target, path)
+        checkpoint.restore(target, path)
     assert str(path) in str(info.value)
 
 
@@ -577,100 +576,40 @@ def test_a_lazy_file_does_not_load_into_an_eager_learner(tmp_path: Path) -> None
     lazy = _grouped_learner(lazy=True)
     for args in _grouped_stream(8, 30, "binary"):
         lazy.update(*args)
-    path = lazy.save(tmp_path / "lazy.npz")
-    with pytest.raises(ValueError, match=r"lazy\.npz.*learner setting 'lazy' differs"):
-        checkpoint.restore_learner(_grouped_learner(lazy=False, eta=0.0), path)
+    path = checkpoint.save(lazy, tmp_path / "lazy.npz")
+    with pytest.raises(ValueError, match=r"lazy\.npz.*lazy: True in the file, False here"):
+        checkpoint.restore(_grouped_learner(lazy=False, eta=0.0), path)
     # a lazy file whose lazy members were dropped (and its checksum remade) is refused
-    cut = _rewrite(path, tmp_path / "cut.npz", drop=lambda name: name.startswith("lazy/"))
-    with pytest.raises(ValueError, match=r"cut\.npz: checkpoint members differ.*missing \['lazy/"):
-        GQLambda.load(cut)
+    cut = _rewrite(path, tmp_path / "cut.npz", drop=lambda name: name.startswith("state/lazy/"))
+    with pytest.raises(
+        ValueError, match=r"cut\.npz: the checkpoint's arrays differ from those its header lists"
+    ):
+        checkpoint.load(cut)
 
 
 def test_a_grouped_file_without_its_traces_is_refused(tmp_path: Path) -> None:
-    path = _grouped_learner().save(tmp_path / "g.npz")
-    bad = _rewrite(path, tmp_path / "no_traces.npz", drop=lambda name: name == "learner/traces")
-    with pytest.raises(
-        ValueError, match=r"no_traces\.npz.*missing \['learner/e or learner/traces'\]"
-    ):
-        GQLambda.load(bad)
+    path = checkpoint.save(_grouped_learner(), tmp_path / "g.npz")
+    bad = _rewrite(path, tmp_path / "no_traces.npz", drop=lambda name: name == "state/traces")
+    with pytest.raises(ValueError, match=r"no_traces\.npz: the checkpoint's arrays differ"):
+        checkpoint.load(bad)
 
 
-V1_FILE = Path(__file__).parent / "checkpoint_files" / "gq_lambda_v1.npz"
-
-
-def _v1_stream(n: int) -> list[tuple[Any, ...]]:
-    """The stream the version 1 file was written after 20 steps of (see its header)."""
-    rng = np.random.default_rng(20261216)
-    return [
-        (
-            rng.normal(size=6),
-            rng.random(3) * 2,
-            rng.normal(size=3),
-            rng.normal(size=3),
-            rng.random(3),
-            rng.normal(size=(3, 6)) * 0.3,
-        )
-        for _ in range(n)
-    ]
-
-
-def test_a_version_1_file_still_loads_and_resumes_bit_for_bit() -> None:
-    """gq_lambda_v1.npz was written by the version 1 code (commit 7940dc7): GQLambda(3, 6,
-    alpha=[0.05, 0.1, 0.02], eta=0.5, lam=0.8) after 20 steps of ``_v1_stream``."""
-    header, arrays = checkpoint.read_checkpoint(V1_FILE)
-    assert header["version"] == 1 and "learner/traces" not in arrays
-    assert header["learner"]["lazy"] is False and header["learner_state"]["lazy_live"] is False
-    loaded = GQLambda.load(V1_FILE)
-    assert loaded.steps == 20 and loaded.trace_groups is None and not loaded.lazy
-    straight = GQLambda(3, 6, alpha=[0.05, 0.1, 0.02], eta=0.5, lam=0.8)
-    _assert_resumes_as_saved_after_20_steps(loaded, straight, _v1_stream(30), ("theta", "w", "e"))
-
-
-def _assert_resumes_as_saved_after_20_steps(
-    loaded: GQLambda, straight: GQLambda, stream: list[tuple[Any, ...]], names: tuple[str, ...]
+@pytest.mark.parametrize(("saved", "here"), [(1, 1.0), (1, True), (1.0, True), (0, False)])
+def test_settings_equal_in_python_but_of_another_type_differ(
+    tmp_path: Path, saved: Any, here: Any
 ) -> None:
-    """``loaded`` (saved after ``stream[:20]``) equals ``straight`` run through them, and both
-    continue alike, bit for bit."""
-    for args in stream[:20]:
-        straight.update(*args)
-    for name in names:
-        assert getattr(loaded, name).tobytes() == getattr(straight, name).tobytes(), name
-    for args in stream[20:]:
-        assert loaded.update(*args).tobytes() == straight.update(*args).tobytes()
-    assert loaded.theta.tobytes() == straight.theta.tobytes()
-
-
-def test_a_version_1_file_cannot_claim_version_2_members(tmp_path: Path) -> None:
-    bad = _rewrite(V1_FILE, tmp_path / "v1_traces.npz", None, {"learner/traces": np.zeros((1, 6))})
-    with pytest.raises(ValueError, match=r"v1_traces\.npz.*unexpected \['learner/traces'\]"):
-        GQLambda.load(bad)
-
-
-V2_FILE = Path(__file__).parent / "checkpoint_files" / "gq_lambda_v2_groups.npz"
-
-
-def _v2_stream(n: int) -> list[tuple[Any, ...]]:
-    """The stream the version 2 file was written after 20 steps of (ρ and γ shared, so that
-    the trace groups' promise holds)."""
-    rng = np.random.default_rng(20261217)
-    out = []
-    for _ in range(n):
-        phi, rho, r = rng.normal(size=6), rng.random(4) * 2, rng.normal(size=4)
-        z, gamma, phi_bar = rng.normal(size=4), rng.random(4), rng.normal(size=6) * 0.3
-        out.append((phi, float(rho[0]), r, z, float(gamma[0]), phi_bar))
-    return out
-
-
-def test_a_version_2_file_still_loads_and_resumes_bit_for_bit() -> None:
-    """gq_lambda_v2_groups.npz was written by the version 2 code (commit 75096db):
-    GQLambda(4, 6, alpha=[0.05, 0.1, 0.02, 0.03], eta=0.5, lam=0.8, trace_groups=[0, 0, 1, 1])
-    after 20 steps of ``_v2_stream``."""
-    header, arrays = checkpoint.read_checkpoint(V2_FILE)
-    assert header["version"] == 2 and header["learner_class"] == "GQLambda"
-    assert "learner/traces" in arrays
-    loaded = GQLambda.load(V2_FILE)
-    assert loaded.steps == 20 and loaded.trace_groups is not None
-    straight = GQLambda(4, 6, [0.05, 0.1, 0.02, 0.03], 0.5, 0.8, trace_groups=[0, 0, 1, 1])
-    _assert_resumes_as_saved_after_20_steps(
-        loaded, straight, _v2_stream(30), ("theta", "w", "traces")
+    """1 == 1.0 == True in Python, but a run of ``every=1`` is not one of ``every=True``: the
+    comparison of settings looks at the type as well as the value."""
+    path = checkpoint.save_state(tmp_path / "run.npz", "run", {"every": saved}, {})
+    assert checkpoint.load_state(path, "run", {"every": saved}) == {}
+    with pytest.raises(ValueError, match=rf"run\.npz: .*every: {saved!r} in the file, {here!r}"):
+        checkpoint.load_state(path, "run", {"every": here})
+    # and a learner's: a setting that reads back as another type is refused by name
+    learner = _learner(0.9)
+    good = checkpoint.save(learner, tmp_path / "l.npz")
+    header = json.loads(str(np.load(good)["header"]))
+    other = _rewrite(
+        good, tmp_path / "typed.npz", {"settings": header["settings"] | {"n_demons": 3.0}}
     )
+    with pytest.raises(ValueError, match=r"typed\.npz: .*n_demons: 3.0 in the file, 3 here"):
+        checkpoint.restore(learner, other)

@@ -189,7 +189,8 @@ def test_state_round_trip_continues_bit_for_bit() -> None:
     rng = np.random.default_rng(7)
     gq = _learner("numba", "dense", on_divergence="reset")
     _warm(gq, rng, "dense")
-    copy = GQLambda.from_state(gq.settings(), gq.get_state())
+    copy = GQLambda(**gq.settings())  # type: ignore[arg-type]
+    copy.set_state(gq.get_state())
     assert copy.settings()["on_divergence"] == "reset"
     for _ in range(4):
         args = (_features(rng, "dense"), 1.0, rng.normal(size=D), 0.0, 0.9, _features(rng, "dense"))

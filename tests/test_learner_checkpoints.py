@@ -91,9 +91,10 @@ def test_a_learner_stopped_at_step_k_resumes_bit_for_bit(
     if kind == "autostep":  # the step sizes, h and v have moved away from their start
         assert (state["step_size"] != 0.05).any() and np.abs(state["h"]).max() > 0
         assert np.abs(state["v"]).max() > 0
-    path = first.save(tmp_path / "learner.npz")
-    loaded = type(first).load(path)
-    in_memory = type(first).from_state(first.settings(), first.get_state())
+    path = checkpoint.save(first, tmp_path / "learner.npz")
+    loaded = checkpoint.load(path)
+    in_memory = type(first)(**first.settings())  # type: ignore[arg-type]
+    in_memory.set_state(first.get_state())
     _assert_same_state(loaded, first)
     for resumed in (loaded, in_memory):
         assert type(resumed) is type(first) and resumed.backend == backend
@@ -115,13 +116,13 @@ def test_the_state_and_the_file_hold_every_array_and_setting(tmp_path: Path, kin
     assert list(learner.get_state()) == [*rows, "gamma_t", "norms", "steps"]
     for name in rows:  # each key is the array of the same name, not another
         assert learner.get_state()[name].tobytes() == getattr(learner, name).tobytes(), name
-    header, arrays = checkpoint.read_checkpoint(learner.save(tmp_path / "l.npz"))
-    assert header["version"] == checkpoint.FORMAT_VERSION == 3
-    assert header["kind"] == header["learner_class"] == type(learner).__name__
-    assert header["learner_state"] == {"steps": 5}
-    assert sorted(arrays) == sorted(f"learner/{k}" for k in [*rows, "gamma_t", "norms"])
+    header, arrays = checkpoint._read(checkpoint.save(learner, tmp_path / "l.npz"))
+    assert header["version"] == checkpoint.VERSION == 4
+    assert header["kind"] == type(learner).__name__
+    assert header["parts"] == {"state": {"steps": 5}}
+    assert sorted(arrays) == sorted(f"state/{k}" for k in [*rows, "gamma_t", "norms"])
     settings: dict[str, Any] = learner.settings()
-    assert sorted(settings) == sorted(header["learner"])
+    assert sorted(settings) == sorted(header["settings"])
     assert type(learner)(**settings).settings().keys() == settings.keys()
 
 
@@ -132,7 +133,7 @@ def test_a_broken_file_or_another_learner_is_a_value_error_naming_the_file(
     learner = _learner(kind)
     for args in _stream(20):
         learner.update(*args)
-    path = learner.save(tmp_path / "good.npz")
+    path = checkpoint.save(learner, tmp_path / "good.npz")
     whole = path.read_bytes()
     theta_at = whole.find(learner.theta.tobytes()[:16])
     assert theta_at > 0
@@ -146,23 +147,23 @@ def test_a_broken_file_or_another_learner_is_a_value_error_naming_the_file(
     ]:
         (tmp_path / name).write_bytes(content)
         with pytest.raises(ValueError, match=rf"{re.escape(name)}: ({match})"):
-            cls.load(tmp_path / name)
+            checkpoint.load(tmp_path / name)
     other = AutostepGQLambda if cls is TrueOnlineGQLambda else TrueOnlineGQLambda
-    for wrong in (other, GQLambda):
-        with pytest.raises(ValueError, match=rf"good\.npz: a checkpoint of a '{cls.__name__}'"):
-            wrong.load(path)
-    with pytest.raises(ValueError, match=rf"good\.npz: a checkpoint of a {cls.__name__} learner"):
-        checkpoint.restore_learner(other(D, N, [0.05, 0.1, 0.03], 0.5, 0.8), path, cls.__name__)
+    for wrong in (other(D, N, [0.05, 0.1, 0.03], 0.5, 0.8), GQLambda(D, N, 0.1, 0.5, 0.8)):
+        name = type(wrong).__name__
+        with pytest.raises(ValueError, match=rf"good\.npz: a checkpoint of a '{cls.__name__}', "
+                                             rf"not of '{name}'"):  # fmt: skip
+            checkpoint.restore(wrong, path)
     before, differs = (LEARNERS[kind](D, N, [0.05, 0.1, 0.04], 0.5, 0.8) for _ in range(2))
-    alpha_differs = "the learner setting 'alpha' differs: the checkpoint has 0.03 at index 2"
-    with pytest.raises(ValueError, match=rf"good\.npz: {re.escape(alpha_differs)}, this one has"):
-        checkpoint.restore_learner(differs, path)
+    alpha_differs = "alpha[2]: 0.03 in the file, 0.04 here"
+    with pytest.raises(ValueError, match=rf"good\.npz: .*{re.escape(alpha_differs)}"):
+        checkpoint.restore(differs, path)
     _assert_same_state(differs, before)  # a refused file changes nothing
     if kind == "autostep":
         slower = AutostepGQLambda(D, N, [0.05, 0.1, 0.03], 0.5, 0.8, mu=0.05, tau=60.0,
                                   alpha_max=[0.3, np.inf, np.inf])  # fmt: skip
-        with pytest.raises(ValueError, match=r"good\.npz: the learner setting 'tau' differs"):
-            checkpoint.restore_learner(slower, path)
+        with pytest.raises(ValueError, match=r"good\.npz: .*tau\[0\]: 50.0 in the file, 60.0"):
+            checkpoint.restore(slower, path)
 
 
 @pytest.mark.parametrize("kind", list(LEARNERS))
@@ -210,20 +211,23 @@ def test_a_horde_with_each_learner_saves_and_restores_bit_for_bit(
     first = _horde(kind)
     for step in stream[:k]:
         first.step(*step)
-    path = first.save(tmp_path / "horde.npz")
-    header, _ = checkpoint.read_checkpoint(path)
-    assert header["kind"] == "Horde" and header["learner_class"] == type(first.learner).__name__
+    path = checkpoint.save(first, tmp_path / "horde.npz")
+    header, _ = checkpoint._read(path)
+    learner_class = header["settings"]["learner_class"]
+    assert header["kind"] == "Horde" and learner_class == type(first.learner).__name__
     resumed = _horde(kind)
-    resumed.restore(path)
+    checkpoint.restore(resumed, path)
     _assert_same_state(resumed.learner, first.learner)
     for step in stream[k:]:
         resumed.step(*step)
     _assert_same_state(resumed.learner, straight.learner)
     other = "autostep" if kind == "true_online" else "true_online"
-    with pytest.raises(ValueError, match=r"horde\.npz: a checkpoint of a \w+GQLambda learner"):
-        _horde(other).restore(path)
-    with pytest.raises(ValueError, match=r"horde\.npz: a checkpoint of a 'Horde'"):
-        type(first.learner).load(path)
+    with pytest.raises(ValueError, match=r"horde\.npz: .* other settings \(learner\."):
+        checkpoint.restore(_horde(other), path)
+    with pytest.raises(
+        ValueError, match=r"horde\.npz: a checkpoint of a 'Horde', not of a learner"
+    ):
+        checkpoint.load(path)
 
 
 # --- a stream run with each learner ---------------------------------------------------------------

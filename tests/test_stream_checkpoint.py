@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+import horde.checkpoint
 from experiments.common.settings import DemonSettings, Phase, WheelSettings
 from experiments.common.stream import (
     DivergenceGuard,
@@ -35,7 +36,7 @@ from horde.behaviours import (
     TaskQLearning,
     UniformRandom,
 )
-from horde.state_checkpoint import STATE_FORMAT
+from horde.learners.gq import GQLambda
 
 PHASES = [Phase("wood", 120), Phase("suspended", 80)]
 DEMON = DemonSettings(alpha=0.1, eta=0.01, lam=0.9)
@@ -194,28 +195,24 @@ def test_a_checkpoint_of_other_settings_is_refused_naming_what_differs(tmp_path:
     assert checkpoint.path.exists()  # a refused checkpoint is left for the user to decide
 
 
-def test_a_checkpoint_of_another_version_or_format_is_refused(
+def test_a_checkpoint_of_another_version_or_kind_is_refused(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import horde.state_checkpoint as state_checkpoint
-
-    monkeypatch.setattr(state_checkpoint, "STATE_VERSION", 2)
+    monkeypatch.setattr(horde.checkpoint, "VERSION", 3)
     checkpoint = _checkpoint_at_step_50(tmp_path)
     monkeypatch.undo()
-    with pytest.raises(ValueError, match=r"stream\.npz: state checkpoint version 2; this horde "
-                                         r"reads version 1"):  # fmt: skip
+    with pytest.raises(ValueError, match=r"stream\.npz: checkpoint format version 3; this horde "
+                                         r"reads version 4"):  # fmt: skip
         _stream("task", [StopAt()], checkpoint=checkpoint)
-    from horde.checkpoint import read_checkpoint
-    from horde.learners.gq import GQLambda
-
-    GQLambda(1, 2, 0.1, 0.0, 0.0).save(checkpoint.path)  # a learner's checkpoint, not a stream's
-    with pytest.raises(ValueError, match=r"stream\.npz: not a state checkpoint \(format "
-                                         r"'horde checkpoint'\)"):  # fmt: skip
+    # a learner's checkpoint is not a stream's, and the other way round
+    horde.checkpoint.save(GQLambda(1, 2, 0.1, 0.0, 0.0), checkpoint.path)
+    with pytest.raises(ValueError, match=r"stream\.npz: a checkpoint of a 'GQLambda', not of "
+                                         r"'stream'"):  # fmt: skip
         _stream("task", [StopAt()], checkpoint=checkpoint)
     checkpoint.path.unlink()
     _checkpoint_at_step_50(tmp_path)
-    with pytest.raises(ValueError, match=rf"not a horde checkpoint \(format '{STATE_FORMAT}'\)"):
-        read_checkpoint(checkpoint.path)  # and the learner's reader refuses a stream's
+    with pytest.raises(ValueError, match=r"a checkpoint of a 'stream', not of a learner"):
+        horde.checkpoint.load(checkpoint.path)
 
 
 class _Unsaveable(StreamObserver):

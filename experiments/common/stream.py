@@ -80,10 +80,10 @@ from experiments.common.stream_hooks import (
     encode,
 )
 from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
+from horde._state import FlatState, restore_array, saved_int
 from horde._types import FloatArray, IntArray
 from horde.behaviours import Behaviour, sample_actions
 from horde.encoding import STOP, seed_state, stop_rho
-from horde.state_checkpoint import FlatState, restore_array, saved_int
 from horde.stopping import LearnerFactory, StoppingDemons
 from horde.wheel import WheelBatch, WheelState, desired_mode, rest_state
 

@@ -7,8 +7,7 @@ with the same settings and seed while the file exists resumes from it, and gives
 for bit those of a run never stopped; the file is deleted when the run finishes. Checkpoints
 are off unless asked for.
 
-What a stream checkpoint holds (a :mod:`horde.state_checkpoint` file, version
-:data:`horde.state_checkpoint.STATE_VERSION`, kind ``"stream"``)
+What a stream checkpoint holds (a :mod:`horde.checkpoint` file of kind ``"stream"``)
     ``settings``: the seed, batch size, phases, demon, wheel and task settings, and what
     :func:`describe` says of the behaviour, features, learner factory, curiosity sources,
     divergence guard and observers (a file of other settings is a ``ValueError`` naming the
@@ -38,19 +37,9 @@ from typing import Any
 
 import numpy as np
 
+from horde._state import FlatState, restore_array, rng_state, saved_int, set_rng_state, state_of
+from horde.checkpoint import load_state, remove_checkpoint, restore_parts, save_state
 from horde.provenance import to_jsonable
-from horde.state_checkpoint import (
-    FlatState,
-    load_state,
-    remove_checkpoint,
-    restore_array,
-    restore_parts,
-    rng_state,
-    save_state,
-    saved_int,
-    set_rng_state,
-    state_of,
-)
 
 __all__ = ["ActionDraws", "StreamCheckpoint", "StreamPosition", "StreamSaver", "describe"]
 
@@ -98,8 +87,12 @@ class StreamPosition:
         self.level, self.state, self.demon_state = level, state, demon_state
 
     def get_state(self) -> FlatState:
-        return {"t": self.t, "level": self.level, "state": self.state,
-                "demon_state": self.demon_state}  # fmt: skip
+        return {
+            "t": self.t,
+            "level": self.level,
+            "state": self.state,
+            "demon_state": self.demon_state,
+        }
 
     def set_state(self, saved: FlatState) -> None:
         self.t = saved_int(saved, "t")

@@ -14,10 +14,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from experiments.common.settings import Phase
+from horde._state import FlatState, restore_array
 from horde._types import FloatArray, IntArray
 from horde.behaviours import Behaviour
 from horde.encoding import N_MODES, N_SEED_STATES
-from horde.state_checkpoint import FlatState, restore_array
 from horde.stopping import Learner, StoppingDemons
 from horde.wheel import WheelState
 

@@ -12,7 +12,7 @@ CURIOSITY_RUN_SOURCES := \
   $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/learners/gq.py \
   $(ROOT)/horde/learners/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
   $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/learners/base.py \
-  $(ROOT)/horde/_checks.py $(ROOT)/horde/state_checkpoint.py \
+  $(ROOT)/horde/_checks.py $(ROOT)/horde/_state.py \
   $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py checks.py)
 
 .PHONY: curiosity

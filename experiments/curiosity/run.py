@@ -16,6 +16,7 @@ from experiments.common.stats import median_ci
 from experiments.common.stream import DivergenceGuard, StreamRecord, StreamStep, record_stream
 from experiments.curiosity.behaviours import make_behaviour
 from experiments.curiosity.settings import RunSettings
+from horde._state import part_of, prefixed, rng_state, set_rng_state
 from horde.behaviours import GradientBandit
 from horde.encoding import (
     FIG1_STATE,
@@ -28,7 +29,6 @@ from horde.encoding import (
 )
 from horde.learners.gq import GQLambda
 from horde.sparse import SparseFeatures
-from horde.state_checkpoint import part_of, prefixed, rng_state, set_rng_state
 from horde.truth import empirical_stopping_steps, reachable_levels, visit_means
 from horde.wheel import WheelState
 

@@ -11,7 +11,9 @@ import numpy as np
 from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
 from experiments.soak.table import format_kb, format_mb, render_table
+from horde._state import rng_state, set_rng_state
 from horde.behaviours import TaskQLearning, sample_actions
+from horde.checkpoint import load_state, remove_checkpoint, restore_parts, save_state
 from horde.features import OneHotStateAction
 from horde.horde import Horde
 from horde.progress import progress
@@ -22,14 +24,6 @@ from horde.questions import (
     Question,
     constant,
     discounted_return_question,
-)
-from horde.state_checkpoint import (
-    load_state,
-    remove_checkpoint,
-    restore_parts,
-    rng_state,
-    save_state,
-    set_rng_state,
 )
 from horde.stopping import StoppingDemons
 from horde.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode

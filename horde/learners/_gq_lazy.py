@@ -50,8 +50,13 @@ contiguous row.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numba as nb
 import numpy as np
+
+from horde._state import FlatState, prefixed, restore_array, saved_int
 
 OK = -1
 UNSAFE = -10
@@ -242,6 +247,9 @@ def lazy_predict(theta_t, u, run_sum, alpha, group, idx, val, has_val, out):
         out[d] += alpha[d] * run_sum[d] * u_phi[group[d]]
 
 
+_ARRAYS = ("theta_t", "u", "scale", "u_sums", "run_sum", "bound")
+
+
 class LazyState:
     """θ̃ (n, D), u (G, n), C (G,), Σu/Σu²/max u (3, G), S (D,), B (D,); see the module."""
 
@@ -255,6 +263,18 @@ class LazyState:
         self.interval = interval
         self.since_sync = 0
         self.n_syncs = 0  # synchronisations so far (read by the benchmark)
+
+    def get_state(self) -> FlatState:
+        """Copies of the lazy arrays as they are (not synchronised: a sync rounds differently
+        from the steps that would have come) and the steps since the last sync."""
+        arrays = {name: getattr(self, name).copy() for name in _ARRAYS}
+        return prefixed("lazy", {**arrays, "since_sync": self.since_sync})
+
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Load what :meth:`get_state` returned (a ValueError naming a key that does not fit)."""
+        for name in _ARRAYS:
+            restore_array(state, f"lazy/{name}", getattr(self, name))
+        self.since_sync = saved_int(state, "lazy/since_sync")
 
     def load(self, theta: np.ndarray, traces: np.ndarray, alpha, group) -> None:
         """Take θ (D, n) and the groups' traces e (G, n) as the state (S = 0, C = 1)."""

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from pathlib import Path
-from typing import Any, ClassVar, Self, overload
+from typing import Any, ClassVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -310,29 +309,6 @@ class LearnerReadOuts:
             f"{type(self).__name__}(n_demons={self.n_demons}, n_features={self.n_features},"
             f" backend={self.backend!r}, steps={self.steps})"
         )
-
-    # --- checkpoints (the format and its checks live in horde.checkpoint) ---------------------
-    # (each learner has ``settings()``, ``get_state()`` and ``set_state(state)``)
-    @classmethod
-    def from_state(cls, settings: Mapping[str, object], state: Mapping[str, ArrayLike]) -> Self:
-        """A learner built from :meth:`settings` and loaded with :meth:`get_state`'s dict."""
-        learner = cls(**settings)
-        learner.set_state(state)  # type: ignore[attr-defined]
-        return learner
-
-    def save(self, path: Path | str) -> Path:
-        """Write this learner's class, settings and state to ``path`` atomically (``.npz``)."""
-        from horde.checkpoint import save_learner
-
-        return save_learner(self, path)  # type: ignore[arg-type]
-
-    @classmethod
-    def load(cls, path: Path | str) -> Self:
-        """A learner with the settings and state saved by :meth:`save`, bit for bit (a
-        checkpoint of another learner class is a ValueError naming the file)."""
-        from horde.checkpoint import load_learner
-
-        return load_learner(path, cls)  # type: ignore[arg-type, return-value]
 
 
 class LinearLearnerBase(LearnerReadOuts):

@@ -85,9 +85,15 @@ counts them per demon, and every other demon steps exactly as it would have.
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from horde._checks import check_index_array
+from horde._state import FlatState, saved_int
 from horde.learners._gq_grouped import gq_step_grouped
 from horde.learners._gq_kernels import (
     ALPHA,
@@ -202,8 +208,8 @@ class GQLambda(LearnerReadOuts):
         diverge; otherwise that step is the grouped kernel's, whose transaction (raise, or
         ``"reset"``) is exact. :meth:`predict` with a 1-D SparseFeatures does not
         synchronise; reading ``theta`` does (O(D·n)), and the next step re-reads θ (so
-        in-place edits work). Checkpoints (:meth:`save`) record ``lazy`` and the lazy state as
-        it is, without synchronising, so a loaded learner continues bit for bit.
+        in-place edits work). :meth:`get_state` holds the lazy state as it is, without
+        synchronising, so a restored learner continues bit for bit.
 
     Attributes:
       theta: (D, n) θ, each demon's answer weights (the seed's w_d).
@@ -230,9 +236,9 @@ class GQLambda(LearnerReadOuts):
     update's time when the state is in DRAM); :meth:`predict`, :meth:`get_state` and
     :meth:`last_theta_change_norm` do not.
 
-    Checkpoints: :meth:`settings` and :meth:`get_state` return plain values and copies that
-    :meth:`from_state` (or :meth:`set_state` on a learner built with the same settings)
-    turns back into a learner that continues bit for bit.
+    Checkpoints: :meth:`settings` (the constructor's arguments) and :meth:`get_state` are
+    plain data; a learner built with those settings and given the state with
+    :meth:`set_state` continues bit for bit (:mod:`horde.checkpoint` writes and reads them).
     """
 
     def __init__(
@@ -455,32 +461,42 @@ class GQLambda(LearnerReadOuts):
             "lazy": self.lazy,
         }
 
-    def get_state(self) -> dict[str, NDArray]:
-        """Copies of everything an update reads besides its arguments.
+    def get_state(self) -> FlatState:
+        """Copies of everything an update reads besides its arguments; the learner is not
+        changed (a lazy learner's θ and traces are brought up to date on copies, and its lazy
+        state is kept as it is), so a learner given this state continues bit for bit.
 
-        Keys: ``theta``, ``w``, ``e`` ((D, n), the state dtype; with trace groups ``traces``,
-        (G, n), instead of ``e``), ``gamma_t`` ((D,) float64,
-        the γ_{t+1} of the last update), ``norms`` ((3, D), the last ‖Δθ‖_1, _2, _∞),
-        ``steps`` (int64 scalar array) and ``n_resets`` ((D,) int64).
+        Keys: ``theta``, ``w`` and ``e`` ((D, n), the state dtype; with trace groups
+        ``traces``, (G, n), instead of ``e``), ``gamma_t`` ((D,), the γ_{t+1} of the last
+        update), ``norms`` ((3, D), the last ‖Δθ‖_1, _2, _∞), ``n_resets`` ((D,) int64),
+        ``steps`` (int), ``e_support`` (the indices where e is non-zero after a λ = 0 sparse
+        step, int64 (1, k), or None); with ``lazy=True`` also ``lazy_live`` and, when it is
+        true, the ``lazy/`` state of :class:`~horde.learners._gq_lazy.LazyState`.
         """
-        self._sync_lazy()
-        return {
-            "theta": self._theta.copy(),
+        theta, traces = self._theta.copy(), self._traces[0].copy()
+        if self._lazy_live:
+            assert self._lazy is not None and self._groups is not None
+            copy.deepcopy(self._lazy).store(theta, traces, self._params[ALPHA], self._groups)
+        support = self._e_support
+        state: FlatState = {
+            "theta": theta,
             "w": self._w.copy(),
-            **(
-                {"e": self._e.copy()}
-                if self._groups is None
-                else {"traces": self._traces[0].copy()}
-            ),
+            **({"e": self._e.copy()} if self._groups is None else {"traces": traces}),
             "gamma_t": self._gamma_t.copy(),
             "norms": self._norms.copy(),
-            "steps": np.array(self.steps, dtype=np.int64),
             "n_resets": self._n_resets.copy(),
+            "steps": self.steps,
+            "e_support": None if support is None else support.copy(),
         }
+        if self._lazy is not None:
+            state["lazy_live"] = self._lazy_live
+            if self._lazy_live:
+                state |= self._lazy.get_state()
+        return state
 
-    def set_state(self, state: dict[str, ArrayLike]) -> None:
-        """Load what :meth:`get_state` returned (checked: keys, shapes, finiteness)."""
-        self._sync_lazy()
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Load what :meth:`get_state` returned. Keys, shapes and ranges are checked before
+        anything is written: a state that does not fit is a ValueError naming the key."""
         d, n = self.n_demons, self.n_features
         trace_key = "e" if self._groups is None else "traces"
         shapes = {
@@ -489,36 +505,56 @@ class GQLambda(LearnerReadOuts):
             trace_key: (d, n) if self._groups is None else self._traces[0].shape,
             "gamma_t": (d,),
             "norms": (3, d),
-            "steps": (),
             "n_resets": (d,),
         }
-        if set(state) != set(shapes):
-            raise ValueError(f"state must have keys {sorted(shapes)}; got {sorted(state)}")
-        arrays = {k: np.asarray(v) for k, v in state.items()}
+        lazy = None
+        keys = {*shapes, "steps", "e_support"}
+        if self._lazy is not None:
+            keys.add("lazy_live")
+            if not isinstance(state.get("lazy_live"), bool):
+                raise ValueError(f"lazy_live must be true or false; got {state.get('lazy_live')!r}")
+            if state["lazy_live"]:
+                lazy = LazyState(d, n, len(self._leaders), LAZY_SYNC_INTERVAL)
+                keys |= set(lazy.get_state())
+        if set(state) != keys:
+            raise ValueError(f"state must have keys {sorted(keys)}; got {sorted(state)}")
+        arrays = {k: np.asarray(state[k]) for k in shapes}
+        dtypes = dict.fromkeys(shapes, np.dtype(np.float64)) | {"n_resets": np.dtype(np.int64)}
+        dtypes |= dict.fromkeys(("theta", "w", trace_key), self.dtype)
         for key, shape in shapes.items():
-            if arrays[key].shape != shape:
-                raise ValueError(f"state[{key!r}] must have shape {shape}; got {arrays[key].shape}")
+            if arrays[key].shape != shape or arrays[key].dtype != dtypes[key]:
+                raise ValueError(
+                    f"state[{key!r}] must have shape {shape} and dtype {dtypes[key]}; got"
+                    f" {arrays[key].dtype} of shape {arrays[key].shape}"
+                )
         gamma_t = arrays["gamma_t"]
         if not in_range(gamma_t.astype(np.float64), 0.0, 1.0, False):
             raise ValueError("state['gamma_t'] must be in [0, 1]")
-        steps, n_resets = int(arrays["steps"]), arrays["n_resets"]
-        if steps < 0 or (n_resets < 0).any():
-            raise ValueError("state['steps'] and state['n_resets'] must be >= 0")
-        if self._groups is not None:
-            differ = gamma_t != gamma_t[self._leader_of]
-            if differ.any():
-                raise ValueError("state['gamma_t'] must be equal within each trace group")
+        steps, n_resets = saved_int(state, "steps"), arrays["n_resets"]
+        if (n_resets < 0).any():
+            raise ValueError("state['n_resets'] must be ints >= 0")
+        if self._groups is not None and (gamma_t != gamma_t[self._leader_of]).any():
+            raise ValueError("state['gamma_t'] must be equal within each trace group")
+        support = state["e_support"]
+        if support is not None:
+            support = check_index_array("state['e_support']", support, (None, None), n)
+            if support.shape[0] not in (1, d):
+                raise ValueError(f"state['e_support'] must have 1 or {d} rows; got {support.shape}")
+        if lazy is not None:
+            lazy.set_state(state)
+        self._lazy_live = False  # whatever the learner held lazily is replaced
         self._assign("theta", self._theta, arrays["theta"])
         self._assign("w", self._w, arrays["w"])
-        self._assign(
-            trace_key, self._e if self._groups is None else self._traces[0], arrays[trace_key]
-        )
+        trace = self._e if self._groups is None else self._traces[0]
+        self._assign(trace_key, trace, arrays[trace_key])
         self._gamma_t[:] = gamma_t
         self._norms[...] = arrays["norms"]
-        self._e_support = None
+        self._e_support = support
         self._last_reset.fill(False)
         self._n_resets[:] = n_resets
         self.steps = steps
+        if lazy is not None:
+            self._lazy, self._lazy_live = lazy, True
 
     # --- argument checks -------------------------------------------------------------------
     def _scalars(self, row: int, name: str, x: Scalars, lo: float, hi: float) -> None:

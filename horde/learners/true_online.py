@@ -121,11 +121,10 @@ class TrueOnlineGQLambda(LinearLearnerBase):
     ``theta_change``: the next step's correction (θ_t − θ_{t−1})ᵀφ_t then starts afresh, as at
     t = 0.
 
-    Checkpoints: :meth:`settings` and :meth:`get_state` (every state row above, γ_t, the last
-    ‖Δθ‖ norms and ``steps``) return plain values and copies that :meth:`from_state` (or
-    :meth:`set_state` on a learner built with the same settings) turns back into a learner
-    that continues bit for bit; :meth:`save` and :meth:`load` write and read them as a file
-    (:mod:`horde.checkpoint`).
+    Checkpoints: :meth:`settings` (the constructor's arguments) and :meth:`get_state` (every
+    state row above, γ_t, the last ‖Δθ‖ norms and ``steps``) are plain data; a learner built
+    with those settings and given the state with :meth:`set_state` continues bit for bit
+    (:mod:`horde.checkpoint` writes and reads them).
     """
 
     _kernel = staticmethod(true_online_step)
