@@ -273,9 +273,12 @@ class Horde:
     def _check_indices(self, idx: Any, name: str) -> NDArray[np.int64]:
         features = self.features
         return check_index_array(
-            f"features.active_indices({name})", idx, (features.n_actions, None),
-            features.n_features, verb="return",
-        )  # fmt: skip
+            f"features.active_indices({name})",
+            idx,
+            (features.n_actions, None),
+            features.n_features,
+            verb="return",
+        )
 
     def _check_transition(self, action: Any, behaviour_probability: Any) -> tuple[int, float]:
         n_actions = self.features.n_actions

@@ -35,9 +35,16 @@ def _autostep(
 ) -> AutostepGQLambda:
     """Autostep with step sizes that move (μ > 0, a short τ) and one demon under a ceiling."""
     return AutostepGQLambda(
-        n_demons, n_features, alpha, eta, lam, mu=0.05, tau=50.0,
-        alpha_max=[0.3] + [np.inf] * (n_demons - 1), **kw,
-    )  # fmt: skip
+        n_demons,
+        n_features,
+        alpha,
+        eta,
+        lam,
+        mu=0.05,
+        tau=50.0,
+        alpha_max=[0.3] + [np.inf] * (n_demons - 1),
+        **kw,
+    )
 
 
 def _true_online(*args: Any, **kw: Any) -> TrueOnlineGQLambda:
@@ -151,8 +158,11 @@ def test_a_broken_file_or_another_learner_is_a_value_error_naming_the_file(
     other = AutostepGQLambda if cls is TrueOnlineGQLambda else TrueOnlineGQLambda
     for wrong in (other(D, N, [0.05, 0.1, 0.03], 0.5, 0.8), GQLambda(D, N, 0.1, 0.5, 0.8)):
         name = type(wrong).__name__
-        with pytest.raises(ValueError, match=rf"good\.npz: a checkpoint of a '{cls.__name__}', "
-                                             rf"not of '{name}'"):  # fmt: skip
+        with pytest.raises(
+            ValueError,
+            match=rf"good\.npz: a checkpoint of a '{cls.__name__}', "
+            rf"not of '{name}'",
+        ):
             checkpoint.restore(wrong, path)
     before, differs = (LEARNERS[kind](D, N, [0.05, 0.1, 0.04], 0.5, 0.8) for _ in range(2))
     alpha_differs = "alpha[2]: 0.03 in the file, 0.04 here"
@@ -160,8 +170,9 @@ def test_a_broken_file_or_another_learner_is_a_value_error_naming_the_file(
         checkpoint.restore(differs, path)
     _assert_same_state(differs, before)  # a refused file changes nothing
     if kind == "autostep":
-        slower = AutostepGQLambda(D, N, [0.05, 0.1, 0.03], 0.5, 0.8, mu=0.05, tau=60.0,
-                                  alpha_max=[0.3, np.inf, np.inf])  # fmt: skip
+        slower = AutostepGQLambda(
+            D, N, [0.05, 0.1, 0.03], 0.5, 0.8, mu=0.05, tau=60.0, alpha_max=[0.3, np.inf, np.inf]
+        )
         with pytest.raises(ValueError, match=r"good\.npz: .*tau\[0\]: 50.0 in the file, 60.0"):
             checkpoint.restore(slower, path)
 
@@ -195,7 +206,7 @@ def _horde(kind: str) -> Horde:
         stopping_time_question(lambda obs: obs[0] != 0),
         discounted_return_question(lambda obs: float(obs[0]), 0.9, ConstantPolicy([0.5, 0.5])),
         discounted_return_question(lambda obs: float(obs[0] == 3), 0.5, ConstantPolicy([0.2, 0.8])),
-    ]  # fmt: skip
+    ]
     features = OneHotStateAction((4,), 2)
     return Horde(features, questions, alpha=0.1, eta=0.3, lam=0.8, learner=LEARNERS[kind])
 
@@ -242,8 +253,16 @@ def test_a_stream_with_each_learner_stopped_and_resumed_equals_one_never_stopped
     from horde.behaviours import TaskQLearning
 
     def run(stop_at: int | None, ckpt: StreamCheckpoint | None = None) -> Any:
-        return run_stream(TaskQLearning(epsilon=0.1), PHASES, 2, 7, DEMON, observers=[
-            StopAt(stop_at)], learner=LEARNERS[kind], checkpoint=ckpt).learner  # fmt: skip
+        return run_stream(
+            TaskQLearning(epsilon=0.1),
+            PHASES,
+            2,
+            7,
+            DEMON,
+            observers=[StopAt(stop_at)],
+            learner=LEARNERS[kind],
+            checkpoint=ckpt,
+        ).learner
 
     straight = run(None)
     ckpt = StreamCheckpoint(tmp_path / "stream.npz", every=40)

@@ -185,8 +185,11 @@ def test_a_soak_checkpoint_of_other_settings_is_refused(
     with pytest.raises(_Outage):
         soak.main(settings)
     other = soak_settings(RESUMABLE | {"seed": 4}, out_dir=tmp_path, table=tmp_path / "soak.md")
-    with pytest.raises(ValueError, match=r"soak_checkpoint_fig1_stream\.npz: .*other settings "
-                                         r"\(seed: 0 in the file, 4 here\)"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"soak_checkpoint_fig1_stream\.npz: .*other settings "
+        r"\(seed: 0 in the file, 4 here\)",
+    ):
         soak.main(other)
     with pytest.raises(ValueError, match="checkpoint_every must be 0 or a positive multiple"):
         soak_settings({"sample_every": 1000, "checkpoint_every": 1500})
@@ -217,12 +220,21 @@ def test_a_soak_killed_with_sigkill_and_rerun_gives_the_same_results(tmp_path: P
     ]
 
     def command(out: Path) -> list[str]:
-        return [sys.executable, "-m", "experiments.soak", *flags,
-                "--out-dir", str(out), "--table", str(out / "soak.md")]  # fmt: skip
+        return [
+            sys.executable,
+            "-m",
+            "experiments.soak",
+            *flags,
+            "--out-dir",
+            str(out),
+            "--table",
+            str(out / "soak.md"),
+        ]
 
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(command(killed), cwd=REPO_ROOT, stderr=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        command(killed), cwd=REPO_ROOT, stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL
+    )
     checkpoint = killed / "soak_checkpoint_fig1_stream.npz"
     deadline = time.monotonic() + 120
     # the first save is at step 0 (before memory at start is read): wait for a later one
@@ -279,11 +291,14 @@ def test_answer_bounds_are_each_questions_max_cumulant_over_one_minus_gamma() ->
 
 def test_the_table_names_the_largest_demon_and_counts_those_past_their_bound() -> None:
     results = json.loads((REPO_ROOT / "data" / "soak" / "soak_results.json").read_text())
-    horde = results["horde"] | {"largest_theta_demon": "level-ROTATE-0.9",
-                                "largest_theta_demon_answer_bound": 70.0}  # fmt: skip
+    horde = results["horde"] | {
+        "largest_theta_demon": "level-ROTATE-0.9",
+        "largest_theta_demon_answer_bound": 70.0,
+    }
     for beyond, words in [(0, "no demon ends"), (12, "12 of 1000 demons end")]:
-        text = soak.render_table(results | {"horde": horde | {
-            "demons_beyond_twice_answer_bound": beyond}})  # fmt: skip
+        text = soak.render_table(
+            results | {"horde": horde | {"demons_beyond_twice_answer_bound": beyond}}
+        )
         assert "demon `level-ROTATE-0.9`'s, whose true answer is at most 70" in text
         assert words in text
 

@@ -90,9 +90,17 @@ def _stream(case: str, observers: list[StreamObserver], **kwargs: Any) -> dict[s
     sources = [Distractors(2, DEMON)] if extra.get("sources") else []
     guard = DivergenceGuard(extra["guard"]) if "guard" in extra else None
     rec = record_stream(
-        make_behaviour(), PHASES, 3, 11, DEMON, extra.get("wheel", WheelSettings()),
-        curiosity_sources=sources, divergence=guard, observers=observers, **kwargs,
-    )  # fmt: skip
+        make_behaviour(),
+        PHASES,
+        3,
+        11,
+        DEMON,
+        extra.get("wheel", WheelSettings()),
+        curiosity_sources=sources,
+        divergence=guard,
+        observers=observers,
+        **kwargs,
+    )
     out = _arrays(rec)
     out["theta"] = rec.stop_values[-1]  # Q(s, STOP) after the last step, every robot
     if sources:
@@ -154,8 +162,13 @@ def test_a_corrupt_or_truncated_checkpoint_is_refused_naming_the_file(tmp_path: 
     assert whole.count(step) == 1
     flipped = bytearray(whole)
     flipped[len(whole) // 2] ^= 0xFF  # one byte of an array
-    for broken in (whole[: len(whole) // 2], whole[:-1], b"", bytes(flipped),
-                   whole.replace(step, '"t": 40'.encode("utf-32-le"))):  # fmt: skip
+    for broken in (
+        whole[: len(whole) // 2],
+        whole[:-1],
+        b"",
+        bytes(flipped),
+        whole.replace(step, '"t": 40'.encode("utf-32-le")),
+    ):
         checkpoint.path.write_bytes(broken)
         with pytest.raises(
             ValueError,
@@ -181,15 +194,22 @@ def test_a_corrupt_or_truncated_checkpoint_is_refused_naming_the_file(tmp_path: 
 def test_a_checkpoint_of_other_settings_is_refused_naming_what_differs(tmp_path: Path) -> None:
     checkpoint = _checkpoint_at_step_50(tmp_path)
     same: dict[str, Any] = {"observers": [StopAt()], "checkpoint": checkpoint}
-    with pytest.raises(ValueError, match=r"stream\.npz: .*other settings \(seed: 11 in the "
-                                         r"file, 12 here\)"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"stream\.npz: .*other settings \(seed: 11 in the "
+        r"file, 12 here\)",
+    ):
         record_stream(TaskQLearning(epsilon=0.1), PHASES, 3, 12, DEMON, **same)
-    with pytest.raises(ValueError, match=r"stream\.npz: .*behaviour\.epsilon: 0\.1 in the file, "
-                                         r"0\.2 here"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"stream\.npz: .*behaviour\.epsilon: 0\.1 in the file, "
+        r"0\.2 here",
+    ):
         record_stream(TaskQLearning(epsilon=0.2), PHASES, 3, 11, DEMON, **same)
     with pytest.raises(ValueError, match=r"stream\.npz: .*phases\[1\]\.steps: 80 in the file"):
-        record_stream(TaskQLearning(epsilon=0.1), [PHASES[0], Phase("suspended", 81)], 3, 11,
-                      DEMON, **same)  # fmt: skip
+        record_stream(
+            TaskQLearning(epsilon=0.1), [PHASES[0], Phase("suspended", 81)], 3, 11, DEMON, **same
+        )
     with pytest.raises(ValueError, match=r"stream\.npz: .*observers: .* in the file"):
         record_stream(TaskQLearning(epsilon=0.1), PHASES, 3, 11, DEMON, checkpoint=checkpoint)
     assert checkpoint.path.exists()  # a refused checkpoint is left for the user to decide
@@ -201,13 +221,19 @@ def test_a_checkpoint_of_another_version_or_kind_is_refused(
     monkeypatch.setattr(horde.checkpoint, "VERSION", 3)
     checkpoint = _checkpoint_at_step_50(tmp_path)
     monkeypatch.undo()
-    with pytest.raises(ValueError, match=r"stream\.npz: checkpoint format version 3; this horde "
-                                         r"reads version 4"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"stream\.npz: checkpoint format version 3; this horde "
+        r"reads version 4",
+    ):
         _stream("task", [StopAt()], checkpoint=checkpoint)
     # a learner's checkpoint is not a stream's, and the other way round
     horde.checkpoint.save(GQLambda(1, 2, 0.1, 0.0, 0.0), checkpoint.path)
-    with pytest.raises(ValueError, match=r"stream\.npz: a checkpoint of a 'GQLambda', not of "
-                                         r"'stream'"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"stream\.npz: a checkpoint of a 'GQLambda', not of "
+        r"'stream'",
+    ):
         _stream("task", [StopAt()], checkpoint=checkpoint)
     checkpoint.path.unlink()
     _checkpoint_at_step_50(tmp_path)
@@ -244,9 +270,15 @@ def killable_run(out: str, checkpoint: str, sleep_s: float) -> None:
     from horde.provenance import atomic_write
 
     rec = record_stream(
-        _bandit(), KILL_PHASES, 2, 5, DEMON, NOISY, observers=[StopAt(sleep_s=sleep_s)],
+        _bandit(),
+        KILL_PHASES,
+        2,
+        5,
+        DEMON,
+        NOISY,
+        observers=[StopAt(sleep_s=sleep_s)],
         checkpoint=StreamCheckpoint(Path(checkpoint), every=40),
-    )  # fmt: skip
+    )
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as f:
@@ -289,8 +321,11 @@ def test_a_state_that_does_not_fit_is_named() -> None:
     rng = np.random.default_rng(0)
     q = TaskQLearning()
     q.reset(2, rng)
-    with pytest.raises(ValueError, match=r"q must be an array of float64 of shape \(2, 16, 2\); "
-                                         r"got float64 of shape \(3, 16, 2\)"):  # fmt: skip
+    with pytest.raises(
+        ValueError,
+        match=r"q must be an array of float64 of shape \(2, 16, 2\); "
+        r"got float64 of shape \(3, 16, 2\)",
+    ):
         q.set_state({"q": np.zeros((3, 16, 2))})
     bandit = _bandit()
     bandit.reset(2, rng)

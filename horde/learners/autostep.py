@@ -78,14 +78,16 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.learners._autostep_kernels import autostep_step
-from horde.learners.base import (
+from horde.learners._arguments import (
     INF,
-    ArrayField,
-    LinearLearnerBase,
     in_range,
     per_demon_param,
     rowdot,
+)
+from horde.learners._autostep_kernels import autostep_step
+from horde.learners.base import (
+    ArrayField,
+    LinearLearnerBase,
 )
 
 __all__ = ["AutostepGQLambda"]

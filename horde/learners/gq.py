@@ -94,6 +94,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from horde._checks import check_index_array
 from horde._state import FlatState, saved_int
+from horde.learners._arguments import (
+    EMPTY_IDX,
+    EMPTY_VAL,
+    INF,
+    Features,
+    Scalars,
+    check_backend,
+    check_dense_shape,
+    checked_sparse,
+    in_range,
+    kernel_features,
+    linear_predict,
+    raise_range,
+    read_only,
+    rowdot,
+    sizes_and_rates,
+    state_value,
+)
 from horde.learners._gq_grouped import gq_step_grouped
 from horde.learners._gq_kernels import (
     ALPHA,
@@ -132,22 +150,8 @@ from horde.learners._gq_lazy import (
     lazy_step,
 )
 from horde.learners.base import (
-    EMPTY_IDX,
-    EMPTY_VAL,
-    INF,
     ArrayField,
     LearnerReadOuts,
-    check_backend,
-    check_dense_shape,
-    checked_sparse,
-    in_range,
-    kernel_features,
-    linear_predict,
-    raise_range,
-    read_only,
-    rowdot,
-    sizes_and_rates,
-    state_value,
 )
 from horde.sparse import SparseFeatures
 
@@ -159,8 +163,6 @@ DIVERGENCE_LIMIT = {"float64": 1e300, "float32": 1e36}
 """|θ|, |w|, |e| or |δ| beyond this (or non-finite) is divergence, per state dtype."""
 ON_DIVERGENCE = ("raise", "reset")
 
-Features = NDArray[np.float64] | SparseFeatures
-Scalars = float | NDArray[np.float64]
 
 _FACTOR_LOW = 2.0**-500  # a lazy step's γλρ within [this, 1/this] (after a sync)
 

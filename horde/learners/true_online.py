@@ -82,11 +82,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from horde.learners._arguments import (
+    rowdot,
+)
 from horde.learners._true_online_kernels import true_online_step
 from horde.learners.base import (
     ArrayField,
     LinearLearnerBase,
-    rowdot,
 )
 
 __all__ = ["TrueOnlineGQLambda"]
