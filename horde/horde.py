@@ -134,6 +134,27 @@ class _Signal:
         return out
 
 
+def _shared_traces(
+    questions: Sequence[Question], learner: Any, eta: Any, lam: Any, backend: str, share: Any
+) -> dict[str, Any]:
+    """The learner's ``trace_groups`` (and ``lazy``) for ``share_traces=True``: one label per
+    (target policy, continuation, λ), numbered in order of first appearance."""
+    if share is not True:
+        raise TypeError(f"share_traces must be True or False; got {share!r}")
+    if learner is not GQLambda:
+        raise ValueError(f"share_traces needs the GQLambda learner; got {learner!r}")
+    d = len(questions)
+    lams = np.broadcast_to(np.asarray(lam, dtype=np.float64), (d,))
+    labels: dict[Hashable, int] = {}
+    groups = []
+    for q, lam_d in zip(questions, lams, strict=True):
+        gamma = constant_value(q.continuation)
+        key = (q.policy.key, ("id", id(q.continuation)) if gamma is None else gamma, float(lam_d))
+        groups.append(labels.setdefault(key, len(labels)))
+    lazy = backend == "numba" and not np.asarray(eta, dtype=np.float64).any()
+    return {"trace_groups": np.asarray(groups, dtype=np.int64), "lazy": bool(lazy)}
+
+
 class Horde:
     """Many GQ(λ) demons sharing one feature function and one stream of experience.
 
@@ -146,7 +167,15 @@ class Horde:
         backend: the learner's backend (see :class:`~horde.learners.gq.GQLambda`).
         learner: the learner class (or a factory with its signature), called as
             ``learner(D, n, alpha=, eta=, lam=, backend=)``; any learner with GQLambda's
-            contract, e.g. :class:`~horde.learners.true_online.TrueOnlineGQLambda`. Default GQ(λ).
+            contract, e.g. :class:`~horde.learners.TrueOnlineGQLambda`. Default GQ(λ).
+        share_traces: False (default) or True (GQLambda only): demons with the same target
+            policy, continuation γ (the same constant, or the same function) and λ receive
+            the same ρ and γ at every step over the one φ_t, so their traces are equal; the
+            horde then gives the learner these groups as ``trace_groups`` (and ``lazy=True``
+            when every η = 0 and the backend is numba), the fast paths of
+            :mod:`horde.learners.gq`. Their results equal the default's to rounding only (sums
+            taken in another order), which is why the default stays the plain step: a run
+            whose numbers are committed must not change by the rounding of another path.
     """
 
     def __init__(
@@ -159,6 +188,7 @@ class Horde:
         norm: float | str = 2,
         backend: str = "numba",
         learner: Callable[..., Any] = GQLambda,
+        share_traces: bool = False,
     ) -> None:
         if not callable(learner):
             raise TypeError(f"learner must be a learner class or factory; got {learner!r}")
@@ -182,8 +212,17 @@ class Horde:
         self.features = features
         self.questions = questions
         self.norm = _NORMS[norm]
+        fast: dict[str, Any] = {}
+        if share_traces is not False:
+            fast = _shared_traces(questions, learner, eta, lam, backend, share_traces)
         self.learner = learner(
-            len(questions), features.n_features, alpha=alpha, eta=eta, lam=lam, backend=backend
+            len(questions),
+            features.n_features,
+            alpha=alpha,
+            eta=eta,
+            lam=lam,
+            backend=backend,
+            **fast,
         )
         # One φ̄ per distinct target policy: demons whose policies have equal keys (the same
         # object, or equal constant probabilities) share a group.

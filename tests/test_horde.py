@@ -360,3 +360,43 @@ def test_a_feature_function_whose_k_changes_gives_the_dense_result(policies: int
         s, d = sparse.step(obs, a, b, nxt), dense.step(obs, a, b, nxt)
         np.testing.assert_allclose(s.delta, d.delta, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(sparse.theta, dense.theta, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("eta", [0.0, 0.3])
+def test_shared_traces_group_by_policy_continuation_and_lambda_and_equal_the_plain_step(
+    eta: float,
+) -> None:
+    """``share_traces=True`` hands GQLambda one trace group per (π, γ, λ) (lazy when η = 0):
+    the same answers as the default path to rounding, and the default stays the plain step."""
+    from tests.test_checkpoint import _transitions
+
+    lean, stop = ConstantPolicy([0.3, 0.7]), DeterministicPolicy(1, N_ACTIONS)
+    questions = [
+        discounted_return_question(lambda obs: float(obs[0]), 0.9, lean, "a"),
+        discounted_return_question(lambda obs: float(obs[0] == 3), 0.9, lean, "b"),
+        discounted_return_question(lambda obs: float(obs[0] == 1), 0.5, lean, "c"),
+        Question(constant(0.5), constant(2.0), constant(0.9), stop, "d"),
+        Question(constant(1.0), constant(0.0), constant(0.9), DeterministicPolicy(1, 2), "e"),
+    ]
+    lam = [0.8, 0.8, 0.8, 0.8, 0.4]
+
+    def make(share: bool) -> Horde:
+        features = OneHotStateAction((N_STATES,), N_ACTIONS)
+        return Horde(features, questions, alpha=0.1, eta=eta, lam=lam, share_traces=share)
+
+    plain, shared = make(False), make(True)
+    assert plain.learner.trace_groups is None and not plain.learner.lazy
+    assert shared.learner.trace_groups.tolist() == [0, 0, 1, 2, 3]  # type: ignore[union-attr]
+    assert shared.learner.lazy is (eta == 0.0)
+    for step in _transitions(1, 400):
+        a, b = plain.step(*step), shared.step(*step)
+        np.testing.assert_allclose(b.delta, a.delta, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(shared.theta, plain.theta, rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="share_traces needs the GQLambda learner"):
+        Horde(
+            OneHotStateAction((N_STATES,), N_ACTIONS),
+            questions,
+            0.1,
+            share_traces=True,
+            learner=lambda *a, **k: GQLambda(*a, **k),
+        )
