@@ -184,7 +184,7 @@ class AutostepGQLambda(LinearLearnerBase):
         """The constructor's arguments, as plain values and (D,) float64 copies (``alpha``
         is α_0; ``alpha_max`` the largest float where there is no ceiling)."""
         return {
-            **self._base_settings(),
+            **super().settings(),
             "mu": np.array(self.mu),
             "tau": np.array(self.tau),
             "alpha_max": np.array(self.alpha_max),

@@ -182,8 +182,9 @@ class LinearLearnerBase(LearnerReadOuts):
     )
 
     # --- checkpoints ---------------------------------------------------------------------------
-    def _base_settings(self) -> dict[str, object]:
-        """The settings every such learner has: sizes, α, η, λ (copies) and the backend."""
+    def settings(self) -> dict[str, object]:
+        """The constructor's arguments, as plain values and (D,) float64 copies: the sizes,
+        α, η, λ and the backend (a subclass adds its own)."""
         return {
             "n_demons": self.n_demons,
             "n_features": self.n_features,
@@ -192,15 +193,6 @@ class LinearLearnerBase(LearnerReadOuts):
             "lam": np.array(self.lam),
             "backend": self.backend,
         }
-
-    def settings(self) -> dict[str, object]:
-        """The constructor's arguments, as plain values and (D,) float64 copies."""
-        return self._base_settings()
-
-    @classmethod
-    def state_keys(cls) -> tuple[str, ...]:
-        """The keys of :meth:`get_state`, in order."""
-        return (*cls._state_rows, "gamma_t", "norms", "steps")
 
     def get_state(self) -> dict[str, NDArray]:
         """Copies of everything an update reads besides its arguments.
@@ -221,7 +213,7 @@ class LinearLearnerBase(LearnerReadOuts):
         (finite, γ_t ∈ [0, 1], steps ≥ 0, and the subclass's ranges) before anything is
         written, so a state that does not fit is a ValueError that changes nothing."""
         d, n = self.n_demons, self.n_features
-        keys = self.state_keys()
+        keys = (*self._state_rows, "gamma_t", "norms", "steps")
         if set(state) != set(keys):
             raise ValueError(f"state must have keys {sorted(keys)}; got {sorted(state)}")
         shapes = {**dict.fromkeys(self._state_rows, (d, n)), "gamma_t": (d,), "norms": (3, d)}
