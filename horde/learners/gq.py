@@ -39,7 +39,7 @@ The curiosity reward of the seed's Eq. 1, r_c = Σ_d ‖θ_{d,t} − θ_{d,t−1
 ``learner.last_theta_change_norm(ord).sum()``; the norms are accumulated inside the update.
 
 Two backends compute the same step: ``"numba"`` (default) fuses it into two passes per demon
-row over θ, w, e (:mod:`horde._gq_kernels`); ``"numpy"`` is the plain reference, written
+row over θ, w, e (:mod:`horde.learners._gq_kernels`); ``"numpy"`` is the plain reference, written
 like the equations and tested equal to the fused one. The numba backend also takes these
 shortcuts, each tested equal to the plain step (to rounding, or bit for bit where stated):
 
@@ -48,9 +48,9 @@ shortcuts, each tested equal to the plain step (to rounding, or bit for bit wher
   (O(k) per demon instead of O(n));
 * every η = 0 and w ≡ 0 (w then stays 0): w is neither read nor written (bit for bit);
 * ``trace_groups``: demons that share λ and receive the same ρ and γ at every step, over one
-  shared φ_t, share one trace (:mod:`horde._gq_grouped`), so only θ (and w) are streamed;
+  shared φ_t, share one trace (:mod:`horde.learners._gq_grouped`), so only θ (and w) are streamed;
 * ``dtype=np.float32``: θ, w, e stored in float32 (sums and dot products in float64).
-* ``lazy=True`` (opt-in; :mod:`horde._gq_lazy`): with trace groups, η = 0 and w ≡ 0 (so
+* ``lazy=True`` (opt-in; :mod:`horde.learners._gq_lazy`): with trace groups, η = 0 and w ≡ 0 (so
   Δθ_d = α_d δ_d e_t) and one binary sparse φ_t and φ̄_{t+1} shared by all demons, a group's
   trace is kept as e_t = C_t u_t with the scalar C_t = Π_s γ_s λ ρ_s, and each demon's weights
   as θ_d[i] = θ̃_d[i] + α_d u[i] S_d with the running sum S_{d,t} = Σ_s δ_{d,s} C_s:
@@ -74,7 +74,7 @@ shortcuts, each tested equal to the plain step (to rounding, or bit for bit wher
 **Divergence is transactional.** A demon *diverges* at a step when that step would make any
 entry of its θ, w, e or its δ non-finite or larger in magnitude than ``DIVERGENCE_LIMIT``
 (1e300 for float64 state, 1e36 for float32: the margin that lets the fused kernel prove a row
-safe from bounds, see :mod:`horde._gq_kernels`). With ``on_divergence="raise"`` (default)
+safe from bounds, see :mod:`horde.learners._gq_kernels`). With ``on_divergence="raise"`` (default)
 :meth:`~GQLambda.update` then raises :class:`FloatingPointError` naming the step and the
 first diverging demon, and changes nothing: θ, w, e, the stored γ_t, the norms and ``steps``
 are bit for bit as before the call. With ``on_divergence="reset"`` the diverging demons are
@@ -85,11 +85,35 @@ counts them per demon, and every other demon steps exactly as it would have.
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde._gq_grouped import gq_step_grouped
-from horde._gq_kernels import (
+from horde._checks import check_index_array
+from horde._state import FlatState, saved_int
+from horde.learners._arguments import (
+    EMPTY_IDX,
+    EMPTY_VAL,
+    INF,
+    Features,
+    Scalars,
+    check_backend,
+    check_dense_shape,
+    checked_sparse,
+    in_range,
+    kernel_features,
+    linear_predict,
+    raise_range,
+    read_only,
+    rowdot,
+    sizes_and_rates,
+    state_value,
+)
+from horde.learners._gq_grouped import gq_step_grouped
+from horde.learners._gq_kernels import (
     ALPHA,
     BOUND_BROKEN,
     DIVERGED,
@@ -117,7 +141,7 @@ from horde._gq_kernels import (
     gq_step,
     gq_step_sparse_lam0,
 )
-from horde._gq_lazy import (
+from horde.learners._gq_lazy import (
     RENORM_HIGH,
     RENORM_LOW,
     UNSAFE,
@@ -125,25 +149,9 @@ from horde._gq_lazy import (
     lazy_predict,
     lazy_step,
 )
-from horde._learner_base import (
-    EMPTY_IDX,
-    EMPTY_VAL,
-    INF,
+from horde.learners.base import (
     ArrayField,
     LearnerReadOuts,
-    check_backend,
-    check_dense_shape,
-    checked_sparse,
-    in_range,
-    kernel_features,
-    linear_predict,
-    per_demon_param,
-    positive_int,
-    raise_range,
-    read_only,
-    rowdot,
-    sizes_and_rates,
-    state_value,
 )
 from horde.sparse import SparseFeatures
 
@@ -155,21 +163,8 @@ DIVERGENCE_LIMIT = {"float64": 1e300, "float32": 1e36}
 """|θ|, |w|, |e| or |δ| beyond this (or non-finite) is divergence, per state dtype."""
 ON_DIVERGENCE = ("raise", "reset")
 
-Features = NDArray[np.float64] | SparseFeatures
-Scalars = float | NDArray[np.float64]
 
 _FACTOR_LOW = 2.0**-500  # a lazy step's γλρ within [this, 1/this] (after a sync)
-_EMPTY_IDX = EMPTY_IDX
-_EMPTY_VAL = EMPTY_VAL
-_INF = INF
-# The checks and helpers GQLambda shares with the true online learners (horde._learner_base).
-_positive_int = positive_int
-_per_demon_param = per_demon_param
-_in_range = in_range
-_check_range = raise_range
-_rowdot = rowdot
-_kernel_features = kernel_features
-_read_only = read_only
 
 
 def _state_field(source: str, doc: str) -> ArrayField:
@@ -215,8 +210,8 @@ class GQLambda(LearnerReadOuts):
         diverge; otherwise that step is the grouped kernel's, whose transaction (raise, or
         ``"reset"``) is exact. :meth:`predict` with a 1-D SparseFeatures does not
         synchronise; reading ``theta`` does (O(D·n)), and the next step re-reads θ (so
-        in-place edits work). Checkpoints (:meth:`save`) record ``lazy`` and the lazy state as
-        it is, without synchronising, so a loaded learner continues bit for bit.
+        in-place edits work). :meth:`get_state` holds the lazy state as it is, without
+        synchronising, so a restored learner continues bit for bit.
 
     Attributes:
       theta: (D, n) θ, each demon's answer weights (the seed's w_d).
@@ -243,9 +238,9 @@ class GQLambda(LearnerReadOuts):
     update's time when the state is in DRAM); :meth:`predict`, :meth:`get_state` and
     :meth:`last_theta_change_norm` do not.
 
-    Checkpoints: :meth:`settings` and :meth:`get_state` return plain values and copies that
-    :meth:`from_state` (or :meth:`set_state` on a learner built with the same settings)
-    turns back into a learner that continues bit for bit.
+    Checkpoints: :meth:`settings` (the constructor's arguments) and :meth:`get_state` are
+    plain data; a learner built with those settings and given the state with
+    :meth:`set_state` continues bit for bit (:mod:`horde.checkpoint` writes and reads them).
     """
 
     def __init__(
@@ -284,7 +279,7 @@ class GQLambda(LearnerReadOuts):
             self._traces = np.zeros((2, len(self._leaders), self.n_features), dtype=dtype_)
             self._leader_of = self._leaders[self._groups]
         # Every per-demon row the kernels read or write, one argument for them (rows named in
-        # horde._gq_kernels): the parameters, the divergence check's guard and ‖Δθ‖.
+        # horde.learners._gq_kernels): the parameters, the divergence check's guard and ‖Δθ‖.
         self._rows = np.zeros((N_ROWS, d))
         self._params = self._rows[:N_PARAMS]
         self._params[ALPHA], self._params[ETA], self._params[LAM] = alpha_, eta_, lam_
@@ -336,7 +331,7 @@ class GQLambda(LearnerReadOuts):
     def _reset_bookkeeping(self) -> None:
         # With λ ≡ 0 and sparse features the step is O(k) and e_t = φ_t is sparse: the
         # indices of e's support when known (e is then zero elsewhere), else None.
-        self._e_support: NDArray[np.int64] | None = _EMPTY_IDX
+        self._e_support: NDArray[np.int64] | None = EMPTY_IDX
         self._sums_known = True  # the state is zero: the guard's zero sums are exact
         self._w_zero = True  # w ≡ 0 is known
         self._guard.fill(0.0)
@@ -347,27 +342,27 @@ class GQLambda(LearnerReadOuts):
     @property
     def alpha(self) -> NDArray[np.float64]:
         """α per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[ALPHA])
+        return read_only(self._params[ALPHA])
 
     @property
     def eta(self) -> NDArray[np.float64]:
         """η per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[ETA])
+        return read_only(self._params[ETA])
 
     @property
     def lam(self) -> NDArray[np.float64]:
         """λ per demon, shape (D,), read-only (fixed when the learner is made)."""
-        return _read_only(self._params[LAM])
+        return read_only(self._params[LAM])
 
     @property
     def last_reset(self) -> NDArray[np.bool_]:
         """(D,) bool, read-only: the demons the last update reset (``on_divergence="reset"``)."""
-        return _read_only(self._last_reset)
+        return read_only(self._last_reset)
 
     @property
     def n_resets(self) -> NDArray[np.int64]:
         """(D,) int64, read-only: resets per demon since construction or :meth:`reset`."""
-        return _read_only(self._n_resets)
+        return read_only(self._n_resets)
 
     # --- state -----------------------------------------------------------------------------
     def _assign(self, name: str, target: NDArray, value: ArrayLike) -> None:
@@ -401,7 +396,7 @@ class GQLambda(LearnerReadOuts):
         groups a read-only copy, each demon's row its group's trace."""
         self._sync_lazy()
         if self._groups is not None:
-            return _read_only(self._traces[0][self._groups])
+            return read_only(self._traces[0][self._groups])
         self._handed_out(w=False)
         return self._e
 
@@ -429,19 +424,19 @@ class GQLambda(LearnerReadOuts):
         if self._groups is None:
             raise AttributeError("traces: this learner has no trace_groups (read e)")
         self._sync_lazy()
-        return _read_only(self._traces[0])
+        return read_only(self._traces[0])
 
     @property
     def trace_groups(self) -> NDArray | None:
         """(D,) the trace-group labels given to the constructor, or None."""
         if self._groups is None:
             return None
-        return _read_only(self._group_labels[self._groups])
+        return read_only(self._group_labels[self._groups])
 
     @property
     def group_index(self) -> NDArray[np.int64] | None:
         """(D,) each demon's trace group, an index into :attr:`traces`; None without groups."""
-        return None if self._groups is None else _read_only(self._groups)
+        return None if self._groups is None else read_only(self._groups)
 
     def reset(self) -> None:
         """Zero θ, w, e, the stored γ_t and the last Δθ norms; zero ``steps`` and ``n_resets``."""
@@ -468,32 +463,42 @@ class GQLambda(LearnerReadOuts):
             "lazy": self.lazy,
         }
 
-    def get_state(self) -> dict[str, NDArray]:
-        """Copies of everything an update reads besides its arguments.
+    def get_state(self) -> FlatState:
+        """Copies of everything an update reads besides its arguments; the learner is not
+        changed (a lazy learner's θ and traces are brought up to date on copies, and its lazy
+        state is kept as it is), so a learner given this state continues bit for bit.
 
-        Keys: ``theta``, ``w``, ``e`` ((D, n), the state dtype; with trace groups ``traces``,
-        (G, n), instead of ``e``), ``gamma_t`` ((D,) float64,
-        the γ_{t+1} of the last update), ``norms`` ((3, D), the last ‖Δθ‖_1, _2, _∞),
-        ``steps`` (int64 scalar array) and ``n_resets`` ((D,) int64).
+        Keys: ``theta``, ``w`` and ``e`` ((D, n), the state dtype; with trace groups
+        ``traces``, (G, n), instead of ``e``), ``gamma_t`` ((D,), the γ_{t+1} of the last
+        update), ``norms`` ((3, D), the last ‖Δθ‖_1, _2, _∞), ``n_resets`` ((D,) int64),
+        ``steps`` (int), ``e_support`` (the indices where e is non-zero after a λ = 0 sparse
+        step, int64 (1, k), or None); with ``lazy=True`` also ``lazy_live`` and, when it is
+        true, the ``lazy/`` state of :class:`~horde.learners._gq_lazy.LazyState`.
         """
-        self._sync_lazy()
-        return {
-            "theta": self._theta.copy(),
+        theta, traces = self._theta.copy(), self._traces[0].copy()
+        if self._lazy_live:
+            assert self._lazy is not None and self._groups is not None
+            copy.deepcopy(self._lazy).store(theta, traces, self._params[ALPHA], self._groups)
+        support = self._e_support
+        state: FlatState = {
+            "theta": theta,
             "w": self._w.copy(),
-            **(
-                {"e": self._e.copy()}
-                if self._groups is None
-                else {"traces": self._traces[0].copy()}
-            ),
+            **({"e": self._e.copy()} if self._groups is None else {"traces": traces}),
             "gamma_t": self._gamma_t.copy(),
             "norms": self._norms.copy(),
-            "steps": np.array(self.steps, dtype=np.int64),
             "n_resets": self._n_resets.copy(),
+            "steps": self.steps,
+            "e_support": None if support is None else support.copy(),
         }
+        if self._lazy is not None:
+            state["lazy_live"] = self._lazy_live
+            if self._lazy_live:
+                state |= self._lazy.get_state()
+        return state
 
-    def set_state(self, state: dict[str, ArrayLike]) -> None:
-        """Load what :meth:`get_state` returned (checked: keys, shapes, finiteness)."""
-        self._sync_lazy()
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Load what :meth:`get_state` returned. Keys, shapes and ranges are checked before
+        anything is written: a state that does not fit is a ValueError naming the key."""
         d, n = self.n_demons, self.n_features
         trace_key = "e" if self._groups is None else "traces"
         shapes = {
@@ -502,44 +507,64 @@ class GQLambda(LearnerReadOuts):
             trace_key: (d, n) if self._groups is None else self._traces[0].shape,
             "gamma_t": (d,),
             "norms": (3, d),
-            "steps": (),
             "n_resets": (d,),
         }
-        if set(state) != set(shapes):
-            raise ValueError(f"state must have keys {sorted(shapes)}; got {sorted(state)}")
-        arrays = {k: np.asarray(v) for k, v in state.items()}
+        lazy = None
+        keys = {*shapes, "steps", "e_support"}
+        if self._lazy is not None:
+            keys.add("lazy_live")
+            if not isinstance(state.get("lazy_live"), bool):
+                raise ValueError(f"lazy_live must be true or false; got {state.get('lazy_live')!r}")
+            if state["lazy_live"]:
+                lazy = LazyState(d, n, len(self._leaders), LAZY_SYNC_INTERVAL)
+                keys |= set(lazy.get_state())
+        if set(state) != keys:
+            raise ValueError(f"state must have keys {sorted(keys)}; got {sorted(state)}")
+        arrays = {k: np.asarray(state[k]) for k in shapes}
+        dtypes = dict.fromkeys(shapes, np.dtype(np.float64)) | {"n_resets": np.dtype(np.int64)}
+        dtypes |= dict.fromkeys(("theta", "w", trace_key), self.dtype)
         for key, shape in shapes.items():
-            if arrays[key].shape != shape:
-                raise ValueError(f"state[{key!r}] must have shape {shape}; got {arrays[key].shape}")
+            if arrays[key].shape != shape or arrays[key].dtype != dtypes[key]:
+                raise ValueError(
+                    f"state[{key!r}] must have shape {shape} and dtype {dtypes[key]}; got"
+                    f" {arrays[key].dtype} of shape {arrays[key].shape}"
+                )
         gamma_t = arrays["gamma_t"]
-        if not _in_range(gamma_t.astype(np.float64), 0.0, 1.0, False):
+        if not in_range(gamma_t.astype(np.float64), 0.0, 1.0, False):
             raise ValueError("state['gamma_t'] must be in [0, 1]")
-        steps, n_resets = int(arrays["steps"]), arrays["n_resets"]
-        if steps < 0 or (n_resets < 0).any():
-            raise ValueError("state['steps'] and state['n_resets'] must be >= 0")
-        if self._groups is not None:
-            differ = gamma_t != gamma_t[self._leader_of]
-            if differ.any():
-                raise ValueError("state['gamma_t'] must be equal within each trace group")
+        steps, n_resets = saved_int(state, "steps"), arrays["n_resets"]
+        if (n_resets < 0).any():
+            raise ValueError("state['n_resets'] must be ints >= 0")
+        if self._groups is not None and (gamma_t != gamma_t[self._leader_of]).any():
+            raise ValueError("state['gamma_t'] must be equal within each trace group")
+        support = state["e_support"]
+        if support is not None:
+            support = check_index_array("state['e_support']", support, (None, None), n)
+            if support.shape[0] not in (1, d):
+                raise ValueError(f"state['e_support'] must have 1 or {d} rows; got {support.shape}")
+        if lazy is not None:
+            lazy.set_state(state)
+        self._lazy_live = False  # whatever the learner held lazily is replaced
         self._assign("theta", self._theta, arrays["theta"])
         self._assign("w", self._w, arrays["w"])
-        self._assign(
-            trace_key, self._e if self._groups is None else self._traces[0], arrays[trace_key]
-        )
+        trace = self._e if self._groups is None else self._traces[0]
+        self._assign(trace_key, trace, arrays[trace_key])
         self._gamma_t[:] = gamma_t
         self._norms[...] = arrays["norms"]
-        self._e_support = None
+        self._e_support = support
         self._last_reset.fill(False)
         self._n_resets[:] = n_resets
         self.steps = steps
+        if lazy is not None:
+            self._lazy, self._lazy_live = lazy, True
 
     # --- argument checks -------------------------------------------------------------------
     def _scalars(self, row: int, name: str, x: Scalars, lo: float, hi: float) -> None:
         """Write a per-demon scalar argument into ``self._params[row]``, checking it."""
         if type(x) is float or type(x) is int or isinstance(x, float | np.floating):
-            if not (lo <= x <= hi) or x == _INF:  # NaN fails the chained comparison
-                what = "finite" if lo == -_INF else f"in [{lo:g}, {hi:g}]"
-                if hi == _INF and lo != -_INF:
+            if not (lo <= x <= hi) or x == INF:  # NaN fails the chained comparison
+                what = "finite" if lo == -INF else f"in [{lo:g}, {hi:g}]"
+                if hi == INF and lo != -INF:
                     what = f"finite and >= {lo:g}"
                 raise ValueError(f"{name} must be {what}; got {float(x)!r}")
             self._params[row] = x
@@ -553,8 +578,8 @@ class GQLambda(LearnerReadOuts):
                 )
             if x.dtype.kind not in "iuf":
                 raise TypeError(f"{name} must be real; got dtype {x.dtype}")
-            if not _in_range(x, lo, hi, False):
-                _check_range(name, x, lo, hi, False)
+            if not in_range(x, lo, hi, False):
+                raise_range(name, x, lo, hi, False)
             self._params[row] = x
             return
         if isinstance(x, int | np.integer) and not isinstance(x, bool):
@@ -612,16 +637,16 @@ class GQLambda(LearnerReadOuts):
             and type(r) is float
             and type(z) is float
             and type(gamma) is float
-            and 0.0 <= rho < _INF
-            and -_INF < r < _INF
-            and -_INF < z < _INF
+            and 0.0 <= rho < INF
+            and -INF < r < INF
+            and -INF < z < INF
             and 0.0 <= gamma <= 1.0
         ):  # the common case, checked with plain comparisons (NaN fails them all)
             self._call_params[...] = (rho, r, z, gamma)
         else:
-            self._scalars(RHO, "rho", rho, 0.0, _INF)
-            self._scalars(R, "r", r, -_INF, _INF)
-            self._scalars(Z, "z", z, -_INF, _INF)
+            self._scalars(RHO, "rho", rho, 0.0, INF)
+            self._scalars(R, "r", r, -INF, INF)
+            self._scalars(Z, "z", z, -INF, INF)
             self._scalars(GAMMA_TP1, "gamma", gamma, 0.0, 1.0)
             if self._groups is not None:
                 self._check_promise()
@@ -687,7 +712,7 @@ class GQLambda(LearnerReadOuts):
         return mode
 
     def _step_numba(self, phi_t: Features, phi_bar_tp1: Features, delta: NDArray) -> int:
-        phi, phi_idx, pbar, pbar_idx, feature_mode = _kernel_features(phi_t, phi_bar_tp1)
+        phi, phi_idx, pbar, pbar_idx, feature_mode = kernel_features(phi_t, phi_bar_tp1)
         mode = feature_mode | self._mode()
         if (
             self._lazy is not None
@@ -738,7 +763,7 @@ class GQLambda(LearnerReadOuts):
         ):
             support = self._e_support
             if support is None:
-                support = _EMPTY_IDX
+                support = EMPTY_IDX
             else:
                 mode |= E_SUPPORT_KNOWN
             bad = int(
@@ -759,7 +784,7 @@ class GQLambda(LearnerReadOuts):
         return bad
 
     def _step_lazy(self, phi_idx: NDArray, pbar_idx: NDArray, delta: NDArray) -> int:
-        """The lazy step (:mod:`horde._gq_lazy`); UNSAFE means: take the dense step instead."""
+        """The lazy step (:mod:`._gq_lazy`); UNSAFE means: take the dense step instead."""
         lazy, groups, leaders, params = self._lazy, self._groups, self._leaders, self._params
         assert lazy is not None and groups is not None
         alpha = params[ALPHA]
@@ -822,10 +847,10 @@ class GQLambda(LearnerReadOuts):
         col = np.newaxis
         e_t = x + (self._gamma_t * lam * rho_t)[:, col] * e
         delta[:] = (
-            r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * _rowdot(theta, xb) - _rowdot(theta, x)
+            r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * rowdot(theta, xb) - rowdot(theta, x)
         )
-        w_e = _rowdot(w, e_t)
-        w_phi = _rowdot(w, x)
+        w_e = rowdot(w, e_t)
+        w_phi = rowdot(w, x)
         d_theta = alpha[:, col] * (
             delta[:, col] * e_t - (gamma_tp1 * (1.0 - lam) * w_e)[:, col] * xb
         )
@@ -876,7 +901,7 @@ class GQLambda(LearnerReadOuts):
                 self._params[ALPHA],
                 self._groups,
                 x.indices,
-                x.values if x.values is not None else _EMPTY_VAL[0],
+                x.values if x.values is not None else EMPTY_VAL[0],
                 has_val,
                 out,
             )
