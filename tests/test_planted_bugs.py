@@ -27,8 +27,7 @@ from horde import (
     TrueOnlineGQLambda,
     discounted_return_question,
 )
-from horde.checkpoint import restore_horde, restore_learner, save_horde, save_learner
-from horde.state_checkpoint import load_state, save_state
+from horde.checkpoint import load_state, restore, save, save_state
 
 BACKENDS = ("numba", "numpy")
 KINDS = ("dense", "sparse")
@@ -254,7 +253,7 @@ OTHER_ONES = [(a, b) for a in ONE_VALUES for b in ONE_VALUES if a != b]
 def test_a_run_checkpoint_refuses_settings_of_another_type(
     tmp_path: Path, saved: str, here: str
 ) -> None:
-    """Catches: horde/state_checkpoint.py, ``first_difference``,
+    """Catches: horde/checkpoint.py, ``first_difference``,
     ``if saved == here and type(saved) is type(here):`` → ``if saved == here:`` (1, 1.0 and
     True taken for the same setting).
 
@@ -298,12 +297,6 @@ def test_a_learner_refuses_a_bool_lam(name: str) -> None:
     assert la.lam.dtype == lb.lam.dtype == np.float64 and la.lam.tolist() == lb.lam.tolist()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 18: horde.checkpoint's _check_items compares learner settings with !=, so a "
-    "setting saved as 1 matches 1.0 and True; the checkpoint rewrite must compare types too "
-    "(as horde.state_checkpoint.first_difference does)",
-)
 @pytest.mark.parametrize("name", LEARNER_NAMES)
 @pytest.mark.parametrize("here", ["float", "bool"])
 def test_a_learner_checkpoint_refuses_settings_of_another_type(
@@ -314,9 +307,10 @@ def test_a_learner_checkpoint_refuses_settings_of_another_type(
 
     The learners store λ as float64, so the int is put into the saved settings by wrapping the
     saved learner's ``settings()``; the learner restored into reports 1.0 (its own) or True
-    (wrapped likewise). Today ``horde.checkpoint`` compares settings with ``!=`` and accepts
-    both: this is the learner side of the class the outside run found (its planted change was
-    in ``first_difference``, tested above).
+    (wrapped likewise). ``horde.checkpoint`` compares settings with their types (it once
+    compared learner settings with ``!=`` and accepted both): this is the learner side of the
+    class the outside run found (its planted change was in ``first_difference``, tested
+    above).
     """
     saved, other = _learner(name, 1.0), _learner(name, 1.0)
     saved_learner = saved.learner if name == "Horde" else saved
@@ -331,10 +325,10 @@ def test_a_learner_checkpoint_refuses_settings_of_another_type(
         with_lam(other_learner, [True] * other_learner.n_demons)
     path = tmp_path / "learner.npz"
     if name == "Horde":
-        save_horde(saved, path)
+        save(saved, path)
         with pytest.raises(ValueError, match="lam"):
-            restore_horde(other, path)
+            restore(other, path)
     else:
-        save_learner(saved, path)
+        save(saved, path)
         with pytest.raises(ValueError, match="lam"):
-            restore_learner(other, path)
+            restore(other, path)

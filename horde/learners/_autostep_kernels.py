@@ -15,7 +15,7 @@ import numpy as np
 from horde.learners._true_online_kernels import _begin, _demon_rows, _dots, _end, _finish_demon
 
 
-@nb.njit(cache=True, fastmath={"contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out):
     """One Autostep true online GQ(λ) step for all demons, in place.
 

@@ -56,7 +56,7 @@ from horde.learners._gq_kernels import (
 )
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
+@nb.njit(cache=True, boundscheck=False, inline="always")
 def _grouped_write(th, wd, x, xb, eg, n, a_delta, pbar_coef, ae_delta, ae_wphi, dth_row, use_w):
     if use_w:
         for j in range(n):
@@ -70,7 +70,7 @@ def _grouped_write(th, wd, x, xb, eg, n, a_delta, pbar_coef, ae_delta, ae_wphi, 
             th[j] = th[j] + a_delta * eg[j]
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def gq_step_grouped(
     state, traces, group, leader, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas
 ):

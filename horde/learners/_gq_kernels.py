@@ -3,8 +3,15 @@
 One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
 pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),
 pass 2 writes e_t, θ_{t+1}, w_{t+1} and puts Δθ in a scratch row (in L1/L2) whose ‖·‖_1,
-‖·‖_2, ‖·‖_∞ a vectorised helper takes.
+‖·‖_2, ‖·‖_∞ a helper takes.
 Main memory sees each array read once and written once.
+
+**The same bits on every CPU.** No kernel is compiled with ``fastmath``: every sum runs in
+the order the loop writes it, and no product is contracted into a fused multiply-add, so the
+results (which reach the data files, the curiosity reward among them) do not depend on the
+CPU's vector width or on whether it has FMA (``tests/test_cpu_independence.py``). With
+``reassoc``, the θ-change norms behind the curiosity reward differed in their last digits
+between an AVX-512 Xeon and an AMD EPYC.
 
 **Transactions.** An update either changes nobody's state (it raises) or every demon's state
 is finite afterwards (with ``on_divergence="reset"``, failing demons are reset). Checking a
@@ -109,8 +116,7 @@ def _fill(buf, idx, val, has_val, row, sign):
             buf[idx[row, i]] += 1.0
 
 
-# reassoc vectorises the sum; without nnan/ninf, x − x is not folded to 0.
-@nb.njit(cache=True, fastmath={"reassoc"})
+@nb.njit(cache=True)
 def _finite(x):
     """True when every entry of the 2-D array x is finite (one pass, no temporaries)."""
     acc = 0.0
@@ -120,7 +126,7 @@ def _finite(x):
     return acc == 0.0
 
 
-@nb.njit(cache=True, fastmath={"reassoc"})
+@nb.njit(cache=True)
 def _row_l1(x, out):
     """out[i] = ‖x[i]‖_1 for a 2-D x; True when every entry is finite (the sums then are)."""
     ok = True
@@ -133,7 +139,7 @@ def _row_l1(x, out):
     return ok
 
 
-@nb.njit(cache=True, fastmath={"reassoc"})
+@nb.njit(cache=True)
 def _sum_abs(x):
     acc = 0.0
     for j in range(x.shape[0]):
@@ -157,12 +163,11 @@ def _values_l1(idx, val, has_val, out):
 _ABS_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True)
 def _norms(dth):
     # ‖Δθ‖_1, ‖Δθ‖_2, ‖Δθ‖_∞ of one row. A float max reduction does not vectorise in numba,
     # but for non-negative doubles the IEEE bit patterns sort like the values, so the ∞-norm
     # is an integer max over the bits with the sign cleared (which does vectorise).
-    # fastmath=True applies to this function only; the state's finiteness is checked apart.
     bits = dth.view(np.int64)
     n1 = 0.0
     n2 = 0.0
@@ -214,8 +219,7 @@ def _row_safe(guard, params, d, x1, b1, c, limit):
     return _row_safe_en(guard, params, d, x1 + abs(c) * guard[SUM_E, d], x1, b1, limit)
 
 
-# reassoc lets the dot products vectorise; no nnan/ninf, so inf and NaN propagate.
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
+@nb.njit(cache=True, boundscheck=False, inline="always")
 def _dots(th, wd, ed, x, xb, c, n, use_w, e_formed):
     """Pass 1: θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t, wᵀe_t, with e_t = φ_t + c e_{t−1} formed, not stored
     (ed = e_{t−1}), or when e_formed, e_t = ed (a trace group's, formed once per group)."""
@@ -238,7 +242,7 @@ def _dots(th, wd, ed, x, xb, c, n, use_w, e_formed):
     return th_phi, th_pbar, w_phi, w_e
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
+@nb.njit(cache=True, boundscheck=False, inline="always")
 def _row_finite(th, wd, ed, x, xb, c, n, coefs, use_w, e_formed, limit):
     """Pass 2 without stores: True when e_t (as in :func:`_dots`), θ_{t+1}, w_{t+1} of the row
     are all ≤ limit; coefs: Δθ's α δ and φ̄_{t+1} coefficient, Δw's αηδ and αη wᵀφ_t."""
@@ -257,7 +261,7 @@ def _row_finite(th, wd, ed, x, xb, c, n, coefs, use_w, e_formed, limit):
     return True
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False, inline="always")
+@nb.njit(cache=True, boundscheck=False, inline="always")
 def _write_row(th, wd, ed, x, xb, c, n, a_delta, pbar_coef, ae_delta, ae_wphi, dth_row, use_w):
     """Pass 2: write e_t, θ_{t+1}, w_{t+1}, and Δθ into dth_row."""
     if use_w:
@@ -411,7 +415,7 @@ def _demon_row(floats, sp, idx, has_val, sparse, rows, d):
     return floats[0 if rows == 1 else d]
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas):
     """One GQ(λ) step for all demons, transactional (few arguments: numba's dispatch costs
     ~0.1 µs per argument, which matters at small sizes).
@@ -534,7 +538,7 @@ def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, del
     return first_bad
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def gq_step_sparse_lam0(
     state, phi, phi_idx, pbar, pbar_idx, mode, prev_idx, scratch, rows, limit, deltas
 ):

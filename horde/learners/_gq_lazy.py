@@ -65,7 +65,7 @@ RENORM_LOW = 2.0**-10
 RENORM_HIGH = 2.0**10
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def lazy_resync(theta_t, u, scale, u_sums, run_sum, alpha, group, bound):
     """θ̃ ← θ̃ + α u S, S ← 0, u ← C u, C ← 1; exact Σu, Σu², max u; B_d = max_i |θ_d[i]|."""
     n, n_demons = theta_t.shape
@@ -104,7 +104,7 @@ def lazy_resync(theta_t, u, scale, u_sums, run_sum, alpha, group, bound):
         u_sums[2, g] = mx
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def lazy_step(
     theta_t,
     u,
@@ -228,7 +228,7 @@ def lazy_step(
     return OK
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def lazy_predict(theta_t, u, run_sum, alpha, group, idx, val, has_val, out):
     """θ_dᵀφ for a shared sparse φ without synchronising: Σ_i v_i (θ̃_d[i] + α_d u[i] S_d)."""
     n_demons = theta_t.shape[1]

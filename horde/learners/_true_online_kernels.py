@@ -113,7 +113,7 @@ def _end(f_phi, f_pbar, gamma_t, g_tp1):
         gamma_t[d] = g_tp1[d]
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract"}, boundscheck=False)
+@nb.njit(cache=True, boundscheck=False)
 def true_online_step(
     state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out
 ):
