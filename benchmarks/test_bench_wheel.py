@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.wheel import ROTATE, STOP, WheelBatch, desired_mode
+from horde.robot.wheel import ROTATE, STOP, WheelBatch, desired_mode
 
 
 @pytest.mark.parametrize("batch_size", [1, 256])

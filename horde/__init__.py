@@ -8,11 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as _gym
-
 from horde.autostep import AutostepGQLambda
-from horde.encoding import FIG1_STATE, N_SEED_STATES, seed_state, stop_rho
-from horde.features import FeatureFunction, OneHotStateAction, seed_features
+from horde.features import FeatureFunction, OneHotStateAction
 from horde.gq import GQLambda
 from horde.horde import Horde, HordeStep
 from horde.questions import (
@@ -24,11 +21,10 @@ from horde.questions import (
     discounted_return_question,
     stopping_time_question,
 )
-from horde.sparse import SparseFeatures
-from horde.stopping import StoppingDemons
-from horde.true_online import TrueOnlineGQLambda
-from horde.truth import StoppingTime, empirical_stopping_steps, roll_out, stopping_steps
-from horde.wheel import (
+from horde.robot.encoding import FIG1_STATE, N_SEED_STATES, seed_features, seed_state, stop_rho
+from horde.robot.stopping import StoppingDemons
+from horde.robot.truth import StoppingTime, empirical_stopping_steps, roll_out, stopping_steps
+from horde.robot.wheel import (
     ROTATE,
     STOP,
     SURFACES,
@@ -38,6 +34,8 @@ from horde.wheel import (
     WheelState,
     make_params,
 )
+from horde.sparse import SparseFeatures
+from horde.true_online import TrueOnlineGQLambda
 
 __version__ = "0.1.0"
 
@@ -79,17 +77,21 @@ __all__ = [
     "stopping_time_question",
 ]
 
-# The wheel environment is registered on import so that gymnasium.make("horde/Wheel-v0")
-# works after ``import horde``. That needs gymnasium's registry, so gymnasium itself is
-# imported here; the env's own module (horde.wheel_env) is loaded only when the env is made or
-# ``horde.WheelEnv`` is first used.
-if "horde/Wheel-v0" not in _gym.registry:
-    _gym.register(id="horde/Wheel-v0", entry_point="horde.wheel_env:WheelEnv")
+# horde/Wheel-v0 is registered on import, so that gymnasium.make("horde/Wheel-v0") works after
+# ``import horde``, when gymnasium (the extra horde[gym]) is installed; the env's own module,
+# horde.robot.wheel_env, is loaded only when the env is made or ``horde.WheelEnv`` is first used.
+try:
+    import gymnasium as _gym
+except ImportError:
+    pass
+else:
+    if "horde/Wheel-v0" not in _gym.registry:
+        _gym.register(id="horde/Wheel-v0", entry_point="horde.robot.wheel_env:WheelEnv")
 
 
 def __getattr__(name: str) -> Any:
-    if name == "WheelEnv":
-        from horde.wheel_env import WheelEnv
+    if name == "WheelEnv":  # imported lazily: it needs the optional gymnasium
+        from horde.robot.wheel_env import WheelEnv
 
         return WheelEnv
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

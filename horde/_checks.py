@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["check_index_array", "describe"]
+__all__ = ["check_index_array", "check_number", "check_positive_int", "describe"]
 
 
 def describe(x: Any) -> str:
@@ -38,3 +39,34 @@ def check_index_array(
     if value.size and (value.min() < 0 or value.max() >= limit):
         raise ValueError(f"{name} must be in [0, {limit}); got {value.min()}..{value.max()}")
     return np.ascontiguousarray(value, dtype=np.int64)
+
+
+def check_number(
+    name: str, value: Any, low: float = -math.inf, high: float = math.inf, *, open_low: bool = False
+) -> float:
+    """``value`` as a float: a real number (a ``TypeError`` otherwise, a bool included) that is
+    finite and in [``low``, ``high``] (``(low, high]`` with ``open_low``), or a ``ValueError``
+    naming ``name`` and what it got."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{name} must be a real number; got {type(value).__name__} {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite; got {value!r}")
+    too_low = x <= low if open_low else x < low
+    if too_low or x > high:
+        if high == math.inf:
+            wanted = f"{'>' if open_low else '>='} {low:g}"
+        else:
+            wanted = f"in {'(' if open_low else '['}{low:g}, {high:g}]"
+        raise ValueError(f"{name} must be {wanted}; got {value!r}")
+    return x
+
+
+def check_positive_int(name: str, value: Any) -> int:
+    """``value`` as an int ≥ 1: a ``TypeError`` if it is not an int (a bool included), a
+    ``ValueError`` if it is below 1, each naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{name} must be a positive int; got {type(value).__name__} {value!r}")
+    if value < 1:
+        raise ValueError(f"{name} must be a positive int; got {value!r}")
+    return int(value)

@@ -8,8 +8,9 @@ Two kinds are provided:
 
 * :class:`OneHotStateAction`: a discretised state (a tuple of small integers) is one-hot
   encoded, then crossed with the action, so exactly one of the ``n_states · n_actions``
-  features is active. The seed's representation is :func:`seed_features`: 8 velocity levels ×
-  the desired-mode bit = 16 state bits, crossed with the 2 actions = 32 features.
+  features is active. The seed's representation (8 velocity levels × the desired-mode bit = 16
+  state bits, crossed with the 2 actions = 32 features) is one of these,
+  :func:`horde.robot.encoding.seed_features`.
 * Any :class:`FeatureFunction` subclass: return a dense ``(n_actions, n_features)`` matrix, or
   the active indices ``(n_actions, k)`` of binary features (sparse, for large hordes).
 """
@@ -22,11 +23,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = [
-    "FeatureFunction",
-    "OneHotStateAction",
-    "seed_features",
-]
+__all__ = ["FeatureFunction", "OneHotStateAction"]
 
 
 class FeatureFunction(abc.ABC):
@@ -153,24 +150,3 @@ class OneHotStateAction(FeatureFunction):
 
     def active_indices(self, observation: Any) -> np.ndarray:
         return self._action_offsets + self.state_index(observation)
-
-
-def seed_features(discretise: Callable[[Any], Sequence[int]] | None = None) -> OneHotStateAction:
-    """The seed paper's representation: 16 state bits crossed with 2 actions (32 features).
-
-    "The robot's state is represented by a 16 bit vector, combining eight discretized velocity
-    levels for one wheel (v_wheel) with a Boolean variable m_spinning for the desired command"
-    (seed, Sec. III). The state tuple is ``(velocity_level, desired_mode)`` with
-    ``velocity_level`` in 0..7 and ``desired_mode`` in {0 = STOP, 1 = ROTATE}; the active index
-    of φ(s, a) is ``a · 16 + 2 · velocity_level + desired_mode`` (:mod:`horde.encoding`). A
-    level that is not a whole number (1.99) is a ValueError, never truncated.
-    """
-    from horde import encoding
-
-    def checked(observation: Any) -> Sequence[int]:
-        state = discretise(observation) if discretise is not None else observation
-        return encoding.check_seed_tuple(state)
-
-    return OneHotStateAction(
-        (encoding.N_LEVELS, encoding.N_MODES), n_actions=encoding.N_ACTIONS, discretise=checked
-    )

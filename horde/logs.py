@@ -78,8 +78,9 @@ from horde._textlog import (
 )
 from horde.progress import progress
 from horde.provenance import atomic_write
-from horde.stopping import N_SEED_STATES, STOP, StoppingDemons
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S
+from horde.robot.encoding import N_SEED_STATES, STOP
+from horde.robot.stopping import StoppingDemons
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S
 
 __all__ = [
     "FORMAT_VERSION",

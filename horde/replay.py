@@ -72,8 +72,8 @@ from horde.provenance import (
     machine_facts,
     run_metadata,
 )
-from horde.stopping import N_SEED_STATES, STOP
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S
+from horde.robot.encoding import N_SEED_STATES, STOP
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S
 
 __all__ = [
     "EXIT_DIVERGED",

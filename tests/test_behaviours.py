@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.behaviours import (
+from horde.robot.behaviours import (
     Alternation,
     Behaviour,
     CuriosityQLearning,
@@ -170,7 +170,7 @@ def test_bad_arguments_are_named() -> None:
         Alternation(2.5)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="weight must be in"):
         CuriosityQLearning(weight=-0.1)
-    with pytest.raises(ValueError, match="curiosity_scale must be finite and > 0"):
+    with pytest.raises(ValueError, match="curiosity_scale must be > 0"):
         CuriosityQLearning(curiosity_scale=0.0)
     with pytest.raises(TypeError, match="step_size must be a real number; got str"):
         TaskQLearning(step_size="big")  # type: ignore[arg-type]

@@ -21,7 +21,7 @@ from experiments.curiosity import settings as cs
 from experiments.curiosity.__main__ import main
 from experiments.paths import REPO_ROOT
 from experiments.report import render
-from horde.encoding import FIG1_STATE
+from horde.robot.encoding import FIG1_STATE
 
 SHORT = cs.RunSettings(batch_size=3, wood_steps=150, suspended_steps=150, min_hold_steps=20)
 
@@ -278,7 +278,7 @@ def test_the_bandit_run_records_its_arm_choice_per_phase() -> None:
 def test_pure_curiosity_does_not_depend_on_the_reward_scale() -> None:
     # Tabular Q-learning from Q = 0 on c·r has Q scaled by c and the same greedy actions; with
     # c a power of two the arithmetic is exact, so the streams are identical.
-    from horde.behaviours import CuriosityQLearning
+    from horde.robot.behaviours import CuriosityQLearning
 
     phases = [Phase("wood", 300)]
     a = record_stream(CuriosityQLearning(weight=1.0, curiosity_scale=1.0), phases, 4, 2)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.encoding import (
+from horde.robot.encoding import (
     FIG1_STATE,
     N_LEVELS,
     N_SEED_STATES,
+    seed_features,
     seed_state,
     state_action_index,
     state_label,
@@ -17,7 +18,6 @@ from horde.encoding import (
     stop_block,
     stop_rho,
 )
-from horde.features import seed_features
 
 
 def test_the_state_index_and_its_inverse() -> None:

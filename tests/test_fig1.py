@@ -19,12 +19,12 @@ from experiments.fig1.analysis import plotted_state_truth
 from experiments.fig1.run import main
 from experiments.fig1.settings import Fig1Settings
 from experiments.fig1.tables import ablation_table, settings_table, surfaces_table, visits_table
-from horde.behaviours import TaskQLearning
-from horde.encoding import FIG1_STATE
 from horde.logs import read_log
 from horde.replay import ReplaySettings, replay
-from horde.truth import empirical_stopping_steps
-from horde.wheel import SURFACES
+from horde.robot.behaviours import TaskQLearning
+from horde.robot.encoding import FIG1_STATE
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import SURFACES
 
 
 def test_convergence_criterion_on_known_curves() -> None:

@@ -14,10 +14,10 @@ from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.fig1_full_speed.run import FULL_SPEED_STATE
-from horde.behaviours import TaskQLearning
-from horde.encoding import N_SEED_STATES, STOP, seed_state
 from horde.provenance import REPO_ROOT
-from horde.wheel import SURFACES
+from horde.robot.behaviours import TaskQLearning
+from horde.robot.encoding import N_SEED_STATES, STOP, seed_state
+from horde.robot.wheel import SURFACES
 
 RESULTS = REPO_ROOT / "data" / "fig1_full_speed" / "results.json"
 

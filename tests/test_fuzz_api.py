@@ -21,8 +21,8 @@ from horde.features import FeatureFunction, OneHotStateAction
 from horde.gq import GQLambda
 from horde.horde import Horde
 from horde.questions import ConstantPolicy, Policy, Question, constant
+from horde.robot.wheel import SURFACES, WheelBatch
 from horde.sparse import SparseFeatures
-from horde.wheel import SURFACES, WheelBatch
 
 pytestmark = pytest.mark.fuzz
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from horde.features import FeatureFunction, OneHotStateAction, seed_features
+from horde.features import FeatureFunction, OneHotStateAction
 from horde.gq import GQLambda
 from horde.horde import Horde
 from horde.questions import (
@@ -19,6 +19,7 @@ from horde.questions import (
     discounted_return_question,
     stopping_time_question,
 )
+from horde.robot.encoding import seed_features
 
 N_STATES, N_ACTIONS = 4, 2
 

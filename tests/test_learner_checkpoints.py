@@ -235,7 +235,7 @@ DEMON = DemonSettings(alpha=0.1, eta=0.01, lam=0.9)
 def test_a_stream_with_each_learner_stopped_and_resumed_equals_one_never_stopped(
     tmp_path: Path, kind: str
 ) -> None:
-    from horde.behaviours import TaskQLearning
+    from horde.robot.behaviours import TaskQLearning
 
     def run(stop_at: int | None, ckpt: StreamCheckpoint | None = None) -> Any:
         return run_stream(TaskQLearning(epsilon=0.1), PHASES, 2, 7, DEMON, observers=[

@@ -11,7 +11,8 @@ from horde.features import OneHotStateAction
 from horde.gq import GQLambda
 from horde.horde import Horde
 from horde.questions import ConstantPolicy, discounted_return_question, stopping_time_question
-from horde.stopping import N_SEED_STATES, StoppingDemons
+from horde.robot.encoding import N_SEED_STATES
+from horde.robot.stopping import StoppingDemons
 from horde.true_online import TrueOnlineGQLambda
 
 LEARNERS = [GQLambda, TrueOnlineGQLambda, AutostepGQLambda]

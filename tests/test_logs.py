@@ -16,7 +16,7 @@ from horde.logs import (
     velocity_levels,
     write_log,
 )
-from horde.wheel import velocity_level
+from horde.robot.wheel import velocity_level
 
 
 def _log(**over) -> RobotLog:

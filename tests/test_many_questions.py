@@ -21,8 +21,8 @@ from experiments.many_questions.run import Visits, ground_truths, run
 from experiments.many_questions.settings import ManyQuestionsSettings, TileSettings
 from horde.horde import Horde
 from horde.provenance import REPO_ROOT
-from horde.truth import empirical_stopping_steps
-from horde.wheel import STOP, make_params, steady_state
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import STOP, make_params, steady_state
 
 
 def _observation(reading: int = 500, mode: int = 0, clock: int = 7) -> WheelObservation:

@@ -16,9 +16,9 @@ from horde.gq import GQLambda
 from horde.horde import Horde
 from horde.logs import RobotLog, empirical_stopping_times, estimate_behaviour_probabilities
 from horde.questions import ConstantPolicy, Policy, Question, constant, stopping_time_question
+from horde.robot.stopping import StoppingDemons
+from horde.robot.wheel import STOP, WheelBatch, WheelState, encoder_ticks, make_params
 from horde.sparse import SparseFeatures
-from horde.stopping import StoppingDemons
-from horde.wheel import STOP, WheelBatch, WheelState, encoder_ticks, make_params
 
 N_STATES, N_ACTIONS, K_ACTIVE = 5, 2, 3
 N_FEATURES = 16

@@ -17,7 +17,6 @@ import tyro
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.simulated_log import record_to_log
 from experiments.common.stream import record_stream
-from horde.behaviours import TaskQLearning
 from horde.logs import (
     RobotLog,
     empirical_stopping_times,
@@ -37,8 +36,9 @@ from horde.replay import (
     stretches,
     suggested_alpha,
 )
-from horde.truth import empirical_stopping_steps
-from horde.wheel import WheelState
+from horde.robot.behaviours import TaskQLearning
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import WheelState
 
 DEMON = DemonSettings(alpha=0.05, eta=0.0, lam=1.0)
 

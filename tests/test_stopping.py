@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from horde.gq import GQLambda
-from horde.stopping import N_SEED_STATES, StoppingDemons, seed_state
+from horde.robot.encoding import N_SEED_STATES, seed_state
+from horde.robot.stopping import StoppingDemons
 
 
 def test_each_robot_learns_its_own_stop_from_its_own_stream() -> None:
@@ -52,7 +53,7 @@ def test_bad_inputs_are_named_and_change_nothing() -> None:
         "next_state": np.array([5, 0]),
     }
     cases = [
-        ("state", np.array([3, 20]), r"state must be in \[0, 16\); got values \[3, 20\]"),
+        ("state", np.array([3, 20]), r"state must be in \[0, 16\); got 3\.\.20"),
         ("action", np.array([0, 2]), r"action must be in \[0, 2\)"),
         ("next_state", np.array([-1, 0]), r"next_state must be in \[0, 16\)"),
         ("state", np.array([3.0, 4.0]), r"state must be an int array of shape \(2,\)"),

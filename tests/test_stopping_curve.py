@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from experiments.stopping_curve.features import ReadingTiles
-from horde.encoding import ROTATE, STOP
 from horde.provenance import REPO_ROOT
-from horde.wheel import SURFACES, WheelBatch, rest_state
+from horde.robot.encoding import ROTATE, STOP
+from horde.robot.wheel import SURFACES, WheelBatch, rest_state
 
 RESULTS = REPO_ROOT / "data" / "stopping_curve" / "results.json"
 

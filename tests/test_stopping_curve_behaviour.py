@@ -9,7 +9,7 @@ import pytest
 from experiments.common.settings import Phase
 from experiments.common.stream import record_stream
 from experiments.stopping_curve.behaviour import RandomBursts
-from horde.encoding import ROTATE, STOP, seed_state
+from horde.robot.encoding import ROTATE, STOP, seed_state
 
 
 def _runs(actions: np.ndarray, value: int) -> list[tuple[int, int]]:

@@ -16,9 +16,9 @@ from experiments.common.stream import (
     run_stream,
 )
 from experiments.curiosity.run import Distractors
-from horde.behaviours import Alternation, TaskQLearning
-from horde.encoding import N_LEVELS, seed_state
 from horde.gq import GQLambda
+from horde.robot.behaviours import Alternation, TaskQLearning
+from horde.robot.encoding import N_LEVELS, seed_state
 
 PHASES = [Phase("wood", 120), Phase("suspended", 80)]
 

@@ -27,7 +27,7 @@ from experiments.common.stream import (
 )
 from experiments.curiosity.run import Distractors
 from experiments.stopping_curve.behaviour import RandomBursts
-from horde.behaviours import (
+from horde.robot.behaviours import (
     Alternation,
     Behaviour,
     CuriosityQLearning,
@@ -287,7 +287,7 @@ def test_a_stream_killed_with_sigkill_resumes_bit_for_bit(tmp_path: Path) -> Non
 
 
 def test_a_state_that_does_not_fit_is_named() -> None:
-    from horde.wheel import WheelBatch
+    from horde.robot.wheel import WheelBatch
 
     rng = np.random.default_rng(0)
     q = TaskQLearning()

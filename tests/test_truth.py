@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from horde.truth import (
+from horde.robot.truth import (
     Trajectory,
     discounted_returns,
     empirical_stopping_steps,
@@ -15,7 +15,7 @@ from horde.truth import (
     stopping_steps,
     visit_means,
 )
-from horde.wheel import ROTATE, STOP, WheelBatch, make_params, rest_state, steady_state
+from horde.robot.wheel import ROTATE, STOP, WheelBatch, make_params, rest_state, steady_state
 
 
 def test_stopping_steps_agree_with_the_empirical_stopping_times() -> None:
@@ -60,14 +60,6 @@ def test_visit_means_per_robot_and_state() -> None:
 def test_reachable_levels_run_from_rest_to_full_speed() -> None:
     wood = reachable_levels("wood")
     assert wood[0] == 0 and wood[-1] == 7 and wood == sorted(set(wood))
-
-
-def test_the_old_import_path_forwards_to_the_truth_module() -> None:
-    from horde import wheel
-
-    assert wheel.empirical_stopping_steps is empirical_stopping_steps
-    with pytest.raises(AttributeError, match="no attribute"):
-        _ = wheel.no_such_name  # type: ignore[attr-defined]
 
 
 def test_each_wheel_keeps_its_own_first_zero_reading() -> None:

@@ -11,16 +11,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from horde import wheel as W
-from horde.truth import empirical_stopping_steps
-from horde.wheel import ROTATE, STOP
+from horde.robot import wheel as W
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import ROTATE, STOP
 
 
 # --- an independent reference: scipy's adaptive integrator with event location -------------
 def _reference(params: W.WheelParams, actions, i0=0.0, w0=0.0):
     """(i, ω, θ) at every control boundary, integrated by solve_ivp (DOP853, rtol 1e-12).
 
-    Written from the equations in horde.wheel's docstring, not from the kernel: the regimes
+    Written from the equations in horde.robot.wheel's docstring, not from the kernel: the regimes
     are stuck (ω = 0, |N K_t i| ≤ τ_s), slipping, and coasting with i = 0.
     """
     vs, r, ell = params.supply_voltage_v, params.resistance_ohm, params.inductance_h
@@ -470,7 +470,7 @@ def test_batch_settings_have_one_name_and_scalar_actions_broadcast():
 
 
 def test_wheel_batch_rejects_a_bad_action_before_stepping_any_wheel() -> None:
-    from horde.wheel import WheelBatch
+    from horde.robot.wheel import WheelBatch
 
     batch = WheelBatch("wood", 3, rng=0)
     batch.step(np.array([1, 1, 1]))

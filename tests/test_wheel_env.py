@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium as gym
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import horde  # noqa: F401  (registers horde/Wheel-v0)
-from horde import wheel as W
-from horde.wheel_env import ROTATE, STOP, WheelEnv
+from horde.robot import wheel as W
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel_env import ROTATE, STOP, WheelEnv
 
 
 def _rollout(env, seed, actions):
@@ -96,7 +100,7 @@ def test_stop_counts_match_empirical_stopping_steps():
         obs, *_ = env.step(STOP)
         if obs["ticks"][0] == 0:
             break
-    want = W.empirical_stopping_steps("wood", n_seeds=1).mean
+    want = empirical_stopping_steps("wood", n_seeds=1).mean
     assert abs(k - want) <= 1  # differs only through the encoder phase at the STOP
 
 
@@ -125,3 +129,17 @@ def test_step_before_reset_raises_like_gymnasiums_order_enforcer():
         wrapped.step(ROTATE)
     env.reset(seed=0)
     env.step(STOP)  # fine once reset
+
+
+def test_without_gymnasium_horde_imports_and_the_env_names_the_extra() -> None:
+    code = (
+        "import sys; sys.modules['gymnasium'] = None\n"
+        "import horde\n"
+        "assert horde.WheelBatch('wood', 1).batch_size == 1\n"
+        "try:\n"
+        "    horde.WheelEnv\n"
+        "except ImportError as err:\n"
+        "    print(err)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "pip install 'horde[gym]'" in out.stdout

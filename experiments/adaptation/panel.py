@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from horde.autostep import AutostepGQLambda
 from horde.gq import GQLambda
+from horde.robot.stopping import Learner, LearnerFactory
 from horde.sparse import SparseFeatures
-from horde.stopping import Learner, LearnerFactory
 from horde.true_online import TrueOnlineGQLambda
 
 __all__ = [

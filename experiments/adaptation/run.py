@@ -15,9 +15,9 @@ from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.convergence import convergence_step, relative_error, stop_truths
 from experiments.common.stats import median_ci
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from horde.encoding import FIG1_STATE, N_SEED_STATES, STOP
-from horde.truth import visit_means
-from horde.wheel import WheelState
+from horde.robot.encoding import FIG1_STATE, N_SEED_STATES, STOP
+from horde.robot.truth import visit_means
+from horde.robot.wheel import WheelState
 
 __all__ = ["PHASES", "PanelObserver", "members_for", "run_panel"]
 

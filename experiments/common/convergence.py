@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 
 from experiments.common.settings import WheelSettings
 from experiments.common.stats import mean_ci
-from horde.truth import stopping_steps
-from horde.wheel import WheelBatch, WheelState
+from horde.robot.truth import stopping_steps
+from horde.robot.wheel import WheelBatch, WheelState
 
 __all__ = ["converged_at", "convergence_stats", "convergence_step", "relative_error", "stop_truths"]
 

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from experiments.common.checks import check_positive_int
-from horde.behaviours import TaskQLearning
-from horde.wheel import SURFACES
+from horde.robot.behaviours import TaskQLearning
+from horde.robot.wheel import SURFACES
 
 __all__ = [
     "BEHAVIOUR_EPSILON",

@@ -81,11 +81,11 @@ from experiments.common.stream_hooks import (
 )
 from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
 from horde._types import FloatArray, IntArray
-from horde.behaviours import Behaviour, sample_actions
-from horde.encoding import STOP, seed_state, stop_rho
+from horde.robot.behaviours import Behaviour, sample_actions
+from horde.robot.encoding import STOP, seed_state, stop_rho
+from horde.robot.stopping import LearnerFactory, StoppingDemons
+from horde.robot.wheel import WheelBatch, WheelState, desired_mode, rest_state
 from horde.state_checkpoint import FlatState, restore_array, saved_int
-from horde.stopping import LearnerFactory, StoppingDemons
-from horde.wheel import WheelBatch, WheelState, desired_mode, rest_state
 
 __all__ = [
     "StreamCheckpoint",

@@ -15,11 +15,11 @@ import numpy as np
 
 from experiments.common.settings import Phase
 from horde._types import FloatArray, IntArray
-from horde.behaviours import Behaviour
-from horde.encoding import N_MODES, N_SEED_STATES
+from horde.robot.behaviours import Behaviour
+from horde.robot.encoding import N_MODES, N_SEED_STATES
+from horde.robot.stopping import Learner, StoppingDemons
+from horde.robot.wheel import WheelState
 from horde.state_checkpoint import FlatState, restore_array
-from horde.stopping import Learner, StoppingDemons
-from horde.wheel import WheelState
 
 __all__ = [
     "SEED_FEATURES",

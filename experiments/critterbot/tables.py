@@ -6,7 +6,7 @@ from typing import Any
 
 from experiments.table_columns import Column, keyed_records, records_table
 from experiments.tables import table
-from horde.encoding import FIG1_LEVEL
+from horde.robot.encoding import FIG1_LEVEL
 
 __all__ = ["wheels_table"]
 

@@ -14,8 +14,8 @@ from experiments.curiosity.run import run
 from experiments.curiosity.settings import StudySettings
 from experiments.curiosity.study import study
 from horde.provenance import atomic_write_json, run_metadata, to_jsonable
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S
 from horde.sweep import load_results, run_sweep
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S
 
 __all__ = ["main"]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Literal, get_args
 
-from horde.behaviours import (
+from horde.robot.behaviours import (
     Alternation,
     Behaviour,
     CuriosityQLearning,

@@ -31,7 +31,7 @@ import pandas as pd
 
 from experiments.paths import DATA_DIR, FIGURES_DIR
 from experiments.plotting import save_figure
-from horde.encoding import FIG1_LEVEL
+from horde.robot.encoding import FIG1_LEVEL
 
 __all__ = ["PlotSettings", "draw_detail", "draw_headline", "main"]
 

@@ -16,8 +16,9 @@ from experiments.common.stats import median_ci
 from experiments.common.stream import DivergenceGuard, StreamRecord, StreamStep, record_stream
 from experiments.curiosity.behaviours import make_behaviour
 from experiments.curiosity.settings import RunSettings
-from horde.behaviours import GradientBandit
-from horde.encoding import (
+from horde.gq import GQLambda
+from horde.robot.behaviours import GradientBandit
+from horde.robot.encoding import (
     FIG1_STATE,
     N_MODES,
     N_SEED_STATES,
@@ -26,11 +27,10 @@ from horde.encoding import (
     state_action_index,
     stop_rho,
 )
-from horde.gq import GQLambda
+from horde.robot.truth import empirical_stopping_steps, reachable_levels, visit_means
+from horde.robot.wheel import WheelState
 from horde.sparse import SparseFeatures
 from horde.state_checkpoint import part_of, prefixed, rng_state, set_rng_state
-from horde.truth import empirical_stopping_steps, reachable_levels, visit_means
-from horde.wheel import WheelState
 
 __all__ = [
     "MEASURES",

@@ -12,9 +12,9 @@ from experiments.common.convergence import converged_at
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamRecord
 from experiments.fig1.settings import AGREEMENT, Fig1Settings
-from horde.encoding import FIG1_LEVEL, FIG1_MODE, FIG1_STATE, STOP
-from horde.truth import empirical_stopping_steps, visit_means
-from horde.wheel import WheelState
+from horde.robot.encoding import FIG1_LEVEL, FIG1_MODE, FIG1_STATE, STOP
+from horde.robot.truth import empirical_stopping_steps, visit_means
+from horde.robot.wheel import WheelState
 
 __all__ = ["PhaseResult", "phase_result", "plotted_state_truth"]
 

@@ -19,10 +19,10 @@ from experiments.common.stats import t_quantile
 from experiments.common.stream import StreamRecord, record_stream
 from experiments.fig1.analysis import PhaseResult, phase_result
 from experiments.fig1.settings import AGREEMENT, VALUES_FORMAT, Fig1Settings
-from horde.encoding import FIG1_LEVEL, FIG1_STATE, N_SEED_STATES, state_label
 from horde.logs import RobotLog, empirical_stopping_times, write_log
 from horde.progress import progress
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, SURFACES, WheelParams
+from horde.robot.encoding import FIG1_LEVEL, FIG1_STATE, N_SEED_STATES, state_label
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, SURFACES, WheelParams
 
 __all__ = ["main", "run_ablation", "run_alone", "run_fig1"]
 

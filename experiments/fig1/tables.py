@@ -9,7 +9,7 @@ from typing import Any
 
 from experiments.table_columns import Column, keyed_records, records_table
 from experiments.tables import table
-from horde.wheel import SURFACES
+from horde.robot.wheel import SURFACES
 
 __all__ = [
     "EMPIRICAL",

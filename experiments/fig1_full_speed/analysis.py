@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from horde.truth import Trajectory, hold, roll_out
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP, WheelBatch, make_params, steady_state
+from horde.robot.truth import Trajectory, hold, roll_out
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP, WheelBatch, make_params, steady_state
 
 __all__ = ["top_level_check"]
 

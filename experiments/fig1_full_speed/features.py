@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from horde.encoding import N_ACTIONS, N_SEED_STATES, seed_state
+from horde.robot.encoding import N_ACTIONS, N_SEED_STATES, seed_state
 
 __all__ = ["N_PREVIOUS_ACTION_STATES", "PreviousActionFeatures", "previous_action_state"]
 

@@ -39,10 +39,10 @@ from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.fig1_full_speed.settings import FullSpeedSettings
-from horde.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
 from horde.progress import progress
-from horde.truth import empirical_stopping_steps, visit_means
-from horde.wheel import SURFACES, WheelState
+from horde.robot.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
+from horde.robot.truth import empirical_stopping_steps, visit_means
+from horde.robot.wheel import SURFACES, WheelState
 
 __all__ = ["AGREEMENT", "FULL_SPEED_STATE", "PhaseResult", "main", "run_phases"]
 

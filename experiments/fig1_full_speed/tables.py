@@ -7,7 +7,7 @@ from typing import Any
 from experiments.fig1.tables import ERROR, PREDICTED, SEEDS, SURFACE, agreement_column
 from experiments.table_columns import Column, Record, keyed_records, records_table
 from experiments.tables import table
-from horde.wheel import SURFACES
+from horde.robot.wheel import SURFACES
 
 __all__ = ["curve_points_table", "curve_summary_table", "surfaces_table", "top_level_table"]
 

@@ -62,8 +62,8 @@ from horde import (
     discounted_return_question,
     stopping_time_question,
 )
+from horde.robot.wheel import N_LEVELS
 from horde.tiles import TileCoder
-from horde.wheel import N_LEVELS
 
 __all__ = [
     "FAMILIES",

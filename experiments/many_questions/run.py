@@ -59,13 +59,13 @@ from experiments.many_questions.questions import (
     build_questions,
 )
 from experiments.many_questions.settings import ManyQuestionsSettings
-from horde.behaviours import TaskQLearning, sample_actions
-from horde.encoding import seed_state
 from horde.horde import Horde
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
 from horde.questions import Policy, Question
-from horde.truth import ActionPolicy, Trajectory, discounted_returns, hold, roll_out
-from horde.wheel import ROTATE, STOP, WheelBatch, WheelState, desired_mode
+from horde.robot.behaviours import TaskQLearning, sample_actions
+from horde.robot.encoding import seed_state
+from horde.robot.truth import ActionPolicy, Trajectory, discounted_returns, hold, roll_out
+from horde.robot.wheel import ROTATE, STOP, WheelBatch, WheelState, desired_mode
 
 __all__ = ["HordeObserver", "Visits", "ground_truths", "run", "task_behaviour"]
 

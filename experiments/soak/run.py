@@ -11,7 +11,6 @@ import numpy as np
 from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
 from experiments.soak.table import format_kb, format_mb, render_table
-from horde.behaviours import TaskQLearning, sample_actions
 from horde.features import OneHotStateAction
 from horde.horde import Horde
 from horde.progress import progress
@@ -23,6 +22,9 @@ from horde.questions import (
     constant,
     discounted_return_question,
 )
+from horde.robot.behaviours import TaskQLearning, sample_actions
+from horde.robot.stopping import StoppingDemons
+from horde.robot.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 from horde.state_checkpoint import (
     load_state,
     remove_checkpoint,
@@ -31,8 +33,6 @@ from horde.state_checkpoint import (
     save_state,
     set_rng_state,
 )
-from horde.stopping import StoppingDemons
-from horde.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 
 __all__ = ["checkpoint_path", "horde_questions", "main", "run_fig1_stream", "run_horde"]
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from horde._types import FloatArray, IntArray
-from horde.behaviours import Behaviour
-from horde.encoding import ROTATE, STOP, state_level, state_mode
+from horde.robot.behaviours import Behaviour
+from horde.robot.encoding import ROTATE, STOP, state_level, state_mode
 
 __all__ = ["RandomBursts"]
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from horde.encoding import N_ACTIONS, N_MODES, STOP, stop_block
+from horde.robot.encoding import N_ACTIONS, N_MODES, STOP, stop_block
 from horde.tiles import TileCoder
 
 __all__ = ["ReadingTiles"]

@@ -21,7 +21,7 @@ import pandas as pd
 from experiments import plotting
 from experiments.common.cli import cli
 from horde.provenance import REPO_ROOT
-from horde.wheel import SURFACES
+from horde.robot.wheel import SURFACES
 
 __all__ = ["PlotSettings", "main"]
 

@@ -44,10 +44,10 @@ from experiments.common.settings import Phase, settings_record
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.stopping_curve.settings import StoppingCurveSettings
-from horde.encoding import ROTATE, STOP
 from horde.progress import progress
-from horde.truth import empirical_stopping_steps
-from horde.wheel import SURFACES, WheelBatch, WheelState, rest_state
+from horde.robot.encoding import ROTATE, STOP
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import SURFACES, WheelBatch, WheelState, rest_state
 
 __all__ = ["burst_end_speeds", "main", "surface_curve"]
 

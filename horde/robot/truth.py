@@ -1,8 +1,8 @@
 """Physical ground truths, measured in the simulator from recorded wheel states (no learning).
 
 A demon's answer is judged against what the wheel really does. Everything here restores a
-wheel's physical state (ω, i, encoder phase: a :class:`~horde.wheel.WheelState`) in a
-:class:`~horde.wheel.WheelBatch` and rolls it forward:
+wheel's physical state (ω, i, encoder phase: a :class:`~horde.robot.wheel.WheelState`) in a
+:class:`~horde.robot.wheel.WheelBatch` and rolls it forward:
 
 * :func:`roll_out`, the one rollout loop: from a restored state, follow an action policy for
   up to ``max_steps`` control steps, hand every step's readings to an observer, and note when
@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from horde._types import FloatArray, IntArray
-from horde.wheel import (
+from horde.robot.wheel import (
     ROTATE,
     STOP,
     Surface,
@@ -212,7 +212,7 @@ def empirical_stopping_steps(
     next reading is 0), i.e. the return of q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩.
     ``start`` may have shape (1,) or (n_seeds,). Seeds differ in the encoder noise draws
     (``noise`` = relative std) and encoder phase. ``overrides`` go to
-    :func:`horde.wheel.make_params`.
+    :func:`horde.robot.wheel.make_params`.
     """
     if int(n_seeds) != n_seeds or n_seeds < 1:
         raise ValueError(f"n_seeds must be a positive integer, got {n_seeds!r}")

@@ -30,7 +30,7 @@ Behaviours (the seed paper's Sec. III and its curiosity proposal, Sec. II):
 
 Checkpoints: every behaviour here gives ``get_state()`` (what it has learnt or drawn: Q, the
 bandit's preferences and chosen arms, its random generator's state; a flat dict of arrays and
-JSON values, :mod:`horde.state_checkpoint`) and takes it back with ``set_state(state)`` after a
+JSON values, :mod:`horde._state`) and takes it back with ``set_state(state)`` after a
 ``reset`` of the same batch size, so that a stream stopped and resumed continues bit for bit.
 A subclass that keeps state of its own must override both (the base class refuses, naming it,
 unless the class declares ``stateless = True``).
@@ -44,18 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from horde._checks import check_index_array
+from horde._checks import check_index_array, check_number, check_positive_int
+from horde._state import FlatState, part_of, prefixed, restore_array, rng_state, set_rng_state
 from horde._types import FloatArray, IntArray
-from horde.encoding import N_SEED_STATES
-from horde.state_checkpoint import (
-    FlatState,
-    part_of,
-    prefixed,
-    restore_array,
-    rng_state,
-    saved_int,
-    set_rng_state,
-)
+from horde.robot.encoding import N_SEED_STATES
 
 __all__ = [
     "Alternation",
@@ -68,27 +60,12 @@ __all__ = [
 ]
 
 
-def _check_real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise TypeError(f"{name} must be a real number; got {type(value).__name__} {value!r}")
-    return float(value)
-
-
-def _check_unit(name: str, value: float, allow_zero: bool = True) -> float:
-    value = _check_real(name, value)
-    ok = (0.0 <= value <= 1.0) if allow_zero else (0.0 < value <= 1.0)
-    if not ok:
-        interval = "[0, 1]" if allow_zero else "(0, 1]"
-        raise ValueError(f"{name} must be in {interval}; got {value!r}")
+def _saved_int(state: FlatState, key: str, low: int = 0) -> int:
+    """``state[key]``, an int ≥ ``low`` (a ``ValueError`` naming the key otherwise)."""
+    value = state.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{key} must be an int >= {low}; got {value!r}")
     return value
-
-
-def _check_positive_int(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be a positive int; got {type(value).__name__} {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be a positive int; got {value!r}")
-    return int(value)
 
 
 def sample_actions(probabilities: FloatArray, uniforms: FloatArray) -> IntArray:
@@ -112,12 +89,12 @@ class Behaviour(abc.ABC):
     """True for a behaviour whose b(·|s_t) depends on nothing but (s_t, t): its state is empty."""
 
     def __init__(self, epsilon: float) -> None:
-        self.epsilon = _check_unit("epsilon", epsilon)
+        self.epsilon = check_number("epsilon", epsilon, 0.0, 1.0)
         self.batch_size = 0
 
     def reset(self, batch_size: int, rng: np.random.Generator) -> None:
         """Start B fresh robots. Learning behaviours forget what they learnt."""
-        self.batch_size = _check_positive_int("batch_size", batch_size)
+        self.batch_size = check_positive_int("batch_size", batch_size)
 
     def _mix(self, greedy: FloatArray) -> FloatArray:
         return (1.0 - self.epsilon) * greedy + self.epsilon / self.n_actions
@@ -126,8 +103,15 @@ class Behaviour(abc.ABC):
     def probabilities(self, state: IntArray, t: int) -> FloatArray:
         """b(·|s_t) for every robot: (B, n_actions), each row summing to 1."""
 
-    def observe(self, state: IntArray, action: IntArray, task_reward: FloatArray,
-                curiosity: FloatArray, next_state: IntArray, t: int) -> None:  # fmt: skip
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
         """Learn from one transition (a fixed behaviour ignores it)."""
         return None
 
@@ -143,7 +127,7 @@ class Behaviour(abc.ABC):
     def set_state(self, state: FlatState) -> None:
         """Continue from ``get_state()``'s result, after a ``reset`` of the same batch size."""
         self.get_state()  # the TypeError of a behaviour that cannot checkpoint
-        if saved_int(state, "batch_size", 1) != self.batch_size:
+        if _saved_int(state, "batch_size", 1) != self.batch_size:
             raise ValueError(
                 f"batch_size must be this behaviour's {self.batch_size}; the state has "
                 f"{state['batch_size']}"
@@ -174,7 +158,7 @@ class Alternation(Behaviour):
 
     def __init__(self, half_period: int, epsilon: float = 0.05) -> None:
         super().__init__(epsilon)
-        self.half_period = _check_positive_int("half_period", half_period)
+        self.half_period = check_positive_int("half_period", half_period)
         self.name = f"alternate_{self.half_period}"
         self._rotate = self._mix(np.array([0.0, 1.0]))
         self._stop = self._mix(np.array([1.0, 0.0]))
@@ -196,12 +180,10 @@ class _EpsilonGreedyQLearning(Behaviour):
         self, n_states: int, step_size: float, discount: float, epsilon: float, initial_value: float
     ) -> None:
         super().__init__(epsilon)
-        self.n_states = _check_positive_int("n_states", n_states)
-        self.step_size = _check_unit("step_size", step_size, allow_zero=False)
-        self.discount = _check_unit("discount", discount)
-        if not np.isfinite(_check_real("initial_value", initial_value)):
-            raise ValueError(f"initial_value must be finite; got {initial_value!r}")
-        self.initial_value = float(initial_value)
+        self.n_states = check_positive_int("n_states", n_states)
+        self.step_size = check_number("step_size", step_size, 0.0, 1.0, open_low=True)
+        self.discount = check_number("discount", discount, 0.0, 1.0)
+        self.initial_value = check_number("initial_value", initial_value)
         self.q = np.zeros((0, self.n_states, self.n_actions))
 
     def reset(self, batch_size: int, rng: np.random.Generator) -> None:
@@ -220,8 +202,15 @@ class _EpsilonGreedyQLearning(Behaviour):
     def reward(self, task_reward: FloatArray, curiosity: FloatArray) -> FloatArray:
         """The reward this learner maximises."""
 
-    def observe(self, state: IntArray, action: IntArray, task_reward: FloatArray,
-                curiosity: FloatArray, next_state: IntArray, t: int) -> None:  # fmt: skip
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
         target = self.reward(task_reward, curiosity) + self.discount * self.q[
             self._rows, next_state
         ].max(axis=1)
@@ -238,9 +227,14 @@ class _EpsilonGreedyQLearning(Behaviour):
 class TaskQLearning(_EpsilonGreedyQLearning):
     """The seed's task behaviour: ε-greedy Q-learning on the task reward alone."""
 
-    def __init__(self, n_states: int = N_SEED_STATES, step_size: float = 0.5,
-                 discount: float = 0.0, epsilon: float = 0.05,
-                 initial_value: float = 0.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_states: int = N_SEED_STATES,
+        step_size: float = 0.5,
+        discount: float = 0.0,
+        epsilon: float = 0.05,
+        initial_value: float = 0.0,
+    ) -> None:
         super().__init__(n_states, step_size, discount, epsilon, initial_value)
         self.name = "square_wave_task"
 
@@ -256,16 +250,19 @@ class CuriosityQLearning(_EpsilonGreedyQLearning):
     reward's scale (both are then of order 1).
     """
 
-    def __init__(self, weight: float = 1.0, curiosity_scale: float = 1.0,
-                 n_states: int = N_SEED_STATES, step_size: float = 0.1, discount: float = 0.9,
-                 epsilon: float = 0.05, initial_value: float = 0.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        weight: float = 1.0,
+        curiosity_scale: float = 1.0,
+        n_states: int = N_SEED_STATES,
+        step_size: float = 0.1,
+        discount: float = 0.9,
+        epsilon: float = 0.05,
+        initial_value: float = 0.0,
+    ) -> None:
         super().__init__(n_states, step_size, discount, epsilon, initial_value)
-        self.weight = _check_unit("weight", weight)
-        if not (
-            np.isfinite(_check_real("curiosity_scale", curiosity_scale)) and curiosity_scale > 0
-        ):
-            raise ValueError(f"curiosity_scale must be finite and > 0; got {curiosity_scale!r}")
-        self.curiosity_scale = float(curiosity_scale)
+        self.weight = check_number("weight", weight, 0.0, 1.0)
+        self.curiosity_scale = check_number("curiosity_scale", curiosity_scale, 0.0, open_low=True)
         self.name = "curiosity_q" if self.weight == 1.0 else f"blend_{self.weight:g}"
 
     def reward(self, task_reward: FloatArray, curiosity: FloatArray) -> FloatArray:
@@ -303,13 +300,9 @@ class GradientBandit(Behaviour):
             raise ValueError(f"arms must hold at least two Behaviours; got {len(arms)}")
         super().__init__(epsilon=min(a.epsilon for a in arms))
         self.arms = arms
-        self.block_steps = _check_positive_int("block_steps", block_steps)
-        if not (np.isfinite(_check_real("step_size", step_size)) and step_size > 0):
-            raise ValueError(f"step_size must be finite and > 0; got {step_size!r}")
-        self.step_size = float(step_size)
-        if not (np.isfinite(_check_real("reward_scale", reward_scale)) and reward_scale > 0):
-            raise ValueError(f"reward_scale must be finite and > 0; got {reward_scale!r}")
-        self.reward_scale = float(reward_scale)
+        self.block_steps = check_positive_int("block_steps", block_steps)
+        self.step_size = check_number("step_size", step_size, 0.0, open_low=True)
+        self.reward_scale = check_number("reward_scale", reward_scale, 0.0, open_low=True)
         self.name = name
 
     def reset(self, batch_size: int, rng: np.random.Generator) -> None:
@@ -337,8 +330,15 @@ class GradientBandit(Behaviour):
         per_arm = np.stack([arm.probabilities(state, t) for arm in self.arms], axis=1)
         return per_arm[np.arange(self.batch_size), self.chosen]
 
-    def observe(self, state: IntArray, action: IntArray, task_reward: FloatArray,
-                curiosity: FloatArray, next_state: IntArray, t: int) -> None:  # fmt: skip
+    def observe(
+        self,
+        state: IntArray,
+        action: IntArray,
+        task_reward: FloatArray,
+        curiosity: FloatArray,
+        next_state: IntArray,
+        t: int,
+    ) -> None:
         for arm in self.arms:
             arm.observe(state, action, task_reward, curiosity, next_state, t)
         self._block_reward += curiosity
@@ -375,7 +375,7 @@ class GradientBandit(Behaviour):
         restore_array(state, "baseline", self._baseline)
         restore_array(state, "block_reward", self._block_reward)
         restore_array(state, "chosen", self.chosen)
-        self._blocks = saved_int(state, "blocks")
+        self._blocks = _saved_int(state, "blocks")
         set_rng_state(self._rng, state.get("rng"), "rng")
         for i, arm in enumerate(self.arms):
             arm.set_state(part_of(f"arm{i}", state))

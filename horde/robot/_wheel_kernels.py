@@ -1,13 +1,13 @@
 """Numba kernel for the wheel: the exact piecewise solution of one control period, batched.
 
-Private: the physics and its documentation live in :mod:`horde.wheel`; this module only holds
+Private: the physics and its documentation live in :mod:`horde.robot.wheel`; this module only holds
 the compiled loop. Between friction/circuit regime changes the state x = (i, ω) obeys the
 linear time-invariant system ẋ = A x + c, whose solution is x(τ) = x_ss + e^{Aτ}(x₀ − x_ss)
 with x_ss = −A⁻¹c. e^{Aτ} of a 2×2 matrix has a closed form (Cayley–Hamilton), so every
 segment is solved exactly; regime changes (ω = 0, i = 0 under coast, breakaway) are located
 by sign checks on ``n_check`` sub-intervals and then bisection to machine precision.
 
-The parameter vector ``p`` is laid out by ``horde.wheel._param_vector``; the indices below
+The parameter vector ``p`` is laid out by ``horde.robot.wheel._param_vector``; the indices below
 must match it.
 """
 

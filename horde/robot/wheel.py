@@ -39,7 +39,7 @@ Between regime changes (the friction sign, stick/slip, the coast current reachin
 (i, ω) system is linear time-invariant, and each segment is solved in closed form with a 2×2
 matrix exponential; the regime changes are found by sign checks on ``n_check`` sub-intervals
 per control period and located by Illinois root-finding to 1e-13 s
-(``horde._wheel_kernels``). No step is taken that must resolve L/R. Measured against
+(``horde.robot._wheel_kernels``). No step is taken that must resolve L/R. Measured against
 ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-12, with inductance and event location) over
 a 60-step ROTATE/STOP sequence on four surfaces and both STOP modes, the largest error at
 control-step boundaries is ≈ 1e-11 rad/s in ω and ≈ 3e-10 A in i; the test asserts 1e-8
@@ -60,7 +60,7 @@ Stopping time convention
 The demon's question is q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩. After STOP is taken
 at time t, its return is the number k ≥ 1 of steps until the first reading of 0 at t + k,
 counting that step (k = 1 if the very next reading is 0).
-:func:`horde.truth.empirical_stopping_steps` measures exactly this count in the simulator.
+:func:`horde.robot.truth.empirical_stopping_steps` measures exactly this count in the simulator.
 """
 
 from __future__ import annotations
@@ -74,7 +74,9 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from horde import _wheel_kernels as _k
+from horde._checks import check_number, check_positive_int
+from horde._state import FlatState, restore_array, rng_state, set_rng_state
+from horde.robot import _wheel_kernels as _k
 
 __all__ = [
     "LEVEL_EDGES_COUNTS_PER_S",
@@ -116,23 +118,6 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
-def _check_finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-
-
-def _check_positive(name: str, value: float) -> None:
-    _check_finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-
-
-def _check_nonnegative(name: str, value: float) -> None:
-    _check_finite(name, value)
-    if value < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-
-
 @dataclass(frozen=True)
 class Surface:
     """What the floor (or the air) adds at the wheel.
@@ -152,9 +137,8 @@ class Surface:
     """Where the numbers come from."""
 
     def __post_init__(self) -> None:
-        _check_nonnegative("body_inertia_kgm2", self.body_inertia_kgm2)
-        _check_nonnegative("coulomb_torque_nm", self.coulomb_torque_nm)
-        _check_nonnegative("viscous_nms", self.viscous_nms)
+        for name in ("body_inertia_kgm2", "coulomb_torque_nm", "viscous_nms"):
+            check_number(name, getattr(self, name), 0.0)
 
 
 # Robot body: 4.5 kg (assumed: a ~0.5 m battery-powered three-wheeled base), three omni-wheels
@@ -281,12 +265,10 @@ class WheelParams:
             "encoder_cpr_motor",
             "control_period_s",
         ):
-            _check_positive(name, getattr(self, name))
+            check_number(name, getattr(self, name), 0.0, open_low=True)
         for name in ("drivetrain_coulomb_nm", "drivetrain_viscous_nms", "encoder_noise"):
-            _check_nonnegative(name, getattr(self, name))
-        _check_finite("stiction_ratio", self.stiction_ratio)
-        if self.stiction_ratio < 1.0:
-            raise ValueError(f"stiction_ratio must be >= 1, got {self.stiction_ratio!r}")
+            check_number(name, getattr(self, name), 0.0)
+        check_number("stiction_ratio", self.stiction_ratio, 1.0)
         if self.stop_mode not in STOP_MODES:
             raise ValueError(f"stop_mode must be one of {STOP_MODES}, got {self.stop_mode!r}")
         if int(self.n_check) != self.n_check or self.n_check < 1:
@@ -381,12 +363,21 @@ def make_params(surface: str | Surface = "wood", **overrides: Any) -> WheelParam
 
 #: The kernel's parameter slots and the WheelParams attribute each holds.
 _PARAM_SLOTS = {
-    _k.P_V: "supply_voltage_v", _k.P_R: "resistance_ohm", _k.P_L: "inductance_h",
-    _k.P_KE: "back_emf_v_s_per_rad", _k.P_KT: "torque_constant_nm_per_a", _k.P_N: "gear_ratio",
-    _k.P_J: "inertia_kgm2", _k.P_B: "viscous_nms", _k.P_TC: "coulomb_torque_nm",
-    _k.P_TS: "breakaway_torque_nm", _k.P_CPR: "counts_per_rev", _k.P_T: "control_period_s",
-    _k.P_NCHECK: "n_check", _k.P_NOISE: "encoder_noise",
-}  # fmt: skip
+    _k.P_V: "supply_voltage_v",
+    _k.P_R: "resistance_ohm",
+    _k.P_L: "inductance_h",
+    _k.P_KE: "back_emf_v_s_per_rad",
+    _k.P_KT: "torque_constant_nm_per_a",
+    _k.P_N: "gear_ratio",
+    _k.P_J: "inertia_kgm2",
+    _k.P_B: "viscous_nms",
+    _k.P_TC: "coulomb_torque_nm",
+    _k.P_TS: "breakaway_torque_nm",
+    _k.P_CPR: "counts_per_rev",
+    _k.P_T: "control_period_s",
+    _k.P_NCHECK: "n_check",
+    _k.P_NOISE: "encoder_noise",
+}
 
 
 @functools.lru_cache(maxsize=64)
@@ -504,7 +495,7 @@ def velocity_level(ticks: Any, control_period_s: float = 0.1) -> Any:
     Level 0 iff the reading is 0 (no motion seen); otherwise 1 + the number of edges of
     :data:`LEVEL_EDGES_COUNTS_PER_S` that |ticks|/T reaches. Works on scalars and arrays.
     """
-    _check_positive("control_period_s", control_period_s)
+    check_number("control_period_s", control_period_s, 0.0, open_low=True)
     t = np.asarray(ticks)
     speed = np.abs(t) / control_period_s
     lev = 1 + np.searchsorted(LEVEL_EDGES_COUNTS_PER_S, speed, side="right")
@@ -548,11 +539,7 @@ class WheelBatch:
         rng: np.random.Generator | int | None = None,
         **overrides: Any,
     ) -> None:
-        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)):
-            raise TypeError(f"batch_size must be a positive int, got {batch_size!r}")
-        if batch_size < 1:
-            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
-        self.batch_size = int(batch_size)
+        self.batch_size = check_positive_int("batch_size", batch_size)
         self.params = make_params(surface, **overrides)
         self._p = _param_vector(self.params)
         if not (
@@ -604,29 +591,36 @@ class WheelBatch:
             else self.rng.standard_normal(self.batch_size)
         )
         _k.step_batch(
-            self._i, self._w, self._res, a, eps, self._p, LEVEL_EDGES_COUNTS_PER_S,
-            self._ticks, self._levels,
-        )  # fmt: skip
+            self._i,
+            self._w,
+            self._res,
+            a,
+            eps,
+            self._p,
+            LEVEL_EDGES_COUNTS_PER_S,
+            self._ticks,
+            self._levels,
+        )
         return self._ticks, self._levels, {"wheel_speed": self._w, "current": self._i}
 
-    def get_state(self) -> dict[str, Any]:
-        """Everything a checkpoint needs to go on (:mod:`horde.state_checkpoint`): the wheels'
+    def _arrays(self) -> dict[str, NDArray[Any]]:
+        return {
+            "wheel_speed": self._w,
+            "current": self._i,
+            "encoder_residual": self._res,
+            "ticks": self._ticks,
+            "levels": self._levels,
+        }
+
+    def get_state(self) -> FlatState:
+        """Everything a checkpoint needs to go on (:mod:`horde._state`): the wheels'
         physical state, the last reading and the noise generator's state. The parameters
         (surface, control period, noise) are settings: the caller rebuilds them."""
-        from horde.state_checkpoint import rng_state
+        return {**self._arrays(), "rng": rng_state(self.rng)}
 
-        return {
-            "wheel_speed": self._w, "current": self._i, "encoder_residual": self._res,
-            "ticks": self._ticks, "levels": self._levels, "rng": rng_state(self.rng),
-        }  # fmt: skip
-
-    def set_state(self, state: dict[str, Any]) -> None:
+    def set_state(self, state: FlatState) -> None:
         """Continue from :meth:`get_state`'s result (a batch of the same size and settings)."""
-        from horde.state_checkpoint import restore_array, set_rng_state
-
-        for key, target in (("wheel_speed", self._w), ("current", self._i),
-                            ("encoder_residual", self._res), ("ticks", self._ticks),
-                            ("levels", self._levels)):  # fmt: skip
+        for key, target in self._arrays().items():
             restore_array(state, key, target)
         set_rng_state(self.rng, state.get("rng"), "rng")
 
@@ -649,13 +643,3 @@ class WheelBatch:
     def encoder_residual(self) -> FloatArray:
         """The encoder's fractional count, (B,) (a view)."""
         return self._res
-
-
-def __getattr__(name: str) -> Any:
-    """``horde.wheel.empirical_stopping_steps`` and ``StoppingTime`` now live in
-    :mod:`horde.truth`; they are forwarded so that older imports keep working."""
-    if name in ("empirical_stopping_steps", "StoppingTime"):
-        from horde import truth
-
-        return getattr(truth, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,7 +1,7 @@
 """``horde/Wheel-v0``: one Critterbot wheel as a Gymnasium environment.
 
-A thin wrapper of a batch of one :class:`horde.wheel.WheelBatch`; the physics, the encoder and
-their sources are documented in :mod:`horde.wheel`.
+A thin wrapper of a batch of one :class:`horde.robot.wheel.WheelBatch`; the physics, the encoder and
+their sources are documented in :mod:`horde.robot.wheel`.
 
 ## Action Space
 
@@ -53,11 +53,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from horde.wheel import (
+from horde.robot.wheel import (
     ROTATE,
     STOP,
     Surface,
@@ -66,6 +64,14 @@ from horde.wheel import (
     get_surface,
 )
 
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError as err:
+    raise ImportError(
+        "horde's wheel environment needs gymnasium: pip install 'horde[gym]'"
+    ) from err
+
 __all__ = ["ROTATE", "STOP", "WheelEnv"]
 
 
@@ -73,13 +79,14 @@ class WheelEnv(gym.Env[dict[str, Any], int]):
     """One wheel on a named surface, stepped at ``control_period`` seconds.
 
     Args:
-      surface: a name in :data:`horde.wheel.SURFACES` or a :class:`~horde.wheel.Surface`.
+      surface: a name in :data:`~horde.robot.wheel.SURFACES` or a
+        :class:`~horde.robot.wheel.Surface`.
       control_period: seconds per step (0.1 = the seed's 10 Hz).
       stop_mode: ``"coast"`` (default; the Critterbot firmware's STOP) or ``"brake"``.
       noise: relative std of the encoder counts per step (0 = noiseless).
       rotate_steps, stop_steps: the square wave of the desired mode.
       max_episode_steps: truncate after this many steps; ``None`` never truncates.
-      **overrides: further :class:`~horde.wheel.WheelParams` or Surface fields.
+      **overrides: further :class:`~horde.robot.wheel.WheelParams` or Surface fields.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (gymnasium's own pattern)

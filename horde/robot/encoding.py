@@ -5,7 +5,7 @@ levels for one wheel (v_wheel) with a Boolean variable m_spinning for the desire
 (seed, Sec. III). Here that sentence becomes numbers:
 
 ==========================  =====================================================
-velocity levels             ``N_LEVELS`` = 8 (:data:`horde.wheel.N_LEVELS`), 0 = stopped
+velocity levels             ``N_LEVELS`` = 8 (:data:`horde.robot.wheel.N_LEVELS`), 0 = stopped
 desired mode m              ``N_MODES`` = 2: 0 = STOP, 1 = ROTATE
 state index                 s = N_MODES · level + m, in 0 .. ``N_SEED_STATES`` − 1 = 15
 φ(s, a) (one-hot, 32)       active index a · N_SEED_STATES + s
@@ -16,7 +16,8 @@ Q(s, STOP)                  θ's STOP block, θ[STOP · N_SEED_STATES + s]
 ``FIG1_STATE`` is the state the seed's Fig. 1 plots: the top velocity level (full speed) with
 the desired mode STOP.
 
-How a new experiment uses it: build states with :func:`seed_state` (it validates), label them
+How a new experiment uses it: build states with :func:`seed_state` (it validates), or a
+horde's features with :func:`seed_features`; label them
 with :func:`state_label`, read a demon's answers with :func:`stop_block`, and weight its updates
 with :func:`stop_rho`. A representation other than the seed's (say 32 velocity levels, or tile
 codes of the speed) keeps :func:`state_action_index`, :func:`stop_block` and :func:`stop_rho`
@@ -25,12 +26,14 @@ and passes its own ``n_states``.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.wheel import N_LEVELS, ROTATE, STOP
+from horde.features import OneHotStateAction
+from horde.robot.wheel import N_LEVELS, ROTATE, STOP
 
 __all__ = [
     "FIG1_LEVEL",
@@ -42,7 +45,7 @@ __all__ = [
     "N_SEED_STATES",
     "ROTATE",
     "STOP",
-    "check_seed_tuple",
+    "seed_features",
     "seed_state",
     "state_action_index",
     "state_label",
@@ -87,24 +90,6 @@ def seed_state(level: ArrayLike, mode: ArrayLike) -> NDArray[np.int64]:
     return N_MODES * level_arr + mode_arr
 
 
-def check_seed_tuple(state: object) -> tuple[int, int]:
-    """A ``(velocity_level, desired_mode)`` pair as two ints, or a ValueError/TypeError for
-    anything that is not two whole numbers (the range is checked by the caller).
-
-    Used by :func:`horde.features.seed_features` so that a non-integer level is refused rather
-    than truncated.
-    """
-    level: Any
-    mode: Any
-    try:
-        level, mode = state  # type: ignore[misc]
-    except (TypeError, ValueError) as err:
-        raise TypeError(
-            f"a seed state must be a (velocity_level, desired_mode) pair; got {state!r}"
-        ) from err
-    return int(_integer_array("level", level)), int(_integer_array("mode", mode))
-
-
 def state_level(state: ArrayLike) -> NDArray[np.int64]:
     """The velocity level of seed state(s) ``state``."""
     return np.asarray(state, dtype=np.int64) // N_MODES
@@ -143,3 +128,27 @@ def stop_block(theta: NDArray[np.float64], n_states: int = N_SEED_STATES) -> NDA
 def stop_rho(action: ArrayLike, behaviour_probability: ArrayLike) -> NDArray[np.float64]:
     """ρ_t = 1{a_t = STOP} / b(a_t|s_t): the importance ratio of the target policy π = STOP."""
     return np.asarray(np.asarray(action) == STOP) / np.asarray(behaviour_probability)
+
+
+def seed_features(discretise: Callable[[Any], Sequence[int]] | None = None) -> OneHotStateAction:
+    """The seed paper's representation for a :class:`~horde.horde.Horde`: the 16 state bits
+    crossed with the 2 actions (32 features).
+
+    The state tuple is ``(velocity_level, desired_mode)`` (``discretise`` maps an observation
+    to it; the identity if omitted), and the active index of φ(s, a) is
+    ``a · 16 + 2 · velocity_level + desired_mode``, :func:`state_action_index` of
+    :func:`seed_state`. A level that is not a whole number (1.99) is a ValueError, never
+    truncated.
+    """
+
+    def checked(observation: Any) -> tuple[int, int]:
+        state = discretise(observation) if discretise is not None else observation
+        try:
+            level, mode = state
+        except (TypeError, ValueError) as err:
+            raise TypeError(
+                f"a seed state must be a (velocity_level, desired_mode) pair; got {state!r}"
+            ) from err
+        return int(_integer_array("level", level)), int(_integer_array("mode", mode))
+
+    return OneHotStateAction((N_LEVELS, N_MODES), n_actions=N_ACTIONS, discretise=checked)

@@ -1,7 +1,7 @@
 """The seed's time-to-stop demon, for a batch of B independent robots at once.
 
 Each robot has one demon answering q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ (seed,
-Sec. III) over state-action features crossed with the action (:mod:`horde.encoding`). With the
+Sec. III) over state-action features crossed with the action (:mod:`horde.robot.encoding`). With the
 seed's encoding the state is s = 2 · velocity_level + desired_mode, 16 states, 32 features, one
 active; its answer Q(s, STOP) = θ[STOP · 16 + s] is the expected number of control steps,
 counting the step that takes STOP, until the velocity reading is 0 when STOP is held from then
@@ -13,7 +13,8 @@ batch of seeds costs one fused update per step. Row d learns only from robot d's
 How a new experiment uses it
     * another representation: ``StoppingDemons(B, α, η, λ, n_states=32)`` and pass each step's
       active state indices, (B,) for one-hot or (B, k) for k active binary features (tile
-      codes); φ(s, a) is the state block of action a (:func:`horde.encoding.state_action_index`).
+      codes); φ(s, a) is the state block of action a
+      (:func:`~horde.robot.encoding.state_action_index`).
     * another learner: ``learner=`` any callable ``(n_demons, n_features, alpha, eta, lam)`` →
       an object with GQLambda's contract (:class:`Learner`): ``update(phi, rho, r, z, gamma,
       phi_bar) → δ``, ``theta`` (D, n), and ``last_theta_change_norm(ord)``.
@@ -27,19 +28,20 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.encoding import (
+from horde._checks import check_index_array, check_positive_int
+from horde._state import FlatState, state_of
+from horde.gq import GQLambda
+from horde.robot.encoding import (
     N_ACTIONS,
     N_SEED_STATES,
     STOP,
-    seed_state,
     state_action_index,
     stop_block,
     stop_rho,
 )
-from horde.gq import GQLambda
 from horde.sparse import SparseFeatures
 
-__all__ = ["N_SEED_STATES", "STOP", "Learner", "LearnerFactory", "StoppingDemons", "seed_state"]
+__all__ = ["Learner", "LearnerFactory", "StoppingDemons"]
 
 
 class Learner(Protocol):
@@ -70,12 +72,18 @@ class StoppingDemons:
             :class:`~horde.true_online.TrueOnlineGQLambda`; default GQLambda.
     """
 
-    def __init__(self, batch_size: int, alpha: ArrayLike, eta: ArrayLike, lam: ArrayLike,
-                 backend: str = "numba", *, n_states: int = N_SEED_STATES,
-                 learner: LearnerFactory | None = None) -> None:  # fmt: skip
-        if isinstance(n_states, bool) or not isinstance(n_states, int) or n_states < 1:
-            raise ValueError(f"n_states must be a positive int; got {n_states!r}")
-        self.n_states = n_states
+    def __init__(
+        self,
+        batch_size: int,
+        alpha: ArrayLike,
+        eta: ArrayLike,
+        lam: ArrayLike,
+        backend: str = "numba",
+        *,
+        n_states: int = N_SEED_STATES,
+        learner: LearnerFactory | None = None,
+    ) -> None:
+        self.n_states = check_positive_int("n_states", n_states)
         self.n_features = n_states * N_ACTIONS
         if learner is None:
             self.learner: Learner = GQLambda(
@@ -106,9 +114,9 @@ class StoppingDemons:
             next_reading: the velocity reading (encoder ticks) at t + 1; γ_{t+1} = 1{≠ 0}.
             next_state: s_{t+1}'s active state indices, like ``state``.
         """
-        state = self._check_ints("state", state, self.n_states)
-        action = self._check_ints("action", action, N_ACTIONS)
-        next_state = self._check_ints("next_state", next_state, self.n_states)
+        state = _check_indices("state", state, self.batch_size, self.n_states)
+        action = check_index_array("action", np.asarray(action), (self.batch_size,), N_ACTIONS)
+        next_state = _check_indices("next_state", next_state, self.batch_size, self.n_states)
         reading = np.asarray(next_reading)
         if reading.shape != (self.batch_size,) or reading.dtype.kind not in "iu":
             raise ValueError(
@@ -134,41 +142,31 @@ class StoppingDemons:
         rho = stop_rho(action, b)
         return self.learner.update(phi_t, rho, self._ones, self._zeros, gamma, phi_bar)
 
-    def _check_ints(self, name: str, x: ArrayLike, limit: int) -> NDArray[np.int64]:
-        """``x`` as an int64 array of B rows with entries in [0, limit), or a ValueError."""
-        arr = np.asarray(x)
-        if arr.ndim not in (1, 2) or arr.shape[0] != self.batch_size or arr.dtype.kind not in "iu":
-            raise ValueError(
-                f"{name} must be an int array of shape ({self.batch_size},) or "
-                f"({self.batch_size}, k); got {arr.dtype} of shape {arr.shape}"
-            )
-        if arr.min() < 0 or arr.max() >= limit:
-            raise ValueError(
-                f"{name} must be in [0, {limit}); got values {np.unique(arr).tolist()}"
-            )
-        return arr.astype(np.int64, copy=False)
-
     def stop_values(self) -> NDArray[np.float64]:
         """Q(s, STOP) for every state block entry of every robot: a (B, n_states) view of θ."""
         return stop_block(self.learner.theta, self.n_states)
 
-    def get_state(self) -> dict[str, Any]:
-        """The learner's state, for a checkpoint (:mod:`horde.state_checkpoint`); a learner
-        without ``get_state`` is a ``TypeError`` naming it."""
-        from horde.state_checkpoint import state_of
-
+    def get_state(self) -> FlatState:
+        """The learner's state, for a checkpoint (:mod:`horde._state`); a learner without
+        ``get_state`` is a ``TypeError`` naming it."""
         return state_of("the demons' learner", self.learner)
 
-    def set_state(self, state: dict[str, Any]) -> None:
+    def set_state(self, state: FlatState) -> None:
         """Continue from :meth:`get_state`'s result."""
-        from horde.state_checkpoint import state_of
-
         state_of("the demons' learner", self.learner)  # the TypeError, if it has no state
         self.learner.set_state(state)  # type: ignore[attr-defined]
 
     def curiosity(self, ord: float = 2) -> NDArray[np.float64]:
         """Each robot's curiosity reward for the last step, ‖θ_{t+1} − θ_t‖ (seed Eq. 1)."""
         return self.learner.last_theta_change_norm(ord)
+
+
+def _check_indices(name: str, x: ArrayLike, batch_size: int, limit: int) -> NDArray[np.int64]:
+    """Active state indices, (B,) or (B, k) ints in [0, limit), or a ValueError naming them."""
+    arr = np.asarray(x)
+    return check_index_array(
+        name, arr, (batch_size,) if arr.ndim < 2 else (batch_size, None), limit
+    )
 
 
 def _column(action: NDArray[np.int64], state: NDArray[np.int64]) -> NDArray[np.int64]:
