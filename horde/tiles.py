@@ -67,8 +67,9 @@ class TileCoder:
                 f"{self.high!r}"
             )
         if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
-            raise ValueError(f"high must be finite and > low everywhere; got {self.low!r}, "
-                             f"{self.high!r}")  # fmt: skip
+            raise ValueError(
+                f"high must be finite and > low everywhere; got {self.low!r}, {self.high!r}"
+            )
         for name in ("n_tiles", "n_tilings"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:

@@ -48,8 +48,13 @@ def test_curve_fields_and_summary_follow_from_the_points() -> None:
         points = out[surface]
         assert points, surface
         for p in points:
-            assert set(p) >= {"speed_rad_s", "predicted_steps", "predicted_ci95",
-                              "empirical_steps", "visits"}  # fmt: skip
+            assert set(p) >= {
+                "speed_rad_s",
+                "predicted_steps",
+                "predicted_ci95",
+                "empirical_steps",
+                "visits",
+            }
         summary = out[f"{surface}_summary"]
         assert summary["n_grid"] >= 10
         judged = [p for p in points if p["visits"] >= out["min_visits"]]
@@ -123,6 +128,7 @@ def test_claim_which_speeds_are_covered() -> None:
     # 5 rad/s steps to gaps of less than half of that"
     full = _coast("wood", 60)
     assert np.all(np.abs(-np.diff(full)[:-1] - 5) < 0.5)
-    every = np.unique(np.round([v for n in range(1, bursts + 1) for v in _coast("wood", n)]
-                               + full, 3))  # fmt: skip
+    every = np.unique(
+        np.round([v for n in range(1, bursts + 1) for v in _coast("wood", n)] + full, 3)
+    )
     assert np.diff(every).max() < 0.5 * min(-np.diff(full)[:-1])

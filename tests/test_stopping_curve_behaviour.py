@@ -48,8 +48,9 @@ def test_settings_are_checked() -> None:
 def test_in_a_stream_bursts_start_at_zero_readings_and_every_coast_is_finished(
     surface: str,
 ) -> None:
-    record = record_stream(RandomBursts(max_burst_steps=4, epsilon=0.0), [Phase(surface, 1500)],
-                           batch_size=3, seed=2)  # fmt: skip
+    record = record_stream(
+        RandomBursts(max_burst_steps=4, epsilon=0.0), [Phase(surface, 1500)], batch_size=3, seed=2
+    )
     lengths: set[int] = set()
     for r in range(3):
         action, level, mode = record.action[:, r], record.level[:, r], record.mode[:, r]

@@ -41,9 +41,12 @@ def test_the_stopping_count_is_the_discounted_return_of_the_seed_question() -> N
 def test_a_rollout_that_never_meets_its_terminal_condition_says_so() -> None:
     with pytest.raises(RuntimeError, match="max_steps=5"):
         roll_out(
-            WheelBatch("wood", 1), rest_state(1), hold(ROTATE, 1), max_steps=5,
+            WheelBatch("wood", 1),
+            rest_state(1),
+            hold(ROTATE, 1),
+            max_steps=5,
             terminal=lambda ticks: ticks < 0,
-        )  # fmt: skip
+        )
     with pytest.raises(ValueError, match="max_steps"):
         roll_out(WheelBatch("wood", 1), rest_state(1), hold(ROTATE, 1), max_steps=0)
 

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from horde._checks import check_positive_int
 from horde._types import FloatArray, IntArray
 from horde.robot.wheel import (
     ROTATE,
@@ -92,8 +93,7 @@ def roll_out(
     did). With a ``terminal`` the rollout ends once every wheel has met it, and not meeting it
     within ``max_steps`` is a RuntimeError; without one it runs all ``max_steps``.
     """
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
+    check_positive_int("max_steps", max_steps)
     wheels.reset(start)
     n = wheels.batch_size
     ended = np.full(n, -1, np.int64)
@@ -200,10 +200,16 @@ class StoppingTime:
 
 
 def empirical_stopping_steps(
-    surface: str | Surface = "wood", start: WheelState | None = None, *, n_seeds: int = 10,
-    noise: float = 0.0, control_period: float = 0.1, seed: int = 0, max_steps: int = 10_000,
+    surface: str | Surface = "wood",
+    start: WheelState | None = None,
+    *,
+    n_seeds: int = 10,
+    noise: float = 0.0,
+    control_period: float = 0.1,
+    seed: int = 0,
+    max_steps: int = 10_000,
     **overrides: Any,
-) -> StoppingTime:  # fmt: skip
+) -> StoppingTime:
     """Steps until the velocity reading is 0 after STOP, measured in the simulator.
 
     From ``start`` (default: the analytic steady full speed under ROTATE, with each seed's
@@ -245,12 +251,11 @@ def reachable_levels(surface: str, control_period_s: float = 0.1) -> list[int]:
     def collect(k: int, ticks: IntArray, level: IntArray, info: dict[str, FloatArray]) -> None:
         levels.add(int(level[0]))
 
-    params = make_params(surface, control_period_s=control_period_s)
     wheel = WheelBatch(surface, 1, control_period_s=control_period_s)
     roll_out(wheel, rest_state(1), hold(ROTATE, 1), max_steps=200, observe=collect)
     roll_out(
         wheel,
-        steady_state(params, 1),
+        steady_state(wheel.params, 1),
         hold(STOP, 1),
         max_steps=2000,
         terminal=lambda ticks: ticks == 0,
