@@ -4,7 +4,7 @@ FIGURE_TARGETS :=
 
 # The sources every experiment's run depends on: the library, the shared experiment code and the
 # repository's paths.
-EXPERIMENT_RUN_SOURCES := $(wildcard $(ROOT)/horde/*.py) $(wildcard $(ROOT)/experiments/common/*.py) \
+EXPERIMENT_RUN_SOURCES := $(wildcard $(ROOT)/horde/*.py $(ROOT)/horde/robot/*.py) $(wildcard $(ROOT)/experiments/common/*.py) \
   $(ROOT)/experiments/paths.py
 
 # $(eval $(call experiment_rules,NAME,FIGURE,MORE_FIGURE_PREREQUISITES)): the rules of an

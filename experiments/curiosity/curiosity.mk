@@ -8,9 +8,9 @@ CURIOSITY_FIGURE := $(ROOT)/figures/curiosity_convergence.pdf
 CURIOSITY_RUN_SOURCES := \
   $(addprefix $(ROOT)/experiments/curiosity/,behaviours.py settings.py run.py) \
   $(ROOT)/experiments/common/stream.py $(ROOT)/experiments/common/settings.py \
-  $(ROOT)/experiments/common/stats.py $(ROOT)/horde/encoding.py $(ROOT)/horde/truth.py \
-  $(ROOT)/horde/behaviours.py $(ROOT)/horde/stopping.py $(ROOT)/horde/gq.py \
-  $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
+  $(ROOT)/experiments/common/stats.py $(ROOT)/horde/robot/encoding.py $(ROOT)/horde/robot/truth.py \
+  $(ROOT)/horde/robot/behaviours.py $(ROOT)/horde/robot/stopping.py $(ROOT)/horde/gq.py \
+  $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/robot/wheel.py $(ROOT)/horde/robot/_wheel_kernels.py \
   $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/_learner_base.py \
   $(ROOT)/horde/_checks.py $(ROOT)/horde/state_checkpoint.py \
   $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py checks.py)

@@ -3,7 +3,7 @@
 MANY_QUESTIONS_DATA := $(ROOT)/data/many_questions/results.json
 MANY_QUESTIONS_FIGURE := $(ROOT)/figures/many_questions.png
 # a change to the table or the plot reruns no experiment (the report and figure redraw from data)
-MANY_QUESTIONS_SOURCES := $(wildcard $(ROOT)/horde/*.py) $(wildcard $(ROOT)/experiments/common/*.py) \
+MANY_QUESTIONS_SOURCES := $(wildcard $(ROOT)/horde/*.py $(ROOT)/horde/robot/*.py) $(wildcard $(ROOT)/experiments/common/*.py) \
   $(addprefix $(ROOT)/experiments/many_questions/,__init__.py __main__.py settings.py questions.py \
   analysis.py run.py) $(ROOT)/experiments/paths.py
 

@@ -3,7 +3,7 @@
 NEXTING_DATA := $(ROOT)/data/nexting/results.json
 NEXTING_FIG := $(ROOT)/figures/nexting_critterbot.png
 NEXTING_SOURCES := $(addprefix $(ROOT)/experiments/nexting/,__init__.py __main__.py run.py) \
-  $(ROOT)/experiments/paths.py $(ROOT)/experiments/common/files.py $(wildcard $(ROOT)/horde/*.py)
+  $(ROOT)/experiments/paths.py $(ROOT)/experiments/common/files.py $(wildcard $(ROOT)/horde/*.py $(ROOT)/horde/robot/*.py)
 
 $(NEXTING_DATA): $(NEXTING_SOURCES) | $(STAMP)
 	cd $(ROOT) && $(PY) -m experiments.nexting
