@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from horde.provenance import atomic_write_json
 from horde.sweep import RunSpec, load_results, run_sweep
 
 
@@ -76,6 +77,14 @@ def test_a_result_from_other_settings_or_seed_is_redone_not_reused(tmp_path: Pat
     assert load_results([path]) == [{"value": 5 * 49, "seed": 7}]
 
 
+def test_settings_equal_only_as_python_values_are_redone(tmp_path: Path) -> None:
+    # 1 == 1.0 == True in Python; as recorded settings they are three different sweeps
+    for scale in (1, 1.0, True, 1):
+        (path,) = run_sweep(square_run, _specs(1, scale=scale), tmp_path, executor="serial")
+        recorded = json.loads(path.read_text())["metadata"]["settings"]["scale"]
+        assert type(recorded) is type(scale)
+
+
 def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="executor must be one of"):
         run_sweep(square_run, _specs(1, scale=1), tmp_path, executor="cloud")
@@ -89,11 +98,15 @@ def test_bad_sweep_arguments_are_named(tmp_path: Path) -> None:
         run_sweep(square_run, _specs(1, scale=1), tmp_path, max_workers=0)
 
 
+def test_the_submitit_executors_without_submitit_name_the_extra(tmp_path, monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "submitit", None)  # import fails: not installed
+    message = r"^executor '.*' runs through submitit, which is not installed: .*'horde\[sweep\]'$"
+    for executor in ("submitit-local", "slurm"):
+        with pytest.raises(ImportError, match=message):
+            run_sweep(square_run, _specs(1, scale=1), tmp_path, executor=executor)
+
+
 def test_atomic_writes_get_ordinary_file_permissions(tmp_path: Path) -> None:
-    import os
-
-    from horde.provenance import atomic_write_json
-
     path = atomic_write_json(tmp_path / "x.json", {"a": 1})
     umask = os.umask(0)
     os.umask(umask)
@@ -193,12 +206,11 @@ def test_a_write_interrupted_before_its_rename_leaves_no_result_file(
 ) -> None:
     """The bytes are written, but the process dies before the rename (here: at the fsync):
     the result path must not exist, and the next sweep redoes the run."""
-    import horde.sweep as sweep
 
     def killed(fd: int) -> None:
         raise KeyboardInterrupt("killed while writing")
 
-    monkeypatch.setattr(sweep.os, "fsync", killed)
+    monkeypatch.setattr(os, "fsync", killed)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(square_run, _specs(1, scale=4), tmp_path, executor="serial")
     assert not (tmp_path / "run-seed=0.json").exists()

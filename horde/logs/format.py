@@ -1,0 +1,455 @@
+r"""The robot-log format (version 1): read, validate and write one robot's log.
+
+A user with a real robot runs the time-to-stop demon over their own log (``python -m
+horde.logs.replay LOG.csv``, see :mod:`horde.logs.replay`); the simulator writes its runs in
+the same format.
+
+A CSV file (optionally gzip-compressed, ``.csv.gz``), one row per control step, in time order.
+Lines that start with ``#`` before the header are comments (``# key: value`` metadata, e.g. the
+unit of ``velocity`` or the surface); then one header line names the columns, and each line
+after it is one step, with one field per column (blank lines may only end the file). Columns,
+in any order:
+
+=========================  ========  ===========================================================
+column                     required  meaning
+=========================  ========  ===========================================================
+``time_s``                 yes       time of the step [s], strictly increasing
+``velocity``               yes       the wheel velocity measured over the control period that
+                                     ends at this step, in encoder counts per second (signed;
+                                     other units: rescale, see ``edges``); a reading of 0 means
+                                     the wheel is seen to stand still
+``action``                 yes       the command sent at this step: 0 = STOP, 1 = ROTATE
+``behaviour_probability``  no        b(a_t|s_t), the probability with which the behaviour chose
+                                     ``action``, in (0, 1]; empty where unknown
+``desired_mode``           no        the environment's desired mode m_t: 0 = STOP, 1 = ROTATE;
+                                     without it every step has mode 0
+``surface``                no        a label for the floor (``wood``, ...), used to report each
+                                     stretch of the log separately
+=========================  ========  ===========================================================
+
+Other columns are allowed and ignored (the simulator adds ρ, δ, the curiosity reward and the
+demon's prediction).
+
+Every malformed file raises a :class:`LogFormatError` (a ``ValueError``) whose message starts
+with the file, its 1-based line (comment lines and the header count) and, where there is one,
+the column, as an editor or a compiler would name them. The Critterbot reader
+(:mod:`horde.logs.critterbot`) reads its text through the same functions.
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+import io
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from horde.provenance import atomic_write
+from horde.robot.wheel import ROTATE, STOP
+
+__all__ = ["FORMAT_VERSION", "LogFormatError", "RobotLog", "read_log", "write_log"]
+
+FORMAT_VERSION = 1
+REQUIRED_COLUMNS = ("time_s", "velocity", "action")
+OPTIONAL_COLUMNS = ("behaviour_probability", "desired_mode", "surface")
+CODES = {
+    "action": "an action (0 = STOP, 1 = ROTATE)",
+    "desired_mode": "a desired mode (0 = STOP, 1 = ROTATE)",
+}
+"""the columns of 0/1 codes, and what a message calls one value of each"""
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+class LogFormatError(ValueError):
+    """A malformed log: ``"{path}, line {line}, column {column}: {problem}"``.
+
+    ``line`` is the 1-based line of the file (``None`` when the problem is the file as a whole,
+    e.g. a ``.gz`` file that is not gzip) and ``column`` names the column where there is one.
+    """
+
+    def __init__(
+        self, path: Path | str, line: int | None, problem: str, column: str | None = None
+    ) -> None:
+        self.path, self.line, self.column, self.problem = Path(path), line, column, problem
+        where = str(path) + ("" if line is None else f", line {line}")
+        super().__init__(where + ("" if column is None else f", column {column}") + f": {problem}")
+
+
+class BadValue(ValueError):
+    """A bad value in row ``row`` (0-based) of a :class:`RobotLog`'s column ``column``."""
+
+    def __init__(self, row: int, column: str, problem: str) -> None:
+        self.row, self.column, self.problem = row, column, problem
+        super().__init__(f"row {row} (0-based), column {column!r}: {problem}")
+
+
+@dataclass(frozen=True)
+class RobotLog:
+    """One robot's log, validated: every array has shape (T,), T ≥ 2.
+
+    ``behaviour_probability`` is NaN where unknown; ``desired_mode`` is None when the log has
+    no desired mode; ``surface`` is None when it has no surface labels. A bad value raises a
+    :class:`BadValue` (a ``ValueError``) naming its row (0-based) and column;
+    :func:`read_log` names file lines instead.
+    """
+
+    time_s: FloatArray
+    velocity: FloatArray
+    action: IntArray
+    behaviour_probability: FloatArray
+    desired_mode: IntArray | None = None
+    surface: tuple[str, ...] | None = None
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.time_s)[0] if np.ndim(self.time_s) == 1 else -1
+        if n < 2:
+            raise ValueError(
+                f"time_s must be a 1-D array of at least 2 steps; got shape {np.shape(self.time_s)}"
+            )
+        for name in ("velocity", "action", "behaviour_probability", "desired_mode"):
+            arr = getattr(self, name)
+            if arr is not None and np.shape(arr) != (n,):
+                raise ValueError(f"{name} must have shape ({n},) like time_s; got {np.shape(arr)}")
+        if self.surface is not None and len(self.surface) != n:
+            raise ValueError(f"surface must have {n} labels like time_s; got {len(self.surface)}")
+        self._check_values()
+
+    def _check_values(self) -> None:
+        time_s = np.asarray(self.time_s, dtype=np.float64)
+        for name, reals in (("time_s", time_s), ("velocity", np.asarray(self.velocity, float))):
+            if not np.isfinite(reals).all():
+                i = _first(~np.isfinite(reals))
+                raise BadValue(i, name, f"{float(reals[i])!r} is not a finite number")
+        if (np.diff(time_s) <= 0).any():
+            i = _first(np.diff(time_s) <= 0) + 1
+            raise BadValue(
+                i,
+                "time_s",
+                f"time goes backwards or stands still: {float(time_s[i])!r} after "
+                f"{float(time_s[i - 1])!r} (time_s must be strictly increasing)",
+            )
+        for name, meaning in CODES.items():
+            if getattr(self, name) is None:
+                continue
+            values = np.asarray(getattr(self, name))
+            bad = (values != STOP) & (values != ROTATE)
+            if bad.any():
+                i = _first(bad)
+                raise BadValue(i, name, f"{values[i].item()!r} is not {meaning}")
+            if values.dtype.kind not in "iu":
+                raise ValueError(
+                    f"{name} must be an integer array of 0s and 1s; got {values.dtype}"
+                )
+        b = np.asarray(self.behaviour_probability, dtype=np.float64)
+        bad_b = ~np.isnan(b) & ~((b > 0) & (b <= 1))
+        if bad_b.any():
+            i = _first(bad_b)
+            raise BadValue(
+                i,
+                "behaviour_probability",
+                f"{float(b[i])!r} is not a probability in (0, 1] (leave it empty where unknown)",
+            )
+
+    def __len__(self) -> int:
+        return int(np.shape(self.time_s)[0])
+
+    @property
+    def has_probabilities(self) -> bool:
+        """True if every row's b(a_t|s_t) is known."""
+        return bool(np.all(~np.isnan(self.behaviour_probability)))
+
+
+def _first(mask: NDArray[np.bool_]) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+# -- the text layer, shared with the Critterbot reader -----------------------------------------
+
+
+def read_lines(path: Path, columns_hint: str = "") -> list[str]:
+    """The lines of the text file at ``path`` (gunzipped if it ends in ``.gz``), unterminated,
+    without the blank lines that end it.
+
+    ``\\r\\n`` endings are accepted; the text must be UTF-8 (a leading byte-order mark is
+    dropped). An empty file is a :class:`LogFormatError` at line 1 ("line 1 should name the
+    columns" + ``columns_hint``), and so is a ``.gz`` file that is not gzip, corrupt or cut
+    short (named at the line the data stops in), a line that is not UTF-8 or holds a NUL byte.
+    A missing path is a ``FileNotFoundError``, a directory an ``IsADirectoryError``.
+    """
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a directory, not a log file")
+    if not path.is_file():
+        raise FileNotFoundError(f"log {path} does not exist")
+    chunks = _read_bytes(path).split(b"\n")
+    if chunks[-1] == b"":
+        chunks.pop()
+    lines = []
+    for number, chunk in enumerate(chunks, start=1):
+        chunk = chunk.removesuffix(b"\r")
+        if b"\x00" in chunk:
+            raise LogFormatError(path, number, "holds a NUL byte: this is not a text log")
+        try:
+            lines.append(chunk.decode("utf-8-sig" if number == 1 else "utf-8"))
+        except UnicodeDecodeError as error:
+            raise LogFormatError(
+                path, number, f"is not UTF-8 text (byte {error.start + 1} of the line)"
+            ) from None
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise LogFormatError(
+            path, 1, f"the file is empty; line 1 should name the columns{columns_hint}"
+        )
+    return lines
+
+
+def _read_bytes(path: Path) -> bytes:
+    """The file's bytes, decompressed if its name ends in ``.gz``."""
+    raw = path.read_bytes()
+    if path.suffix != ".gz":
+        return raw
+    if not raw.startswith(b"\x1f\x8b"):
+        raise LogFormatError(path, None, "not a gzip file, although its name ends in .gz")
+    out = bytearray()  # read in chunks, to name the line where damaged data stops
+    try:
+        with gzip.GzipFile(fileobj=io.BytesIO(raw), mode="rb") as packed:
+            while chunk := packed.read(1 << 20):
+                out += chunk
+    except EOFError:
+        n = out.count(b"\n")
+        raise LogFormatError(
+            path, n + 1, f"the gzip data is cut short (truncated file) after {n} complete line(s)"
+        ) from None
+    except (gzip.BadGzipFile, zlib.error) as error:
+        n = out.count(b"\n")
+        raise LogFormatError(
+            path, n + 1, f"corrupt gzip data after {n} complete line(s) ({error})"
+        ) from None
+    return bytes(out)
+
+
+def check_column_names(path: Path, line: int, header: list[str]) -> None:
+    """A :class:`LogFormatError` at the header's ``line`` for the first column without a name
+    or with the name of an earlier one."""
+    for position, name in enumerate(header, start=1):
+        if not name:
+            raise LogFormatError(path, line, "no column name", f"{position}")
+        if header.index(name) != position - 1:
+            raise LogFormatError(path, line, f"the column name {name!r} is repeated", f"{position}")
+
+
+def check_field_count(
+    path: Path, line: int, fields: list[str], header: list[str], header_words: str = "the header"
+) -> None:
+    """A :class:`LogFormatError` unless the step on ``line`` has one field per column of
+    ``header`` (a blank line, an extra field or a missing value, each named)."""
+    if len(fields) == len(header):
+        return
+    if not fields:
+        raise LogFormatError(path, line, "blank line; each line is one step")
+    where = f"{len(fields)} fields where {header_words} names {len(header)} columns"
+    if len(fields) > len(header):
+        raise LogFormatError(
+            path, line, f"{where}: extra field {fields[len(header)]!r}", f"{len(header) + 1}"
+        )
+    absent = header[len(fields)]
+    raise LogFormatError(
+        path, line, f"{where}: no value for {absent!r}", f"{len(fields) + 1} {absent!r}"
+    )
+
+
+@dataclass(frozen=True)
+class TextTable:
+    """A log's steps as text: one list of fields per step, one field per column of ``header``
+    (distinct names); ``lines[i]`` is the 1-based file line of ``rows[i]``, for the messages."""
+
+    path: Path
+    header: list[str]
+    rows: list[list[str]]
+    lines: list[int]
+
+    def label(self, name: str) -> str:
+        """How a message names a column: its 1-based position and its name."""
+        return f"{self.header.index(name) + 1} {name!r}"
+
+    def texts(self, name: str) -> list[str]:
+        j = self.header.index(name)
+        return [row[j] for row in self.rows]
+
+    def error(self, i: int, name: str, problem: str) -> LogFormatError:
+        """The error for step i's value of column ``name``."""
+        return LogFormatError(self.path, self.lines[i], problem, self.label(name))
+
+    def numbers(
+        self, name: str, what: str = "a number", rows: Sequence[int] | None = None
+    ) -> FloatArray:
+        """Column ``name`` (in ``rows``, default every step) as finite floats; a blank,
+        unparsable or non-finite value is a :class:`LogFormatError` naming its line."""
+        rows = range(len(self.rows)) if rows is None else rows
+        j = self.header.index(name)
+        values = [self.rows[i][j] for i in rows]
+        try:
+            numbers = np.array(values, dtype=np.float64)
+            if np.all(np.isfinite(numbers)):
+                return numbers
+        except ValueError:
+            pass
+        for i, value in zip(rows, values, strict=True):
+            if not value.strip():
+                raise self.error(i, name, f"blank value; expected {what}")
+            try:
+                number = float(value)
+            except ValueError:
+                raise self.error(i, name, f"{value!r} is not {what}") from None
+            if not np.isfinite(number):
+                raise self.error(i, name, f"{value!r} is not finite; expected {what}")
+        raise AssertionError("unreachable: some value failed to parse")  # pragma: no cover
+
+
+# -- the robot log -----------------------------------------------------------------------------
+
+
+def read_log(path: Path | str) -> RobotLog:
+    """Read and validate a log (see the module docstring for the format).
+
+    Raises:
+        FileNotFoundError: no file at ``path``.
+        IsADirectoryError: ``path`` is a directory.
+        LogFormatError: (a ``ValueError``) anything malformed, named as ``"{path}, line L,
+            column C 'name': problem"``: an empty or header-only file, a missing or repeated
+            column, a line with too many or too few fields, a blank or unparsable value, time
+            that goes backwards, an action or desired mode other than 0/1, a probability
+            outside (0, 1], a ``.gz`` file that is not gzip or is cut short, text that is not
+            UTF-8.
+    """
+    path = Path(path)
+    lines = read_lines(path, f" {list(REQUIRED_COLUMNS)}")
+    n_comments = 0
+    while n_comments < len(lines) and lines[n_comments].startswith("#"):
+        n_comments += 1
+    if n_comments == len(lines):
+        raise LogFormatError(
+            path,
+            n_comments + 1,
+            "no header after the comment lines; expected a line naming the columns "
+            f"{list(REQUIRED_COLUMNS)}",
+        )
+    metadata = {}
+    for comment in lines[:n_comments]:  # ``# key: value``; a comment without a colon is prose
+        key, sep, value = comment[1:].partition(":")
+        if sep:
+            metadata[key.strip()] = value.strip()
+    table = _read_table(path, lines[n_comments:], header_line=n_comments + 1)
+    columns: dict[str, Any] = {name: table.numbers(name) for name in ("time_s", "velocity")}
+    for name, meaning in CODES.items():
+        if name in table.header:
+            codes = table.numbers(name, meaning)
+            if (codes % 1 != 0).any():
+                i = _first(codes % 1 != 0)
+                raise table.error(i, name, f"{table.texts(name)[i]!r} is not {meaning}")
+            columns[name] = codes.astype(np.int64)
+    prob = np.full(len(table.rows), np.nan)
+    if "behaviour_probability" in table.header:
+        known = [i for i, v in enumerate(table.texts("behaviour_probability")) if v.strip()]
+        prob[known] = table.numbers(
+            "behaviour_probability", "a probability in (0, 1] or empty", known
+        )
+    surface = tuple(table.texts("surface")) if "surface" in table.header else None
+    try:
+        return RobotLog(behaviour_probability=prob, surface=surface, metadata=metadata, **columns)
+    except BadValue as bad:
+        raise table.error(bad.row, bad.column, bad.problem) from None
+
+
+def _read_table(path: Path, lines: list[str], header_line: int) -> TextTable:
+    """The CSV header (on file line ``header_line``, the first of ``lines``) and the steps
+    after it, checked: named, distinct and complete columns, one field per column, T ≥ 2."""
+    reader = csv.reader(lines, strict=True)
+    rows: list[list[str]] = []
+    row_lines: list[int] = []
+    start = 0  # lines of the header and rows read so far
+    try:
+        header = [name.strip() for name in next(reader)]
+        check_column_names(path, header_line, header)
+        missing = [c for c in REQUIRED_COLUMNS if c not in header]
+        if missing:
+            raise LogFormatError(
+                path,
+                header_line,
+                f"the header lacks the required column(s) {missing}; it names {header}; "
+                f"required: {list(REQUIRED_COLUMNS)}, optional: {list(OPTIONAL_COLUMNS)}",
+            )
+        start = reader.line_num
+        for fields in reader:
+            line = header_line + start
+            start = reader.line_num
+            check_field_count(path, line, fields, header, f"the header (line {header_line})")
+            rows.append(fields)
+            row_lines.append(line)
+    except csv.Error as error:
+        raise LogFormatError(path, header_line + start, f"bad CSV: {error}") from None
+    if len(rows) < 2:
+        problem = (
+            "the header names the columns but no step follows"
+            if not rows
+            else "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
+        )
+        raise LogFormatError(path, header_line + len(rows), problem)
+    return TextTable(path, header, rows, row_lines)
+
+
+def write_log(
+    path: Path | str,
+    log: RobotLog,
+    extra_columns: Mapping[str, ArrayLike] | None = None,
+    metadata: Mapping[str, object] | None = None,
+) -> Path:
+    """Write ``log`` (and any ``extra_columns``, one value per row) atomically.
+
+    Floats are written with ``repr`` precision, so :func:`read_log` gives back the same
+    numbers bit for bit. A ``.gz`` suffix compresses the file.
+    """
+    path = Path(path)
+    columns: dict[str, Any] = {
+        "time_s": log.time_s,
+        "velocity": log.velocity,
+        "action": log.action,
+        "behaviour_probability": log.behaviour_probability,
+    }
+    if log.desired_mode is not None:
+        columns["desired_mode"] = log.desired_mode
+    if log.surface is not None:
+        columns["surface"] = list(log.surface)
+    for name, values in (extra_columns or {}).items():
+        if name in columns:
+            raise ValueError(f"extra column {name!r} clashes with a log column")
+        if np.shape(values) != (len(log),):
+            raise ValueError(
+                f"extra column {name!r} must have shape ({len(log)},); got {np.shape(values)}"
+            )
+        columns[name] = values
+    frame = pd.DataFrame(columns)
+    header = {"format": f"horde robot log v{FORMAT_VERSION}", **log.metadata, **(metadata or {})}
+    lines = "".join(f"# {k}: {str(v).replace(chr(10), ' ')}\n" for k, v in header.items())
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as raw:
+            # mtime = 0 and no file name in the gzip header: the same log gives the same bytes
+            packed: Any = raw  # a GzipFile for .gz
+            if path.suffix == ".gz":
+                packed = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0)
+            with io.TextIOWrapper(packed, encoding="utf-8", newline="") as handle:
+                handle.write(lines)
+                frame.to_csv(handle, index=False, na_rep="")
+
+    return atomic_write(path, write)
