@@ -4,7 +4,8 @@ Above the horde core (:mod:`horde.horde`, :mod:`horde.questions`, :mod:`horde.fe
 :mod:`horde.sparse`, :mod:`horde.tiles`), which never imports it:
 
 * :mod:`~horde.robot.wheel` (with its numba kernel ``_wheel_kernels``): the DC-motor physics,
-  its constants with units and sources, the encoder, and :class:`~horde.robot.wheel.WheelBatch`;
+  the encoder, and :class:`~horde.robot.wheel.WheelBatch`; its constants, with units and
+  sources, in :mod:`~horde.robot.wheel_params`;
 * :mod:`~horde.robot.wheel_env`: ``horde/Wheel-v0``, the Gymnasium env (extra ``horde[gym]``);
 * :mod:`~horde.robot.encoding`: the seed's 16-state encoding and its features;
 * :mod:`~horde.robot.behaviours`: batched behaviour policies with exact probabilities;

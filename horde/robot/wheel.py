@@ -33,6 +33,10 @@ command-0 steps of each wheel, whereas a braking motor carries |i| = K_e N ω / 
 cruise for as long as the wheel turns. The slow-down it shows (0.3–1 s from cruise) matches
 the coasting model on wood (0.58 s to ω = 0, 7 steps to a zero reading).
 
+The constants (motor, gearbox, encoder, surfaces), each with its unit and source, are
+:class:`~horde.robot.wheel_params.WheelParams` and :data:`~horde.robot.wheel_params.SURFACES`
+(:mod:`horde.robot.wheel_params`); this module re-exports them with the wheel itself.
+
 Integration
 -----------
 Between regime changes (the friction sign, stick/slip, the coast current reaching 0) the
@@ -68,7 +72,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -77,13 +80,19 @@ from numpy.typing import NDArray
 from horde._checks import check_number, check_positive_int
 from horde._state import FlatState, restore_array, rng_state, set_rng_state
 from horde.robot import _wheel_kernels as _k
+from horde.robot.wheel_params import (
+    SURFACES,
+    Surface,
+    WheelParams,
+    get_surface,
+    make_params,
+)
 
 __all__ = [
     "LEVEL_EDGES_COUNTS_PER_S",
     "N_LEVELS",
     "ROTATE",
     "STOP",
-    "STOP_MODES",
     "SURFACES",
     "Surface",
     "WheelBatch",
@@ -102,7 +111,6 @@ __all__ = [
 STOP = 0
 ROTATE = 1
 
-STOP_MODES = ("coast", "brake")
 
 # Speed edges (encoder counts per second) between velocity levels 1..7. Fixed in encoder
 # units, not per surface: level 7 starts at 6000 counts/s ≈ 19.6 rad/s, below the slowest
@@ -116,249 +124,6 @@ N_LEVELS = len(LEVEL_EDGES_COUNTS_PER_S) + 2
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-
-@dataclass(frozen=True)
-class Surface:
-    """What the floor (or the air) adds at the wheel.
-
-    On the floor the wheel drags its share of the robot's body: a reflected inertia and a
-    rolling resistance (tyre and the omni-wheel rollers scrubbing). Suspended, it adds nothing.
-    """
-
-    name: str
-    body_inertia_kgm2: float
-    """Share of the robot's body inertia reflected to this wheel [kg m²]."""
-    coulomb_torque_nm: float
-    """Rolling resistance as a Coulomb torque at the wheel [N m]."""
-    viscous_nms: float
-    """Speed-proportional drag at the wheel [N m s/rad]."""
-    source: str = ""
-    """Where the numbers come from."""
-
-    def __post_init__(self) -> None:
-        for name in ("body_inertia_kgm2", "coulomb_torque_nm", "viscous_nms"):
-            check_number(name, getattr(self, name), 0.0)
-
-
-# Robot body: 4.5 kg (assumed: a ~0.5 m battery-powered three-wheeled base), three omni-wheels
-# of radius 0.05 m (assumed), so one wheel carries about (m/3) r² = 1.5 · 0.05² kg m².
-_ROBOT_MASS_KG = 4.5
-_WHEEL_RADIUS_M = 0.05
-_BODY_SHARE_KGM2 = _ROBOT_MASS_KG / 3.0 * _WHEEL_RADIUS_M**2
-
-SURFACES: dict[str, Surface] = {
-    "wood": Surface(
-        "wood",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.29,
-        viscous_nms=0.0,
-        source=(
-            "body share (m/3) r² with m = 4.5 kg, r = 0.05 m (assumed); rolling resistance "
-            "calibrated so a wheel slows from cruise to 0 in ≈ 0.6 s, inside the 0.3–1 s the "
-            "real Critterbot log shows on its floor (data/raw/critterbot/README.md)"
-        ),
-    ),
-    "carpet": Surface(
-        "carpet",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.45,
-        viscous_nms=0.002,
-        source=(
-            "same body share as wood; rolling resistance ≈ 1.5× wood and a little pile "
-            "damping (assumed: tyres sink into the pile), giving the fastest stop"
-        ),
-    ),
-    "low_friction": Surface(
-        "low_friction",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.10,
-        viscous_nms=0.0,
-        source=(
-            "same body share as wood; rolling resistance ≈ 1/3 of wood (assumed: polished "
-            "tile or the seed's 'ice' example)"
-        ),
-    ),
-    "suspended": Surface(
-        "suspended",
-        body_inertia_kgm2=0.0,
-        coulomb_torque_nm=0.0,
-        viscous_nms=0.0,
-        source=(
-            "robot lifted: the wheel turns only itself and the drivetrain (seed paper: "
-            "'greatly reduced friction and inertia')"
-        ),
-    ),
-}
-
-
-# Pololu 37D 12 V motor: K_e = (V_s − R i_free)/ω_free with 10 000 RPM and 0.15 A free-run,
-# R = 12 V / 5.5 A stall.
-_R_POLOLU_OHM = 12.0 / 5.5
-_KE_POLOLU_V_S = (12.0 - 0.15 * _R_POLOLU_OHM) / (10_000.0 * 2.0 * math.pi / 60.0)
-_NO_LOAD_TORQUE_WHEEL_NM = 30.0 * _KE_POLOLU_V_S * 0.15  # N K_t i_free at the 30:1 output
-_NO_LOAD_SPEED_WHEEL_RAD_S = 330.0 * 2.0 * math.pi / 60.0
-
-
-@dataclass(frozen=True)
-class WheelParams:
-    """Motor, gearbox, encoder and control constants, plus the surface under the wheel.
-
-    Motor and encoder: Pololu 30:1 Metal Gearmotor 37D 12 V with 64 CPR encoder (item #4752;
-    pololu.com/product/1442 family table): at 12 V, 10 000 RPM and 0.15 A free-run at the motor
-    (330 RPM at the 30:1 output), 5.5 A stall. The Critterbot's own motors are not public; this
-    gearmotor matches the log's magnitudes (free speed ≈ 106 counts per 10 ms, the public
-    firmware's setpoint clamp of ±100 clicks per 10 ms; data/raw/critterbot/README.md).
-    """
-
-    surface: Surface = field(default_factory=lambda: SURFACES["wood"])
-    """The surface under the wheel; :data:`SURFACES` holds the named ones."""
-    supply_voltage_v: float = 12.0
-    """Full (ROTATE) voltage V_s [V]; the gearmotor's rated voltage (Pololu 37D)."""
-    resistance_ohm: float = _R_POLOLU_OHM
-    """Armature resistance R [Ω] = V_s / stall current 5.5 A (Pololu 37D 12 V)."""
-    inductance_h: float = 1.0e-3
-    """Armature inductance L [H]; assumed (not in the datasheet; typical of 35 mm can
-    motors), L/R ≈ 0.46 ms."""
-    back_emf_v_s_per_rad: float = _KE_POLOLU_V_S
-    """K_e [V s/rad] = (V_s − R i_free) / ω_free with ω_free = 10 000 RPM (Pololu 37D)."""
-    torque_constant_nm_per_a: float = _KE_POLOLU_V_S
-    """K_t [N m/A]; equal to K_e in SI units for an ideal PM DC motor."""
-    gear_ratio: float = 30.0
-    """N, motor turns per wheel turn (Pololu 37D 30:1)."""
-    rotor_inertia_kgm2: float = 3.0e-6
-    """J_rotor [kg m²] at the motor shaft; assumed (not published): ≈ ½ m r² of a 60 g,
-    10 mm-radius armature in the 34.5 mm can."""
-    wheel_inertia_kgm2: float = 1.5e-4
-    """J_wheel [kg m²]; assumed: a 0.1 kg omni-wheel of radius 0.05 m, 0.6 m r²."""
-    drivetrain_coulomb_nm: float = 0.7 * _NO_LOAD_TORQUE_WHEEL_NM
-    """τ_c of motor brushes and gearbox at the wheel [N m]: 70 % of the no-load torque
-    N K_t i_free (i_free = 0.15 A, Pololu 37D); the 70/30 Coulomb/viscous split is assumed."""
-    drivetrain_viscous_nms: float = 0.3 * _NO_LOAD_TORQUE_WHEEL_NM / _NO_LOAD_SPEED_WHEEL_RAD_S
-    """b of the drivetrain at the wheel [N m s/rad]: the other 30 % of the no-load torque,
-    divided by the no-load wheel speed 330 RPM (Pololu 37D)."""
-    stiction_ratio: float = 1.3
-    """τ_s / τ_c, breakaway over sliding friction; assumed (typical dry-contact ratio)."""
-    encoder_cpr_motor: float = 64.0
-    """Encoder counts per motor revolution, quadrature (Pololu 37D encoder)."""
-    control_period_s: float = 0.1
-    """Control period [s]: the seed's 10 Hz."""
-    stop_mode: str = "coast"
-    """``coast`` (H-bridge off; the Critterbot firmware's STOP) or ``brake`` (shorted)."""
-    encoder_noise: float = 0.0
-    """Relative std σ of the counts moved per step (0 = noiseless)."""
-    n_check: int = 8
-    """Sub-intervals per control period on which regime changes are looked for."""
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.surface, Surface):
-            raise ValueError(f"surface must be a Surface, got {self.surface!r}")
-        for name in (
-            "supply_voltage_v",
-            "resistance_ohm",
-            "inductance_h",
-            "back_emf_v_s_per_rad",
-            "torque_constant_nm_per_a",
-            "gear_ratio",
-            "rotor_inertia_kgm2",
-            "wheel_inertia_kgm2",
-            "encoder_cpr_motor",
-            "control_period_s",
-        ):
-            check_number(name, getattr(self, name), 0.0, open_low=True)
-        for name in ("drivetrain_coulomb_nm", "drivetrain_viscous_nms", "encoder_noise"):
-            check_number(name, getattr(self, name), 0.0)
-        check_number("stiction_ratio", self.stiction_ratio, 1.0)
-        if self.stop_mode not in STOP_MODES:
-            raise ValueError(f"stop_mode must be one of {STOP_MODES}, got {self.stop_mode!r}")
-        if int(self.n_check) != self.n_check or self.n_check < 1:
-            raise ValueError(f"n_check must be a positive integer, got {self.n_check!r}")
-
-    @property
-    def inertia_kgm2(self) -> float:
-        """J = N² J_rotor + J_wheel + J_body [kg m²]."""
-        return (
-            self.gear_ratio**2 * self.rotor_inertia_kgm2
-            + self.wheel_inertia_kgm2
-            + self.surface.body_inertia_kgm2
-        )
-
-    @property
-    def coulomb_torque_nm(self) -> float:
-        """Total sliding friction τ_c at the wheel [N m]."""
-        return self.drivetrain_coulomb_nm + self.surface.coulomb_torque_nm
-
-    @property
-    def viscous_nms(self) -> float:
-        """Total viscous coefficient b at the wheel [N m s/rad]."""
-        return self.drivetrain_viscous_nms + self.surface.viscous_nms
-
-    @property
-    def breakaway_torque_nm(self) -> float:
-        """τ_s = stiction_ratio · τ_c [N m]."""
-        return self.stiction_ratio * self.coulomb_torque_nm
-
-    @property
-    def counts_per_rev(self) -> float:
-        """Encoder counts per wheel revolution."""
-        return self.encoder_cpr_motor * self.gear_ratio
-
-    @property
-    def free_speed_rad_s(self) -> float:
-        """Analytic steady ω under ROTATE: N K_t (V_s − K_e N ω)/R = b ω + τ_c."""
-        n, kt, ke, r = (
-            self.gear_ratio,
-            self.torque_constant_nm_per_a,
-            self.back_emf_v_s_per_rad,
-            self.resistance_ohm,
-        )
-        stall = n * kt * self.supply_voltage_v / r
-        if stall <= self.breakaway_torque_nm:
-            return 0.0
-        return (stall - self.coulomb_torque_nm) / (self.viscous_nms + n * n * kt * ke / r)
-
-    @property
-    def free_current_a(self) -> float:
-        """Steady current under ROTATE [A]."""
-        w = self.free_speed_rad_s
-        if w == 0.0:
-            return self.supply_voltage_v / self.resistance_ohm
-        return (
-            self.supply_voltage_v - self.back_emf_v_s_per_rad * self.gear_ratio * w
-        ) / self.resistance_ohm
-
-
-def get_surface(surface: str | Surface) -> Surface:
-    """The named surface, or ``surface`` itself; an unknown name lists the known ones."""
-    if isinstance(surface, Surface):
-        return surface
-    try:
-        return SURFACES[surface]
-    except (KeyError, TypeError):
-        raise ValueError(f"surface must be one of {sorted(SURFACES)}, got {surface!r}") from None
-
-
-_PARAM_FIELDS = frozenset(f.name for f in dataclasses.fields(WheelParams)) - {"surface"}
-_SURFACE_FIELDS = frozenset(f.name for f in dataclasses.fields(Surface)) - {"name"}
-
-
-def make_params(surface: str | Surface = "wood", **overrides: Any) -> WheelParams:
-    """Parameters on a named surface; keyword overrides may name WheelParams or Surface fields.
-
-    >>> make_params("suspended", control_period_s=0.05, stop_mode="brake").stop_mode
-    'brake'
-    """
-    surf = get_surface(surface)
-    surf_over = {k: overrides.pop(k) for k in list(overrides) if k in _SURFACE_FIELDS}
-    unknown = set(overrides) - _PARAM_FIELDS
-    if unknown:
-        raise ValueError(
-            f"unknown parameter(s) {sorted(unknown)}; known: "
-            f"{sorted(_PARAM_FIELDS | _SURFACE_FIELDS)}"
-        )
-    if surf_over:
-        surf = dataclasses.replace(surf, **surf_over)
-    return WheelParams(surface=surf, **overrides)
 
 
 #: The kernel's parameter slots and the WheelParams attribute each holds.
