@@ -8,7 +8,7 @@ Repeated indices are allowed and mean *summed*: the dense vector is
 ``x[j] = Σ_{i: indices[i] = j} values[i]``. :meth:`SparseFeatures.combine`, which builds the
 expected next feature vector φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a), relies on this: it
 concatenates the inputs and leaves repeated indices in place rather than paying for a sort.
-Every GQ(λ) kernel in :mod:`horde.gq` handles repeated indices this way.
+Every GQ(λ) kernel in :mod:`horde.learners.gq` handles repeated indices this way.
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ from horde.learners.autostep import AutostepGQLambda
 from horde.learners.gq import GQLambda
 from horde.learners.true_online import TrueOnlineGQLambda
 from horde.questions import ConstantPolicy, discounted_return_question, stopping_time_question
-from horde.stopping import N_SEED_STATES, StoppingDemons
+from horde.robot.encoding import N_SEED_STATES
+from horde.robot.stopping import StoppingDemons
 
 LEARNERS = [GQLambda, TrueOnlineGQLambda, AutostepGQLambda]
 

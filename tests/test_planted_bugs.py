@@ -96,7 +96,7 @@ def test_a_discounted_return_cumulant_is_the_signal_of_the_next_observation(kind
 
 
 # --- 2. the curiosity norms on the sparse λ = 0 kernel ----------------------------------------
-N_BIG = 512  # the λ = 0 sparse kernel is taken when 8 · (k_φ + k_φ̄) < n (horde/gq.py)
+N_BIG = 512  # the λ = 0 sparse kernel is taken when 8 · (k_φ + k_φ̄) < n (horde/learners/gq.py)
 
 
 def _spy_on_sparse_lam0(monkeypatch: pytest.MonkeyPatch) -> list[int]:
@@ -116,7 +116,7 @@ def _spy_on_sparse_lam0(monkeypatch: pytest.MonkeyPatch) -> list[int]:
 def test_the_sparse_lam0_norms_are_those_of_the_weight_change(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Catches: horde/_gq_kernels.py, ``gq_step_sparse_lam0``,
+    """Catches: horde/learners/_gq_kernels.py, ``gq_step_sparse_lam0``,
     ``norms_out[1, d] = np.sqrt(n2)`` → ``norms_out[1, d] = n2`` (the square root of ‖Δθ‖_2
     dropped), and ``adth = abs(dth)`` → ``adth = dth`` (‖Δθ‖_1 and ‖Δθ‖_∞ of signed entries).
 
@@ -170,11 +170,11 @@ PATHS = [(c, b, k) for c in LEARNERS for b in BACKENDS for k in KINDS]
 def test_a_non_finite_w_alone_is_caught(learner_class: str, backend: str, kind: str) -> None:
     """Catches, in the finiteness check of each path:
 
-    * horde/_true_online_kernels.py, ``true_online_step``:
+    * horde/learners/_true_online_kernels.py, ``true_online_step``:
       ``flag += (tn - tn) + (wn - wn)`` → ``flag += tn - tn``;
-    * horde/_autostep_kernels.py, ``autostep_step``:
+    * horde/learners/_autostep_kernels.py, ``autostep_step``:
       ``flag += (tn - tn) + (wn - wn) + (aj - aj)`` → ``flag += (tn - tn) + (aj - aj)``;
-    * horde/_learner_base.py, ``_numpy_outcome`` (both learners' numpy backend):
+    * horde/learners/base.py, ``_numpy_outcome`` (both learners' numpy backend):
       ``finite = np.isfinite(self._theta).all(axis=1) & np.isfinite(self._state[_W]).all(axis=1)``
       → ``finite = np.isfinite(self._theta).all(axis=1)``.
 
@@ -192,10 +192,10 @@ def test_a_non_finite_w_alone_is_caught(learner_class: str, backend: str, kind: 
 def test_the_first_non_finite_demon_is_named(learner_class: str, backend: str, kind: str) -> None:
     """Catches, besides the changes of the test above (which would name demon 2):
 
-    * horde/_true_online_kernels.py, ``_finish_demon`` (both kernels):
+    * horde/learners/_true_online_kernels.py, ``_finish_demon`` (both kernels):
       ``if bad < 0 and not np.isfinite(flag + delta * 0.0):`` →
       ``if not np.isfinite(flag + delta * 0.0):`` (the last non-finite demon named);
-    * horde/_learner_base.py, ``_numpy_outcome``:
+    * horde/learners/base.py, ``_numpy_outcome``:
       ``int(np.flatnonzero(~finite)[0])`` → ``int(np.flatnonzero(~finite)[-1])``.
 
     Demons 1 and 3 get a non-finite w only (η = 1e300, as above); demon 2 a non-finite δ
@@ -219,10 +219,10 @@ def test_the_first_non_finite_demon_is_named(learner_class: str, backend: str, k
 def test_autostep_h_decay_is_clipped_at_zero(backend: str, kind: str) -> None:
     """Catches: the h-decay factor left unclipped,
 
-    * horde/_autostep_kernels.py, ``autostep_step``:
+    * horde/learners/_autostep_kernels.py, ``autostep_step``:
       ``hd[j] = hd[j] * max(1.0 - aj * eb * xj, 0.0) + aj * delta * eb`` →
       ``hd[j] = hd[j] * (1.0 - aj * eb * xj) + aj * delta * eb``;
-    * horde/autostep.py, ``_step_numpy``:
+    * horde/learners/autostep.py, ``_step_numpy``:
       ``h * np.maximum(1.0 - alpha_t * e_bar_t * x2, 0.0)`` →
       ``h * (1.0 - alpha_t * e_bar_t * x2)``.
 

@@ -28,7 +28,8 @@ from experiments.common.stream import (
 )
 from experiments.curiosity.run import Distractors
 from experiments.stopping_curve.behaviour import RandomBursts
-from horde.behaviours import (
+from horde.learners.gq import GQLambda
+from horde.robot.behaviours import (
     Alternation,
     Behaviour,
     CuriosityQLearning,
@@ -36,7 +37,6 @@ from horde.behaviours import (
     TaskQLearning,
     UniformRandom,
 )
-from horde.learners.gq import GQLambda
 
 PHASES = [Phase("wood", 120), Phase("suspended", 80)]
 DEMON = DemonSettings(alpha=0.1, eta=0.01, lam=0.9)
@@ -316,7 +316,7 @@ def test_a_stream_killed_with_sigkill_resumes_bit_for_bit(tmp_path: Path) -> Non
 
 
 def test_a_state_that_does_not_fit_is_named() -> None:
-    from horde.wheel import WheelBatch
+    from horde.robot.wheel import WheelBatch
 
     rng = np.random.default_rng(0)
     q = TaskQLearning()

@@ -24,8 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from horde.learners.autostep import AutostepGQLambda
 from horde.learners.gq import GQLambda
 from horde.learners.true_online import TrueOnlineGQLambda
+from horde.robot.stopping import Learner, LearnerFactory
 from horde.sparse import SparseFeatures
-from horde.stopping import Learner, LearnerFactory
 
 __all__ = [
     "AUTOSTEP_CAPPED_ALPHA_MAX",
@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 AUTOSTEP_CAPPED_MU = 0.1
-"""μ of ``autostep_capped``: the learners branch's setting (:mod:`horde.autostep`'s docstring)"""
+"""μ of ``autostep_capped`` (see :mod:`horde.learners.autostep`'s docstring)"""
 AUTOSTEP_CAPPED_ALPHA_MAX = 0.05
 """the step-size ceiling α_max of ``autostep_capped``, from the same place"""
 

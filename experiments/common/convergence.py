@@ -13,12 +13,12 @@ held for at least ``min_hold`` steps; otherwise the robot is censored at the pha
 
 The truth is the robot's own: the mean, over its STOP-visits to s during the phase, of the
 true number of steps to the first zero reading with STOP held from the wheel's physical state
-at that visit (:func:`horde.truth.stopping_steps`), the every-visit Monte-Carlo target of a
-λ = 1 demon over those same visits (:func:`horde.truth.visit_means`).
+at that visit (:func:`horde.robot.truth.stopping_steps`), the every-visit Monte-Carlo target of a
+λ = 1 demon over those same visits (:func:`horde.robot.truth.visit_means`).
 
 How an experiment uses it: collect each STOP-visit's wheel state before the action (from
 :attr:`experiments.common.stream.StreamStep.before`), get :func:`stop_truths` and reduce them
-per robot with :func:`horde.truth.visit_means`, then :func:`relative_error` of the demon's
+per robot with :func:`horde.robot.truth.visit_means`, then :func:`relative_error` of the demon's
 answers over time and :func:`convergence_step`; summarise with :func:`convergence_stats`.
 """
 
@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 
 from experiments.common.settings import WheelSettings
 from experiments.common.stats import mean_ci
-from horde.truth import stopping_steps
-from horde.wheel import WheelBatch, WheelState
+from horde.robot.truth import stopping_steps
+from horde.robot.wheel import WheelBatch, WheelState
 
 __all__ = ["converged_at", "convergence_stats", "convergence_step", "relative_error", "stop_truths"]
 

@@ -3,7 +3,7 @@
 Every experiment drives this loop. For B independent robots at once, each control step t:
 
 1. the task's desired mode m_t (the 5 s / 5 s square wave) and the wheel's velocity level give
-   the seed's state s_t = 2 · level_t + m_t (:func:`horde.encoding.seed_state`), which the
+   the seed's state s_t = 2 · level_t + m_t (:func:`horde.robot.encoding.seed_state`), which the
    behaviour sees; the demon sees its own features of (reading_t, level_t, m_t);
 2. the behaviour gives b(·|s_t), and a_t is drawn from it;
 3. the batched wheel runs one control period under a_t, giving the reading (ticks) at t + 1;
@@ -24,7 +24,7 @@ How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
                     also need the previous action a_{t−1} (STOP at t = 0, the robot at rest)
                     define ``encode_with_previous_action(reading, level, mode, action)``
                     instead (:class:`ActionDemonFeatures`), which the loop then calls.
-    ``learner=``    a :data:`horde.stopping.LearnerFactory`, ``(n_demons, n_features, alpha,
+    ``learner=``    a :data:`horde.robot.stopping.LearnerFactory`, ``(n_demons, n_features, alpha,
                     eta, lam) → learner`` with GQLambda's ``update(phi, rho, r, z, gamma,
                     phi_bar)``; default GQLambda.
     ``observers=``  :class:`StreamObserver` objects: ``on_start(total_steps, batch_size,
@@ -32,7 +32,7 @@ How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
                     current, encoder residual before and after, surface, action, b, …), and
                     ``on_phase_end(index, phase, behaviour)``. :class:`StreamRecorder` keeps it
                     all; a truth observer can restore ``step.before`` in
-                    :func:`horde.truth.roll_out`.
+                    :func:`horde.robot.truth.roll_out`.
     ``curiosity_sources=``  :class:`CuriositySource` objects whose (B,) output is added to r_c
                     (curiosity's distractor demons).
     ``divergence=`` a :class:`DivergenceGuard`: resets a demon whose |θ| exceeds a bound and
@@ -82,10 +82,10 @@ from experiments.common.stream_hooks import (
 from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
 from horde._state import FlatState, restore_array, saved_int
 from horde._types import FloatArray, IntArray
-from horde.behaviours import Behaviour, sample_actions
-from horde.encoding import STOP, seed_state, stop_rho
-from horde.stopping import LearnerFactory, StoppingDemons
-from horde.wheel import WheelBatch, WheelState, desired_mode, rest_state
+from horde.robot.behaviours import Behaviour, sample_actions
+from horde.robot.encoding import STOP, seed_state, stop_rho
+from horde.robot.stopping import LearnerFactory, StoppingDemons
+from horde.robot.wheel import WheelBatch, WheelState, desired_mode, rest_state
 
 __all__ = [
     "StreamCheckpoint",
@@ -265,7 +265,7 @@ class StreamRecord:
     action: IntArray
     behaviour_probability: FloatArray
     rho: FloatArray
-    """ρ_t for π = STOP (:func:`horde.encoding.stop_rho`)"""
+    """ρ_t for π = STOP (:func:`horde.robot.encoding.stop_rho`)"""
     delta: FloatArray
     curiosity: FloatArray
     task_reward: FloatArray

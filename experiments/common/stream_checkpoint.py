@@ -17,7 +17,7 @@ What a stream checkpoint holds (a :mod:`horde.checkpoint` file of kind ``"stream
       demon's active state indices);
     * ``action_draws``: the action generator's state at the start of t's phase (the loop
       draws a phase's uniforms at once, so a resume draws them again from there);
-    * ``wheel``: :meth:`horde.wheel.WheelBatch.get_state` (physical state, noise generator);
+    * ``wheel``: :meth:`horde.robot.wheel.WheelBatch.get_state` (physical state, noise generator);
     * ``behaviour``: the behaviour's ``get_state()`` (Q, a bandit's preferences, arms and
       generator, ...);
     * ``demons``: the learner's ``get_state()`` (GQLambda's θ, w, e, γ_t, the last ‖Δθ‖

@@ -6,7 +6,7 @@ from typing import Any
 
 import pandas as pd
 
-from horde.encoding import FIG1_LEVEL
+from horde.robot.encoding import FIG1_LEVEL
 
 __all__ = ["wheels"]
 

@@ -17,8 +17,9 @@ from experiments.common.stream import DivergenceGuard, StreamRecord, StreamStep,
 from experiments.curiosity.behaviours import make_behaviour
 from experiments.curiosity.settings import RunSettings
 from horde._state import part_of, prefixed, rng_state, set_rng_state
-from horde.behaviours import GradientBandit
-from horde.encoding import (
+from horde.learners.gq import GQLambda
+from horde.robot.behaviours import GradientBandit
+from horde.robot.encoding import (
     FIG1_STATE,
     N_MODES,
     N_SEED_STATES,
@@ -27,10 +28,9 @@ from horde.encoding import (
     state_action_index,
     stop_rho,
 )
-from horde.learners.gq import GQLambda
+from horde.robot.truth import empirical_stopping_steps, reachable_levels, visit_means
+from horde.robot.wheel import WheelState
 from horde.sparse import SparseFeatures
-from horde.truth import empirical_stopping_steps, reachable_levels, visit_means
-from horde.wheel import WheelState
 
 __all__ = [
     "MEASURES",

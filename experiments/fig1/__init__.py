@@ -4,7 +4,8 @@
     python -m experiments.fig1.plot [--help]   # its figure: figures/fig1_stopping_time.*
 
 The robot follows the seed's learned task behaviour (ε-greedy Q-learning rewarded for following
-the 5 s / 5 s desired mode, :class:`horde.behaviours.TaskQLearning`); one GQ(λ) demon per robot
+the 5 s / 5 s desired mode, :class:`horde.robot.behaviours.TaskQLearning`); one GQ(λ) demon
+per robot
 answers q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ over the seed's 32 features, with ρ
 from the behaviour's exact probabilities and θ = 0 at the start. The run is wood, then
 suspended, for ``n_seeds`` robots at once (:func:`experiments.common.stream.run_stream`);
@@ -25,7 +26,7 @@ The empirical truths (the simulator's own measurement, no learning)
       window at which the robot was in (level 7, STOP) and took STOP — every step that updates
       Q((7, STOP), STOP) — the wheel's recorded physical state (speed, current, encoder phase)
       is restored in the simulator and STOP is held until the reading is 0
-      (:func:`horde.wheel.empirical_stopping_steps`). Their mean per robot is the every-visit
+      (:func:`horde.robot.truth.empirical_stopping_steps`). Their mean per robot is the every-visit
       Monte-Carlo target of a λ = 1 demon.
     * ``full_speed_steps``: the clean number, STOP from the steady ROTATE speed.
     The two differ because level 7 aliases every reading ≥ 600 ticks per step: the wheel is

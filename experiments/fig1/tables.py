@@ -7,7 +7,7 @@ from typing import Any
 
 import pandas as pd
 
-from horde.wheel import SURFACES
+from horde.robot.wheel import SURFACES
 
 __all__ = ["ablation", "predicted", "settings", "surfaces", "visits", "yes"]
 

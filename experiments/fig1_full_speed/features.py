@@ -1,6 +1,6 @@
 """The seed's 16 states plus one bit: the previous action (32 states).
 
-The seed's state s = 2 · level + m (:func:`horde.encoding.seed_state`) cannot tell the step at
+The seed's state s = 2 · level + m (:func:`horde.robot.encoding.seed_state`) cannot tell the step at
 which STOP is first taken from steady full speed from the next steps of the same stop: the
 wheel still reads level 7 (≥ 600 ticks per step) for 1 to 9 steps after STOP, depending on
 the surface. The previous action a_{t−1} tells them apart: at the first step of a stop from
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from horde.encoding import N_ACTIONS, N_SEED_STATES, seed_state
+from horde.robot.encoding import N_ACTIONS, N_SEED_STATES, seed_state
 
 __all__ = ["N_PREVIOUS_ACTION_STATES", "PreviousActionFeatures", "previous_action_state"]
 

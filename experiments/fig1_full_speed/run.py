@@ -10,7 +10,7 @@ state (level 7, desired STOP, a_{t−1} = ROTATE) is the first step of a stop, r
 steady full speed after the ROTATE half of the square wave, and no later step of that stop.
 
 The plotted answer is Q((7, STOP, ROTATE), STOP). Its truth is the time from steady full speed
-(:func:`horde.truth.empirical_stopping_steps`, STOP held from the analytic steady ROTATE state
+(:func:`horde.robot.truth.empirical_stopping_steps`, STOP held from the analytic steady ROTATE state
 with a random encoder phase). As a check of what the state stands for, every visit to it in
 the phase's last window at which STOP was taken is restored in the simulator and rolled out
 too (``visit_empirical_steps``): exploratory ROTATEs in a STOP half also lead to it, from a
@@ -39,10 +39,10 @@ from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.fig1_full_speed.settings import FullSpeedSettings
-from horde.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
 from horde.progress import progress
-from horde.truth import empirical_stopping_steps, visit_means
-from horde.wheel import SURFACES, WheelState
+from horde.robot.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
+from horde.robot.truth import empirical_stopping_steps, visit_means
+from horde.robot.wheel import SURFACES, WheelState
 
 __all__ = ["AGREEMENT", "FULL_SPEED_STATE", "PhaseResult", "main", "run_phases"]
 

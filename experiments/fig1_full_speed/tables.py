@@ -7,7 +7,7 @@ from typing import Any
 import pandas as pd
 
 from experiments.fig1.tables import predicted, yes
-from horde.wheel import SURFACES
+from horde.robot.wheel import SURFACES
 
 __all__ = ["surfaces", "top_level"]
 

@@ -3,25 +3,26 @@
     python -m experiments.many_questions [--help]
 
 One simulated robot follows the seed's learned task behaviour (ε-greedy Q-learning rewarded for
-following the 5 s / 5 s desired mode, :class:`horde.behaviours.TaskQLearning`) on wood, then
+following the 5 s / 5 s desired mode, :class:`horde.robot.behaviours.TaskQLearning`) on wood, then
 suspended, through the shared stream loop (:func:`experiments.common.stream.run_stream`). A
 :class:`HordeObserver` turns each step into a :class:`~.questions.WheelObservation` and steps a
 :class:`horde.Horde` of every question of :mod:`.questions` (≥ 200, most of them off-policy)
 with GQ(λ) over the shared tile features. Its update lags the stream by one step, because
 π = b needs b(·|s_{t+1}) for φ̄_{t+1}, which the behaviour gives only at t + 1.
 
-Ground truth (the simulator's own measurement, no learning; :mod:`horde.truth`, the module
+Ground truth (the simulator's own measurement, no learning; :mod:`horde.robot.truth`, the module
 Fig. 1 uses). At every ``truth_every``-th step t (a *visit*) the observer keeps the wheel's
 physical state before a_t (speed, current, encoder phase), the reading, the mode's clock and the
 behaviour's Q-table. After the stream, every visit's state is restored in a
-:class:`~horde.wheel.WheelBatch` (visits batched, one batch per surface and target policy) and
-the target policy is rolled out (:func:`horde.truth.roll_out`) for K steps, γ_max^K ≤
+:class:`~horde.robot.wheel.WheelBatch` (visits batched, one batch per surface and target policy) and
+the target policy is rolled out (:func:`horde.robot.truth.roll_out`) for K steps, γ_max^K ≤
 ``truth_tail``. One rollout per visit serves every question with that policy: π = STOP and
 π = ROTATE and π = task are deterministic and the wheel has no noise, so one rollout is exact;
 π = b is averaged over ``truth_rollouts`` rollouts, the behaviour frozen as it was at the visit
 and following the desired mode's square wave from t on, stratified on the first action (half
 the rollouts start with each action, weighted by b(a|s_t)). A question's truth at a
-visit is its return from there, G = Σ_k (Π_{j<k} γ_j) c_k (:func:`horde.truth.discounted_returns`),
+visit is its return from there, G = Σ_k (Π_{j<k} γ_j) c_k
+(:func:`horde.robot.truth.discounted_returns`),
 where the first action is drawn from π too; the horde's answer is V^π(s_t) = Σ_a π(a|s_t)
 Q(s_t, a), read just before it learns from step t.
 
@@ -59,13 +60,13 @@ from experiments.many_questions.questions import (
     build_questions,
 )
 from experiments.many_questions.settings import ManyQuestionsSettings
-from horde.behaviours import TaskQLearning, sample_actions
-from horde.encoding import seed_state
 from horde.horde import Horde
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
 from horde.questions import Policy, Question
-from horde.truth import ActionPolicy, Trajectory, discounted_returns, hold, roll_out
-from horde.wheel import ROTATE, STOP, WheelBatch, WheelState, desired_mode
+from horde.robot.behaviours import TaskQLearning, sample_actions
+from horde.robot.encoding import seed_state
+from horde.robot.truth import ActionPolicy, Trajectory, discounted_returns, hold, roll_out
+from horde.robot.wheel import ROTATE, STOP, WheelBatch, WheelState, desired_mode
 
 __all__ = ["HordeObserver", "Visits", "ground_truths", "run", "task_behaviour"]
 

@@ -14,7 +14,7 @@ G_t = x_j(t+1) + γ G_{t+1}; the error of every demon at every step is then exac
 Features: each sensor is scaled to [0, 1] by its range over the log, then coded by two
 tilings of 8 bins each (the second offset by half a bin) plus a bias: binary sparse features
 with one active index per tiling per sensor. All demons share them, so one fused
-:class:`horde.gq.GQLambda` update per step serves the whole horde.
+:class:`horde.learners.gq.GQLambda` update per step serves the whole horde.
 
 The error of demon d over a window of steps is its RMSE against the ideal answer divided by
 the ideal answer's standard deviation over the whole log (NRMSE), reported for the first

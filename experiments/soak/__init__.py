@@ -6,10 +6,10 @@ Two runs, one after the other, in this process:
 
 ``fig1_stream``
     The Fig. 1 stream for ``stream_steps`` control steps (10⁷ by default; one robot, not a
-    batch: 10⁷ steps of one stream): the simulated wheel (:class:`horde.wheel.WheelBatch` of
+    batch: 10⁷ steps of one stream): the simulated wheel (:class:`horde.robot.wheel.WheelBatch` of
     one), on wood for the first half and suspended for the second, driven by the seed's learned
-    square-wave task behaviour (:class:`horde.behaviours.TaskQLearning`, Fig. 1's ε and step
-    size), and the time-to-stop demon (:class:`horde.stopping.StoppingDemons`, Fig. 1's α, η,
+    square-wave task behaviour (:class:`horde.robot.behaviours.TaskQLearning`, Fig. 1's ε and step
+    size), and the time-to-stop demon (:class:`horde.robot.stopping.StoppingDemons`, Fig. 1's α, η,
     λ) learning from it, with ρ from the behaviour's exact probabilities.
 ``horde``
     A horde of ``horde_questions`` demons (1000 by default) for ``horde_steps`` steps (10⁶)
@@ -26,7 +26,7 @@ exists, and the growth from it to the end and to the largest sample must stay wi
 
 Stopping and going on
     Every ``checkpoint_every`` steps (500 000 by default, a few minutes of work) a run saves
-    its state to ``data/soak/soak_checkpoint_<run>.npz`` (:mod:`horde.state_checkpoint`, kind
+    its state to ``data/soak/soak_checkpoint_<run>.npz`` (:mod:`horde.checkpoint`, kind
     ``"soak fig1_stream"`` or ``"soak horde"``, valid for these settings but ``out_dir``,
     ``table`` and ``checkpoint_every``): the wheel (physical state, noise generator), the task
     behaviour's Q, the demons' learner (θ, w, e, ...), the action generator, the level the next

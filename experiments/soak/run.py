@@ -12,7 +12,6 @@ from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
 from experiments.soak.table import format_kb, format_mb, render_table
 from horde._state import rng_state, set_rng_state
-from horde.behaviours import TaskQLearning, sample_actions
 from horde.checkpoint import load_state, remove_checkpoint, restore_parts, save_state
 from horde.features import OneHotStateAction
 from horde.horde import Horde
@@ -25,8 +24,9 @@ from horde.questions import (
     constant,
     discounted_return_question,
 )
-from horde.stopping import StoppingDemons
-from horde.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
+from horde.robot.behaviours import TaskQLearning, sample_actions
+from horde.robot.stopping import StoppingDemons
+from horde.robot.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 
 __all__ = ["checkpoint_path", "horde_questions", "main", "run_fig1_stream", "run_horde"]
 
@@ -55,7 +55,7 @@ class _SoakRun:
     """One soak run: a robot on the Fig. 1 stream and what learns from it, a step at a time.
 
     Subclasses set ``name``, build their learner and define :meth:`step` and :meth:`theta`;
-    ``parts`` are what a checkpoint saves (:mod:`horde.state_checkpoint`)."""
+    ``parts`` are what a checkpoint saves (:mod:`horde.checkpoint`)."""
 
     name = ""
 

@@ -7,7 +7,7 @@ tiling), and the code is crossed with the desired mode m and the previous action
 
     active state indices  (2 a_{t−1} + m) · F + tile_j(x),   j = 1 .. n_tilings,
 
-F = coder.n_features, so ``n_states`` = 4F, and :class:`horde.stopping.StoppingDemons` crosses
+F = coder.n_features, so ``n_states`` = 4F, and :class:`horde.robot.stopping.StoppingDemons` crosses
 it with the action (8F features, n_tilings active). The previous action is there for the
 reason of Fig. 1 from full speed: the reading is the mean speed over the last step, so after a
 ROTATE step (the wheel accelerating) it lags the speed the wheel has now, and after a STOP step
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from horde.encoding import N_ACTIONS, N_MODES, STOP, stop_block
+from horde.robot.encoding import N_ACTIONS, N_MODES, STOP, stop_block
 from horde.tiles import TileCoder
 
 __all__ = ["ReadingTiles"]

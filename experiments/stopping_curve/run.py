@@ -20,7 +20,7 @@ Ground truth (no learning): the STOP-mode visits of the run's last ``window_step
 by the wheel's speed v at the visit into ``n_speeds`` equal-width bins from 0 to the fastest
 visit. In each bin, up to ``max_rollouts`` visits (a seeded sample) have their recorded wheel
 state (speed, current, encoder phase) restored and STOP held until the reading is 0
-(:func:`horde.truth.empirical_stopping_steps`): ``empirical_steps`` is their mean. The
+(:func:`horde.robot.truth.empirical_stopping_steps`): ``empirical_steps`` is their mean. The
 prediction at a bin is, at the same sampled visits, each robot's converged Q at its own visits'
 (reading, previous action) (its θ at the end of the run), averaged per robot;
 ``predicted_steps`` ± ``predicted_ci95`` is the mean over the robots with a Student-t
@@ -44,10 +44,10 @@ from experiments.common.settings import Phase, settings_record
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.stopping_curve.settings import StoppingCurveSettings
-from horde.encoding import ROTATE, STOP
 from horde.progress import progress
-from horde.truth import empirical_stopping_steps
-from horde.wheel import SURFACES, WheelBatch, WheelState, rest_state
+from horde.robot.encoding import ROTATE, STOP
+from horde.robot.truth import empirical_stopping_steps
+from horde.robot.wheel import SURFACES, WheelBatch, WheelState, rest_state
 
 __all__ = ["burst_end_speeds", "main", "surface_curve"]
 

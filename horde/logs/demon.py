@@ -5,7 +5,7 @@ What the demon learns from a log
 Row t gives the state s_t = 2 · level(velocity_t) + m_t (the seed's 16-bit state), the action
 a_t and b(a_t|s_t); row t + 1 gives the next reading and s_{t+1}. The demon answers
 q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ with GQ(λ)
-(:class:`horde.stopping.StoppingDemons`), so a log of T rows gives T − 1 updates. Where b
+(:class:`horde.robot.stopping.StoppingDemons`), so a log of T rows gives T − 1 updates. Where b
 is unknown it is estimated from the log's own counts, b̂(a|s) = (n(s, a) + 1) / (n(s) + 2)
 (Laplace's rule; see :func:`estimate_behaviour_probabilities`): ρ is then only as good as
 that estimate.
@@ -30,11 +30,11 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.encoding import N_SEED_STATES
 from horde.logs.format import RobotLog
 from horde.progress import progress
-from horde.stopping import StoppingDemons
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
+from horde.robot.encoding import N_SEED_STATES
+from horde.robot.stopping import StoppingDemons
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
 
 __all__ = [
     "ReplayResult",
@@ -60,7 +60,7 @@ def velocity_levels(
     Level 0 iff |velocity| ≤ ``stopped_below`` (the wheel is seen to stand still); otherwise
     1 + the number of ``edges`` (increasing, in the log's velocity unit; default the simulated
     wheel's, in counts/s) that |velocity| reaches. With the defaults this equals
-    :func:`horde.wheel.velocity_level` of the simulator's readings.
+    :func:`horde.robot.wheel.velocity_level` of the simulator's readings.
     """
     e = np.asarray(edges, dtype=np.float64)
     if e.shape != (len(LEVEL_EDGES_COUNTS_PER_S),) or np.any(np.diff(e) <= 0) or e[0] <= 0:

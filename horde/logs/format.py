@@ -52,7 +52,7 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from horde.provenance import atomic_write
-from horde.wheel import ROTATE, STOP
+from horde.robot.wheel import ROTATE, STOP
 
 __all__ = ["FORMAT_VERSION", "LogFormatError", "RobotLog", "read_log", "write_log"]
 

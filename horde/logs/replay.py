@@ -57,7 +57,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from horde.encoding import N_SEED_STATES
 from horde.logs.demon import (
     PROBABILITY_SOURCES,
     ProbabilitySource,
@@ -76,7 +75,8 @@ from horde.provenance import (
     machine_facts,
     run_metadata,
 )
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
+from horde.robot.encoding import N_SEED_STATES
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
 
 __all__ = ["DivergedError", "ReplaySettings", "main", "parse_args", "replay", "run", "stretches"]
 
