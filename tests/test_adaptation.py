@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 from experiments.adaptation.analysis import learner_results, select_alphas
-from experiments.adaptation.main import main as run_study
 from experiments.adaptation.panel import LEARNERS, LearnerPanel, panel_factory
+from experiments.adaptation.run import main as run_study
 from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.settings import Phase
 from experiments.common.stream import run_stream

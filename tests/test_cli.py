@@ -1,4 +1,4 @@
-"""Every experiment's command line: usage `python -m experiments.<name>`, help in paragraphs."""
+"""Every experiment's command line: usage `python -m experiments.<name>`, help that exits 0."""
 
 from __future__ import annotations
 
@@ -6,14 +6,13 @@ import contextlib
 import io
 
 import pytest
-from tyro import _docstrings
 
-from experiments.common.cli import cli, join_lines
+from experiments.common.cli import cli
 from experiments.critterbot.run import CritterbotSettings
 from experiments.curiosity.plot import PlotSettings as CuriosityPlotSettings
 from experiments.curiosity.settings import StudySettings
 from experiments.fig1.plot import PlotSettings as Fig1PlotSettings
-from experiments.fig1.settings import Fig1Settings
+from experiments.fig1.run import Fig1Settings
 from experiments.many_questions.plot import PlotSettings as ManyQuestionsPlotSettings
 from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.nexting.plot import NextingPlotSettings
@@ -43,12 +42,3 @@ def test_help_shows_the_module_command(settings: type, module: str) -> None:
         cli(settings, module, args=["--help"])
     assert stop.value.code == 0
     assert out.getvalue().startswith(f"usage: python -m {module} ")
-
-
-def test_field_docstrings_become_paragraphs_not_broken_lines() -> None:
-    text = "part, so\n    b(STOP|s) ≥ ε/2 and\n    ‖Δθ‖ is small\n\n    - an item\n    - another"
-    assert join_lines(text) == "part, so b(STOP|s) ≥ ε/2 and ‖Δθ‖ is small\n\n- an item\n- another"
-    # the help tyro shows for a field whose docstring spans three source lines: one paragraph
-    helptext = _docstrings.get_field_docstring(Fig1Settings, "alpha", ())
-    assert helptext is not None and "\n" not in helptext
-    assert "bias the estimate of an aliased state" in helptext

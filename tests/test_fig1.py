@@ -15,9 +15,7 @@ from experiments.common.convergence import converged_at
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
-from experiments.fig1.analysis import plotted_state_truth
-from experiments.fig1.run import main
-from experiments.fig1.settings import Fig1Settings
+from experiments.fig1.run import Fig1Settings, main, plotted_state_truth
 from experiments.fig1.tables import ablation_table, settings_table, surfaces_table, visits_table
 from horde.behaviours import TaskQLearning
 from horde.encoding import FIG1_STATE

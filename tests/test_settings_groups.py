@@ -1,9 +1,8 @@
-"""The shared settings groups, the run-output writer, the Fig. 1 band and the make rules.
+"""The experiments' settings, the run-output writer, the Fig. 1 band and the make rules.
 
-Fig. 1, its full-speed variant, the stopping curve and the adaptation study build their settings
-from the field groups of :mod:`experiments.common.settings`; each group checks its own fields,
-and the classes keep the key order of the settings records the runs write (the report's Fig. 1
-settings table lists them in that order).
+Fig. 1, its full-speed variant, the stopping curve and the adaptation study each have one flat
+settings dataclass that checks its own fields and keeps the key order of the settings records
+the runs write (the report's Fig. 1 settings table lists them in that order).
 """
 
 from __future__ import annotations
@@ -22,10 +21,10 @@ from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.files import predictions_frame, write_run_outputs
 from experiments.common.settings import settings_record
 from experiments.common.stats import t_half_width
-from experiments.fig1.settings import Fig1Settings
-from experiments.fig1_full_speed.settings import FullSpeedSettings
+from experiments.fig1.run import Fig1Settings
+from experiments.fig1_full_speed.run import FullSpeedSettings
 from experiments.plotting import PredictionBand
-from experiments.stopping_curve.settings import StoppingCurveSettings
+from experiments.stopping_curve.run import StoppingCurveSettings
 from horde.provenance import REPO_ROOT, to_jsonable
 
 SETTINGS = {
@@ -62,15 +61,19 @@ def test_the_settings_record_matches_the_written_one(name: str) -> None:
     [
         (Fig1Settings, "ablation_seeds", 0, "ablation_seeds must be a positive int"),
         (Fig1Settings, "ablation_steps", 100, r"ablation_steps must be >= 3 \* window_steps"),
+        (Fig1Settings, "ablation", ((0.05, 1.0, 1.5),), r"epsilon must be in \[0, 1\]"),
+        (Fig1Settings, "ablation_seeds", 1, "ablation_seeds must be >= 2"),
+        (Fig1Settings, "eta", -1.0, "eta must be >= 0"),
+        (Fig1Settings, "tolerance", 1.0, r"tolerance must be in \(0, 1\)"),
         (Fig1Settings, "record_every", 0, "record_every must be a positive int"),
         (Fig1Settings, "n_seeds", 1, "n_seeds must be >= 2"),
         (Fig1Settings, "lam", 1.5, r"lam must be in \[0, 1\]"),
-        (Fig1Settings, "alpha", 0.0, "α must be > 0"),
+        (Fig1Settings, "alpha", 0.0, "alpha must be > 0"),
         (FullSpeedSettings, "alpha_study_steps", 100, "alpha_study_steps must be >= 3"),
         (FullSpeedSettings, "other_surface_steps", 100, "other_surface_steps must be >= 3"),
-        (FullSpeedSettings, "alpha_study", (0.01, -0.1), "α must be > 0"),
+        (FullSpeedSettings, "alpha_study", (0.01, -0.1), "alpha must be > 0"),
         (FullSpeedSettings, "wood_steps", 100, "wood_steps must be >= 3"),
-        (FullSpeedSettings, "alpha", 0.0, "α must be > 0"),
+        (FullSpeedSettings, "alpha", 0.0, "alpha must be > 0"),
         (StoppingCurveSettings, "n_speeds", 5, "n_speeds must be >= 10"),
         (StoppingCurveSettings, "steps", 0, "steps must be a positive int"),
         (StoppingCurveSettings, "max_burst_steps", True, "max_burst_steps must be a positive int"),
@@ -81,7 +84,7 @@ def test_the_settings_record_matches_the_written_one(name: str) -> None:
         (AdaptationSettings, "band", 1.0, r"band must be in \(0, 1\)"),
     ],
 )
-def test_every_group_checks_its_fields(
+def test_every_settings_class_checks_its_fields(
     settings: type, field: str, value: object, message: str
 ) -> None:
     with pytest.raises(ValueError, match=message):
@@ -145,7 +148,7 @@ def _prerequisites(target: str) -> set[str]:
 @pytest.mark.parametrize("name", sorted(SETTINGS))
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
-    assert {f"experiments/{name}/settings.py", "experiments/common/settings.py",
+    assert {f"experiments/{name}/run.py", "experiments/common/settings.py",
             "experiments/paths.py", "horde/gq.py"} <= run  # fmt: skip
     assert not {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
     others = {p for p in run if p.startswith("experiments/") and p.count("/") == 2}

@@ -1,8 +1,6 @@
 """``python -m experiments.adaptation``: select α, run the study, write data/adaptation/."""
 
-from __future__ import annotations
-
-from experiments.adaptation.main import main
+from experiments.adaptation.run import main
 from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.cli import cli
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import tyro
 
-from experiments.adaptation.main import main as run_study
+from experiments.adaptation.run import main as run_study
 from experiments.adaptation.settings import AdaptationSettings
 
 __all__ = ["CheckSettings", "main"]

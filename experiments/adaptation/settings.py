@@ -1,19 +1,23 @@
-"""The adaptation study's settings: a frozen dataclass behind the tyro CLI."""
+"""The adaptation study's settings: one flat frozen dataclass behind the tyro CLI."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 from experiments.common.settings import (
-    BandConvergenceSettings,
-    RobotsSettings,
-    TaskPhasesSettings,
+    BEHAVIOUR_EPSILON,
+    DemonSettings,
+    Phase,
+    TaskSettings,
+    WheelSettings,
+    check_in,
+    check_positive_int,
 )
 from experiments.paths import DATA_DIR
+from horde.behaviours import TaskQLearning
 
-__all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings", "AlphaSelectionSettings"]
+__all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings"]
 
 BASELINE = "gq"
 """the baseline's name: GQ(λ), the learner of Fig. 1"""
@@ -22,9 +26,17 @@ LEARNER_NAMES = ("gq", "true_online", "autostep", "autostep_capped")
 
 
 @dataclass(frozen=True)
-class AlphaSelectionSettings(RobotsSettings):
-    """Which learners are compared, and how each one's α is chosen (on another seed)."""
+class AdaptationSettings:
+    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α.
 
+    Every learner learns from the same robots' streams, with Fig. 1's η and λ; a robot not
+    converged by the end of a phase is censored there.
+    """
+
+    seed: int = 0
+    """seed of the reported run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
     selection_seed_offset: int = 1000
     """the α of each learner is chosen on the run of seed + this offset (never the reported
     seed: the choice must not see the data it is judged on)"""
@@ -38,18 +50,42 @@ class AlphaSelectionSettings(RobotsSettings):
     eligible_share: float = 0.8
     """an α is eligible if the learner converges from scratch (on wood) on at least this
     share of the selection run's robots: Fig. 1 changes the surface once the demon knows wood"""
-
-    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("selection_robots",)
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the behaviour's exploration ε (Fig. 1's): the planned action has probability 1 − ε/2"""
+    behaviour_step_size: float = 0.5
+    """the task Q-learner's step size"""
+    wood_steps: int = 30_000
+    """control steps on wood from θ = 0 (convergence "from scratch"), before the robot is
+    suspended"""
+    suspended_steps: int = 30_000
+    """control steps suspended (convergence "after the change")"""
+    band: float = 0.05
+    """relative error band of convergence: a robot has converged at the first step from which
+    its error stays within it to the end of the phase"""
+    min_hold_steps: int = 1_000
+    """a convergence must hold for at least this many steps before the phase ends"""
+    curve_every: int = 100
+    """keep the error curves every this many steps"""
+    swing_periods: int = 20
+    """task periods at each phase's end over which the prediction's within-period swing is
+    averaged"""
+    out_dir: Path = DATA_DIR / "adaptation"
+    """where the data files are written"""
 
     def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.selection_robots < 2:
-            raise ValueError(
-                f"selection_robots must be >= 2 for intervals; got {self.selection_robots}"
-            )
+        for name in ("n_seeds", "selection_robots", "wood_steps", "suspended_steps",
+                     "min_hold_steps", "curve_every", "swing_periods"):  # fmt: skip
+            check_positive_int(name, getattr(self, name))
+        for name in ("n_seeds", "selection_robots"):
+            if getattr(self, name) < 2:
+                raise ValueError(f"{name} must be >= 2 for intervals; got {getattr(self, name)}")
         if self.selection_seed_offset == 0:
             raise ValueError("selection_seed_offset must not be 0: α is chosen on another seed")
-        if not self.learners or self.learners[0] != "gq":
+        if not self.learners or self.learners[0] != BASELINE:
             raise ValueError(f"learners must start with the baseline 'gq'; got {self.learners!r}")
         unknown = [n for n in self.learners if n not in LEARNER_NAMES]
         if unknown or len(set(self.learners)) != len(self.learners):
@@ -58,32 +94,27 @@ class AlphaSelectionSettings(RobotsSettings):
             )
         if not self.alphas or not all(a > 0 for a in self.alphas):
             raise ValueError(f"alphas must be a non-empty grid of α > 0; got {self.alphas!r}")
-        if not 0 <= self.eligible_share <= 1:
-            raise ValueError(f"eligible_share must be in [0, 1]; got {self.eligible_share!r}")
+        check_in("eligible_share", self.eligible_share, "[0, 1]")
+        self.demon()  # checks η and λ
+        check_in("epsilon", self.epsilon, "[0, 1]")
+        check_in("band", self.band, "(0, 1)")
 
     @property
     def selection_seed(self) -> int:
         return self.seed + self.selection_seed_offset
 
+    def demon(self) -> DemonSettings:
+        """η and λ for the stream; each member of the panel brings its own α."""
+        return DemonSettings(eta=self.eta, lam=self.lam)
 
-@dataclass(frozen=True)
-class AdaptationSettings(BandConvergenceSettings, TaskPhasesSettings, AlphaSelectionSettings):
-    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α.
+    def wheel(self) -> WheelSettings:
+        return WheelSettings()
 
-    Every learner learns from the same robots' streams, with Fig. 1's η and λ; a robot not
-    converged by the end of a phase is censored there.
-    """
+    def task(self) -> TaskSettings:
+        return TaskSettings()
 
-    wood_steps: int = 30_000
-    suspended_steps: int = 30_000
-    curve_every: int = 100
-    swing_periods: int = 20
-    """task periods at each phase's end over which the prediction's within-period swing is
-    averaged"""
-    out_dir: Path = DATA_DIR / "adaptation"
-    """where the data files are written"""
+    def phases(self) -> list[Phase]:
+        return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
 
-    POSITIVE_INTS: ClassVar[tuple[str, ...]] = ("swing_periods",)
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def behaviour(self) -> TaskQLearning:
+        return TaskQLearning(step_size=self.behaviour_step_size, epsilon=self.epsilon)

@@ -8,14 +8,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from experiments.common.checks import check_positive_int
 from experiments.common.settings import (
     BEHAVIOUR_EPSILON,
-    BandConvergenceSettings,
     DemonSettings,
     Phase,
     TaskSettings,
     WheelSettings,
+    check_in,
+    check_positive_int,
 )
 from experiments.curiosity.behaviours import (
     CONDITIONS,
@@ -37,10 +37,16 @@ if get_args(Executor) != EXECUTORS:
 
 
 @dataclass(frozen=True)
-class RunSettings(BandConvergenceSettings):
-    """One run: one behaviour, one condition, a batch of robots through wood then suspended
-    (the convergence criterion's ``band``, ``min_hold_steps`` and ``curve_every`` come first)."""
+class RunSettings:
+    """One run: one behaviour, one condition, a batch of robots through wood then suspended."""
 
+    band: float = 0.05
+    """relative error band of convergence: a robot has converged at the first step from which
+    its error stays within it to the end of the phase"""
+    min_hold_steps: int = 1_000
+    """a convergence must hold for at least this many steps before the phase ends"""
+    curve_every: int = 200
+    """keep the error curves every this many steps"""
     behaviour: BehaviourName = "square_wave_task"
     """the behaviour that drives the robots"""
     condition: Condition = "clean"
@@ -72,17 +78,15 @@ class RunSettings(BandConvergenceSettings):
     """|θ| above this is divergence (stopping times are tens of steps)"""
 
     def __post_init__(self) -> None:
-        super().__post_init__()
-        if not 0 < self.epsilon <= 1:
-            raise ValueError(
-                f"epsilon must be in (0, 1] so that STOP has b > 0; got {self.epsilon!r}"
-            )
+        check_in("band", self.band, "(0, 1)")
+        check_in("epsilon", self.epsilon, "(0, 1]")  # so that STOP has b > 0
         if self.curiosity_scale is not None and not self.curiosity_scale > 0:
             raise ValueError(f"curiosity_scale must be > 0 or None; got {self.curiosity_scale!r}")
         make_behaviour(self.behaviour, self.epsilon)  # validates the name
         if self.condition not in CONDITIONS:
             raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
-        for name in ("batch_size", "wood_steps", "suspended_steps"):
+        for name in ("min_hold_steps", "curve_every", "batch_size", "wood_steps",
+                     "suspended_steps"):  # fmt: skip
             check_positive_int(name, getattr(self, name))
         if not isinstance(self.n_distractors, int) or self.n_distractors < 0:
             raise ValueError(f"n_distractors must be an int >= 0; got {self.n_distractors!r}")

@@ -43,7 +43,7 @@ format of :mod:`horde.logs` plus ρ, δ, curiosity, task reward and the plotted 
 as the log, ``%.5g``), ``metadata.json`` and ``results.json`` (key ``fig1``, merged into
 ``data/results.json``).
 
-Modules, one job each: ``settings`` (:class:`Fig1Settings`), ``analysis`` (the convergence
-criterion and the truths at the visits), ``run`` (the runs and the files), ``tables`` (the
-report's tables, from results.json alone), ``plot`` (the figure, from the data files alone).
+Modules: ``run`` (:class:`Fig1Settings`, the convergence criterion, the truths at the visits,
+the runs and the files), ``tables`` (the report's tables, from results.json alone), ``plot``
+(the figure, from the data files alone).
 """

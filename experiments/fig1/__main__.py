@@ -1,10 +1,7 @@
 """``python -m experiments.fig1``: run Fig. 1 and write data/fig1/ (``--help`` for the settings)."""
 
-from __future__ import annotations
-
 from experiments.common.cli import cli
-from experiments.fig1.run import main
-from experiments.fig1.settings import Fig1Settings
+from experiments.fig1.run import Fig1Settings, main
 
 if __name__ == "__main__":
     main(cli(Fig1Settings, "experiments.fig1"))

@@ -1,30 +1,247 @@
-"""Fig. 1's runs and the files they write (see :mod:`experiments.fig1` for what is measured)."""
+"""Fig. 1's settings, analysis, runs and files (:mod:`experiments.fig1` says what is measured)."""
 
 from __future__ import annotations
 
 import math
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from experiments.common.convergence import converged_at
 from experiments.common.files import predictions_frame, sampled_steps, write_run_outputs
-from experiments.common.settings import Phase, settings_record
+from experiments.common.settings import (
+    BEHAVIOUR_EPSILON,
+    DemonSettings,
+    Phase,
+    TaskSettings,
+    WheelSettings,
+    check_in,
+    check_positive_int,
+    settings_record,
+)
 from experiments.common.simulated_log import record_to_log
-from experiments.common.stats import t_quantile
+from experiments.common.stats import t_half_width, t_quantile
 from experiments.common.stream import StreamRecord, record_stream
-from experiments.fig1.analysis import PhaseResult, phase_result
-from experiments.fig1.settings import AGREEMENT, VALUES_FORMAT, Fig1Settings
-from horde.encoding import FIG1_LEVEL, FIG1_STATE, N_SEED_STATES, state_label
+from experiments.paths import DATA_DIR
+from horde.behaviours import TaskQLearning
+from horde.encoding import FIG1_LEVEL, FIG1_MODE, FIG1_STATE, N_SEED_STATES, STOP, state_label
 from horde.logs import RobotLog, empirical_stopping_times, write_log
 from horde.progress import progress
-from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, SURFACES, WheelParams
+from horde.truth import empirical_stopping_steps, visit_means
+from horde.wheel import LEVEL_EDGES_COUNTS_PER_S, SURFACES, WheelParams, WheelState
 
-__all__ = ["main", "run_ablation", "run_alone", "run_fig1"]
+__all__ = ["AGREEMENT", "VALUES_FORMAT", "Fig1Settings", "PhaseResult", "main", "phase_result",
+           "plotted_state_truth", "run_ablation", "run_alone", "run_fig1"]  # fmt: skip
+
+#: Relative agreement the issue asks for between prediction and truth.
+AGREEMENT = 0.05
+#: Float format of the per-step value file: 5 significant digits keep data/fig1 small.
+VALUES_FORMAT = "%.5g"
+
+
+@dataclass(frozen=True)
+class Fig1Settings:
+    """Fig. 1: the time-to-stop demon on wood, then suspended; every surface for the table."""
+
+    seed: int = 0
+    """seed of the whole run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
+    alpha: float = 0.005
+    """GQ(λ) step size α: small, because online accumulating traces bias the estimate of an
+    aliased state visited n times in a row by about −α n²/2 steps (n ≈ 9 on suspended)"""
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the behaviour's exploration ε: STOP is greedy where the plotted state is visited; more
+    exploration interrupts STOP runs and bootstraps them from the poorly known ROTATE-mode
+    values"""
+    behaviour_step_size: float = 0.5
+    """the task Q-learner's step size"""
+    wood_steps: int = 40_000
+    """control steps on wood (10 Hz) from θ = 0 (convergence "from scratch"), before the robot
+    is suspended"""
+    suspended_steps: int = 20_000
+    """control steps suspended (convergence "after the change")"""
+    other_surface_steps: int = 60_000
+    """control steps for each other surface of the model, run alone from θ = 0"""
+    window_steps: int = 2_000
+    """the convergence criterion's window, and the span over which the converged prediction
+    (and its empirical truth) is averaged (the phase's last window)"""
+    tolerance: float = 0.005
+    """the convergence criterion's relative change between consecutive windows"""
+    encoder_noise: float = 0.0
+    """relative encoder noise of the simulated wheel"""
+    record_every: int = 100
+    """steps between rows of predictions.csv"""
+    snapshot_every: int = 1_000
+    """steps between rows of values.csv"""
+    ablation: tuple[tuple[float, float, float], ...] = (
+        (0.05, 1.0, 0.01),
+        (0.02, 1.0, 0.01),
+        (0.005, 1.0, 0.05),
+        (0.005, 0.9, 0.01),
+        (0.005, 1.0, 0.0),
+    )
+    """(α, λ, ε) run on suspended alone, to show why the defaults were chosen (empty: none)"""
+    ablation_seeds: int = 10
+    """robots per ablation run (≥ 2)"""
+    ablation_steps: int = 20_000
+    """control steps per ablation run"""
+    out_dir: Path = DATA_DIR / "fig1"
+    """where the data files are written"""
+
+    def __post_init__(self) -> None:
+        for name in ("n_seeds", "wood_steps", "suspended_steps", "other_surface_steps",
+                     "window_steps", "record_every", "snapshot_every", "ablation_seeds",
+                     "ablation_steps"):  # fmt: skip
+            check_positive_int(name, getattr(self, name))
+        for name in ("n_seeds", "ablation_seeds"):
+            if (n := getattr(self, name)) < 2:
+                raise ValueError(f"{name} must be >= 2 for a 95% band; got {n}")
+        self.demon()  # checks α, η and λ
+        check_in("epsilon", self.epsilon, "[0, 1]")
+        check_in("tolerance", self.tolerance, "(0, 1)")
+        for name in ("wood_steps", "suspended_steps", "other_surface_steps", "ablation_steps"):
+            if (steps := getattr(self, name)) < 3 * self.window_steps:
+                raise ValueError(f"{name} must be >= 3 * window_steps = {3 * self.window_steps} "
+                                 f"(the criterion's windows); got {steps}")  # fmt: skip
+        for alpha, lam, eps in self.ablation:  # each entry checked as the settings it runs
+            replace(self, alpha=alpha, lam=lam, epsilon=eps, ablation=())
+
+    def demon(self) -> DemonSettings:
+        return DemonSettings(alpha=self.alpha, eta=self.eta, lam=self.lam)
+
+    def wheel(self) -> WheelSettings:
+        return WheelSettings(encoder_noise=self.encoder_noise)
+
+    def task(self) -> TaskSettings:
+        return TaskSettings()
+
+    def phases(self) -> list[Phase]:
+        return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
+
+    def behaviour(self) -> TaskQLearning:
+        return TaskQLearning(step_size=self.behaviour_step_size, epsilon=self.epsilon)
+
+
+def plotted_state_truth(
+    rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
+) -> tuple[np.ndarray, np.ndarray, dict[int, int]]:
+    """Per robot: the mean true stopping steps over its visits to the plotted state in
+    [start, end) at which it took STOP, and the number of those visits; and over all robots,
+    how many visits had each number of steps left.
+
+    Each visit's wheel is restored in the simulator and STOP is held until the reading is 0.
+    """
+    sl = slice(start, end)
+    hit = (rec.level[sl] == FIG1_LEVEL) & (rec.mode[sl] == FIG1_MODE) & (rec.action[sl] == STOP)
+    t_idx, robot = np.nonzero(hit)
+    before = rec.before(sl)
+    batch_size = rec.level.shape[1]
+    if t_idx.shape[0] == 0:
+        return np.full(batch_size, np.nan), np.zeros(batch_size, dtype=np.int64), {}
+    measured = empirical_stopping_steps(
+        surface,
+        WheelState(*(f[t_idx, robot] for f in before)),
+        n_seeds=t_idx.shape[0],
+        noise=settings.encoder_noise,
+        control_period=settings.wheel().control_period_s,
+        seed=settings.seed,
+    )
+    steps = np.asarray(measured.counts, dtype=np.float64)
+    means, n = visit_means(steps, robot, batch_size)
+    values, counts = np.unique(steps.astype(np.int64), return_counts=True)
+    histogram = {int(v): int(c) for v, c in zip(values, counts, strict=True)}
+    return means, n, histogram
+
+
+@dataclass(frozen=True)
+class PhaseResult:
+    """One surface's converged prediction and truths, per robot and summarised."""
+
+    surface: str
+    start: int
+    end: int
+    converged_step: int | None
+    predicted: np.ndarray
+    empirical: np.ndarray
+    visits: np.ndarray
+    full_speed_steps: float
+    visit_steps: dict[int, int]
+    window_start: int
+
+    def summary(self) -> dict[str, Any]:
+        """The phase's numbers for results.json (booleans and numbers only)."""
+        n = self.predicted.shape[0]
+        mean = float(self.predicted.mean())
+        half = t_half_width(self.predicted)
+        empirical = float(np.nanmean(self.empirical))
+        rel = mean / empirical - 1.0
+        return {
+            "predicted_steps": round(mean, 4),
+            "predicted_ci95": round(half, 4),
+            "empirical_steps": round(empirical, 4),
+            "full_speed_steps": round(self.full_speed_steps, 4),
+            "relative_error": round(rel, 4),
+            "relative_error_vs_full_speed": round(mean / self.full_speed_steps - 1.0, 4),
+            "agrees": bool(abs(rel) <= AGREEMENT),
+            "n_seeds": n,
+            "visits_per_seed": round(float(self.visits.mean()), 1),
+            "converged": self.converged_step is not None,
+            "converged_step": self.converged_step,
+            "converged_after_steps": (
+                None if self.converged_step is None else self.converged_step - self.start
+            ),
+            "phase_steps": self.end - self.start,
+            "comparison_window": [self.window_start, self.end],
+            "visit_steps_share": {
+                str(k): round(c / sum(self.visit_steps.values()), 4)
+                for k, c in self.visit_steps.items()
+            },
+        }
+
+
+def phase_result(
+    rec: StreamRecord, surface: str, start: int, end: int, settings: Fig1Settings
+) -> PhaseResult:
+    """Apply the convergence criterion to one phase and measure its truths.
+
+    The prediction and the empirical truth are both taken over the phase's last window,
+    [end − window_steps, end), which the criterion never places before convergence.
+    """
+    prediction = rec.stop_values[start:end, :, FIG1_STATE]
+    local = converged_at(prediction.mean(axis=1), settings.window_steps, settings.tolerance)
+    converged = None if local is None else start + local
+    window_start = end - settings.window_steps
+    empirical, visits, histogram = plotted_state_truth(rec, surface, window_start, end, settings)
+    full = empirical_stopping_steps(
+        surface,
+        n_seeds=settings.n_seeds,
+        noise=settings.encoder_noise,
+        control_period=settings.wheel().control_period_s,
+        seed=settings.seed,
+    )
+    return PhaseResult(
+        surface=surface,
+        start=start,
+        end=end,
+        converged_step=converged,
+        predicted=prediction[-settings.window_steps :].mean(axis=0),
+        empirical=empirical,
+        visits=visits,
+        full_speed_steps=full.mean,
+        visit_steps=histogram,
+        window_start=window_start,
+    )
+
 
 ABLATION_KEYS = ("predicted_steps", "predicted_ci95", "empirical_steps", "relative_error",
                  "converged", "converged_step", "n_seeds")  # fmt: skip

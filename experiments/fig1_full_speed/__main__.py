@@ -1,10 +1,7 @@
-"""``python -m experiments.fig1_full_speed``: run the experiment (``--help`` for the settings)."""
-
-from __future__ import annotations
+"""``python -m experiments.fig1_full_speed`` (``--help`` for the settings)."""
 
 from experiments.common.cli import cli
-from experiments.fig1_full_speed.run import main
-from experiments.fig1_full_speed.settings import FullSpeedSettings
+from experiments.fig1_full_speed.run import FullSpeedSettings, main
 
 if __name__ == "__main__":
     main(cli(FullSpeedSettings, "experiments.fig1_full_speed"))

@@ -26,6 +26,7 @@ time, surface, robot, predicted steps), ``truths.csv`` (per surface and robot),
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,23 +34,122 @@ import pandas as pd
 
 from experiments.common.convergence import converged_at
 from experiments.common.files import predictions_frame, write_run_outputs
-from experiments.common.settings import Phase, settings_record
+from experiments.common.settings import (
+    BEHAVIOUR_EPSILON,
+    DemonSettings,
+    Phase,
+    TaskSettings,
+    WheelSettings,
+    check_in,
+    check_positive_int,
+    settings_record,
+)
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.fig1_full_speed.analysis import top_level_check
 from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
-from experiments.fig1_full_speed.settings import FullSpeedSettings
+from experiments.paths import REPO_ROOT
+from horde.behaviours import TaskQLearning
 from horde.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
 from horde.progress import progress
 from horde.truth import empirical_stopping_steps, visit_means
 from horde.wheel import SURFACES, WheelState
 
-__all__ = ["AGREEMENT", "FULL_SPEED_STATE", "PhaseResult", "main", "run_phases"]
+__all__ = [
+    "AGREEMENT",
+    "FULL_SPEED_STATE",
+    "FullSpeedSettings",
+    "PhaseResult",
+    "main",
+    "run_phases",
+]
 
 AGREEMENT = 0.05
 """the relative agreement the issue asks for, against the time from steady full speed"""
 FULL_SPEED_STATE = int(previous_action_state(FIG1_LEVEL, FIG1_MODE, ROTATE))
 """(level 7, desired STOP, a_{t−1} = ROTATE) = 30: the first step of a stop from full speed"""
+
+
+@dataclass(frozen=True)
+class FullSpeedSettings:
+    """Fig. 1 with the previous action in the state: wood, then suspended; every surface alone.
+
+    Fig. 1's settings, but for α and 32 000 steps in each phase.
+    """
+
+    seed: int = 0
+    """seed of the whole run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
+    alpha: float = 0.015
+    """GQ(λ) step size α. Fig. 1's 0.005 is too slow here: the full-speed state is visited once
+    per 10 s period, so θ closes (1 − α) of its gap per period, a time constant of 1/α = 200
+    periods; 0.015 gives 67. Its cost is the online accumulating-trace bias, −α Σ m over the
+    m-th repeated visits to the aliased states that follow (about −α n²/2, n the steps the
+    wheel still reads level 7 after STOP), measured in the report's α table"""
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the behaviour's exploration ε (Fig. 1's)"""
+    behaviour_step_size: float = 0.5
+    """the task Q-learner's step size"""
+    wood_steps: int = 32_000
+    """control steps on wood from θ = 0, before the robot is suspended"""
+    suspended_steps: int = 32_000
+    """control steps suspended"""
+    other_surface_steps: int = 32_000
+    """control steps for each other surface of the model, run alone from θ = 0"""
+    window_steps: int = 2_000
+    """the convergence criterion's window, and the span over which the converged prediction
+    (and its empirical truth) is averaged (the phase's last window)"""
+    tolerance: float = 0.005
+    """the convergence criterion's relative change between consecutive windows"""
+    encoder_noise: float = 0.0
+    """relative encoder noise of the simulated wheel"""
+    record_every: int = 100
+    """steps between rows of predictions.csv"""
+    alpha_study: tuple[float, ...] = ()
+    """other α run on suspended alone (``alpha_study_steps``, ``alpha_study_seed``) for the
+    step-size table; empty: none"""
+    alpha_study_steps: int = 30_000
+    """control steps of each α-study run"""
+    alpha_study_seed: int = 1
+    """seed of the α study (not the reported seed, so α is not tuned on the reported run)"""
+    out_dir: Path = REPO_ROOT / "data" / "fig1_full_speed"
+    """where the data files are written"""
+
+    def __post_init__(self) -> None:
+        for name in ("n_seeds", "wood_steps", "suspended_steps", "other_surface_steps",
+                     "window_steps", "record_every", "alpha_study_steps"):  # fmt: skip
+            check_positive_int(name, getattr(self, name))
+        if self.n_seeds < 2:
+            raise ValueError(f"n_seeds must be >= 2 for a 95% band; got {self.n_seeds}")
+        for alpha in (self.alpha, *self.alpha_study):
+            self.demon(alpha)  # checks α, η and λ
+        check_in("epsilon", self.epsilon, "[0, 1]")
+        check_in("tolerance", self.tolerance, "(0, 1)")
+        for name in ("wood_steps", "suspended_steps", "other_surface_steps", "alpha_study_steps"):
+            if (steps := getattr(self, name)) < 3 * self.window_steps:
+                raise ValueError(f"{name} must be >= 3 * window_steps = {3 * self.window_steps} "
+                                 f"(the criterion's windows); got {steps}")  # fmt: skip
+
+    def demon(self, alpha: float | None = None) -> DemonSettings:
+        """The demon's settings at step size ``alpha`` (default: this run's α)."""
+        return DemonSettings(self.alpha if alpha is None else alpha, self.eta, self.lam)
+
+    def wheel(self) -> WheelSettings:
+        return WheelSettings(encoder_noise=self.encoder_noise)
+
+    def task(self) -> TaskSettings:
+        return TaskSettings()
+
+    def phases(self) -> list[Phase]:
+        return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
+
+    def behaviour(self) -> TaskQLearning:
+        return TaskQLearning(step_size=self.behaviour_step_size, epsilon=self.epsilon)
 
 
 class _Watch(StreamObserver):

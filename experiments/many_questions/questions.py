@@ -49,7 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from experiments.common.checks import check_positive_int
+from experiments.common.settings import check_positive_int
 from experiments.many_questions.settings import ManyQuestionsSettings, TileSettings
 from horde import (
     ROTATE,

@@ -5,12 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from experiments.common.checks import check_positive_int
-from experiments.common.settings import (
-    BEHAVIOUR_EPSILON,
-    DemonSettings,
-    TaskPhasesSettings,
-)
+from experiments.common.settings import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
 from experiments.paths import REPO_ROOT
 
 __all__ = ["RESULTS_NAME", "TABLE_PATH", "MemoryCheckSettings", "SoakSettings"]
@@ -57,7 +52,7 @@ class SoakSettings:
     """the time-to-stop demon's GQ(λ) (Fig. 1's)"""
     epsilon: float = BEHAVIOUR_EPSILON
     """the task behaviour's exploration ε in the stream (Fig. 1's)"""
-    behaviour_step_size: float = TaskPhasesSettings.behaviour_step_size
+    behaviour_step_size: float = 0.5
     """the task behaviour's Q-learning step size, both runs (Fig. 1's)"""
     horde_steps: int = 1_000_000
     """steps of the horde run (half on wood, then half suspended)"""

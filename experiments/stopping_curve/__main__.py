@@ -1,10 +1,7 @@
-"""``python -m experiments.stopping_curve``: run the experiment (``--help`` for the settings)."""
-
-from __future__ import annotations
+"""``python -m experiments.stopping_curve`` (``--help`` for the settings)."""
 
 from experiments.common.cli import cli
-from experiments.stopping_curve.run import main
-from experiments.stopping_curve.settings import StoppingCurveSettings
+from experiments.stopping_curve.run import StoppingCurveSettings, main
 
 if __name__ == "__main__":
     main(cli(StoppingCurveSettings, "experiments.stopping_curve"))

@@ -34,22 +34,116 @@ robot), ``coverage.csv`` (visits per speed bin and mode), ``metadata.json``, ``r
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from experiments.common.files import write_run_outputs
-from experiments.common.settings import Phase, settings_record
+from experiments.common.settings import (
+    BEHAVIOUR_EPSILON,
+    DemonSettings,
+    Phase,
+    TaskSettings,
+    WheelSettings,
+    check_in,
+    check_positive_int,
+    settings_record,
+)
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.stopping_curve.settings import StoppingCurveSettings
+from experiments.paths import REPO_ROOT
+from experiments.stopping_curve.behaviour import RandomBursts
+from experiments.stopping_curve.features import ReadingTiles
 from horde.encoding import ROTATE, STOP
 from horde.progress import progress
 from horde.truth import empirical_stopping_steps
 from horde.wheel import SURFACES, WheelBatch, WheelState, rest_state
 
-__all__ = ["burst_end_speeds", "main", "surface_curve"]
+__all__ = ["StoppingCurveSettings", "burst_end_speeds", "main", "surface_curve"]
+
+
+@dataclass(frozen=True)
+class StoppingCurveSettings:
+    """T(v): the steps to a zero reading under STOP, learned over tile codes of the reading.
+
+    Every surface's robots get the same seed streams.
+    """
+
+    seed: int = 0
+    """seed of the whole run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
+    steps: int = 20_000
+    """control steps on each surface"""
+    alpha: float = 0.02
+    """GQ(λ) step size per state (divided by ``n_tilings`` for the learner, since that many
+    features are active)"""
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the behaviour's exploration ε (Fig. 1's): the planned action has probability 1 − ε/2"""
+    max_burst_steps: int = 4
+    """the longest ROTATE burst from rest in the STOP half (:mod:`.behaviour`): 4 steps from
+    rest reach at least 95% of full speed on every surface, so the bursts' end speeds span the
+    spin-up from rest to about full speed"""
+    n_tiles: int = 22
+    """tiles across the reading range per tiling (50 ticks, ≈ 1.6 rad/s, each: the coast from
+    full speed on wood moves 150 ticks per step)"""
+    n_tilings: int = 8
+    """tilings"""
+    max_ticks: float = 1100.0
+    """the top of the tile-coded reading range [ticks per step]"""
+    window_steps: int = 4_000
+    """the last steps of each run, whose STOP-mode visits give the curve's points"""
+    n_speeds: int = 12
+    """grid points per surface: equal-width speed bins from 0 to the fastest visit"""
+    max_rollouts: int = 300
+    """visits per grid point whose wheel states are restored and rolled out under STOP"""
+    encoder_noise: float = 0.0
+    """relative encoder noise of the simulated wheel"""
+    min_visits: int = 20
+    """points with fewer visits are drawn but not judged"""
+    agreement: float = 0.10
+    """the relative agreement the issue asks for at a judged point"""
+    out_dir: Path = REPO_ROOT / "data" / "stopping_curve"
+    """where the data files are written"""
+
+    def __post_init__(self) -> None:
+        for name in ("n_seeds", "steps", "max_burst_steps", "n_tiles", "n_tilings",
+                     "window_steps", "n_speeds", "max_rollouts", "min_visits"):  # fmt: skip
+            check_positive_int(name, getattr(self, name))
+        if self.n_seeds < 2:
+            raise ValueError(f"n_seeds must be >= 2 for a 95% band; got {self.n_seeds}")
+        self.demon()  # checks α, η and λ
+        check_in("epsilon", self.epsilon, "[0, 1]")
+        check_in("max_ticks", self.max_ticks, "> 0")
+        check_in("agreement", self.agreement, "(0, 1)")
+        if self.window_steps > self.steps:
+            raise ValueError(f"window_steps must be <= steps; got {self.window_steps}")
+        if self.n_speeds < 10:
+            raise ValueError(f"n_speeds must be >= 10 (the issue's grid); got {self.n_speeds}")
+
+    def features(self) -> ReadingTiles:
+        return ReadingTiles(self.max_ticks, self.n_tiles, self.n_tilings)
+
+    def demon(self) -> DemonSettings:
+        """The learner's settings: the step size per state shared by the ``n_tilings`` active
+        features."""
+        return DemonSettings(self.alpha / self.n_tilings, self.eta, self.lam)
+
+    def wheel(self) -> WheelSettings:
+        return WheelSettings(encoder_noise=self.encoder_noise)
+
+    def task(self) -> TaskSettings:
+        return TaskSettings()
+
+    def behaviour(self) -> RandomBursts:
+        return RandomBursts(self.max_burst_steps, self.epsilon)
 
 
 class _Visits(StreamObserver):
