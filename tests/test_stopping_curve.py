@@ -21,7 +21,7 @@ def test_blocks_of_mode_and_previous_action_do_not_overlap() -> None:
     F = f.coder.n_features
     reading = np.array([10, 10, 10, 10])
     codes = [
-        f.encode_with_previous_action(reading, np.zeros(4, np.int64), np.int64(m), np.full(4, a))
+        f.encode(reading, np.zeros(4, np.int64), np.int64(m), np.full(4, a))
         for m in (STOP, ROTATE)
         for a in (STOP, ROTATE)
     ]

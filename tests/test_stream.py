@@ -67,7 +67,7 @@ class _DoubleLevels:
 
     n_states = 2 * N_LEVELS * 2
 
-    def encode(self, reading: Any, level: Any, mode: Any) -> Any:
+    def encode(self, reading: Any, level: Any, mode: Any, previous_action: Any) -> Any:
         return 2 * seed_state(level, mode) + (np.asarray(reading) % 2)
 
 

@@ -18,12 +18,10 @@ source (3, 4, …), so the same (settings, seed) gives the same stream, bit for 
 hooks are added.
 
 How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
-    ``features=``   a :class:`DemonFeatures`: ``n_states`` and ``encode(reading, level, mode)``
-                    → the active state indices, (B,) one-hot or (B, k) (e.g. 32 levels, or tile
-                    codes of speed × mode); default :data:`SEED_FEATURES`. Features that
-                    also need the previous action a_{t−1} (STOP at t = 0, the robot at rest)
-                    define ``encode_with_previous_action(reading, level, mode, action)``
-                    instead (:class:`ActionDemonFeatures`), which the loop then calls.
+    ``features=``   a :class:`DemonFeatures`: ``n_states`` and ``encode(reading, level, mode,
+                    previous_action)`` → the active state indices, (B,) one-hot or (B, k)
+                    (e.g. the previous action a_{t−1} as one more bit, or tile codes of speed
+                    × mode); a_{−1} = STOP, the robot at rest; default :data:`SEED_FEATURES`.
     ``learner=``    a :data:`horde.stopping.LearnerFactory`, ``(n_demons, n_features, alpha,
                     eta, lam) → learner`` with GQLambda's ``update(phi, rho, r, z, gamma,
                     phi_bar)``; default GQLambda.
@@ -71,13 +69,11 @@ from experiments.common.stream_checkpoint import (
 )
 from experiments.common.stream_hooks import (
     SEED_FEATURES,
-    ActionDemonFeatures,
     CuriositySource,
     DemonFeatures,
     DivergenceGuard,
     StreamObserver,
     StreamStep,
-    encode,
 )
 from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
 from horde._types import FloatArray, IntArray
@@ -106,7 +102,7 @@ def run_stream(
     wheel: WheelSettings = DEFAULT_WHEEL,
     task: TaskSettings = DEFAULT_TASK,
     *,
-    features: DemonFeatures | ActionDemonFeatures = SEED_FEATURES,
+    features: DemonFeatures = SEED_FEATURES,
     learner: LearnerFactory | None = None,
     curiosity_sources: Sequence[CuriositySource] = (),
     divergence: DivergenceGuard | None = None,
@@ -159,7 +155,7 @@ def run_stream(
                 reading=ticks, next_level=next_level,
                 next_mode=np.broadcast_to(modes[t + 1], at.level.shape),
                 next_state=seed_state(next_level, modes[t + 1]),
-                next_demon_state=encode(features, ticks, next_level, modes[t + 1], action),
+                next_demon_state=features.encode(ticks, next_level, modes[t + 1], action),
                 wheel_speed=info["wheel_speed"], current=info["current"],
                 encoder_residual=robots.encoder_residual,
                 task_reward=(action == modes[t]).astype(np.float64),
@@ -189,13 +185,11 @@ def _parts(
     return {name: part for name, part in parts.items() if part is not None}
 
 
-def _at_rest(
-    batch_size: int, features: DemonFeatures | ActionDemonFeatures, mode: IntArray
-) -> StreamPosition:
+def _at_rest(batch_size: int, features: DemonFeatures, mode: IntArray) -> StreamPosition:
     """Step 0: every robot at rest (level 0, no reading, a_{−1} = STOP)."""
     level = np.zeros(batch_size, np.int64)
     at_rest = np.full(batch_size, STOP, np.int64)
-    demon_state = encode(features, np.zeros(batch_size, np.int64), level, mode, at_rest)
+    demon_state = features.encode(np.zeros(batch_size, np.int64), level, mode, at_rest)
     return StreamPosition(0, level, seed_state(level, mode), demon_state)
 
 
@@ -206,7 +200,7 @@ def _start(
     seed: int,
     demon: DemonSettings,
     wheel: WheelSettings,
-    features: DemonFeatures | ActionDemonFeatures,
+    features: DemonFeatures,
     learner: LearnerFactory | None,
     curiosity_sources: Sequence[CuriositySource],
     divergence: DivergenceGuard | None,

@@ -1,15 +1,15 @@
 """The hooks of the one stream loop (:mod:`experiments.common.stream`), and what they see.
 
-The demon's features (:class:`DemonFeatures`, :class:`ActionDemonFeatures`, the seed's
-:data:`SEED_FEATURES`), the step every observer sees (:class:`StreamStep`), the observer base
-class, extra curiosity (:class:`CuriositySource`) and the divergence guard. They are imported
-from :mod:`experiments.common.stream`, which re-exports them.
+The demon's features (:class:`DemonFeatures`, the seed's :data:`SEED_FEATURES`), the step
+every observer sees (:class:`StreamStep`), the observer base class, extra curiosity
+(:class:`CuriositySource`) and the divergence guard. :mod:`experiments.common.stream`
+re-exports them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
@@ -23,14 +23,12 @@ from horde.wheel import WheelState
 
 __all__ = [
     "SEED_FEATURES",
-    "ActionDemonFeatures",
     "CuriositySource",
     "DemonFeatures",
     "DivergenceGuard",
     "SeedFeatures",
     "StreamObserver",
     "StreamStep",
-    "encode",
 ]
 
 
@@ -42,40 +40,14 @@ class DemonFeatures(Protocol):
         """The size of the state block (the demon has n_states · 2 features)."""
         ...
 
-    def encode(self, reading: IntArray, level: IntArray, mode: IntArray) -> IntArray:
-        """Active state indices in [0, n_states), (B,) or (B, k), from the reading at t (ticks
-        per step; 0 at t = 0), the velocity level and the desired mode (a scalar for the whole
-        batch). Return a new array: the inputs are the wheel's buffers."""
-        ...
-
-
-@runtime_checkable
-class ActionDemonFeatures(Protocol):
-    """Demon features that also see the previous action a_{t−1} (e.g. one more bit of state)."""
-
-    @property
-    def n_states(self) -> int:
-        """The size of the state block (the demon has n_states · 2 features)."""
-        ...
-
-    def encode_with_previous_action(
+    def encode(
         self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
     ) -> IntArray:
-        """Like :meth:`DemonFeatures.encode`, with a_{t−1} (B,) (STOP at t = 0)."""
+        """Active state indices in [0, n_states), (B,) or (B, k), from the reading at t (ticks
+        per step; 0 at t = 0), the velocity level, the desired mode (a scalar for the whole
+        batch) and the previous action a_{t−1} (B,) (STOP at t = 0). Return a new array: the
+        inputs are the wheel's buffers."""
         ...
-
-
-def encode(
-    features: DemonFeatures | ActionDemonFeatures,
-    reading: IntArray,
-    level: IntArray,
-    mode: IntArray,
-    previous_action: IntArray,
-) -> IntArray:
-    """The demon's active state indices, giving a_{t−1} to features that ask for it."""
-    if isinstance(features, ActionDemonFeatures):
-        return features.encode_with_previous_action(reading, level, mode, previous_action)
-    return features.encode(reading, level, mode)
 
 
 @dataclass(frozen=True)
@@ -84,7 +56,9 @@ class SeedFeatures:
 
     n_states: int = N_SEED_STATES
 
-    def encode(self, reading: IntArray, level: IntArray, mode: IntArray) -> IntArray:
+    def encode(
+        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
+    ) -> IntArray:
         # the wheel's levels and the square wave's modes are in range by construction, and the
         # demons check every index they are given, so this skips seed_state's checks
         return np.asarray(N_MODES * level + mode, dtype=np.int64)

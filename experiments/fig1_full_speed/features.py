@@ -47,7 +47,7 @@ class PreviousActionFeatures:
 
     n_states: int = N_PREVIOUS_ACTION_STATES
 
-    def encode_with_previous_action(
+    def encode(
         self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
     ) -> IntArray:
         return previous_action_state(level, mode, previous_action)

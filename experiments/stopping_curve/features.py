@@ -51,7 +51,7 @@ class ReadingTiles:
     def n_states(self) -> int:
         return N_ACTIONS * N_MODES * self.coder.n_features
 
-    def encode_with_previous_action(
+    def encode(
         self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
     ) -> IntArray:
         tiles = self.coder.encode(np.asarray(reading, dtype=np.float64))
@@ -71,7 +71,7 @@ class ReadingTiles:
         """Q(x, m, a_{t−1}, STOP) of every robot row of θ (B, 8F) at each (reading, previous
         action) pair, (B, len(reading))."""
         n = len(reading)
-        active = self.encode_with_previous_action(
+        active = self.encode(
             np.asarray(reading), np.zeros(n, np.int64), np.full(n, mode), previous_action
         )
         block = stop_block(theta, self.n_states)  # (B, 4F)
