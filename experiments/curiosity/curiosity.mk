@@ -13,7 +13,7 @@ CURIOSITY_RUN_SOURCES := \
   $(ROOT)/horde/_gq_kernels.py $(ROOT)/horde/wheel.py $(ROOT)/horde/_wheel_kernels.py \
   $(ROOT)/horde/sparse.py $(ROOT)/horde/sweep.py $(ROOT)/horde/_learner_base.py \
   $(ROOT)/horde/_checks.py $(ROOT)/horde/state_checkpoint.py \
-  $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py checks.py)
+  $(addprefix $(ROOT)/experiments/common/,stream_hooks.py stream_checkpoint.py)
 
 .PHONY: curiosity
 curiosity: $(CURIOSITY_DATA) $(CURIOSITY_FIGURE)  ## curiosity study: data/curiosity/ and its figure
