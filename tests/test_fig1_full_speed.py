@@ -11,9 +11,12 @@ import pytest
 from experiments.common.convergence import converged_at
 from experiments.common.settings import Phase
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.fig1_full_speed.analysis import top_level_check
-from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
-from experiments.fig1_full_speed.run import FULL_SPEED_STATE
+from experiments.fig1_full_speed.run import (
+    FULL_SPEED_STATE,
+    PreviousActionFeatures,
+    previous_action_state,
+    top_level_check,
+)
 from horde.behaviours import TaskQLearning
 from horde.encoding import N_SEED_STATES, STOP, seed_state
 from horde.provenance import REPO_ROOT

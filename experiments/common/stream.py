@@ -304,40 +304,21 @@ class StreamRecorder(StreamObserver):
 
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
         shape = (total_steps, batch_size)
-        self.record = StreamRecord(
-            surface=[],
-            level=np.zeros(shape, np.int64),
-            mode=np.zeros(shape, np.int64),
-            action=np.zeros(shape, np.int64),
-            behaviour_probability=np.zeros(shape),
-            rho=np.zeros(shape),
-            delta=np.zeros(shape),
-            curiosity=np.zeros(shape),
-            task_reward=np.zeros(shape),
-            ticks=np.zeros(shape, np.int64),
-            wheel_speed=np.zeros(shape),
-            current=np.zeros(shape),
-            encoder_residual=np.zeros(shape),
-            stop_values=np.zeros((total_steps, batch_size, n_states)),
-        )
+        arrays: dict[str, Any] = {
+            name: np.zeros(shape, np.int64 if name in _INT_ARRAYS else np.float64)
+            for name in _RECORDED_ARRAYS
+        }
+        arrays["stop_values"] = np.zeros((total_steps, batch_size, n_states))
+        self.record = StreamRecord(surface=[], **arrays)
 
     def on_step(self, step: StreamStep) -> None:
         rec = self.record
         assert rec is not None, "on_start was not called"
         t = step.t
         rec.surface.append(step.surface)
-        rec.level[t] = step.level
-        rec.mode[t] = step.mode
-        rec.action[t] = step.action
-        rec.behaviour_probability[t] = step.behaviour_probability
+        for name, source in _FROM_STEP.items():
+            getattr(rec, name)[t] = getattr(step, source)
         rec.rho[t] = stop_rho(step.action, step.behaviour_probability)
-        rec.delta[t] = step.delta
-        rec.curiosity[t] = step.curiosity
-        rec.task_reward[t] = step.task_reward
-        rec.ticks[t] = step.reading
-        rec.wheel_speed[t] = step.wheel_speed
-        rec.current[t] = step.current
-        rec.encoder_residual[t] = step.encoder_residual
         rec.stop_values[t] = step.demons.stop_values()
 
     def on_phase_end(self, index: int, phase: Phase, behaviour: Behaviour) -> None:
@@ -379,6 +360,10 @@ class StreamRecorder(StreamObserver):
 _RECORDED_ARRAYS = tuple(
     f.name for f in fields(StreamRecord) if f.name not in ("surface", "arm_probabilities")
 )
+_INT_ARRAYS = ("level", "mode", "action", "ticks")
+#: The record's arrays copied from the step as they are: record field → StreamStep field.
+_FROM_STEP = {name: name for name in _RECORDED_ARRAYS if name not in ("rho", "stop_values")}
+_FROM_STEP["ticks"] = "reading"
 
 
 def record_stream(

@@ -5,7 +5,7 @@
 The same run as Fig. 1 (``experiments.fig1``): the seed's learned task behaviour (ε-greedy
 Q-learning on the 16 seed states), 30 robots from θ = 0, wood then suspended, and every other
 surface alone for the table. Only the demon's features change: its state is the seed's state
-and the previous action a_{t−1} (:mod:`.features`, 32 states, 64 features, one active), so the
+and the previous action a_{t−1} (32 states, 64 features, one active; below), so the
 state (level 7, desired STOP, a_{t−1} = ROTATE) is the first step of a stop, reached from the
 steady full speed after the ROTATE half of the square wave, and no later step of that stop.
 
@@ -18,9 +18,24 @@ lower speed.
 
 Outputs (``out_dir``, default ``data/fig1_full_speed``): ``predictions.csv`` (tidy: step,
 time, surface, robot, predicted steps), ``truths.csv`` (per surface and robot),
-``top_level.csv`` (the representation check of :func:`.analysis.top_level_check`),
+``top_level.csv`` (the representation check of :func:`top_level_check`),
 ``alpha_study.csv`` (if ``alpha_study``), ``metadata.json`` and ``results.json`` (key
 ``fig1_full_speed``, merged into ``data/results.json``).
+
+The demon's state: the seed's 16 states plus one bit: the previous action (32 states).
+
+The seed's state s = 2 · level + m (:func:`horde.encoding.seed_state`) cannot tell the step at
+which STOP is first taken from steady full speed from the next steps of the same stop: the
+wheel still reads level 7 (≥ 600 ticks per step) for 1 to 9 steps after STOP, depending on
+the surface. The previous action a_{t−1} tells them apart: at the first step of a stop from
+full speed a_{t−1} = ROTATE, at every later step of it a_{t−1} = STOP. The state becomes
+
+    s' = N_SEED_STATES · a_{t−1} + s,   in 0 .. 2 · N_SEED_STATES − 1 = 31,
+
+crossed with the two actions for 64 features, one active (:class:`StoppingDemons` with
+``n_states = 32``). a_{−1} = STOP: the robot starts at rest.
+
+The convergence criterion and the intervals are Fig. 1's (:mod:`experiments.fig1.run`).
 """
 
 from __future__ import annotations
@@ -31,6 +46,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from experiments.common.convergence import converged_at
 from experiments.common.files import predictions_frame, write_run_outputs
@@ -46,14 +62,19 @@ from experiments.common.settings import (
 )
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.fig1_full_speed.analysis import top_level_check
-from experiments.fig1_full_speed.features import PreviousActionFeatures, previous_action_state
 from experiments.paths import REPO_ROOT
 from horde.behaviours import TaskQLearning
-from horde.encoding import FIG1_LEVEL, FIG1_MODE, ROTATE, STOP
+from horde.encoding import FIG1_LEVEL, FIG1_MODE, N_ACTIONS, N_SEED_STATES, ROTATE, STOP, seed_state
 from horde.progress import progress
-from horde.truth import empirical_stopping_steps, visit_means
-from horde.wheel import SURFACES, WheelState
+from horde.truth import Trajectory, empirical_stopping_steps, hold, roll_out, visit_means
+from horde.wheel import (
+    LEVEL_EDGES_COUNTS_PER_S,
+    SURFACES,
+    WheelBatch,
+    WheelState,
+    make_params,
+    steady_state,
+)
 
 __all__ = [
     "AGREEMENT",
@@ -63,6 +84,72 @@ __all__ = [
     "main",
     "run_phases",
 ]
+
+IntArray = NDArray[np.int64]
+
+N_PREVIOUS_ACTION_STATES = N_ACTIONS * N_SEED_STATES
+"""32 states: the seed's 16 × the previous action"""
+
+
+def previous_action_state(level: object, mode: object, previous_action: object) -> IntArray:
+    """s' = N_SEED_STATES · a_{t−1} + (2 · level + m); ``previous_action`` must be 0 or 1."""
+    state = seed_state(level, mode)  # type: ignore[arg-type]
+    action = np.asarray(previous_action)
+    if action.dtype.kind not in "iu" or np.any((action < 0) | (action >= N_ACTIONS)):
+        raise ValueError(
+            f"previous_action must hold the ints 0 (STOP) or 1 (ROTATE); got "
+            f"{np.unique(action).tolist()}"
+        )
+    return np.asarray(N_SEED_STATES * action.astype(np.int64) + state, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class PreviousActionFeatures:
+    """The demon's 32 states: the seed's state and a_{t−1} (the stream's ``features=``)."""
+
+    n_states: int = N_PREVIOUS_ACTION_STATES
+
+    def encode(
+        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
+    ) -> IntArray:
+        return previous_action_state(level, mode, previous_action)
+
+
+def top_level_check(surfaces: list[str], control_period_s: float = 0.1) -> dict[str, Any]:
+    """Could one more velocity level, placed at the free-running speed, tell the first step of
+    a stop from full speed apart from the next ones on every surface?
+
+    Per surface: the reading at steady full speed (the first STOP step's state) and the
+    reading after one step of STOP (the second step's state). A top-level edge e separates
+    them iff second < e ≤ steady; one edge serves every surface iff the intervals
+    (second, steady] intersect. Also, per surface, how many steps of its stop from full
+    speed still read level 7 (the seed's top level, which the previous-action bit splits).
+    """
+    out: dict[str, Any] = {}
+    top_edge = float(LEVEL_EDGES_COUNTS_PER_S[-1]) * control_period_s
+    for surface in surfaces:
+        params = make_params(surface, control_period_s=control_period_s)
+        wheel = WheelBatch(surface, 1, control_period_s=control_period_s)
+        start = steady_state(params, 1)
+        spin = Trajectory()
+        roll_out(wheel, start, hold(1 - STOP, 1), max_steps=1, observe=spin)
+        coast = Trajectory()
+        roll_out(wheel, start, hold(STOP, 1), max_steps=2000,
+                 terminal=lambda ticks: ticks == 0, observe=coast)  # fmt: skip
+        ticks = coast.array("ticks")[:, 0]
+        out[surface] = {
+            "steady_ticks": int(spin.array("ticks")[0, 0]),
+            "after_one_stop_ticks": int(ticks[0]),
+            "free_speed_rad_s": round(params.free_speed_rad_s, 4),
+            "level7_steps_after_stop": int(1 + np.sum(ticks >= top_edge)),
+        }
+    low = max(v["after_one_stop_ticks"] for v in out.values())
+    high = min(v["steady_ticks"] for v in out.values())
+    out["common_top_edge_exists"] = bool(low < high)
+    out["highest_after_one_stop_ticks"] = low
+    out["lowest_steady_ticks"] = high
+    return out
+
 
 AGREEMENT = 0.05
 """the relative agreement the issue asks for, against the time from steady full speed"""
