@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.stopping_curve.features import ReadingTiles
+from experiments.stopping_curve.run import ReadingTiles
 from horde.encoding import ROTATE, STOP
 from horde.provenance import REPO_ROOT
 from horde.wheel import SURFACES, WheelBatch, rest_state
