@@ -1,6 +1,6 @@
 """The horde: many demons learning off-policy from one sensorimotor stream.
 
-One :class:`Horde` owns the feature function φ(s, a) and a :class:`~horde.gq.GQLambda`
+One :class:`Horde` owns the feature function φ(s, a) and a :class:`~horde.learners.gq.GQLambda`
 learner with one row per demon. Each time step the robot does one thing, with behaviour
 probability b(a_t|s_t), and every demon d learns about its own question
 q_d = ⟨r_d, z_d, γ_d, π_d⟩ from it, with the importance-sampling ratio
@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,7 +38,7 @@ from numpy.typing import NDArray
 
 from horde._checks import check_index_array, describe
 from horde.features import FeatureFunction, OneHotStateAction
-from horde.gq import GQLambda
+from horde.learners.gq import GQLambda
 from horde.questions import (
     _PROBABILITY_TOLERANCE,
     ConstantPolicy,
@@ -135,6 +134,27 @@ class _Signal:
         return out
 
 
+def _shared_traces(
+    questions: Sequence[Question], learner: Any, eta: Any, lam: Any, backend: str, share: Any
+) -> dict[str, Any]:
+    """The learner's ``trace_groups`` (and ``lazy``) for ``share_traces=True``: one label per
+    (target policy, continuation, λ), numbered in order of first appearance."""
+    if share is not True:
+        raise TypeError(f"share_traces must be True or False; got {share!r}")
+    if learner is not GQLambda:
+        raise ValueError(f"share_traces needs the GQLambda learner; got {learner!r}")
+    d = len(questions)
+    lams = np.broadcast_to(np.asarray(lam, dtype=np.float64), (d,))
+    labels: dict[Hashable, int] = {}
+    groups = []
+    for q, lam_d in zip(questions, lams, strict=True):
+        gamma = constant_value(q.continuation)
+        key = (q.policy.key, ("id", id(q.continuation)) if gamma is None else gamma, float(lam_d))
+        groups.append(labels.setdefault(key, len(labels)))
+    lazy = backend == "numba" and not np.asarray(eta, dtype=np.float64).any()
+    return {"trace_groups": np.asarray(groups, dtype=np.int64), "lazy": bool(lazy)}
+
+
 class Horde:
     """Many GQ(λ) demons sharing one feature function and one stream of experience.
 
@@ -144,10 +164,18 @@ class Horde:
         alpha, eta, lam: GQ(λ)'s step size α, the secondary step-size ratio η and the trace
             decay λ; scalars or one value per demon.
         norm: the norm in the curiosity reward: 1, 2 or ``numpy.inf`` (or ``"inf"``).
-        backend: the learner's backend (see :class:`~horde.gq.GQLambda`).
+        backend: the learner's backend (see :class:`~horde.learners.gq.GQLambda`).
         learner: the learner class (or a factory with its signature), called as
             ``learner(D, n, alpha=, eta=, lam=, backend=)``; any learner with GQLambda's
-            contract, e.g. :class:`~horde.true_online.TrueOnlineGQLambda`. Default GQ(λ).
+            contract, e.g. :class:`~horde.learners.TrueOnlineGQLambda`. Default GQ(λ).
+        share_traces: False (default) or True (GQLambda only): demons with the same target
+            policy, continuation γ (the same constant, or the same function) and λ receive
+            the same ρ and γ at every step over the one φ_t, so their traces are equal; the
+            horde then gives the learner these groups as ``trace_groups`` (and ``lazy=True``
+            when every η = 0 and the backend is numba), the fast paths of
+            :mod:`horde.learners.gq`. Their results equal the default's to rounding only (sums
+            taken in another order), which is why the default stays the plain step: a run
+            whose numbers are committed must not change by the rounding of another path.
     """
 
     def __init__(
@@ -160,6 +188,7 @@ class Horde:
         norm: float | str = 2,
         backend: str = "numba",
         learner: Callable[..., Any] = GQLambda,
+        share_traces: bool = False,
     ) -> None:
         if not callable(learner):
             raise TypeError(f"learner must be a learner class or factory; got {learner!r}")
@@ -183,8 +212,17 @@ class Horde:
         self.features = features
         self.questions = questions
         self.norm = _NORMS[norm]
+        fast: dict[str, Any] = {}
+        if share_traces is not False:
+            fast = _shared_traces(questions, learner, eta, lam, backend, share_traces)
         self.learner = learner(
-            len(questions), features.n_features, alpha=alpha, eta=eta, lam=lam, backend=backend
+            len(questions),
+            features.n_features,
+            alpha=alpha,
+            eta=eta,
+            lam=lam,
+            backend=backend,
+            **fast,
         )
         # One φ̄ per distinct target policy: demons whose policies have equal keys (the same
         # object, or equal constant probabilities) share a group.
@@ -274,9 +312,12 @@ class Horde:
     def _check_indices(self, idx: Any, name: str) -> NDArray[np.int64]:
         features = self.features
         return check_index_array(
-            f"features.active_indices({name})", idx, (features.n_actions, None),
-            features.n_features, verb="return",
-        )  # fmt: skip
+            f"features.active_indices({name})",
+            idx,
+            (features.n_actions, None),
+            features.n_features,
+            verb="return",
+        )
 
     def _check_transition(self, action: Any, behaviour_probability: Any) -> tuple[int, float]:
         n_actions = self.features.n_actions
@@ -329,7 +370,7 @@ class Horde:
             ValueError / TypeError: a bad argument, or a question, policy or feature function
                 gave a bad value (the message names it); no demon has changed.
             FloatingPointError: the learner's weights became non-finite (see
-                :meth:`horde.gq.GQLambda.update`).
+                :meth:`horde.learners.gq.GQLambda.update`).
         """
         action, b = self._check_transition(action, behaviour_probability)
         groups = self._group_of_demon
@@ -393,17 +434,47 @@ class Horde:
             )
         return self.learner.predict(phi_all[action])
 
-    # --- checkpoints ----------------------------------------------------------------------------
-    def save(self, path: Path | str) -> Path:
-        """Write every demon's learner state and this horde's description to ``path``
-        (atomically; the format is :mod:`horde.checkpoint`'s)."""
-        from horde.checkpoint import save_horde
+    # --- checkpoints: settings and state as data (horde.checkpoint writes them) -------------
+    def settings(self) -> dict[str, Any]:
+        """What a horde must share with the one a checkpoint came from, item by item: the
+        questions (names; each constant cumulant, outcome and continuation, None where it is
+        a function), the target-policy groups and constant policies' probabilities, the
+        feature function (class, sizes, sparsity), the curiosity norm, and the learner's class
+        and ``settings()``."""
+        features = self.features
+        policies = []
+        for policy in self._policies:
+            if type(policy).probabilities is ConstantPolicy.probabilities:
+                probabilities = [float(p) for p in policy.probabilities(None)]
+                policies.append({"class": type(policy).__name__, "probabilities": probabilities})
+            else:
+                policies.append({"class": f"{type(policy).__module__}.{type(policy).__qualname__}"})
+        constants = {}
+        for name, signal in zip(("cumulant", "outcome", "gamma"), self._signals, strict=True):
+            called = {d for d, _ in signal.calls}
+            constants[f"constant_{name}"] = [
+                None if d in called else float(signal.base[d]) for d in range(self.n_demons)
+            ]
+        return {
+            "n_demons": self.n_demons,
+            "question_names": [q.name for q in self.questions],
+            **constants,
+            "policy_group_of_demon": [int(g) for g in self._group_of_demon],
+            "policies": policies,
+            "n_features": int(features.n_features),
+            "n_actions": int(features.n_actions),
+            "is_sparse": bool(features.is_sparse),
+            "features_class": f"{type(features).__module__}.{type(features).__qualname__}",
+            "features_sizes": [int(s) for s in getattr(features, "sizes", ())],
+            "norm": "inf" if self.norm == np.inf else float(self.norm),
+            "learner_class": type(self.learner).__name__,
+            "learner": self.learner.settings(),
+        }
 
-        return save_horde(self, path)
+    def get_state(self) -> dict[str, Any]:
+        """The learner's state (:meth:`horde.learners.GQLambda.get_state`): all a horde keeps."""
+        return self.learner.get_state()
 
-    def restore(self, path: Path | str) -> None:
-        """Load a checkpoint written by :meth:`save` from a horde built with the same
-        questions, features and learner settings; a mismatch is a ``ValueError``."""
-        from horde.checkpoint import restore_horde
-
-        restore_horde(self, path)
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_state`'s state (the learner checks it)."""
+        self.learner.set_state(state)

@@ -129,9 +129,11 @@ def test_run_outputs_write_tables_metadata_and_results_last(tmp_path: Path) -> N
 
 
 @functools.cache
-def _make_database() -> str:
+def _make_database(*targets: str) -> str:
+    """make's database after considering ``targets`` (so that pattern rules are resolved)."""
     return subprocess.run(
-        ["make", "-pq", "-C", str(REPO_ROOT), "--no-print-directory", "nothing-at-all"],
+        ["make", "-pq", "-C", str(REPO_ROOT), "--no-print-directory",
+         *(str(REPO_ROOT / t) for t in targets)],
         capture_output=True, text=True, check=False,
     ).stdout  # fmt: skip
 
@@ -139,7 +141,7 @@ def _make_database() -> str:
 def _prerequisites(target: str) -> set[str]:
     """The prerequisites make knows for ``target`` (relative to the repository), as paths
     relative to the repository."""
-    for line in _make_database().splitlines():
+    for line in _make_database(target).splitlines():
         if line.startswith(f"{REPO_ROOT / target}:"):
             return {str(Path(p).relative_to(REPO_ROOT)) for p in line.split(":", 1)[1].split()}
     raise AssertionError(f"make has no rule for {target}")
@@ -149,12 +151,12 @@ def _prerequisites(target: str) -> set[str]:
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
     assert {f"experiments/{name}/run.py", "experiments/common/settings.py",
-            "experiments/paths.py", "horde/gq.py"} <= run  # fmt: skip
-    assert not {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
+            "experiments/paths.py", "horde/learners/gq.py"} <= run  # fmt: skip
+    drawing = {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
+    assert not {p for p in drawing if not p.startswith("horde/")}  # the library's own may be
     others = {p for p in run if p.startswith("experiments/") and p.count("/") == 2}
     assert all(p.startswith((f"experiments/{name}/", "experiments/common/")) for p in others)
-    figure = next(p for p in _make_database().splitlines() if p.startswith(f"{name}:"))
-    drawn = _prerequisites(figure.split(":", 1)[1].split()[0].replace(f"{REPO_ROOT}/", ""))
+    drawn = _prerequisites(f"data/{name}/figures.done")
     assert {f"data/{name}/results.json", f"experiments/{name}/plot.py",
             "experiments/plotting.py"} <= drawn  # fmt: skip
 

@@ -1,0 +1,241 @@
+r"""Autostep true online GQ(λ): per-feature step sizes adapted online, for D demons at once.
+
+:class:`~horde.learners.TrueOnlineGQLambda` with its scalar α replaced by a vector of step
+sizes α_t (one per demon and feature) that Autostep (Mahmood, Sutton, Degris & Pilarski,
+ICASSP 2012, "Tuning-free step-size adaptation") adapts at every step. The true online
+equivalence survives a diagonal step size A_t = diag(α_t) chosen at time t: the forward view
+becomes θ^h_{k+1} = θ^h_k + A_k (G^h_k − θ^hᵀ_k φ_k) φ_k, and its backward view is the
+true online one with α φ_t replaced by A_t φ_t (checked numerically in the tests).
+
+Each call to :meth:`AutostepGQLambda.update` does, for every demon and every feature i:
+
+.. code-block:: text
+
+    δ_t      = r_{t+1} + (1 − γ_{t+1}) z_{t+1} + γ_{t+1} θ_tᵀ φ̄_{t+1} − θ_tᵀ φ_t
+    c_t      = γ_t λ ρ_t
+    ē_t      = φ_t + c_t ē_{t−1}                                 accumulating trace
+    u_i      = ē_{t,i} (φ_{t,i} − γ_{t+1} φ̄_{t+1,i})             Autostep's x_i²
+    g_i      = δ_t ē_{t,i} h_i                                   Autostep's δ x_i h_i
+    v_i      ← max(|g_i|, v_i + (1/τ) α_i u_i (|g_i| − v_i))      (old α_i)
+    α_i      ← α_i exp(μ g_i / v_i)                              (when v_i > 0)
+    M        = max(Σ_i α_i u_i, 1);   α_i ← min(α_i / M, α_max)   M: the step cannot overshoot
+    e_t      = c_t e_{t−1} + (1 − c_t e_{t−1}ᵀ φ_t) α ∘ φ_t        dutch trace, A_t inside
+    e^w_t    = c_t e^w_{t−1} + η (1 − c_t (e^w_{t−1})ᵀ φ_t) α ∘ φ_t   dutch trace of w
+    θ_{t+1}  = θ_t + δ_t e_t + (e_t − α ∘ φ_t) (θ_t − θ_{t−1})ᵀ φ_t
+               − γ_{t+1} (1 − λ) (w_tᵀ ē_t) α ∘ φ̄_{t+1}
+    w_{t+1}  = w_t + δ_t e^w_t − η (w_tᵀ φ_t) α ∘ φ_t
+    h_i      ← h_i [1 − α_i ē_{t,i} φ_{t,i}]⁺ + α_i δ_t ē_{t,i}
+
+with the conventions of :mod:`horde.learners.gq` (φ_t = φ(s_t, a_t), φ̄_{t+1} = Σ_a π(a|s_{t+1})
+φ(s_{t+1}, a), ρ_t = π(a_t|s_t)/b(a_t|s_t), γ_t the previous update's γ, 0 at first), α_i
+starting at α_0, h = v = 0. w's step sizes are η α_t, so that the secondary weights stay η
+times faster than θ however Autostep moves α (GQ(λ)'s two time scales; a fixed step for w
+lets θ outrun it, and the w, 2w example of the tests then diverges).
+
+From the paper to TD. Autostep is written for LMS, y ≈ wᵀx with error δ = y − wᵀx. Its
+meta-gradient δ x_i h_i and its normalisers use the input x. For TD(λ) the update direction
+δ x becomes δ ē (the λ-return's gradient), and x_i², the curvature of the LMS loss along
+feature i, becomes the i-th diagonal entry ē_i (φ_i − γ φ̄_i) of the expected TD update's
+matrix, so M bounds the step as Dabney & Barto (2012) bound α for TD: Σ α_i ē_i(φ_i − γφ̄_i)
+≤ 1 means the step does not overshoot the current δ. h_i, the trace of ∂θ_i/∂ log α_i, decays
+by [1 − α_i ē_i φ_i]⁺ as in TIDBD (Kearney, Veeriah, Travnik, Pilarski & Sutton, 2019). This
+mapping is ours, not the paper's; μ = 0 gives the base method with fixed α as long as M = 1.
+
+A known weakness of this normaliser: a feature whose next expected feature is itself (an
+aliased state that stays aliased, φ_{t,i} = φ̄_{t+1,i} with γ = 1) has u_i = 0, so M does not
+bound its α_i. In our time-to-stop trials (issue 11 prototypes, 10 robots per seed) μ ≥ 0.07
+let some demons diverge, and μ = 0.05 one robot of 30. The LMS normaliser of the forward
+view, u_i = φ_i², bounds α_i ≤ 1 there but adapted more slowly, and at μ = 0.2 also let one
+robot go astray: δ_t ē_i h_i is only a proxy for the forward view's LMS gradient, whose
+error G_k − θᵀφ_k is not known online. A ceiling ``alpha_max`` (not in the paper; default ∞,
+no ceiling) made them rarer in the prototypes: μ = 0.1 with α_max = 0.05 converged on every
+robot of three seeds of 10, and on 29 of 30 on a fourth seed (the 30th ended 38% low).
+
+Symbols, here / Mahmood et al. (2012) / the true online learner:
+
+==============  =============================  =========================================
+here            Autostep paper                 :mod:`horde.learners.true_online`
+==============  =============================  =========================================
+``step_size``   α_i (a vector)                 α (there one scalar per demon)
+``alpha``  α_0  α_i(0), the initial value      α
+``mu``     μ    μ, meta step size (10⁻² rec.)  —
+``tau``    τ    τ (10⁴ recommended)            —
+``alpha_max``   — (ours: a ceiling on α_i)     —
+``h``           h_i                            —
+``v``           v_i                            —
+``theta``  θ    w                              θ
+``e``, ``e_bar``, ``e_w``, ``w``, ``theta_change``: as in :mod:`horde.learners.true_online`
+==============  =============================  =========================================
+
+Two backends compute the same step: ``"numba"`` (default,
+:mod:`horde.learners._autostep_kernels`) and ``"numpy"``, the plain reference, tested equal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from horde.learners._arguments import (
+    INF,
+    in_range,
+    per_demon_param,
+    rowdot,
+)
+from horde.learners._autostep_kernels import autostep_step
+from horde.learners.base import (
+    ArrayField,
+    LinearLearnerBase,
+)
+
+__all__ = ["AutostepGQLambda"]
+
+_E, _E_BAR, _E_W, _ALPHA, _H, _V = 2, 3, 4, 6, 7, 8  # state rows besides θ, w, Δθ (0, 1, 5)
+
+
+class AutostepGQLambda(LinearLearnerBase):
+    """D true online GQ(λ) demons whose per-feature step sizes Autostep adapts (equations in
+    the module docstring).
+
+    Args:
+      n_demons: D > 0.
+      n_features: n > 0.
+      alpha: α_0 > 0, every step size's initial value; scalar or (D,).
+      eta: η ≥ 0, the ratio of w's step sizes to θ's (η α_t); scalar or (D,).
+      lam: λ ∈ [0, 1]; scalar or (D,).
+      mu: μ ≥ 0, Autostep's meta step size (0: fixed step sizes); scalar or (D,).
+      tau: τ > 0, the time scale of v's decay; scalar or (D,).
+      alpha_max: a ceiling on every step size, > 0 (``inf``: none); scalar or (D,).
+      backend: ``"numba"`` (fused, default) or ``"numpy"`` (the plain reference).
+
+    Attributes:
+      theta, w, e, e_bar, e_w, theta_change: as :class:`~horde.learners.TrueOnlineGQLambda`'s.
+      step_size: (D, n), the α_i used by the last update (read-only).
+      h, v: (D, n), Autostep's h_i and v_i (read-only).
+      alpha, eta, lam, mu, tau, alpha_max: (D,) arrays, read-only.
+      steps: number of updates since construction or :meth:`reset`.
+
+    Checkpoints: as :class:`~horde.learners.TrueOnlineGQLambda`'s; the state also holds
+    ``step_size``, ``h`` and ``v``, and the settings ``mu``, ``tau`` and ``alpha_max``.
+    """
+
+    _kernel = staticmethod(autostep_step)
+    _what = "Autostep GQ(λ)"
+    _state_rows = (*LinearLearnerBase._state_rows, "step_size", "h", "v")  # rows 6, 7, 8
+
+    def __init__(
+        self,
+        n_demons: int,
+        n_features: int,
+        alpha: ArrayLike,
+        eta: ArrayLike,
+        lam: ArrayLike,
+        mu: ArrayLike = 0.01,
+        tau: ArrayLike = 1e4,
+        alpha_max: ArrayLike = float("inf"),
+        backend: str = "numba",
+    ) -> None:
+        self._alpha0, self._eta, lam_ = self._set_sizes(n_demons, n_features, alpha, eta, lam)
+        d = self.n_demons
+        mu_ = per_demon_param("mu", mu, d, 0.0, INF, False)
+        self._tau = per_demon_param("tau", tau, d, 0.0, INF, True)
+        ceiling: ArrayLike = alpha_max  # ∞ means none; the kernel takes the largest float
+        if isinstance(alpha_max, float | int | np.ndarray | list) and not isinstance(
+            alpha_max, bool
+        ):
+            arr = np.asarray(alpha_max)
+            if arr.dtype.kind in "iuf":
+                ceiling = np.where(np.isposinf(arr), np.finfo(np.float64).max, arr)
+        self._alpha_max = per_demon_param("alpha_max", ceiling, d, 0.0, INF, True)
+        # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max
+        self._allocate(backend, 9, 10)
+        self._params[5], self._params[9] = self._eta, self._alpha_max
+        self._params[6], self._params[7], self._params[8] = lam_, mu_, 1.0 / self._tau
+        self.reset()
+
+    # --- hyper-parameters and state ---------------------------------------------------------
+    alpha = ArrayField(
+        "_alpha0", None, "α_0 per demon, the step sizes' initial value, shape (D,), read-only."
+    )
+    eta = ArrayField("_eta", None, "η per demon, shape (D,), read-only.")
+    lam = ArrayField("_params", 6, "λ per demon, shape (D,), read-only.")
+    mu = ArrayField("_params", 7, "μ per demon, shape (D,), read-only.")
+    tau = ArrayField("_tau", None, "τ per demon, shape (D,), read-only.")
+    alpha_max = ArrayField(
+        "_alpha_max",
+        None,
+        "The ceiling on every step size per demon, shape (D,), read-only (the largest float"
+        " when there is none).",
+    )
+    e = ArrayField("_state", _E, "e, shape (D, n): the dutch trace of θ (A_t inside).", view=False)
+    e_bar = ArrayField("_state", _E_BAR, "ē, shape (D, n): the accumulating trace.", view=False)
+    e_w = ArrayField("_state", _E_W, "e^w, shape (D, n): the dutch trace of w.", view=False)
+    step_size = ArrayField(
+        "_state",
+        _ALPHA,
+        "The per-feature step sizes α_i of the last update, shape (D, n), read-only.",
+    )
+    h = ArrayField("_state", _H, "Autostep's h, shape (D, n), read-only.")
+    v = ArrayField("_state", _V, "Autostep's v, shape (D, n), read-only.")
+
+    def settings(self) -> dict[str, object]:
+        """The constructor's arguments, as plain values and (D,) float64 copies (``alpha``
+        is α_0; ``alpha_max`` the largest float where there is no ceiling)."""
+        return {
+            **super().settings(),
+            "mu": np.array(self.mu),
+            "tau": np.array(self.tau),
+            "alpha_max": np.array(self.alpha_max),
+        }
+
+    def _check_state(self, arrays: Mapping[str, NDArray[np.float64]]) -> None:
+        """Autostep's own: every step size > 0 (it is multiplied, never reset) and v ≥ 0."""
+        if not in_range(arrays["step_size"], 0.0, INF, True):
+            raise ValueError("state['step_size'] must be > 0")
+        if not in_range(arrays["v"], 0.0, INF, False):
+            raise ValueError("state['v'] must be >= 0")
+
+    def reset(self) -> None:
+        """Weights, traces, h, v to 0, step sizes to α_0, the stored γ_t to 0, steps to 0."""
+        self._reset_common()
+        self._state[_ALPHA] = self._alpha0[:, np.newaxis]
+
+    # --- the step ----------------------------------------------------------------------------
+    def _step_numpy(self, x: NDArray, xb: NDArray, delta: NDArray) -> int:
+        """The reference step: the module docstring's equations as numpy expressions."""
+        rho_t, r_tp1, z_tp1, gamma_tp1, gamma_t, eta, lam, mu, inv_tau, alpha_max = self._params
+        theta, w, e, e_bar, e_w, d_theta, alpha, h, v = self._state
+        col = np.newaxis
+        x2 = np.broadcast_to(x, theta.shape)
+        xb2 = np.broadcast_to(xb, theta.shape)
+        delta[:] = (
+            r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * rowdot(theta, xb) - rowdot(theta, x)
+        )
+        c = gamma_t * lam * rho_t
+        e_bar_t = x2 + c[:, col] * e_bar
+        u = e_bar_t * (x2 - gamma_tp1[:, col] * xb2)
+        grad = delta[:, col] * e_bar_t * h
+        v_new = np.maximum(np.abs(grad), v + inv_tau[:, col] * alpha * u * (np.abs(grad) - v))
+        ratio = np.divide(grad, v_new, out=np.zeros_like(grad), where=v_new > 0.0)
+        alpha_t = alpha * np.exp(mu[:, col] * ratio)
+        alpha_t /= np.maximum((alpha_t * u).sum(axis=1), 1.0)[:, col]
+        alpha_t = np.minimum(alpha_t, alpha_max[:, col])
+        a_phi = alpha_t * x2
+        e_t = c[:, col] * e + (1.0 - c * rowdot(e, x))[:, col] * a_phi
+        e_w_t = c[:, col] * e_w + (eta * (1.0 - c * rowdot(e_w, x)))[:, col] * a_phi
+        old_change = rowdot(d_theta, x)
+        step = (
+            delta[:, col] * e_t
+            + old_change[:, col] * (e_t - a_phi)
+            - (gamma_tp1 * (1.0 - lam) * rowdot(w, e_bar_t))[:, col] * alpha_t * xb2
+        )
+        w += delta[:, col] * e_w_t - (eta * rowdot(w, x))[:, col] * a_phi
+        theta += step
+        h[...] = (
+            h * np.maximum(1.0 - alpha_t * e_bar_t * x2, 0.0) + alpha_t * delta[:, col] * e_bar_t
+        )
+        e[...], e_bar[...], e_w[...], d_theta[...] = e_t, e_bar_t, e_w_t, step
+        v[...], alpha[...] = v_new, alpha_t
+        return self._numpy_outcome(step, delta, alpha_t)
