@@ -13,7 +13,7 @@ LIBRARY_SOURCES := $(shell find $(ROOT)/horde $(ROOT)/experiments/common -name '
   $(ROOT)/experiments/paths.py
 .SECONDEXPANSION:
 $(ROOT)/data/%/results.json: $(STAMP) $(LIBRARY_SOURCES) \
-  $$(filter-out %/plot.py %/tables.py,$$(wildcard $(ROOT)/experiments/$$*/*.py))
+  $$(filter-out $$(addprefix $(ROOT)/experiments/$$*/,plot.py tables.py),$$(wildcard $(ROOT)/experiments/$$*/*.py))
 	cd $(ROOT) && $(PY) -m experiments.$*
 
 # A figure stamp per plotted experiment: its plot draws every figure of the experiment from the

@@ -16,9 +16,7 @@ from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
 from experiments.fig1 import tables
-from experiments.fig1.analysis import plotted_state_truth
-from experiments.fig1.run import main
-from experiments.fig1.settings import Fig1Settings
+from experiments.fig1.run import Fig1Settings, main, plotted_state_truth
 from experiments.report import markdown
 from horde.logs import read_log
 from horde.logs.replay import ReplaySettings, replay

@@ -1,9 +1,8 @@
-"""The shared settings groups, the run-output writer, the Fig. 1 band and the make rules.
+"""The experiments' settings, the run-output writer, the Fig. 1 band and the make rules.
 
-Fig. 1, its full-speed variant, the stopping curve and the adaptation study build their settings
-from the field groups of :mod:`experiments.common.settings`; each group checks its own fields,
-and the classes keep the key order of the settings records the runs write (the report's Fig. 1
-settings table lists them in that order).
+Fig. 1, its full-speed variant, the stopping curve and the adaptation study each have one flat
+settings dataclass that checks its own fields and keeps the key order of the settings records
+the runs write (the report's Fig. 1 settings table lists them in that order).
 """
 
 from __future__ import annotations
@@ -22,10 +21,10 @@ from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.files import predictions_frame, write_run_outputs
 from experiments.common.settings import settings_record
 from experiments.common.stats import t_half_width
-from experiments.fig1.settings import Fig1Settings
-from experiments.fig1_full_speed.settings import FullSpeedSettings
+from experiments.fig1.run import Fig1Settings
+from experiments.fig1_full_speed.run import FullSpeedSettings
 from experiments.plotting import PredictionBand
-from experiments.stopping_curve.settings import StoppingCurveSettings
+from experiments.stopping_curve.run import StoppingCurveSettings
 from horde.provenance import REPO_ROOT, to_jsonable
 
 SETTINGS = {
@@ -62,15 +61,19 @@ def test_the_settings_record_matches_the_written_one(name: str) -> None:
     [
         (Fig1Settings, "ablation_seeds", 0, "ablation_seeds must be a positive int"),
         (Fig1Settings, "ablation_steps", 100, r"ablation_steps must be >= 3 \* window_steps"),
+        (Fig1Settings, "ablation", ((0.05, 1.0, 1.5),), r"epsilon must be in \[0, 1\]"),
+        (Fig1Settings, "ablation_seeds", 1, "ablation_seeds must be >= 2"),
+        (Fig1Settings, "eta", -1.0, "eta must be >= 0"),
+        (Fig1Settings, "tolerance", 1.0, r"tolerance must be in \(0, 1\)"),
         (Fig1Settings, "record_every", 0, "record_every must be a positive int"),
         (Fig1Settings, "n_seeds", 1, "n_seeds must be >= 2"),
         (Fig1Settings, "lam", 1.5, r"lam must be in \[0, 1\]"),
-        (Fig1Settings, "alpha", 0.0, "α must be > 0"),
+        (Fig1Settings, "alpha", 0.0, "alpha must be > 0"),
         (FullSpeedSettings, "alpha_study_steps", 100, "alpha_study_steps must be >= 3"),
         (FullSpeedSettings, "other_surface_steps", 100, "other_surface_steps must be >= 3"),
-        (FullSpeedSettings, "alpha_study", (0.01, -0.1), "α must be > 0"),
+        (FullSpeedSettings, "alpha_study", (0.01, -0.1), "alpha must be > 0"),
         (FullSpeedSettings, "wood_steps", 100, "wood_steps must be >= 3"),
-        (FullSpeedSettings, "alpha", 0.0, "α must be > 0"),
+        (FullSpeedSettings, "alpha", 0.0, "alpha must be > 0"),
         (StoppingCurveSettings, "n_speeds", 5, "n_speeds must be >= 10"),
         (StoppingCurveSettings, "steps", 0, "steps must be a positive int"),
         (StoppingCurveSettings, "max_burst_steps", True, "max_burst_steps must be a positive int"),
@@ -81,7 +84,7 @@ def test_the_settings_record_matches_the_written_one(name: str) -> None:
         (AdaptationSettings, "band", 1.0, r"band must be in \(0, 1\)"),
     ],
 )
-def test_every_group_checks_its_fields(
+def test_every_settings_class_checks_its_fields(
     settings: type, field: str, value: object, message: str
 ) -> None:
     with pytest.raises(ValueError, match=message):
@@ -126,9 +129,11 @@ def test_run_outputs_write_tables_metadata_and_results_last(tmp_path: Path) -> N
 
 
 @functools.cache
-def _make_database() -> str:
+def _make_database(*targets: str) -> str:
+    """make's database after considering ``targets`` (so that pattern rules are resolved)."""
     return subprocess.run(
-        ["make", "-pq", "-C", str(REPO_ROOT), "--no-print-directory", "nothing-at-all"],
+        ["make", "-pq", "-C", str(REPO_ROOT), "--no-print-directory",
+         *(str(REPO_ROOT / t) for t in targets)],
         capture_output=True, text=True, check=False,
     ).stdout  # fmt: skip
 
@@ -136,7 +141,7 @@ def _make_database() -> str:
 def _prerequisites(target: str) -> set[str]:
     """The prerequisites make knows for ``target`` (relative to the repository), as paths
     relative to the repository."""
-    for line in _make_database().splitlines():
+    for line in _make_database(target).splitlines():
         if line.startswith(f"{REPO_ROOT / target}:"):
             return {str(Path(p).relative_to(REPO_ROOT)) for p in line.split(":", 1)[1].split()}
     raise AssertionError(f"make has no rule for {target}")
@@ -145,13 +150,13 @@ def _prerequisites(target: str) -> set[str]:
 @pytest.mark.parametrize("name", sorted(SETTINGS))
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
-    assert {f"experiments/{name}/settings.py", "experiments/common/settings.py",
+    assert {f"experiments/{name}/run.py", "experiments/common/settings.py",
             "experiments/paths.py", "horde/learners/gq.py"} <= run  # fmt: skip
-    assert not {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
+    drawing = {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
+    assert not {p for p in drawing if not p.startswith("horde/")}  # the library's own may be
     others = {p for p in run if p.startswith("experiments/") and p.count("/") == 2}
     assert all(p.startswith((f"experiments/{name}/", "experiments/common/")) for p in others)
-    figure = next(p for p in _make_database().splitlines() if p.startswith(f"{name}:"))
-    drawn = _prerequisites(figure.split(":", 1)[1].split()[0].replace(f"{REPO_ROOT}/", ""))
+    drawn = _prerequisites(f"data/{name}/figures.done")
     assert {f"data/{name}/results.json", f"experiments/{name}/plot.py",
             "experiments/plotting.py"} <= drawn  # fmt: skip
 

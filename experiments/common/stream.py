@@ -18,12 +18,10 @@ source (3, 4, …), so the same (settings, seed) gives the same stream, bit for 
 hooks are added.
 
 How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
-    ``features=``   a :class:`DemonFeatures`: ``n_states`` and ``encode(reading, level, mode)``
-                    → the active state indices, (B,) one-hot or (B, k) (e.g. 32 levels, or tile
-                    codes of speed × mode); default :data:`SEED_FEATURES`. Features that
-                    also need the previous action a_{t−1} (STOP at t = 0, the robot at rest)
-                    define ``encode_with_previous_action(reading, level, mode, action)``
-                    instead (:class:`ActionDemonFeatures`), which the loop then calls.
+    ``features=``   a :class:`DemonFeatures`: ``n_states`` and ``encode(reading, level, mode,
+                    previous_action)`` → the active state indices, (B,) one-hot or (B, k)
+                    (e.g. the previous action a_{t−1} as one more bit, or tile codes of speed
+                    × mode); a_{−1} = STOP, the robot at rest; default :data:`SEED_FEATURES`.
     ``learner=``    a :data:`horde.robot.stopping.LearnerFactory`, ``(n_demons, n_features, alpha,
                     eta, lam) → learner`` with GQLambda's ``update(phi, rho, r, z, gamma,
                     phi_bar)``; default GQLambda.
@@ -71,13 +69,11 @@ from experiments.common.stream_checkpoint import (
 )
 from experiments.common.stream_hooks import (
     SEED_FEATURES,
-    ActionDemonFeatures,
     CuriositySource,
     DemonFeatures,
     DivergenceGuard,
     StreamObserver,
     StreamStep,
-    encode,
 )
 from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
 from horde._state import FlatState, restore_array, saved_int
@@ -106,7 +102,7 @@ def run_stream(
     wheel: WheelSettings = DEFAULT_WHEEL,
     task: TaskSettings = DEFAULT_TASK,
     *,
-    features: DemonFeatures | ActionDemonFeatures = SEED_FEATURES,
+    features: DemonFeatures = SEED_FEATURES,
     learner: LearnerFactory | None = None,
     curiosity_sources: Sequence[CuriositySource] = (),
     divergence: DivergenceGuard | None = None,
@@ -159,7 +155,7 @@ def run_stream(
                 reading=ticks, next_level=next_level,
                 next_mode=np.broadcast_to(modes[t + 1], at.level.shape),
                 next_state=seed_state(next_level, modes[t + 1]),
-                next_demon_state=encode(features, ticks, next_level, modes[t + 1], action),
+                next_demon_state=features.encode(ticks, next_level, modes[t + 1], action),
                 wheel_speed=info["wheel_speed"], current=info["current"],
                 encoder_residual=robots.encoder_residual,
                 task_reward=(action == modes[t]).astype(np.float64),
@@ -189,13 +185,11 @@ def _parts(
     return {name: part for name, part in parts.items() if part is not None}
 
 
-def _at_rest(
-    batch_size: int, features: DemonFeatures | ActionDemonFeatures, mode: IntArray
-) -> StreamPosition:
+def _at_rest(batch_size: int, features: DemonFeatures, mode: IntArray) -> StreamPosition:
     """Step 0: every robot at rest (level 0, no reading, a_{−1} = STOP)."""
     level = np.zeros(batch_size, np.int64)
     at_rest = np.full(batch_size, STOP, np.int64)
-    demon_state = encode(features, np.zeros(batch_size, np.int64), level, mode, at_rest)
+    demon_state = features.encode(np.zeros(batch_size, np.int64), level, mode, at_rest)
     return StreamPosition(0, level, seed_state(level, mode), demon_state)
 
 
@@ -206,7 +200,7 @@ def _start(
     seed: int,
     demon: DemonSettings,
     wheel: WheelSettings,
-    features: DemonFeatures | ActionDemonFeatures,
+    features: DemonFeatures,
     learner: LearnerFactory | None,
     curiosity_sources: Sequence[CuriositySource],
     divergence: DivergenceGuard | None,
@@ -310,40 +304,21 @@ class StreamRecorder(StreamObserver):
 
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
         shape = (total_steps, batch_size)
-        self.record = StreamRecord(
-            surface=[],
-            level=np.zeros(shape, np.int64),
-            mode=np.zeros(shape, np.int64),
-            action=np.zeros(shape, np.int64),
-            behaviour_probability=np.zeros(shape),
-            rho=np.zeros(shape),
-            delta=np.zeros(shape),
-            curiosity=np.zeros(shape),
-            task_reward=np.zeros(shape),
-            ticks=np.zeros(shape, np.int64),
-            wheel_speed=np.zeros(shape),
-            current=np.zeros(shape),
-            encoder_residual=np.zeros(shape),
-            stop_values=np.zeros((total_steps, batch_size, n_states)),
-        )
+        arrays: dict[str, Any] = {
+            name: np.zeros(shape, np.int64 if name in _INT_ARRAYS else np.float64)
+            for name in _RECORDED_ARRAYS
+        }
+        arrays["stop_values"] = np.zeros((total_steps, batch_size, n_states))
+        self.record = StreamRecord(surface=[], **arrays)
 
     def on_step(self, step: StreamStep) -> None:
         rec = self.record
         assert rec is not None, "on_start was not called"
         t = step.t
         rec.surface.append(step.surface)
-        rec.level[t] = step.level
-        rec.mode[t] = step.mode
-        rec.action[t] = step.action
-        rec.behaviour_probability[t] = step.behaviour_probability
+        for name, source in _FROM_STEP.items():
+            getattr(rec, name)[t] = getattr(step, source)
         rec.rho[t] = stop_rho(step.action, step.behaviour_probability)
-        rec.delta[t] = step.delta
-        rec.curiosity[t] = step.curiosity
-        rec.task_reward[t] = step.task_reward
-        rec.ticks[t] = step.reading
-        rec.wheel_speed[t] = step.wheel_speed
-        rec.current[t] = step.current
-        rec.encoder_residual[t] = step.encoder_residual
         rec.stop_values[t] = step.demons.stop_values()
 
     def on_phase_end(self, index: int, phase: Phase, behaviour: Behaviour) -> None:
@@ -385,6 +360,10 @@ class StreamRecorder(StreamObserver):
 _RECORDED_ARRAYS = tuple(
     f.name for f in fields(StreamRecord) if f.name not in ("surface", "arm_probabilities")
 )
+_INT_ARRAYS = ("level", "mode", "action", "ticks")
+#: The record's arrays copied from the step as they are: record field → StreamStep field.
+_FROM_STEP = {name: name for name in _RECORDED_ARRAYS if name not in ("rho", "stop_values")}
+_FROM_STEP["ticks"] = "reading"
 
 
 def record_stream(

@@ -7,7 +7,8 @@ half, and in its STOP half random ROTATE bursts of 1 to ``max_burst_steps`` step
 every coast run to a zero reading; ε = 0.01) from θ = 0, and one GQ(λ) demon per robot
 answers Fig. 1's question q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩ over tile codes
 of the velocity reading crossed with the desired mode, the previous action and the action
-(:mod:`.features`). The curve is the demon's Q(x, STOP mode, a_{t−1}, STOP) at the visits.
+(:class:`ReadingTiles`, below). The curve is the demon's Q(x, STOP mode, a_{t−1}, STOP) at
+the visits.
 
 Which speeds the behaviour visits: in the STOP half the wheel coasts down from full speed to
 rest, then, after each burst of L ROTATE steps from rest, from the spin-up's L-th speed
@@ -30,26 +31,188 @@ Outputs (``out_dir``, default ``data/stopping_curve``): ``curve.csv`` (tidy: sur
 speed, predicted, interval, empirical, visits, rollouts), ``robots.csv`` (per surface, bin and
 robot), ``coverage.csv`` (visits per speed bin and mode), ``metadata.json``, ``results.json``
 (key ``stopping_curve``).
+
+The demon's state: tile codes of the reading × the mode × the previous action.
+
+The seed's state bins the reading into 8 levels, so the demon can answer only 8 numbers per
+mode. Here the reading x (ticks per control step, clipped to [0, ``max_ticks``]) is tile coded
+(:class:`horde.tiles.TileCoder`: ``n_tilings`` tilings of ``n_tiles`` tiles, one active per
+tiling), and the code is crossed with the desired mode m and the previous action a_{t−1}:
+
+    active state indices  (2 a_{t−1} + m) · F + tile_j(x),   j = 1 .. n_tilings,
+
+F = coder.n_features, so ``n_states`` = 4F, and :class:`horde.robot.stopping.StoppingDemons` crosses
+it with the action (8F features, n_tilings active). The previous action is there for the
+reason of Fig. 1 from full speed: the reading is the mean speed over the last step, so after a
+ROTATE step (the wheel accelerating) it lags the speed the wheel has now, and after a STOP step
+it leads it; the same reading then stands for different stopping times.
+Q(x, m, a_{t−1}, STOP) = Σ_j θ[STOP · 4F + (2 a_{t−1} + m) · F + tile_j(x)].
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from experiments.common.files import write_run_outputs
-from experiments.common.settings import Phase, settings_record
+from experiments.common.settings import (
+    BEHAVIOUR_EPSILON,
+    DemonSettings,
+    Phase,
+    TaskSettings,
+    WheelSettings,
+    check_in,
+    check_positive_int,
+    settings_record,
+)
 from experiments.common.stats import t_half_width
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.stopping_curve.settings import StoppingCurveSettings
+from experiments.paths import REPO_ROOT
+from experiments.stopping_curve.behaviour import RandomBursts
 from horde.progress import progress
-from horde.robot.encoding import ROTATE, STOP
+from horde.robot.encoding import N_ACTIONS, N_MODES, ROTATE, STOP, stop_block
 from horde.robot.truth import empirical_stopping_steps
 from horde.robot.wheel import SURFACES, WheelBatch, WheelState, rest_state
+from horde.tiles import TileCoder
 
-__all__ = ["burst_end_speeds", "main", "surface_curve"]
+__all__ = ["ReadingTiles", "StoppingCurveSettings", "burst_end_speeds", "main", "surface_curve"]
+
+
+IntArray = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class ReadingTiles:
+    """Tile codes of the reading × the desired mode × a_{t−1} (the stream's ``features=``)."""
+
+    max_ticks: float = 1100.0
+    """the top of the coded range [ticks per step]; every surface's full speed is below it"""
+    n_tiles: int = 22
+    """tiles across [0, max_ticks] per tiling (a tile is 50 ticks, ≈ 1.6 rad/s)"""
+    n_tilings: int = 8
+    """tilings (active features per state)"""
+    coder: TileCoder = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "coder", TileCoder((0.0,), (self.max_ticks,), self.n_tiles, self.n_tilings)
+        )
+
+    @property
+    def n_states(self) -> int:
+        return N_ACTIONS * N_MODES * self.coder.n_features
+
+    def encode(
+        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
+    ) -> IntArray:
+        tiles = self.coder.encode(np.asarray(reading, dtype=np.float64))
+        n = tiles.shape[0]
+        modes = np.broadcast_to(np.asarray(mode, dtype=np.int64), (n,))
+        before = np.broadcast_to(np.asarray(previous_action, dtype=np.int64), (n,))
+        block = (N_MODES * before + modes) * self.coder.n_features
+        return np.asarray(tiles + block[:, None], np.int64)
+
+    def stop_prediction(
+        self,
+        theta: NDArray[np.float64],
+        reading: NDArray[np.float64],
+        previous_action: NDArray[np.int64],
+        mode: int = STOP,
+    ) -> NDArray[np.float64]:
+        """Q(x, m, a_{t−1}, STOP) of every robot row of θ (B, 8F) at each (reading, previous
+        action) pair, (B, len(reading))."""
+        n = len(reading)
+        active = self.encode(
+            np.asarray(reading), np.zeros(n, np.int64), np.full(n, mode), previous_action
+        )
+        block = stop_block(theta, self.n_states)  # (B, 4F)
+        return np.asarray(block[:, active].sum(axis=2), np.float64)
+
+
+@dataclass(frozen=True)
+class StoppingCurveSettings:
+    """T(v): the steps to a zero reading under STOP, learned over tile codes of the reading.
+
+    Every surface's robots get the same seed streams.
+    """
+
+    seed: int = 0
+    """seed of the whole run (split into the robots' wheel, behaviour and action streams)"""
+    n_seeds: int = 30
+    """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
+    steps: int = 20_000
+    """control steps on each surface"""
+    alpha: float = 0.02
+    """GQ(λ) step size per state (divided by ``n_tilings`` for the learner, since that many
+    features are active)"""
+    eta: float = 0.0
+    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    lam: float = 1.0
+    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    epsilon: float = BEHAVIOUR_EPSILON
+    """the behaviour's exploration ε (Fig. 1's): the planned action has probability 1 − ε/2"""
+    max_burst_steps: int = 4
+    """the longest ROTATE burst from rest in the STOP half (:mod:`.behaviour`): 4 steps from
+    rest reach at least 95% of full speed on every surface, so the bursts' end speeds span the
+    spin-up from rest to about full speed"""
+    n_tiles: int = 22
+    """tiles across the reading range per tiling (50 ticks, ≈ 1.6 rad/s, each: the coast from
+    full speed on wood moves 150 ticks per step)"""
+    n_tilings: int = 8
+    """tilings"""
+    max_ticks: float = 1100.0
+    """the top of the tile-coded reading range [ticks per step]"""
+    window_steps: int = 4_000
+    """the last steps of each run, whose STOP-mode visits give the curve's points"""
+    n_speeds: int = 12
+    """grid points per surface: equal-width speed bins from 0 to the fastest visit"""
+    max_rollouts: int = 300
+    """visits per grid point whose wheel states are restored and rolled out under STOP"""
+    encoder_noise: float = 0.0
+    """relative encoder noise of the simulated wheel"""
+    min_visits: int = 20
+    """points with fewer visits are drawn but not judged"""
+    agreement: float = 0.10
+    """the relative agreement the issue asks for at a judged point"""
+    out_dir: Path = REPO_ROOT / "data" / "stopping_curve"
+    """where the data files are written"""
+
+    def __post_init__(self) -> None:
+        for name in ("n_seeds", "steps", "max_burst_steps", "n_tiles", "n_tilings",
+                     "window_steps", "n_speeds", "max_rollouts", "min_visits"):  # fmt: skip
+            check_positive_int(name, getattr(self, name))
+        if self.n_seeds < 2:
+            raise ValueError(f"n_seeds must be >= 2 for a 95% band; got {self.n_seeds}")
+        self.demon()  # checks α, η and λ
+        check_in("epsilon", self.epsilon, "[0, 1]")
+        check_in("max_ticks", self.max_ticks, "> 0")
+        check_in("agreement", self.agreement, "(0, 1)")
+        if self.window_steps > self.steps:
+            raise ValueError(f"window_steps must be <= steps; got {self.window_steps}")
+        if self.n_speeds < 10:
+            raise ValueError(f"n_speeds must be >= 10 (the issue's grid); got {self.n_speeds}")
+
+    def features(self) -> ReadingTiles:
+        return ReadingTiles(self.max_ticks, self.n_tiles, self.n_tilings)
+
+    def demon(self) -> DemonSettings:
+        """The learner's settings: the step size per state shared by the ``n_tilings`` active
+        features."""
+        return DemonSettings(self.alpha / self.n_tilings, self.eta, self.lam)
+
+    def wheel(self) -> WheelSettings:
+        return WheelSettings(encoder_noise=self.encoder_noise)
+
+    def task(self) -> TaskSettings:
+        return TaskSettings()
+
+    def behaviour(self) -> RandomBursts:
+        return RandomBursts(self.max_burst_steps, self.epsilon)
 
 
 class _Visits(StreamObserver):
