@@ -12,6 +12,9 @@ FIGURE_TARGETS := $(EXPERIMENTS)
 LIBRARY_SOURCES := $(shell find $(ROOT)/horde $(ROOT)/experiments/common -name '*.py' 2>/dev/null) \
   $(ROOT)/experiments/paths.py
 .SECONDEXPANSION:
+# Every file a rule makes is kept: make would otherwise delete an experiment's results.json as
+# an "intermediate" of its figure stamp (two chained pattern rules) once the figures are drawn.
+.SECONDARY:
 $(ROOT)/data/%/results.json: $(STAMP) $(LIBRARY_SOURCES) \
   $$(filter-out $$(addprefix $(ROOT)/experiments/$$*/,plot.py tables.py),$$(wildcard $(ROOT)/experiments/$$*/*.py))
 	cd $(ROOT) && $(PY) -m experiments.$*

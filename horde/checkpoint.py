@@ -45,7 +45,8 @@ differ from what reads it (naming the first setting that differs), and one whose
 not fit a part (naming the part and the key).
 
 Adding a learner: give it ``settings()``, ``get_state()`` and ``set_state()`` (as
-:class:`horde.learners.base.LinearLearnerBase` does) and list it in :data:`LEARNERS`. Bump
+:class:`horde.learners.base.LinearLearnerBase` does) and export it from :mod:`horde.learners`:
+:data:`LEARNERS` lists what that package exports. Bump
 :data:`VERSION` when the layout changes.
 """
 
@@ -64,9 +65,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from horde import learners
 from horde._state import FlatState, _short, state_of
 from horde.horde import Horde
-from horde.learners import AutostepGQLambda, GQLambda, TrueOnlineGQLambda
 from horde.provenance import atomic_write, git_commit, package_version, to_jsonable
 
 __all__ = [
@@ -86,11 +87,10 @@ __all__ = [
 
 FORMAT = "horde checkpoint"
 VERSION = 4
-Learner = GQLambda | TrueOnlineGQLambda | AutostepGQLambda
+Learner = learners.GQLambda | learners.TrueOnlineGQLambda | learners.AutostepGQLambda
 #: The learners a checkpoint can hold, by the class name its ``kind`` records.
-LEARNERS: dict[str, type[Learner]] = {
-    cls.__name__: cls for cls in (GQLambda, TrueOnlineGQLambda, AutostepGQLambda)
-}
+LEARNERS: dict[str, type[Learner]] = {name: getattr(learners, name) for name in learners.__all__}
+"""Every learner a file can hold, by class name: those :mod:`horde.learners` exports."""
 _HEADER, _CHECKSUM = "header", "sha256"
 
 

@@ -155,6 +155,31 @@ def _shared_traces(
     return {"trace_groups": np.asarray(groups, dtype=np.int64), "lazy": bool(lazy)}
 
 
+def _checked(
+    features: FeatureFunction, questions: Sequence[Question], learner: Any, norm: Any
+) -> list[Question]:
+    """The questions as a list, after checking every argument of :class:`Horde` but the rates
+    (which the learner checks)."""
+    if not callable(learner):
+        raise TypeError(f"learner must be a learner class or factory; got {learner!r}")
+    if not isinstance(features, FeatureFunction):
+        raise TypeError(f"features must be a horde.FeatureFunction; got {type(features).__name__}")
+    questions = list(questions)
+    if not questions:
+        raise ValueError("questions must hold at least one Question; got none")
+    for i, q in enumerate(questions):
+        if not isinstance(q, Question):
+            raise TypeError(f"questions[{i}] must be a horde.Question; got {type(q).__name__}")
+        if q.policy.n_actions != features.n_actions:
+            raise ValueError(
+                f"questions[{i}] ({q.name!r}) has a policy over {q.policy.n_actions} actions "
+                f"but the features have {features.n_actions}"
+            )
+    if isinstance(norm, bool) or not isinstance(norm, Hashable) or norm not in _NORMS:
+        raise ValueError(f"norm must be 1, 2 or numpy.inf; got {norm!r}")
+    return questions
+
+
 class Horde:
     """Many GQ(λ) demons sharing one feature function and one stream of experience.
 
@@ -190,25 +215,7 @@ class Horde:
         learner: Callable[..., Any] = GQLambda,
         share_traces: bool = False,
     ) -> None:
-        if not callable(learner):
-            raise TypeError(f"learner must be a learner class or factory; got {learner!r}")
-        if not isinstance(features, FeatureFunction):
-            raise TypeError(
-                f"features must be a horde.FeatureFunction; got {type(features).__name__}"
-            )
-        questions = list(questions)
-        if not questions:
-            raise ValueError("questions must hold at least one Question; got none")
-        for i, q in enumerate(questions):
-            if not isinstance(q, Question):
-                raise TypeError(f"questions[{i}] must be a horde.Question; got {type(q).__name__}")
-            if q.policy.n_actions != features.n_actions:
-                raise ValueError(
-                    f"questions[{i}] ({q.name!r}) has a policy over {q.policy.n_actions} actions "
-                    f"but the features have {features.n_actions}"
-                )
-        if isinstance(norm, bool) or not isinstance(norm, Hashable) or norm not in _NORMS:
-            raise ValueError(f"norm must be 1, 2 or numpy.inf; got {norm!r}")
+        questions = _checked(features, questions, learner, norm)
         self.features = features
         self.questions = questions
         self.norm = _NORMS[norm]
