@@ -48,8 +48,10 @@ bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and 
 
 # Only what `make figures` regenerates. Never data/raw/ (the real robot log, an input) and
 # never replay outputs (horde-replay/, data/replay/): those are users' own results.
-# Each experiment target <name> writes data/<name>/ (experiments/<name>/<name>.mk).
-GENERATED := $(addprefix $(ROOT)/data/,$(FIGURE_TARGETS)) $(ROOT)/data/results.json
-clean:  ## remove what make figures regenerates (keeps .venv, data/raw/ and replay outputs)
+# Each experiment target <name> writes data/<name>/ (experiments/experiments.mk), but the
+# curiosity study's data, which make curiosity_study makes (make figures only draws from it).
+GENERATED := $(addprefix $(ROOT)/data/,$(filter-out curiosity,$(FIGURE_TARGETS))) \
+  $(ROOT)/data/results.json $(ROOT)/data/curiosity/figures.done
+clean:  ## remove what make figures regenerates (keeps .venv, data/raw/, the curiosity study's data and replay outputs)
 	rm -rf $(GENERATED)
 	rm -f $(ROOT)/figures/*.pdf $(ROOT)/figures/*.png

@@ -2,7 +2,7 @@
 # for every run and one for every figure. Adding an experiment NAME (a package experiments/NAME/
 # with `python -m experiments.NAME` writing data/NAME/results.json last, and, if it draws,
 # `python -m experiments.NAME.plot` drawing its figures from that data) is one word below.
-EXPERIMENTS := fig1 fig1_full_speed stopping_curve curiosity adaptation many_questions nexting critterbot
+EXPERIMENTS := fig1 adaptation many_questions fig1_full_speed stopping_curve nexting critterbot curiosity
 # The experiments whose data are drawn by experiments/NAME/plot.py.
 PLOTTED := $(filter-out critterbot,$(EXPERIMENTS))
 FIGURE_TARGETS := $(EXPERIMENTS)
@@ -37,7 +37,7 @@ critterbot: $(ROOT)/data/critterbot/results.json
 fig1:  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
 fig1_full_speed:  ## Fig. 1 from full speed (data/fig1_full_speed/, figures/fig1_full_speed.*)
 stopping_curve:  ## stopping-time curves T(v) (data/stopping_curve/, figures/stopping_curve.*)
-curiosity:  ## curiosity study (data/curiosity/, figures/curiosity_*.*)
+curiosity:  ## the curiosity study's figures from data/curiosity/ (make curiosity_study reruns it)
 adaptation:  ## adaptation after the surface change (data/adaptation/, figures/adaptation.*)
 many_questions:  ## many questions on the wheel (data/many_questions/, figures/many_questions.*)
 nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
@@ -50,7 +50,10 @@ adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed,
 # and figures, so they run side by side, one per core (FIGURE_JOBS=1 runs them one at a time).
 FIGURE_JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 
+# First every numba kernel is compiled once into numba's on-disk cache (experiments.common.kernels),
+# so that the experiments side by side load it instead of each compiling them all again.
 figures: $(STAMP)  ## regenerate every figure, data file and the report (one experiment per core)
+	cd $(ROOT) && $(PY) -m experiments.common.kernels > /dev/null
 	$(MAKE) --no-print-directory -j$(FIGURE_JOBS) $(EXPERIMENTS) && $(MAKE) --no-print-directory paper
 
 data: figures  ## alias: the data files are made together with the figures
@@ -58,11 +61,23 @@ data: figures  ## alias: the data files are made together with the figures
 paper: $(STAMP)  ## fill the report's numbers from data/results.json (paper/report.md)
 	cd $(ROOT) && $(PY) -m experiments.report
 
-# The curiosity sweep reuses the run files of the same settings (horde.sweep), so that a stopped
-# sweep resumes; a change to what a run computes voids them all.
+# The curiosity study (17 sweeps of 30 robots, about 15 CPU-minutes on this 2-core machine) is a
+# long study with its own target, as the soak is: `make figures` draws its figures from the
+# committed data/curiosity/ (which `make clean` keeps), `make curiosity_study` reruns it from
+# scratch, and CI runs it and checks that it reproduces the committed data byte for byte.
 CURIOSITY_RUNS_STAMP := $(ROOT)/data/curiosity/runs/.sources
-$(ROOT)/data/curiosity/results.json: $(CURIOSITY_RUNS_STAMP)
-$(CURIOSITY_RUNS_STAMP): $(LIBRARY_SOURCES) $(filter-out %/plot.py %/tables.py %/analysis.py \
+$(ROOT)/data/curiosity/results.json:
+	@test -f $@ || { echo "$@ is missing: make curiosity_study reruns the study"; exit 1; }
+
+.PHONY: curiosity_study
+curiosity_study: $(CURIOSITY_RUNS_STAMP)  ## rerun the curiosity study (minutes), then its figures
+	cd $(ROOT) && $(PY) -m experiments.curiosity
+	cd $(ROOT) && $(PY) -m experiments.curiosity.plot
+	touch $(ROOT)/data/curiosity/figures.done
+
+# The sweep reuses the run files of the same settings (horde.sweep), so that a stopped study
+# resumes; a change to what a run computes voids them all.
+$(CURIOSITY_RUNS_STAMP): $(STAMP) $(LIBRARY_SOURCES) $(filter-out %/plot.py %/tables.py %/analysis.py \
   %/study.py %/__main__.py,$(wildcard $(ROOT)/experiments/curiosity/*.py))
 	rm -rf $(ROOT)/data/curiosity/runs
 	mkdir -p $(ROOT)/data/curiosity/runs
