@@ -8,17 +8,19 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 import pytest
 
 from experiments.common import stats
+from experiments.common.convergence import convergence_stats, convergence_step, relative_error
 from experiments.common.settings import DemonSettings, Phase, WheelSettings
 from experiments.common.stream import record_stream
-from experiments.curiosity import analysis, behaviours, tables
 from experiments.curiosity import run as runs
 from experiments.curiosity import settings as cs
-from experiments.curiosity.__main__ import main
+from experiments.curiosity import tables
+from experiments.curiosity.run import main
 from experiments.paths import REPO_ROOT
 from experiments.report import render
 from horde.robot.encoding import FIG1_STATE
@@ -38,11 +40,11 @@ def test_a_reachable_state_never_visited_counts_as_infinite_error() -> None:
     # truth NaN: the robot never STOP-visited the state, so no prediction can be judged right
     truth = np.array([[7.0, np.nan]])
     q = np.array([[[7.0, 0.0]], [[7.2, 5.0]]])  # (T = 2, B = 1, 2 states)
-    rel = runs.relative_error(q, truth[None])
+    rel = relative_error(q, truth[None])
     assert rel[0, 0, 0] == 0.0 and rel[1, 0, 0] == pytest.approx(0.2 / 7.0)
     assert np.all(np.isinf(rel[:, 0, 1]))
     worst = rel.max(axis=2)  # the all-states measure: never converges while a state is unseen
-    np.testing.assert_array_equal(runs.convergence_step(worst, 0.05, 1), [-1])
+    np.testing.assert_array_equal(convergence_step(worst, 0.05, 1), [-1])
 
 
 def test_convergence_step_by_hand() -> None:
@@ -54,21 +56,21 @@ def test_convergence_step_by_hand() -> None:
             [0.02, 0.01, 0.01, np.nan],
         ]
     )
-    np.testing.assert_array_equal(runs.convergence_step(e, 0.05, 1), [1, 3, 2, -1])
-    np.testing.assert_array_equal(runs.convergence_step(e, 0.05, 3), [1, -1, -1, -1])
-    np.testing.assert_array_equal(runs.convergence_step(np.zeros((4, 2)), 0.05, 4), [0, 0])
+    np.testing.assert_array_equal(convergence_step(e, 0.05, 1), [1, 3, 2, -1])
+    np.testing.assert_array_equal(convergence_step(e, 0.05, 3), [1, -1, -1, -1])
+    np.testing.assert_array_equal(convergence_step(np.zeros((4, 2)), 0.05, 4), [0, 0])
     with pytest.raises(ValueError, match=r"error must have shape \(T, B\)"):
-        runs.convergence_step(np.zeros(4), 0.05, 1)
+        convergence_step(np.zeros(4), 0.05, 1)
 
 
 def test_convergence_stats_count_censored_robots_and_do_not_average_them() -> None:
-    s = analysis.convergence_stats([10, 20, None, 30], horizon=100)
+    s = convergence_stats([10, 20, None, 30], horizon=100)
     assert s["n_seeds"] == 4 and s["n_converged"] == 3 and s["n_censored"] == 1
     assert s["convergence_steps_mean"] == 20.0
     lo, hi = s["convergence_steps_ci95"]
     assert lo < 20 < hi and hi - 20 == pytest.approx(4.303 * 10 / np.sqrt(3), rel=1e-3)
     assert s["restricted_mean_steps"] == 40.0
-    none = analysis.convergence_stats([None, None], horizon=5)
+    none = convergence_stats([None, None], horizon=5)
     assert none["convergence_steps_mean"] is None and none["convergence_steps_ci95"] is None
     assert stats.logrank([None, None], [None], 5)["p_value"] is None
     fast, slow = [1, 2, 3, 4, 5, 6] * 3, [None] * 18
@@ -76,14 +78,14 @@ def test_convergence_stats_count_censored_robots_and_do_not_average_them() -> No
 
 
 def test_an_interval_needs_two_robots_and_the_tables_show_it_from_three() -> None:
-    one = analysis.convergence_stats([7084, None, None], horizon=30_000)
+    one = convergence_stats([7084, None, None], horizon=30_000)
     assert one["convergence_steps_mean"] == 7084 and one["convergence_steps_ci95"] is None
     assert tables.shown_ci(one) is None
-    two = analysis.convergence_stats([10, 20], horizon=100)
+    two = convergence_stats([10, 20], horizon=100)
     assert two["convergence_steps_ci95"] is not None and tables.shown_ci(two) is None
-    three = analysis.convergence_stats([10, 20, 30], horizon=100)
+    three = convergence_stats([10, 20, 30], horizon=100)
     assert tables.shown_ci(three) == three["convergence_steps_ci95"]
-    same = analysis.convergence_stats([5, 5], horizon=100)
+    same = convergence_stats([5, 5], horizon=100)
     assert same["convergence_steps_ci95"] == [5.0, 5.0]  # two equal values: a real zero width
 
 
@@ -101,10 +103,10 @@ def test_a_run_is_a_pure_function_of_settings_and_seed() -> None:
     a = runs.run(SHORT, 3)
     b = runs.run(SHORT, 3)
     assert a == b
-    for phase, surface in zip(runs.PHASES, ("wood", "suspended"), strict=True):
+    for phase, surface in zip(cs.PHASES, ("wood", "suspended"), strict=True):
         p = a[phase]
         assert p["surface"] == surface and p["steps"] == 150
-        for measure in runs.MEASURES:
+        for measure in cs.MEASURES:
             steps = p[measure]["convergence_step"]
             assert len(steps) == 3
             assert all(s is None or 0 <= s <= 150 - 20 for s in steps)
@@ -116,7 +118,7 @@ def test_settings_reject_bad_values_by_name() -> None:
     with pytest.raises(ValueError, match="behaviour must be one of"):
         cs.RunSettings(behaviour="lazy")
     with pytest.raises(TypeError, match="behaviour must be a str"):
-        behaviours.make_behaviour(3)  # type: ignore[arg-type]
+        cs.make_behaviour(3)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="condition must be one of"):
         cs.RunSettings(condition="windy")
     with pytest.raises(ValueError, match="wood_steps must be a positive int; got 0"):
@@ -157,8 +159,8 @@ def test_study_writes_results_resumes_and_renders(tmp_path: Path) -> None:
     assert "curiosity_q@distractors" in results["curiosity"]
     study = results["curiosity_study"]
     assert set(study["noise_tests"]) == {"curiosity_q@encoder_noise", "curiosity_q@distractors"}
-    assert set(study["tests"]) == set(runs.MEASURES)
-    assert all(set(study["tests"][m]) == set(runs.PHASES) for m in runs.MEASURES)
+    assert set(study["tests"]) == set(cs.MEASURES)
+    assert all(set(study["tests"][m]) == set(cs.PHASES) for m in cs.MEASURES)
     overall = study["overall"]  # exactly one of the four plain answers
     assert sum(overall[k] for k in ("yes", "no", "undecided", "mixed")) == 1
     for t in (t for by_phase in study["tests"].values() for t in by_phase.values()):
@@ -256,7 +258,7 @@ def test_demon_and_wheel_settings_are_shared_by_every_behaviour() -> None:
     assert len({(s.settings.demon, s.settings.wheel) for s in specs}) == 1
     assert all(s.seed == 0 for s in specs)
     assert {s.settings.behaviour for s in specs if s.settings.condition == "clean"} == set(
-        behaviours.BEHAVIOURS
+        get_args(cs.BehaviourName)
     )
     assert isinstance(specs[0].settings.demon, DemonSettings)
     assert isinstance(specs[0].settings.wheel, WheelSettings)
@@ -264,7 +266,7 @@ def test_demon_and_wheel_settings_are_shared_by_every_behaviour() -> None:
 
 def test_the_bandit_run_records_its_arm_choice_per_phase() -> None:
     r = runs.run(dataclasses.replace(SHORT, behaviour="curiosity_bandit"), 0)
-    for phase in runs.PHASES:
+    for phase in cs.PHASES:
         arms = r[phase]["bandit_arm_probabilities"]
         assert set(arms) == {
             "square_wave_task",

@@ -1,58 +1,51 @@
-"""The curiosity study's tidy data and its summaries.
+"""The curiosity study's tidy tables, summaries, tests and verdicts (numbers and booleans only).
 
-Every run's result becomes rows of one tidy table, ``per_seed``: one row per behaviour ×
-condition × phase × measure × robot, holding that robot's convergence step (NaN: censored),
-errors, rewards and truth. The summaries in results.json are a pandas groupby over those rows
-(:func:`summarise`); the per-phase facts that are not per robot (the reachable states, the
-full-speed truth, a bandit's arm choice) come from a second, per-phase table.
+The best alternation and the best curiosity behaviour of each (measure, phase) cell are
+*selected* by restricted mean (phase-mean error for the Mann-Whitney tests) and then tested, so
+the raw p-values are optimistic. Every p-value the report concludes from (per cell: curiosity
+against the best alternation and against the square wave, by log-rank and by Mann-Whitney on
+the phase-mean error; every noise-against-clean test) forms one family, Holm-adjusted; the
+verdicts rest on the adjusted values. Every run uses the same seed, so the samples compared are
+correlated (common random numbers), which the two-sample tests ignore.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from experiments.common.convergence import convergence_stats
-from experiments.common.stats import mean_ci
-from experiments.curiosity.run import MEASURES, PHASES
+from experiments.common.stats import holm, logrank, mannwhitney_p, mean_ci
+from experiments.curiosity.settings import MEASURES, PHASES
 
-__all__ = ["ROW_KEYS", "convergence_stats", "curve_rows", "run_key", "summarise", "tidy_rows"]
+__all__ = ["SIGNIFICANCE", "finite_or_none", "run_key", "study", "summarise"]
 
-ROW_KEYS = ["behaviour", "condition", "phase", "measure"]
+#: the level of the tests (on Holm-adjusted p-values for the verdicts)
+SIGNIFICANCE = 0.05
+Record = dict[str, Any]
 
 
-def run_key(behaviour: str, condition: str) -> str:
+def run_key(r: Record) -> str:
     """A run's name in results.json: the behaviour for a clean run, else behaviour@condition."""
-    return behaviour if condition == "clean" else f"{behaviour}@{condition}"
+    return r["behaviour"] if r["condition"] == "clean" else f"{r['behaviour']}@{r['condition']}"
 
 
-def tidy_rows(r: dict[str, Any]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """One run's result as per-robot rows and per-phase rows."""
-    phases = [
-        {
-            "behaviour": r["behaviour"],
-            "condition": r["condition"],
-            "phase": phase,
-            "steps": r[phase]["steps"],
-            "n_reachable_states": len(r[phase]["reachable_states"]),
-            "full_speed_truth": r[phase]["full_speed_truth"],
-            "bandit_arm_probabilities": r[phase].get("bandit_arm_probabilities"),
-        }
-        for phase in PHASES
-    ]
-    rows = []
+def _tidy(r: Record) -> tuple[list[Record], list[Record]]:
+    """One run's result as per-robot rows and as error-curve rows."""
+    rows, curves = [], []
     for measure in MEASURES:
         for phase in PHASES:
             p, m = r[phase], r[phase][measure]
+            keys = {"behaviour": r["behaviour"], "condition": r["condition"], "phase": phase}
             for robot, step in enumerate(m["convergence_step"]):
                 rows.append(
                     {
-                        "behaviour": r["behaviour"],
-                        "condition": r["condition"],
-                        "phase": phase,
+                        **keys,
                         "surface": p["surface"],
                         "measure": measure,
                         "robot": robot,
@@ -62,103 +55,269 @@ def tidy_rows(r: dict[str, Any]) -> tuple[list[dict[str, Any]], list[dict[str, A
                         "mean_error": m["mean_error"][robot],
                         "phase_task_reward": p["task_reward"][robot],
                         "task_reward": r["task_reward"][robot],
-                        "curiosity_reward": p["curiosity_reward"][robot],
-                        "late_curiosity_reward": p["late_curiosity_reward"][robot],
-                        "fig1_truth": p["fig1_truth"][robot],
-                        "error_vs_full_speed": p["error_vs_full_speed"][robot],
+                        **{k: p[k][robot] for k in ("curiosity_reward", "late_curiosity_reward")},
+                        **{k: p[k][robot] for k in ("fig1_truth", "error_vs_full_speed")},
                         "diverged": r["diverged_at"][robot] >= 0,
-                        "stop_fraction": p["stop_fraction"][robot],
                     }
                 )
-    return rows, phases
-
-
-def curve_rows(r: dict[str, Any]) -> list[dict[str, Any]]:
-    """One run's error curves (median and 95 % CI every ``curve_every`` steps) as rows."""
-    out = []
-    for measure in MEASURES:
-        for phase in PHASES:
-            c = r[phase][measure]
             columns = zip(
-                c["curve_t"], c["curve_median"], c["curve_lo"], c["curve_hi"], strict=True
+                m["curve_t"], m["curve_median"], m["curve_lo"], m["curve_hi"], strict=True
             )
-            out += [
-                {
-                    "behaviour": r["behaviour"],
-                    "condition": r["condition"],
-                    "phase": phase,
-                    "measure": measure,
-                    "t": t,
-                    "median": m,
-                    "lo": lo,
-                    "hi": hi,
-                }
-                for t, m, lo, hi in columns
+            curves += [
+                {**keys, "measure": measure, "t": t, "median": med, "lo": lo, "hi": hi}
+                for t, med, lo, hi in columns
             ]
-    return out
+    return rows, curves
 
 
-def _finite_or_none(x: float) -> float | None:
+def _floats(values: Sequence[float | None], missing: float | None = None) -> np.ndarray:
+    """``values`` as floats; missing ones (None, NaN) dropped (``missing`` None) or filled."""
+    x = np.asarray(values, dtype=np.float64)
+    return x[~np.isnan(x)] if missing is None else np.where(np.isnan(x), missing, x)
+
+
+def finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _values(column: pd.Series, missing: float | None = None) -> np.ndarray:
-    """A column as floats, in row order; missing entries dropped (None) or filled."""
-    if missing is None:
-        return column.dropna().to_numpy(dtype=np.float64)
-    return column.fillna(missing).to_numpy(dtype=np.float64)
-
-
-def _cell_summary(rows: pd.DataFrame, phase: dict[str, Any]) -> dict[str, Any]:
-    """The numbers of one behaviour × condition × phase × measure, from its robots' rows."""
-    steps = [None if math.isnan(s) else int(s) for s in rows["convergence_step"].astype(float)]
-    s = convergence_stats(steps, int(phase["steps"]))
-    task = _values(rows["task_reward"])
+def _cell_summary(r: Record, phase: str, measure: str) -> Record:
+    """The numbers of one run's phase and measure, over its robots."""
+    p, m = r[phase], r[phase][measure]
+    s = convergence_stats(m["convergence_step"], int(p["steps"]))
+    task = _floats(r["task_reward"])
     s["task_reward_mean"] = float(np.mean(task))
     s["task_reward_ci95"] = mean_ci(list(task))[1]
-    s["phase_task_reward_mean"] = float(np.mean(_values(rows["phase_task_reward"])))
-    s["n_diverged"] = int(rows["diverged"].sum())
-    s["stop_fraction_mean"] = float(np.mean(_values(rows["stop_fraction"])))
-    s["n_reachable_states"] = int(phase["n_reachable_states"])
-    if phase["bandit_arm_probabilities"] is not None:
-        s["bandit_arm_probabilities"] = phase["bandit_arm_probabilities"]
-    s["curiosity_reward_mean"] = float(np.mean(_values(rows["curiosity_reward"])))
-    s["late_curiosity_reward_mean"] = float(np.mean(_values(rows["late_curiosity_reward"])))
-    vs_full = _values(rows["error_vs_full_speed"], math.inf)
-    s["error_vs_full_speed_median"] = _finite_or_none(float(np.median(vs_full)))
-    known = _values(rows["fig1_truth"])
+    s["phase_task_reward_mean"] = float(np.mean(_floats(p["task_reward"])))
+    s["n_diverged"] = sum(d >= 0 for d in r["diverged_at"])
+    s["stop_fraction_mean"] = float(np.mean(_floats(p["stop_fraction"])))
+    s["n_reachable_states"] = len(p["reachable_states"])
+    if p.get("bandit_arm_probabilities") is not None:
+        s["bandit_arm_probabilities"] = p["bandit_arm_probabilities"]
+    s["curiosity_reward_mean"] = float(np.mean(_floats(p["curiosity_reward"])))
+    s["late_curiosity_reward_mean"] = float(np.mean(_floats(p["late_curiosity_reward"])))
+    vs_full = _floats(p["error_vs_full_speed"], math.inf)
+    s["error_vs_full_speed_median"] = finite_or_none(float(np.median(vs_full)))
+    known = _floats(p["fig1_truth"])
     s["fig1_truth_mean"] = float(np.mean(known)) if known.size else None
-    s["full_speed_truth"] = phase["full_speed_truth"]
-    s["mean_error_mean"], s["mean_error_ci95"] = mean_ci(list(_values(rows["mean_error"])))
-    finals = _values(rows["final_error"], math.inf)
-    s["final_error_median"] = _finite_or_none(float(np.median(finals)))
+    s["full_speed_truth"] = p["full_speed_truth"]
+    s["mean_error_mean"], s["mean_error_ci95"] = mean_ci(list(_floats(m["mean_error"])))
+    finals = _floats(m["final_error"], math.inf)
+    s["final_error_median"] = finite_or_none(float(np.median(finals)))
     return s
 
 
-def summarise(results: list[dict[str, Any]]) -> tuple[dict[str, Any], pd.DataFrame, pd.DataFrame]:
+def summarise(results: list[Record]) -> tuple[Record, pd.DataFrame, pd.DataFrame]:
     """The ``curiosity`` part of results.json, the tidy per-seed table and the error curves.
 
     ``curiosity[run][measure]`` holds the after-the-change numbers, and
     ``curiosity[run][measure]["from_scratch"]`` the same for the wood phase.
     """
-    rows, phase_rows, curves = [], [], []
+    rows, curves = [], []
     for r in results:
-        robot_rows, per_phase = tidy_rows(r)
+        robot_rows, curve_rows = _tidy(r)
         rows += robot_rows
-        phase_rows += per_phase
-        curves += curve_rows(r)
-    per_seed = pd.DataFrame(rows)
-    phases = {(p["behaviour"], p["condition"], p["phase"]): p for p in phase_rows}
-    cells = {
-        tuple(key): _cell_summary(group, phases[tuple(key)[:3]])  # type: ignore[index]
-        for key, group in per_seed.groupby(ROW_KEYS, sort=False)
+        curves += curve_rows
+    summary = {
+        run_key(r): {
+            m: {
+                **_cell_summary(r, "after_change", m),
+                "from_scratch": _cell_summary(r, "from_scratch", m),
+            }
+            for m in MEASURES
+        }
+        for r in results
     }
-    summary: dict[str, Any] = {}
-    for behaviour, condition in dict.fromkeys((r["behaviour"], r["condition"]) for r in results):
-        entry = summary.setdefault(run_key(behaviour, condition), {})
-        for measure in MEASURES:
-            after = cells[(behaviour, condition, "after_change", measure)]
-            scratch = cells[(behaviour, condition, "from_scratch", measure)]
-            entry[measure] = {**after, "from_scratch": scratch}
-    per_seed = per_seed.drop(columns=["stop_fraction"])
-    return summary, per_seed, pd.DataFrame(curves)
+    return summary, pd.DataFrame(rows), pd.DataFrame(curves)
+
+
+@dataclass
+class _Cell:
+    """One (measure, phase) of the clean runs: per behaviour, its robots' phase-mean errors,
+    their mean, the restricted mean convergence step and the robots' convergence steps."""
+
+    err: dict[str, list[float]]
+    mean_err: dict[str, float]
+    rm: dict[str, float]
+    steps: dict[str, list[int | None]]
+    horizon: int
+
+
+def _unique_min(names: Sequence[str], key: Callable[[str], float]) -> str | None:
+    """The name with the smallest key, or None if several share it (a tie names no best)."""
+    low = min(key(name) for name in names)
+    tied = [name for name in names if key(name) == low]
+    return tied[0] if len(tied) == 1 else None
+
+
+def _cell_tests(c: _Cell, alternations: list[str], curious: list[str]) -> Record:
+    """Curiosity's best against the best alternation and the square wave, in one cell."""
+    rm, mean_err, square = c.rm.__getitem__, c.mean_err.__getitem__, "square_wave_task"
+    # every robot of every candidate censored: all tie, and none is named best
+    all_tied = all(rm(name) == c.horizon for name in (*alternations, *curious))
+    best_alt = None if all_tied else _unique_min(alternations, rm)
+    best_cur = None if all_tied else _unique_min(curious, rm)
+    no_test = {"statistic": None, "p_value": None}
+    vs_alt, vs_task = dict(no_test), dict(no_test)
+    if best_cur and best_alt:
+        vs_alt = logrank(c.steps[best_cur], c.steps[best_alt], c.horizon)
+    if best_cur:
+        vs_task = logrank(c.steps[best_cur], c.steps[square], c.horizon)
+    best_alt_err, best_cur_err = min(alternations, key=mean_err), min(curious, key=mean_err)
+    return {
+        "all_tied": all_tied,
+        "best_alternation": best_alt,
+        "best_curiosity": best_cur,
+        "best_alternation_restricted_mean": min(map(rm, alternations)),
+        "best_curiosity_restricted_mean": min(map(rm, curious)),
+        "square_wave_restricted_mean": rm(square),
+        "curiosity_vs_alternation": vs_alt,
+        "curiosity_vs_square_wave": vs_task,
+        "best_alternation_by_error": best_alt_err,
+        "best_curiosity_by_error": best_cur_err,
+        "best_alternation_mean_error": mean_err(best_alt_err),
+        "best_curiosity_mean_error": mean_err(best_cur_err),
+        "square_wave_mean_error": mean_err(square),
+        "mean_error_mannwhitney_p_vs_alternation": mannwhitney_p(
+            c.err[best_cur_err], c.err[best_alt_err]
+        ),
+        "mean_error_mannwhitney_p_vs_square_wave": mannwhitney_p(
+            c.err[best_cur_err], c.err[square]
+        ),
+        # the behaviour picked by convergence time, on the never-censored measure: the two
+        # measures may disagree
+        "best_curiosity_by_steps_mean_error": mean_err(best_cur) if best_cur else None,
+        "best_curiosity_by_steps_mannwhitney_p_vs_square_wave": (
+            mannwhitney_p(c.err[best_cur], c.err[square]) if best_cur else None
+        ),
+    }
+
+
+def _holm_slots(t: Record) -> dict[str, tuple[Record, str, str]]:
+    """A cell's tests in the Holm family: name → (the dict holding the p-value, its key, the key
+    its adjusted value goes to)."""
+    return {
+        "curiosity_vs_alternation": (t["curiosity_vs_alternation"], "p_value", "p_holm"),
+        "curiosity_vs_square_wave": (t["curiosity_vs_square_wave"], "p_value", "p_holm"),
+        "mean_error_vs_alternation": (
+            t,
+            "mean_error_mannwhitney_p_vs_alternation",
+            "mean_error_holm_p_vs_alternation",
+        ),
+        "mean_error_vs_square_wave": (
+            t,
+            "best_curiosity_by_steps_mannwhitney_p_vs_square_wave",
+            "best_curiosity_by_steps_holm_p_vs_square_wave",
+        ),
+    }
+
+
+def _significant(p: float | None) -> bool:
+    return p is not None and p < SIGNIFICANCE
+
+
+def study(results: list[Record], summary: Record) -> Record:
+    """``curiosity_study`` of results.json: the tests, their Holm family and the verdicts."""
+    by_name = {run_key(r): r for r in results}
+    clean = [r["behaviour"] for r in results if r["condition"] == "clean"]
+    alternations = [name for name in clean if name.startswith("alternate_")]
+    curious = [name for name in clean if name.startswith(("curiosity", "blend"))]
+    out: Record = {"tests": {}, "mean_error_rank": {}}
+    for measure in MEASURES:
+        for phase in PHASES:
+            runs = {name: by_name[name][phase][measure] for name in clean}
+            err = {name: list(run["mean_error"]) for name, run in runs.items()}
+            mean_err = {name: float(np.mean(e)) for name, e in err.items()}
+            # every clean behaviour ranked by its phase-mean error (1 = lowest)
+            order = sorted(clean, key=mean_err.__getitem__)
+            rank = {"n_behaviours": len(order), **{name: i + 1 for i, name in enumerate(order)}}
+            out["mean_error_rank"].setdefault(measure, {})[phase] = rank
+            if alternations and curious and "square_wave_task" in clean:
+                cells = {name: summary[name][measure] for name in clean}
+                cells = {n: s if phase == "after_change" else s[phase] for n, s in cells.items()}
+                rm = {name: float(s["restricted_mean_steps"]) for name, s in cells.items()}
+                steps = {name: list(run["convergence_step"]) for name, run in runs.items()}
+                horizon = by_name[alternations[0]][phase]["steps"]
+                cell = _Cell(err, mean_err, rm, steps, horizon)
+                out["tests"].setdefault(measure, {})[phase] = _cell_tests(
+                    cell, alternations, curious
+                )
+    # noise against clean: each noisy run's Fig. 1 state convergence against its clean run's
+    out["noise_tests"] = {
+        name: {
+            phase: logrank(
+                r[phase]["fig1_state"]["convergence_step"],
+                by_name[r["behaviour"]][phase]["fig1_state"]["convergence_step"],
+                r[phase]["steps"],
+            )
+            for phase in PHASES
+        }
+        for name, r in by_name.items()
+        if "@" in name and r["behaviour"] in by_name
+    }
+    slots = {
+        f"{measure}.{phase}.{name}": slot
+        for measure, by_phase in out["tests"].items()
+        for phase, t in by_phase.items()
+        for name, slot in _holm_slots(t).items()
+    }
+    for name, by_phase in out["noise_tests"].items():
+        slots |= {
+            f"noise.{name}.{phase}": (t, "p_value", "p_holm") for phase, t in by_phase.items()
+        }
+    family = {key: holder[raw] for key, (holder, raw, _) in slots.items()}
+    adjusted = holm(family)
+    for key, (holder, _, to) in slots.items():
+        holder[to] = adjusted[key]
+    for by_phase in out["tests"].values():
+        for t in by_phase.values():
+            _verdicts(t)
+    noise_keys = [k for k in family if k.startswith("noise.") and family[k] is not None]
+    out["noise_summary"] = {
+        "n_tests": len(noise_keys),
+        "n_significant": sum(_significant(family[k]) for k in noise_keys),
+        "significant": [k.removeprefix("noise.") for k in noise_keys if _significant(family[k])],
+        "n_significant_holm": sum(_significant(adjusted[k]) for k in noise_keys),
+    }
+    out["holm"] = {
+        "family_size": sum(p is not None for p in family.values()),
+        "adjusted": adjusted,
+        "raw": family,
+        "significant_raw_not_holm": sorted(
+            k for k in family if _significant(family[k]) and not _significant(adjusted[k])
+        ),
+    }
+    out["overall"] = _overall(out["tests"])
+    out["n_seeds_per_behaviour"] = len(results[0]["diverged_at"]) if results else 0
+    return out
+
+
+def _verdicts(t: Record) -> None:
+    """The cell's verdicts, as booleans: a verdict needs a significant test after Holm."""
+    p_alt = t["curiosity_vs_alternation"]["p_holm"]
+    t["verdict"] = {
+        "tested": p_alt is not None and not t["all_tied"],
+        "significant": _significant(p_alt) and not t["all_tied"],
+        "curiosity_at_least_as_fast": t["best_curiosity_restricted_mean"]
+        <= t["best_alternation_restricted_mean"],
+    }
+    t["verdict_by_mean_error"] = {
+        "significant": _significant(t["mean_error_holm_p_vs_alternation"]),
+        "curiosity_at_least_as_good": t["best_curiosity_mean_error"]
+        <= t["best_alternation_mean_error"],
+    }
+
+
+def _overall(tests: dict[str, Record]) -> Record:
+    """Plainly: "no" if some cell shows curiosity significantly slower and none significantly
+    faster; "yes" the other way round; "undecided" if none is significant; else "mixed"."""
+    verdicts = [t["verdict"] for by_phase in tests.values() for t in by_phase.values()]
+    yes = sum(v["significant"] and v["curiosity_at_least_as_fast"] for v in verdicts)
+    no = sum(v["significant"] and not v["curiosity_at_least_as_fast"] for v in verdicts)
+    return {
+        "yes": yes > 0 and no == 0,
+        "no": no > 0 and yes == 0,
+        "undecided": yes == 0 and no == 0,
+        "mixed": yes > 0 and no > 0,
+        "n_cells_yes": yes,
+        "n_cells_no": no,
+    }

@@ -1,23 +1,28 @@
-"""One run of the curiosity study: a behaviour's robots through wood then suspended, their
-demons' errors against the physical truth, and per-robot convergence (see the package doc)."""
+"""One run of the curiosity study (a behaviour's robots through wood then suspended, their
+demons' errors against the physical truth, per-robot convergence; see the package doc), and the
+sweep of every run that writes data/curiosity/: ``python -m experiments.curiosity --help``."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tyro
 from numpy.typing import NDArray
 
 from experiments.common.convergence import convergence_step, relative_error, stop_truths
+from experiments.common.files import write_csv
 from experiments.common.settings import DemonSettings, WheelSettings
 from experiments.common.stats import median_ci
 from experiments.common.stream import DivergenceGuard, StreamRecord, StreamStep, record_stream
-from experiments.curiosity.behaviours import make_behaviour
-from experiments.curiosity.settings import RunSettings
+from experiments.curiosity.analysis import finite_or_none, study, summarise
+from experiments.curiosity.settings import PHASES, RunSettings, StudySettings, make_behaviour
 from horde._state import part_of, prefixed, rng_state, set_rng_state
 from horde.learners.gq import GQLambda
+from horde.provenance import atomic_write_json, run_metadata, to_jsonable
 from horde.robot.behaviours import GradientBandit
 from horde.robot.encoding import (
     FIG1_STATE,
@@ -29,24 +34,11 @@ from horde.robot.encoding import (
     stop_rho,
 )
 from horde.robot.truth import empirical_stopping_steps, reachable_levels, visit_means
-from horde.robot.wheel import WheelState
+from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, WheelState
 from horde.sparse import SparseFeatures
+from horde.sweep import load_results, run_sweep
 
-__all__ = [
-    "MEASURES",
-    "PHASES",
-    "Distractors",
-    "convergence_step",
-    "reachable_states",
-    "relative_error",
-    "run",
-]
-
-PHASES = ("from_scratch", "after_change")
-MEASURES = ("fig1_state", "all_states")
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
+__all__ = ["Distractors", "console", "main", "reachable_states", "run"]
 
 
 class Distractors:
@@ -69,7 +61,7 @@ class Distractors:
         self.rng = rng
         self._zeros = np.zeros(batch_size * self.per_robot)
 
-    def step(self, step: StreamStep) -> FloatArray:
+    def step(self, step: StreamStep) -> NDArray[np.float64]:
         """One update of every distractor; returns each robot's summed ‖Δθ‖, (B,)."""
         learner = self.learner
         assert learner is not None, "start was not called"
@@ -108,9 +100,11 @@ def reachable_states(surface: str, control_period_s: float = 0.1) -> list[int]:
 def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     """One run: the behaviour's batch of robots, their convergence and error curves."""
     behaviour = make_behaviour(settings.behaviour, settings.epsilon, settings.r_c_scale)
-    wheel = dataclasses.replace(settings.wheel, encoder_noise=settings.noise)
+    noise = settings.encoder_noise if settings.condition == "encoder_noise" else 0.0
+    wheel = dataclasses.replace(settings.wheel, encoder_noise=noise)
     guard = DivergenceGuard(settings.divergence_bound)
-    sources = [Distractors(settings.distractors, settings.demon)] if settings.distractors else []
+    per_robot = settings.n_distractors if settings.condition == "distractors" else 0
+    sources = [Distractors(per_robot, settings.demon)] if per_robot else []
     rec = record_stream(
         behaviour,
         settings.phases,
@@ -143,7 +137,7 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
 def _phase_result(
     settings: RunSettings,
     rec: StreamRecord,
-    diverged_at: IntArray,
+    diverged_at: NDArray[np.int64],
     sl: slice,
     surface: str,
     wheel: WheelSettings,
@@ -160,23 +154,21 @@ def _phase_result(
     rel = relative_error(q, truth[None])  # (T, B, 16)
     diverged = (diverged_at >= 0) & (diverged_at < sl.stop)
     t_abs = np.arange(sl.start, sl.stop)[:, None]
-    dead = diverged[None, :] & (t_abs >= diverged_at[None, :])
-    rel[dead] = np.inf
+    rel[diverged[None, :] & (t_abs >= diverged_at[None, :])] = np.inf
     reach = reachable_states(surface, wheel.control_period_s)
     errors = {"fig1_state": rel[:, :, FIG1_STATE], "all_states": rel[:, :, reach].max(axis=2)}
     full_speed = empirical_stopping_steps(
         surface, n_seeds=32, noise=wheel.encoder_noise, control_period=wheel.control_period_s
     ).mean
+    vs_full_speed = np.abs(q[-1, :, FIG1_STATE] - full_speed) / full_speed
     result: dict[str, Any] = {
         "surface": surface,
         "steps": n_t,
         "reachable_states": reach,
-        "fig1_truth": [_finite_or_none(x) for x in truth[:, FIG1_STATE]],
+        "fig1_truth": [finite_or_none(x) for x in truth[:, FIG1_STATE]],
         "fig1_stop_visits": visits[:, FIG1_STATE].tolist(),
         "full_speed_truth": full_speed,
-        "error_vs_full_speed": [
-            _finite_or_none(x) for x in np.abs(q[-1, :, FIG1_STATE] - full_speed) / full_speed
-        ],
+        "error_vs_full_speed": [finite_or_none(x) for x in vs_full_speed],
         "unvisited_reachable": (visits[:, reach] == 0).sum(axis=1).tolist(),
         "task_reward": rec.task_reward[sl].mean(axis=0).tolist(),
         "curiosity_reward": rec.curiosity[sl].mean(axis=0).tolist(),
@@ -192,7 +184,7 @@ def _phase_result(
             "convergence_step": [int(c) if c >= 0 else None for c in conv],
             # never censored: the phase's mean error, each step's error clipped at 1 (100 %)
             "mean_error": np.minimum(err, 1.0).mean(axis=0).tolist(),
-            "final_error": [_finite_or_none(e) for e in err[-1]],
+            "final_error": [finite_or_none(e) for e in err[-1]],
             "curve_t": list(range(0, n_t, every)),
             "curve_median": [_rounded(v) for v in med],
             "curve_lo": [_rounded(v) for v in lo],
@@ -201,10 +193,48 @@ def _phase_result(
     return result
 
 
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
 def _rounded(x: float) -> float | None:
     """Curve values to 4 significant digits (the figure needs no more; keeps files small)."""
     return float(f"{x:.4g}") if math.isfinite(x) else None
+
+
+def main(settings: StudySettings) -> Path:
+    """Run (or resume) every run, then write the tidy tables, metadata.json and results.json."""
+    specs = settings.specs()
+    out = settings.out_dir
+    paths = run_sweep(
+        run,
+        specs,
+        out / "runs",
+        executor=settings.executor,
+        max_workers=settings.max_workers,
+        slurm_parameters=settings.slurm_parameters,
+        description="curiosity",
+    )
+    results = load_results(paths)
+    summary, per_seed, curves = summarise(results)
+    content: dict[str, Any] = {"curiosity": summary, "curiosity_study": study(results, summary)}
+    written = [
+        write_csv(out / "per_seed.csv", per_seed, None),
+        write_csv(out / "error_curves.csv", curves, None),
+    ]
+    # The results hold only what the runs determine; where and when they ran is metadata.
+    content["curiosity_study"]["settings"] = to_jsonable(settings.run)
+    # the narrowest velocity level in encoder ticks per control step (the report compares the
+    # encoder noise with it)
+    widths = np.diff(LEVEL_EDGES_COUNTS_PER_S) * settings.run.wheel.control_period_s
+    content["curiosity_study"]["level_width_ticks_per_step"] = float(widths.min())
+    metadata = run_metadata(settings, settings.seed, runs=[s.name for s in specs])
+    written.append(atomic_write_json(out / "metadata.json", metadata))
+    written.append(atomic_write_json(out / "results.json", content))
+    overall = content["curiosity_study"]["overall"]
+    answer = next(k for k in ("yes", "no", "undecided", "mixed") if overall[k])
+    print(f"curiosity at least as efficient as the best alternation (Holm): {answer}")
+    print(f"wrote {len(paths)} run files in {out / 'runs'} and " + ", ".join(map(str, written)))
+    return written[-1]
+
+
+def console(args: list[str] | None = None) -> Path:
+    """``python -m experiments.curiosity``: the study's settings from ``args`` (default: the
+    command line), then :func:`main`."""
+    return main(tyro.cli(StudySettings, prog="python -m experiments.curiosity", args=args))

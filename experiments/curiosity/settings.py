@@ -1,5 +1,5 @@
-"""The curiosity study's settings: one run (:class:`RunSettings`) and the sweep
-(:class:`StudySettings`)."""
+"""The curiosity study's behaviours (by name), one run's settings (:class:`RunSettings`) and
+the sweep's (:class:`StudySettings`)."""
 
 from __future__ import annotations
 
@@ -17,23 +17,56 @@ from experiments.common.settings import (
     check_in,
     check_positive_int,
 )
-from experiments.curiosity.behaviours import (
-    CONDITIONS,
-    DISTRACTOR_BEHAVIOURS,
-    NOISE_BEHAVIOURS,
-    BehaviourName,
-    Condition,
-    make_behaviour,
-)
 from experiments.paths import DATA_DIR
+from horde.robot.behaviours import (
+    Alternation,
+    Behaviour,
+    CuriosityQLearning,
+    GradientBandit,
+    TaskQLearning,
+    UniformRandom,
+)
 from horde.sweep import EXECUTORS, RunSpec
 
-__all__ = ["Executor", "RunSettings", "StudySettings"]
+__all__ = ["MEASURES", "PHASES", "RunSettings", "StudySettings", "make_behaviour"]
 
-Executor = Literal["local", "serial", "submitit-local", "slurm"]
-"""how the runs are executed (:data:`horde.sweep.EXECUTORS`)"""
-if get_args(Executor) != EXECUTORS:
-    raise RuntimeError("Executor must list horde.sweep.EXECUTORS")
+PHASES = ("from_scratch", "after_change")
+MEASURES = ("fig1_state", "all_states")
+
+BehaviourName = Literal[
+    "square_wave_task", "alternate_1", "alternate_2", "alternate_5", "alternate_10",
+    "alternate_25", "alternate_50", "random", "curiosity_q", "curiosity_bandit", "blend_25",
+    "blend_50",
+]  # fmt: skip
+"""alternate_<h>: ROTATE and STOP in turn, h steps each; blend_<100·w>: curiosity weight w
+(no dot in the name, so report paths like curiosity.blend_25 resolve)"""
+Condition = Literal["clean", "encoder_noise", "distractors"]
+"""where curiosity may be fooled: "encoder_noise" (relative noise on the velocity reading keeps
+θ moving) and "distractors" (demons predicting pure noise add their never-vanishing ‖Δθ‖ to r_c)"""
+
+
+def make_behaviour(name: str, epsilon: float = 0.01, curiosity_scale: float = 1.0) -> Behaviour:
+    """A fresh behaviour by its name, with exploration share ε; a curiosity learner divides r_c
+    by ``curiosity_scale``."""
+    if not isinstance(name, str):
+        raise TypeError(f"behaviour must be a str; got {type(name).__name__} {name!r}")
+    names = get_args(BehaviourName)
+    if name not in names:
+        raise ValueError(f"behaviour must be one of {sorted(names)}; got {name!r}")
+    if name == "square_wave_task":
+        return TaskQLearning(epsilon=epsilon)
+    if name == "random":
+        return UniformRandom()  # ε is moot: it is all exploration
+    if name.startswith("alternate_"):
+        return Alternation(int(name.removeprefix("alternate_")), epsilon=epsilon)
+    if name == "curiosity_bandit":
+        # The arms a designer would offer: the task behaviour, random, and alternation from
+        # every step up to the square wave's own period.
+        arms: list[Behaviour] = [TaskQLearning(epsilon=epsilon), UniformRandom()]
+        arms += [Alternation(h, epsilon=epsilon) for h in (1, 5, 25)]
+        return GradientBandit(arms, block_steps=100, step_size=0.5, reward_scale=curiosity_scale)
+    weight = 1.0 if name == "curiosity_q" else int(name.removeprefix("blend_")) / 100
+    return CuriosityQLearning(weight=weight, curiosity_scale=curiosity_scale, epsilon=epsilon)
 
 
 @dataclass(frozen=True)
@@ -41,8 +74,8 @@ class RunSettings:
     """One run: one behaviour, one condition, a batch of robots through wood then suspended."""
 
     band: float = 0.05
-    """relative error band of convergence: a robot has converged at the first step from which
-    its error stays within it to the end of the phase"""
+    """relative error band: a robot has converged from the first step after which its error
+    stays within it to the end of the phase"""
     min_hold_steps: int = 1_000
     """a convergence must hold for at least this many steps before the phase ends"""
     curve_every: int = 200
@@ -52,20 +85,18 @@ class RunSettings:
     condition: Condition = "clean"
     """clean, encoder_noise (noisy velocity readings) or distractors (noise demons in r_c)"""
     epsilon: float = BEHAVIOUR_EPSILON
-    """every behaviour's uniform-exploration share (Fig. 1's task behaviour: 0.01), so
-    b(STOP|s) ≥ ε/2 and ρ ≤ 2/ε = 200 for every behaviour alike"""
+    """every behaviour's uniform-exploration share, so ρ ≤ 2/ε for every behaviour alike"""
     batch_size: int = 30
     """robots (seeds) simulated together"""
     wood_steps: int = 30_000
     """control steps on wood, from θ = 0 (convergence "from scratch")"""
     suspended_steps: int = 30_000
-    """control steps suspended, after the change (convergence "after the change")"""
+    """control steps suspended (convergence "after the change")"""
     demon: DemonSettings = field(default_factory=DemonSettings)
     """the time-to-stop demon's GQ(λ) settings, the same for every behaviour (Fig. 1's)"""
     curiosity_scale: float | None = None
     """r_c is divided by this before a curiosity learner sees it; None: the demon's α, since
-    ‖Δθ‖ = α‖δ e − …‖, so r_c/α is in steps of prediction, of order 1 like the task reward,
-    whatever α is (a blend then weighs the two on a common scale)"""
+    ‖Δθ‖ = α‖δ e − …‖, so r_c/α is of order 1 like the task reward, whatever α is"""
     wheel: WheelSettings = field(default_factory=WheelSettings)
     """control period (encoder noise is set by the condition)"""
     task: TaskSettings = field(default_factory=TaskSettings)
@@ -83,38 +114,25 @@ class RunSettings:
         if self.curiosity_scale is not None and not self.curiosity_scale > 0:
             raise ValueError(f"curiosity_scale must be > 0 or None; got {self.curiosity_scale!r}")
         make_behaviour(self.behaviour, self.epsilon)  # validates the name
-        if self.condition not in CONDITIONS:
-            raise ValueError(f"condition must be one of {CONDITIONS}; got {self.condition!r}")
-        for name in ("min_hold_steps", "curve_every", "batch_size", "wood_steps",
-                     "suspended_steps"):  # fmt: skip
+        conditions = get_args(Condition)
+        if self.condition not in conditions:
+            raise ValueError(f"condition must be one of {conditions}; got {self.condition!r}")
+        positive = ("min_hold_steps", "curve_every", "batch_size", "wood_steps", "suspended_steps")
+        for name in positive:
             check_positive_int(name, getattr(self, name))
         if not isinstance(self.n_distractors, int) or self.n_distractors < 0:
             raise ValueError(f"n_distractors must be an int >= 0; got {self.n_distractors!r}")
         if not 0 <= self.encoder_noise < 1:
             raise ValueError(f"encoder_noise must be in [0, 1); got {self.encoder_noise!r}")
-        if not self.divergence_bound > 0:
-            raise ValueError(f"divergence_bound must be > 0; got {self.divergence_bound!r}")
+        check_in("divergence_bound", self.divergence_bound, "> 0")
 
     @property
     def r_c_scale(self) -> float:
         return float(self.demon.alpha) if self.curiosity_scale is None else self.curiosity_scale
 
     @property
-    def name(self) -> str:
-        """The run's file name: what was run."""
-        return f"{self.behaviour}-{self.condition}"
-
-    @property
     def phases(self) -> list[Phase]:
         return [Phase("wood", self.wood_steps), Phase("suspended", self.suspended_steps)]
-
-    @property
-    def noise(self) -> float:
-        return self.encoder_noise if self.condition == "encoder_noise" else 0.0
-
-    @property
-    def distractors(self) -> int:
-        return self.n_distractors if self.condition == "distractors" else 0
 
 
 @dataclass
@@ -125,16 +143,21 @@ class StudySettings:
     """settings shared by every run (its behaviour and condition are overridden)"""
     behaviours: tuple[BehaviourName, ...] = get_args(BehaviourName)
     """behaviours compared in the clean condition"""
-    noise_behaviours: tuple[BehaviourName, ...] = NOISE_BEHAVIOURS
+    noise_behaviours: tuple[BehaviourName, ...] = (
+        "square_wave_task",
+        "curiosity_q",
+        "curiosity_bandit",
+    )
     """behaviours also run in the encoder_noise condition"""
-    distractor_behaviours: tuple[BehaviourName, ...] = DISTRACTOR_BEHAVIOURS
-    """behaviours also run in the distractors condition"""
+    distractor_behaviours: tuple[BehaviourName, ...] = ("curiosity_q", "curiosity_bandit")
+    """behaviours also run in the distractors condition (a behaviour that ignores r_c would run
+    the clean stream; tested)"""
     seed: int = 0
     """the seed of every run (the B robots of a run get independent streams from it)"""
     out_dir: Path = DATA_DIR / "curiosity"
     """where run files, tidy tables and results.json go"""
-    executor: Executor = "local"
-    """local (parallel processes), serial, submitit-local or slurm"""
+    executor: Literal["local", "serial", "submitit-local", "slurm"] = "local"
+    """local (parallel processes), serial, submitit-local or slurm (:mod:`horde.sweep`)"""
     max_workers: int | None = 2
     """parallel processes for the local executor"""
     slurm_parameters: dict[str, Any] = field(default_factory=dict)
@@ -147,16 +170,11 @@ class StudySettings:
             make_behaviour(name)
 
     def specs(self) -> list[RunSpec]:
-        runs = [
-            dataclasses.replace(self.run, behaviour=name, condition="clean")
-            for name in self.behaviours
+        """One run per behaviour and condition, named ``<behaviour>-<condition>``."""
+        runs: list[tuple[BehaviourName, Condition]] = [(name, "clean") for name in self.behaviours]
+        runs += [(name, "encoder_noise") for name in self.noise_behaviours]
+        runs += [(name, "distractors") for name in self.distractor_behaviours]
+        return [
+            RunSpec(f"{b}-{c}", dataclasses.replace(self.run, behaviour=b, condition=c), self.seed)
+            for b, c in runs
         ]
-        runs += [
-            dataclasses.replace(self.run, behaviour=name, condition="encoder_noise")
-            for name in self.noise_behaviours
-        ]
-        runs += [
-            dataclasses.replace(self.run, behaviour=name, condition="distractors")
-            for name in self.distractor_behaviours
-        ]
-        return [RunSpec(name=r.name, settings=r, seed=self.seed) for r in runs]

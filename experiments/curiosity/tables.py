@@ -7,26 +7,13 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = [
-    "MIN_ROBOTS_FOR_SHOWN_CI",
-    "all_states",
-    "fig1_state",
-    "headline",
-    "noise",
-    "shown_ci",
-    "tests",
-    "verdict_words",
-]
+__all__ = ["all_states", "fig1_state", "headline", "noise", "shown_ci", "tests", "verdict_words"]
 
-#: tables and the figure show a convergence interval only over at least this many robots: a
-#: t-interval over two (t = 12.7) says nothing useful; results.json holds it from two on
+#: tables show a convergence interval only over at least this many robots: a t-interval over
+#: two (t = 12.7) says nothing useful; results.json holds it from two on
 MIN_ROBOTS_FOR_SHOWN_CI = 3
 
 Record = dict[str, Any]
-
-
-def _fmt(x: float | None, spec: str = ".0f") -> str:
-    return "—" if x is None else format(x, spec)
 
 
 def _ci(ci: list[float] | None) -> str:
@@ -34,31 +21,27 @@ def _ci(ci: list[float] | None) -> str:
 
 
 def shown_ci(s: Record) -> list[float] | None:
-    """The convergence interval that tables and the figure show (see MIN_ROBOTS_FOR_SHOWN_CI)."""
+    """The convergence interval that the tables show (see MIN_ROBOTS_FOR_SHOWN_CI)."""
     ci = s["convergence_steps_ci95"]
     return ci if ci is not None and s["n_converged"] >= MIN_ROBOTS_FOR_SHOWN_CI else None
 
 
 def _mean_with_ci(s: Record) -> str:
-    if s["convergence_steps_mean"] is None:
+    mean = s["convergence_steps_mean"]
+    if mean is None:
         return "—"
-    if shown_ci(s) is None:
-        return f"{_fmt(s['convergence_steps_mean'])} (n = {s['n_converged']})"
-    return f"{_fmt(s['convergence_steps_mean'])} {_ci(s['convergence_steps_ci95'])}"
+    return (
+        f"{mean:.0f} (n = {s['n_converged']})"
+        if shown_ci(s) is None
+        else f"{mean:.0f} {_ci(shown_ci(s))}"
+    )
 
 
-def _convergence(results: dict[str, Any], measure: str, clean: bool) -> pd.DataFrame:
+def _convergence(results: Record, measure: str, clean: bool) -> pd.DataFrame:
     """Per behaviour, clean (``clean``) or under a condition (``name@condition``): its summary
-    after the change, with ``from_scratch`` inside."""
-    columns = [
-        "behaviour",
-        "from scratch: converged",
-        "mean steps [95% CI]",
-        "after change: converged",
-        "mean steps [95% CI]",
-        "restricted mean after change",
-        "task reward",
-    ]
+    from scratch and after the change."""
+    columns = ["behaviour", "from scratch: converged", "mean steps [95% CI]"]
+    columns += ["after change: converged", "mean steps [95% CI]", "restricted mean after change"]
     rows = [
         [
             f"`{name}`",
@@ -73,25 +56,25 @@ def _convergence(results: dict[str, Any], measure: str, clean: bool) -> pd.DataF
         if ("@" in name) != clean
         for s in [entry[measure]]
     ]
-    return pd.DataFrame(rows, columns=columns)
+    return pd.DataFrame(rows, columns=[*columns, "task reward"])
 
 
-def fig1_state(results: dict[str, Any]) -> pd.DataFrame:
+def fig1_state(results: Record) -> pd.DataFrame:
     """Convergence of Q((7, STOP), STOP) per behaviour (clean condition)."""
     return _convergence(results, "fig1_state", clean=True)
 
 
-def all_states(results: dict[str, Any]) -> pd.DataFrame:
+def all_states(results: Record) -> pd.DataFrame:
     """Convergence over every reachable state per behaviour (clean condition)."""
     return _convergence(results, "all_states", clean=True)
 
 
-def noise(results: dict[str, Any]) -> pd.DataFrame:
+def noise(results: Record) -> pd.DataFrame:
     """Fig. 1 state convergence under encoder noise and distractor demons."""
     return _convergence(results, "fig1_state", clean=False)
 
 
-def _tests(results: dict[str, Any]) -> list[Record]:
+def _tests(results: Record) -> list[Record]:
     """One record per measure and phase: the study's tests, with ``measure`` and ``phase``."""
     return [
         {"measure": measure, "phase": phase, **t}
@@ -103,14 +86,15 @@ def _tests(results: dict[str, Any]) -> list[Record]:
 def _best(t: Record, kind: str) -> str:
     """The best behaviour of ``kind`` ("curiosity", "alternation") with its restricted mean."""
     name, mean = t[f"best_{kind}"], t[f"best_{kind}_restricted_mean"]
-    label = "all tie" if t["all_tied"] else "tie for best" if name is None else None
-    return f"{label or f'`{name}`'} ({mean:.0f})"
+    label = "all tie" if t["all_tied"] else "tie for best" if name is None else f"`{name}`"
+    return f"{label} ({mean:.0f})"
 
 
 def _p_with_holm(test: Record) -> str:
     if test["p_value"] is None:
         return "—"
-    return f"{test['p_value']:.3g} [{_fmt(test['p_holm'], '.3g')}]"
+    holm = "—" if test["p_holm"] is None else format(test["p_holm"], ".3g")
+    return f"{test['p_value']:.3g} [{holm}]"
 
 
 def verdict_words(t: Record) -> str:
@@ -125,7 +109,7 @@ def verdict_words(t: Record) -> str:
     return "yes" if v["curiosity_at_least_as_fast"] else "no"
 
 
-def tests(results: dict[str, Any]) -> pd.DataFrame:
+def tests(results: Record) -> pd.DataFrame:
     """Best curiosity behaviour against the best alternation and the square wave."""
     return pd.DataFrame(
         {
@@ -140,27 +124,22 @@ def tests(results: dict[str, Any]) -> pd.DataFrame:
     )
 
 
-def _converged(summary: dict[str, Any], name: str, measure: str, phase: str) -> str:
-    s = summary[name][measure]
-    s = s if phase == "after_change" else s[phase]
-    mean = s["convergence_steps_mean"]
-    where = "" if mean is None else f", mean {mean:.0f}"
-    return f"`{name}`: {s['n_converged']}/{s['n_seeds']}{where}"
-
-
-def _who_converged(summary: dict[str, Any], t: Record) -> str:
+def _who_converged(summary: Record, t: Record) -> str:
     """The converged robots of the best curiosity and alternation behaviours and the square
     wave, for the test ``t``'s measure and phase."""
-    named = [name for name in (t["best_curiosity"], t["best_alternation"]) if name is not None]
-    who = "; ".join(
-        _converged(summary, name, t["measure"], t["phase"]) for name in (*named, "square_wave_task")
-    )
-    if t["all_tied"]:
-        return "every alternation and curiosity robot censored (all tie); " + who
-    return who
+    who = []
+    for name in (t["best_curiosity"], t["best_alternation"], "square_wave_task"):
+        if name is not None:
+            s = summary[name][t["measure"]]
+            s = s if t["phase"] == "after_change" else s[t["phase"]]
+            mean = s["convergence_steps_mean"]
+            where = "" if mean is None else f", mean {mean:.0f}"
+            who.append(f"`{name}`: {s['n_converged']}/{s['n_seeds']}{where}")
+    tied = "every alternation and curiosity robot censored (all tie); " if t["all_tied"] else ""
+    return tied + "; ".join(who)
 
 
-def headline(results: dict[str, Any]) -> pd.DataFrame:
+def headline(results: Record) -> pd.DataFrame:
     """Per measure and phase: who converged, the log-rank test and the phase-mean errors."""
     rows = []
     for t in _tests(results):
