@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -130,18 +129,6 @@ def summarise(results: list[Record]) -> tuple[Record, pd.DataFrame, pd.DataFrame
     return summary, pd.DataFrame(rows), pd.DataFrame(curves)
 
 
-@dataclass
-class _Cell:
-    """One (measure, phase) of the clean runs: per behaviour, its robots' phase-mean errors,
-    their mean, the restricted mean convergence step and the robots' convergence steps."""
-
-    err: dict[str, list[float]]
-    mean_err: dict[str, float]
-    rm: dict[str, float]
-    steps: dict[str, list[int | None]]
-    horizon: int
-
-
 def _unique_min(names: Sequence[str], key: Callable[[str], float]) -> str | None:
     """The name with the smallest key, or None if several share it (a tie names no best)."""
     low = min(key(name) for name in names)
@@ -149,46 +136,49 @@ def _unique_min(names: Sequence[str], key: Callable[[str], float]) -> str | None
     return tied[0] if len(tied) == 1 else None
 
 
-def _cell_tests(c: _Cell, alternations: list[str], curious: list[str]) -> Record:
-    """Curiosity's best against the best alternation and the square wave, in one cell."""
-    rm, mean_err, square = c.rm.__getitem__, c.mean_err.__getitem__, "square_wave_task"
+def _cell_tests(
+    runs: dict[str, Record], rm: dict[str, float], horizon: int, alts: list[str], curious: list[str]
+) -> Record:
+    """Curiosity's best against the best alternation and the square wave in one (measure, phase)
+    cell, from each clean run's numbers there (``runs``) and restricted means (``rm``)."""
+
+    def mean_err(name: str) -> float:
+        return float(np.mean(runs[name]["mean_error"]))
+
+    def mw(a: str, b: str) -> float:
+        return mannwhitney_p(runs[a]["mean_error"], runs[b]["mean_error"])
+
+    def lr(a: str, b: str) -> Record:
+        return logrank(runs[a]["convergence_step"], runs[b]["convergence_step"], horizon)
+
+    square, no_test = "square_wave_task", {"statistic": None, "p_value": None}
     # every robot of every candidate censored: all tie, and none is named best
-    all_tied = all(rm(name) == c.horizon for name in (*alternations, *curious))
-    best_alt = None if all_tied else _unique_min(alternations, rm)
-    best_cur = None if all_tied else _unique_min(curious, rm)
-    no_test = {"statistic": None, "p_value": None}
-    vs_alt, vs_task = dict(no_test), dict(no_test)
-    if best_cur and best_alt:
-        vs_alt = logrank(c.steps[best_cur], c.steps[best_alt], c.horizon)
-    if best_cur:
-        vs_task = logrank(c.steps[best_cur], c.steps[square], c.horizon)
-    best_alt_err, best_cur_err = min(alternations, key=mean_err), min(curious, key=mean_err)
+    all_tied = all(rm[name] == horizon for name in (*alts, *curious))
+    best_alt = None if all_tied else _unique_min(alts, rm.__getitem__)
+    best_cur = None if all_tied else _unique_min(curious, rm.__getitem__)
+    best_alt_err, best_cur_err = min(alts, key=mean_err), min(curious, key=mean_err)
     return {
         "all_tied": all_tied,
         "best_alternation": best_alt,
         "best_curiosity": best_cur,
-        "best_alternation_restricted_mean": min(map(rm, alternations)),
-        "best_curiosity_restricted_mean": min(map(rm, curious)),
-        "square_wave_restricted_mean": rm(square),
-        "curiosity_vs_alternation": vs_alt,
-        "curiosity_vs_square_wave": vs_task,
+        "best_alternation_restricted_mean": min(rm[name] for name in alts),
+        "best_curiosity_restricted_mean": min(rm[name] for name in curious),
+        "square_wave_restricted_mean": rm[square],
+        "curiosity_vs_alternation": lr(best_cur, best_alt) if best_cur and best_alt else no_test,
+        "curiosity_vs_square_wave": lr(best_cur, square) if best_cur else dict(no_test),
         "best_alternation_by_error": best_alt_err,
         "best_curiosity_by_error": best_cur_err,
         "best_alternation_mean_error": mean_err(best_alt_err),
         "best_curiosity_mean_error": mean_err(best_cur_err),
         "square_wave_mean_error": mean_err(square),
-        "mean_error_mannwhitney_p_vs_alternation": mannwhitney_p(
-            c.err[best_cur_err], c.err[best_alt_err]
-        ),
-        "mean_error_mannwhitney_p_vs_square_wave": mannwhitney_p(
-            c.err[best_cur_err], c.err[square]
-        ),
+        "mean_error_mannwhitney_p_vs_alternation": mw(best_cur_err, best_alt_err),
+        "mean_error_mannwhitney_p_vs_square_wave": mw(best_cur_err, square),
         # the behaviour picked by convergence time, on the never-censored measure: the two
         # measures may disagree
         "best_curiosity_by_steps_mean_error": mean_err(best_cur) if best_cur else None,
-        "best_curiosity_by_steps_mannwhitney_p_vs_square_wave": (
-            mannwhitney_p(c.err[best_cur], c.err[square]) if best_cur else None
-        ),
+        "best_curiosity_by_steps_mannwhitney_p_vs_square_wave": mw(best_cur, square)
+        if best_cur
+        else None,
     }
 
 
@@ -225,22 +215,17 @@ def study(results: list[Record], summary: Record) -> Record:
     for measure in MEASURES:
         for phase in PHASES:
             runs = {name: by_name[name][phase][measure] for name in clean}
-            err = {name: list(run["mean_error"]) for name, run in runs.items()}
-            mean_err = {name: float(np.mean(e)) for name, e in err.items()}
             # every clean behaviour ranked by its phase-mean error (1 = lowest)
-            order = sorted(clean, key=mean_err.__getitem__)
+            order = sorted(clean, key=lambda name: float(np.mean(runs[name]["mean_error"])))
             rank = {"n_behaviours": len(order), **{name: i + 1 for i, name in enumerate(order)}}
             out["mean_error_rank"].setdefault(measure, {})[phase] = rank
             if alternations and curious and "square_wave_task" in clean:
                 cells = {name: summary[name][measure] for name in clean}
                 cells = {n: s if phase == "after_change" else s[phase] for n, s in cells.items()}
                 rm = {name: float(s["restricted_mean_steps"]) for name, s in cells.items()}
-                steps = {name: list(run["convergence_step"]) for name, run in runs.items()}
                 horizon = by_name[alternations[0]][phase]["steps"]
-                cell = _Cell(err, mean_err, rm, steps, horizon)
-                out["tests"].setdefault(measure, {})[phase] = _cell_tests(
-                    cell, alternations, curious
-                )
+                tests = _cell_tests(runs, rm, horizon, alternations, curious)
+                out["tests"].setdefault(measure, {})[phase] = tests
     # noise against clean: each noisy run's Fig. 1 state convergence against its clean run's
     out["noise_tests"] = {
         name: {
