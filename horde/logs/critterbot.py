@@ -1,18 +1,10 @@
-"""Critterbot logs (RLPark's ``.crtrlog``): read and validate one into a DataFrame.
+"""Critterbot logs (RLPark's ``.crtrlog``, see ``data/raw/critterbot/README.md``), validated.
 
-The format (see ``data/raw/critterbot/README.md`` for the log shipped with horde): plain text,
-optionally gzip-compressed (``.gz``). Line 1 names the columns, separated by whitespace (the
-real log has 64: ``LocalTime``, ``PowerSource``, the three wheels' ``MotorCommandN``,
-``MotorSpeedN``, ``MotorCurrentN``, ``MotorTemperatureN``, the other sensors and the
-behaviour's ``a[0..2]``, ``ActionMode``, ``optionIndex``). Each line after it is one step of the
-robot's loop (about 100 Hz), one number per column. The first rows can hold −1.0 in every
-sensor: they come before the robot's data starts, and are recognised by ``PowerSource < 0``.
-
-:func:`read_critterbot_log` drops those leading rows and checks the rest: one finite number per
-column on every line, ``LocalTime`` (milliseconds since the Unix epoch) a whole number that
-increases strictly from line to line, and no placeholder row (``PowerSource < 0``) once the
-data has begun. Every malformed input raises a :class:`~horde.logs.format.LogFormatError` (a
-``ValueError``) naming the file, its 1-based line (the header is line 1) and the column.
+Plain text, optionally gzip-compressed (``.gz``): line 1 names the columns (the real log has 64:
+``LocalTime``, ``PowerSource``, each wheel's ``MotorCommandN``, ``MotorSpeedN``, ..., the
+behaviour's ``a[0..2]``), separated by whitespace; each later line is one step of the robot's
+loop (about 100 Hz), one number per column. Leading rows before the robot's data starts hold
+−1.0 in every sensor and are recognised by ``PowerSource < 0``.
 """
 
 from __future__ import annotations
@@ -32,27 +24,20 @@ from horde.logs.format import (
 
 __all__ = ["REQUIRED_COLUMNS", "read_critterbot_log"]
 
-#: Columns every Critterbot log must have: the clock and the marker of placeholder rows.
 REQUIRED_COLUMNS = ("LocalTime", "PowerSource")
 
 
 def read_critterbot_log(path: Path | str) -> pd.DataFrame:
-    """The steps of the Critterbot log at ``path``, validated, without its placeholder rows.
-
-    Returns one row per step and one column per column of the file, in the file's order:
-    ``LocalTime`` as int64 (ms), every other column as float64. The index runs from 0; the
-    file line of row i is ``frame.attrs["first_line"] + i`` and ``frame.attrs["source"]`` is
+    """The steps of the Critterbot log at ``path`` after its leading placeholder rows, one
+    column per column of the file: ``LocalTime`` (ms since the Unix epoch) as int64, the others
+    float64; row i is file line ``frame.attrs["first_line"] + i``, ``frame.attrs["source"]``
     the path.
 
-    Raises:
-        FileNotFoundError: nothing at ``path``.
-        IsADirectoryError: ``path`` is a directory.
-        LogFormatError: (a ``ValueError``) an empty file, a header without steps or without
-            ``LocalTime``/``PowerSource``, a repeated column name, a line with more or fewer
-            fields than the header, a blank line, a value that is not a finite number, a
-            ``LocalTime`` that is fractional or does not increase, a placeholder row after the
-            data has begun, only placeholder rows, a ``.gz`` file that is not gzip or is cut
-            short, text that is not UTF-8.
+    Raises FileNotFoundError, IsADirectoryError, or a :class:`LogFormatError` (a ``ValueError``)
+    naming the file, line (the header is line 1) and column of anything malformed: a missing or
+    repeated column, a line with too many or too few fields, a value that is not a finite
+    number, a ``LocalTime`` that is not whole or does not increase strictly, a placeholder row
+    after the data began or only placeholder rows, and what :func:`read_lines` rejects.
     """
     path = Path(path)
     lines = read_lines(path)
@@ -75,8 +60,7 @@ def read_critterbot_log(path: Path | str) -> pd.DataFrame:
 
 
 def _header(path: Path, lines: list[str]) -> list[str]:
-    """The column names on line 1, checked: present, distinct, with the required columns, and
-    followed by at least one step."""
+    """The column names on line 1, checked, and followed by at least one step."""
     header = lines[0].split()
     if not header:
         raise LogFormatError(path, 1, "blank header; line 1 should name the columns")
@@ -92,8 +76,7 @@ def _header(path: Path, lines: list[str]) -> list[str]:
 
 
 def _data_start(table: TextTable, power_source: np.ndarray) -> int:
-    """The first row of the robot's data (PowerSource ≥ 0), checked: it exists and no
-    placeholder row follows it."""
+    """The first row with PowerSource ≥ 0, checked: it exists and no placeholder follows."""
     placeholder = power_source < 0
     if placeholder.all():
         raise table.error(

@@ -1,24 +1,14 @@
 r"""The seed's time-to-stop demon learnt from a robot's log, and the log's own stopping times.
 
-What the demon learns from a log
---------------------------------
-Row t gives the state s_t = 2 · level(velocity_t) + m_t (the seed's 16-bit state), the action
-a_t and b(a_t|s_t); row t + 1 gives the next reading and s_{t+1}. The demon answers
-q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ with GQ(λ)
-(:class:`horde.robot.stopping.StoppingDemons`), so a log of T rows gives T − 1 updates. Where b
-is unknown it is estimated from the log's own counts, b̂(a|s) = (n(s, a) + 1) / (n(s) + 2)
-(Laplace's rule; see :func:`estimate_behaviour_probabilities`): ρ is then only as good as
-that estimate.
+Row t gives s_t = 2 · level(velocity_t) + m_t (the seed's 16 states), a_t and b(a_t|s_t); the
+demon answers q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ with GQ(λ)
+(:class:`horde.robot.stopping.StoppingDemons`): T rows give T − 1 updates.
 
-Empirical stopping times from the log
--------------------------------------
-For every step t at which STOP was sent, the log itself says how long the wheel took to stop if
-STOP was then held: the k ≥ 1 with a_t = … = a_{t+k−1} = STOP and the first zero reading at
-t + k (:func:`stopping_steps`). A STOP run that is broken by ROTATE, or by the end of the log,
-before a zero reading is *censored* and gives no time. Averaged over every STOP step in state s
-this is the every-visit Monte-Carlo estimate of Q(s, STOP), which is what a λ = 1 demon learns;
-averaged over the first step of each STOP segment only, it is the stopping time from the
-situation in which the STOP command began (:func:`empirical_stopping_times`).
+The log's own stopping time at a STOP step t is the k ≥ 1 with a_t = … = a_{t+k−1} = STOP and
+the first zero reading at t + k; a STOP run broken by ROTATE or the log's end first is
+*censored*. Averaged over every STOP step in s it is the every-visit Monte-Carlo estimate of
+Q(s, STOP), what a λ = 1 demon learns; over the first steps of STOP segments only, the stopping
+time from where the STOP command began.
 """
 
 from __future__ import annotations
@@ -50,23 +40,19 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 ProbabilitySource = Literal["auto", "log", "estimate", "estimate_given_previous"]
 PROBABILITY_SOURCES: tuple[str, ...] = get_args(ProbabilitySource)
+EDGES = LEVEL_EDGES_COUNTS_PER_S
 
 
 def velocity_levels(
-    velocity: ArrayLike, edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S, stopped_below: float = 0.0
+    velocity: ArrayLike, edges: ArrayLike = EDGES, stopped_below: float = 0.0
 ) -> IntArray:
-    """The seed's velocity level 0..7 of each reading.
-
-    Level 0 iff |velocity| ≤ ``stopped_below`` (the wheel is seen to stand still); otherwise
-    1 + the number of ``edges`` (increasing, in the log's velocity unit; default the simulated
-    wheel's, in counts/s) that |velocity| reaches. With the defaults this equals
-    :func:`horde.robot.wheel.velocity_level` of the simulator's readings.
-    """
+    """The seed's velocity level 0..7 of each reading: 0 iff |velocity| ≤ ``stopped_below``,
+    else 1 + the number of ``edges`` (6 increasing speeds in the log's unit, by default the
+    simulated wheel's in counts/s) that |velocity| reaches (the defaults give
+    :func:`horde.robot.wheel.velocity_level` of the simulator's readings)."""
     e = np.asarray(edges, dtype=np.float64)
-    if e.shape != (len(LEVEL_EDGES_COUNTS_PER_S),) or np.any(np.diff(e) <= 0) or e[0] <= 0:
-        raise ValueError(
-            f"edges must be {len(LEVEL_EDGES_COUNTS_PER_S)} positive increasing speeds; got {e}"
-        )
+    if e.shape != (len(EDGES),) or np.any(np.diff(e) <= 0) or e[0] <= 0:
+        raise ValueError(f"edges must be {len(EDGES)} positive increasing speeds; got {e}")
     if not (math.isfinite(stopped_below) and 0.0 <= stopped_below < e[0]):
         raise ValueError(
             f"stopped_below must be in [0, {e[0]:g}) (below the first edge); got {stopped_below!r}"
@@ -76,9 +62,7 @@ def velocity_levels(
     return np.where(speed <= stopped_below, 0, level).astype(np.int64)
 
 
-def seed_states(
-    log: RobotLog, edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S, stopped_below: float = 0.0
-) -> IntArray:
+def seed_states(log: RobotLog, edges: ArrayLike = EDGES, stopped_below: float = 0.0) -> IntArray:
     """s_t = 2 · level(velocity_t) + m_t for every row (m_t = 0 without a desired mode)."""
     level = velocity_levels(log.velocity, edges, stopped_below)
     mode = np.zeros_like(level) if log.desired_mode is None else log.desired_mode
@@ -92,14 +76,12 @@ def estimate_behaviour_probabilities(
     prior: float = 1.0,
     given_previous_action: bool = False,
 ) -> FloatArray:
-    """b̂(a_t|s_t) for every row from the log's counts: (n(s, a) + prior) / (n(s) + 2 · prior).
+    """b̂(a_t|s_t) = (n(s, a) + prior) / (n(s) + 2 · prior) from the whole log's counts.
 
-    The counts are over the whole log (an offline estimate of a stationary behaviour); with
-    ``prior`` = 1 this is Laplace's rule, which keeps every estimate in (0, 1). With
-    ``given_previous_action`` the counts are also split by a_{t−1} (none at t = 0): the right
-    model of a behaviour that holds a command for many steps, whose b(STOP|s) is near 1 once
-    it has begun to stop and near 0 before, where the plain counts would give a ρ that grows
-    without bound over a STOP run.
+    ``prior`` = 1 is Laplace's rule (every estimate in (0, 1)). ``given_previous_action`` also
+    splits the counts by a_{t−1}: the model of a behaviour that holds a command for many steps
+    (b(STOP|s) near 1 once it has begun to stop, near 0 before), where plain counts give a ρ
+    that grows without bound over a STOP run.
     """
     s = np.asarray(states, dtype=np.int64)
     a = np.asarray(actions, dtype=np.int64)
@@ -124,8 +106,7 @@ class ReplayResult:
     states: IntArray
     """s_t for every row, (T,)"""
     stop_values: FloatArray
-    """Q(s, STOP) for all 16 states after the update of step t, (T − 1, 16); the last row is
-    the demon's final answer"""
+    """Q(s, STOP) of the 16 states after the update of step t, (T − 1, 16)"""
     delta: FloatArray
     """δ_t, (T − 1,)"""
     rho: FloatArray
@@ -133,7 +114,7 @@ class ReplayResult:
     behaviour_probability: FloatArray
     """the b(a_t|s_t) used, (T − 1,)"""
     probability_source: str
-    """``log`` (the log's own column) or ``estimate`` (from counts)"""
+    """``log`` (the log's own column) or what estimated it"""
 
 
 def learn_stopping_demon(
@@ -143,19 +124,15 @@ def learn_stopping_demon(
     lam: float,
     *,
     probabilities: ProbabilitySource = "auto",
-    edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S,
+    edges: ArrayLike = EDGES,
     stopped_below: float = 0.0,
 ) -> ReplayResult:
-    """Run the seed's time-to-stop demon (GQ(λ), value function initially 0) over ``log``.
+    """Run the seed's time-to-stop demon (GQ(λ) with α, η, λ; θ = 0 at first) over ``log``.
 
-    Args:
-        log: the robot's log.
-        alpha, eta, lam: GQ(λ)'s α, η and λ.
-        probabilities: where b(a_t|s_t) comes from: ``log`` (the column; every row must have
-            one), ``estimate`` (:func:`estimate_behaviour_probabilities`),
-            ``estimate_given_previous`` (the same, split by the previous action), or ``auto``
-            (the log's if every row has one, else ``estimate``).
-        edges, stopped_below: the velocity levels (see :func:`velocity_levels`).
+    ``probabilities`` is where b(a_t|s_t) comes from: ``log`` (the column, on every row),
+    ``estimate`` (:func:`estimate_behaviour_probabilities`), ``estimate_given_previous`` (split
+    by the previous action) or ``auto`` (``log`` if every row has one, else ``estimate``).
+    ``edges``, ``stopped_below``: the velocity levels (:func:`velocity_levels`).
     """
     if probabilities not in PROBABILITY_SOURCES:
         raise ValueError(
@@ -193,23 +170,16 @@ def learn_stopping_demon(
 
 
 def stopping_steps(
-    log: RobotLog, edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S, stopped_below: float = 0.0
+    log: RobotLog, edges: ArrayLike = EDGES, stopped_below: float = 0.0
 ) -> FloatArray:
-    """For every row t: the k ≥ 1 steps to the first zero reading while STOP is held from t.
-
-    NaN where a_t is not STOP or the STOP run is censored (ROTATE, or the log's end, comes
-    before a zero reading). Shape (T,).
-    """
+    """For every row t, the k ≥ 1 steps to the first zero reading while STOP is held from t;
+    NaN where a_t is not STOP or the run is censored. Shape (T,)."""
     stopped = velocity_levels(log.velocity, edges, stopped_below) == 0
     action = np.asarray(log.action)
     k = np.full(len(log), np.nan)
     for t in range(len(log) - 2, -1, -1):
-        if action[t] != STOP:
-            continue
-        if stopped[t + 1]:
-            k[t] = 1.0
-        elif not np.isnan(k[t + 1]):  # a_{t+1} = STOP and its run reaches a zero reading
-            k[t] = 1.0 + k[t + 1]
+        if action[t] == STOP:  # k[t + 1] is NaN unless a_{t+1} = STOP and its run ends
+            k[t] = 1.0 if stopped[t + 1] else 1.0 + k[t + 1]
     return k
 
 
@@ -231,22 +201,17 @@ class StoppingTimes:
 def empirical_stopping_times(
     log: RobotLog,
     rows: slice | NDArray[np.bool_] | None = None,
-    edges: ArrayLike = LEVEL_EDGES_COUNTS_PER_S,
+    edges: ArrayLike = EDGES,
     stopped_below: float = 0.0,
 ) -> list[StoppingTimes]:
-    """Every state's empirical stopping time from the log's STOP segments (16 entries).
-
-    ``rows`` restricts the visits counted (e.g. the last half of one surface's stretch); the
-    runs may continue past it.
-    """
+    """Every state's empirical stopping times (16 entries), counting the STOP visits in
+    ``rows`` only (default all), whose runs may continue past them."""
     k = stopping_steps(log, edges, stopped_below)
     states = seed_states(log, edges, stopped_below)
     action = np.asarray(log.action)
     start = (action == STOP) & np.concatenate([[True], action[:-1] != STOP])
-    keep = np.ones(len(log), dtype=bool)
-    if rows is not None:
-        keep = np.zeros(len(log), dtype=bool)
-        keep[rows] = True
+    keep = np.zeros(len(log), dtype=bool)
+    keep[slice(None) if rows is None else rows] = True
     out = []
     for s in range(N_SEED_STATES):
         visit = keep & (states == s) & (action == STOP)

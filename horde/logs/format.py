@@ -1,39 +1,21 @@
 r"""The robot-log format (version 1): read, validate and write one robot's log.
 
-A user with a real robot runs the time-to-stop demon over their own log (``python -m
-horde.logs.replay LOG.csv``, see :mod:`horde.logs.replay`); the simulator writes its runs in
-the same format.
+A CSV file (``.csv.gz``: gzip-compressed), one row per control step, in time order. ``#`` lines
+before the header are comments (``# key: value`` is metadata); the header names the columns;
+each later line is one step (blank lines may only end the file). Columns, in any order:
 
-A CSV file (optionally gzip-compressed, ``.csv.gz``), one row per control step, in time order.
-Lines that start with ``#`` before the header are comments (``# key: value`` metadata, e.g. the
-unit of ``velocity`` or the surface); then one header line names the columns, and each line
-after it is one step, with one field per column (blank lines may only end the file). Columns,
-in any order:
+* ``time_s`` (required): the step's time [s], strictly increasing;
+* ``velocity`` (required): the wheel velocity measured over the control period that ends at
+  this step, in encoder counts per second (signed; other units: rescale the level ``edges``);
+  0 means the wheel is seen to stand still;
+* ``action`` (required): the command sent at this step, 0 = STOP, 1 = ROTATE;
+* ``behaviour_probability``: b(a_t|s_t) of ``action``, in (0, 1]; empty where unknown;
+* ``desired_mode``: the environment's desired mode m_t, 0 = STOP, 1 = ROTATE (absent: all 0);
+* ``surface``: a floor label (``wood``, ...); each stretch of one surface is reported apart.
 
-=========================  ========  ===========================================================
-column                     required  meaning
-=========================  ========  ===========================================================
-``time_s``                 yes       time of the step [s], strictly increasing
-``velocity``               yes       the wheel velocity measured over the control period that
-                                     ends at this step, in encoder counts per second (signed;
-                                     other units: rescale, see ``edges``); a reading of 0 means
-                                     the wheel is seen to stand still
-``action``                 yes       the command sent at this step: 0 = STOP, 1 = ROTATE
-``behaviour_probability``  no        b(a_t|s_t), the probability with which the behaviour chose
-                                     ``action``, in (0, 1]; empty where unknown
-``desired_mode``           no        the environment's desired mode m_t: 0 = STOP, 1 = ROTATE;
-                                     without it every step has mode 0
-``surface``                no        a label for the floor (``wood``, ...), used to report each
-                                     stretch of the log separately
-=========================  ========  ===========================================================
-
-Other columns are allowed and ignored (the simulator adds ρ, δ, the curiosity reward and the
-demon's prediction).
-
-Every malformed file raises a :class:`LogFormatError` (a ``ValueError``) whose message starts
-with the file, its 1-based line (comment lines and the header count) and, where there is one,
-the column, as an editor or a compiler would name them. The Critterbot reader
-(:mod:`horde.logs.critterbot`) reads its text through the same functions.
+Other columns are ignored. Every malformed file raises a :class:`LogFormatError` (a
+``ValueError``) that starts with the file, its 1-based line (comments and header count) and,
+where there is one, the column. The Critterbot reader reads its text through the same functions.
 """
 
 from __future__ import annotations
@@ -42,7 +24,7 @@ import csv
 import gzip
 import io
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,11 +36,10 @@ from numpy.typing import ArrayLike, NDArray
 from horde.provenance import atomic_write
 from horde.robot.wheel import ROTATE, STOP
 
-__all__ = ["FORMAT_VERSION", "LogFormatError", "RobotLog", "read_log", "write_log"]
+__all__ = ["LogFormatError", "RobotLog", "read_log", "write_log"]
 
-FORMAT_VERSION = 1
-REQUIRED_COLUMNS = ("time_s", "velocity", "action")
-OPTIONAL_COLUMNS = ("behaviour_probability", "desired_mode", "surface")
+REQUIRED_COLUMNS = ["time_s", "velocity", "action"]
+OPTIONAL_COLUMNS = ["behaviour_probability", "desired_mode", "surface"]
 CODES = {
     "action": "an action (0 = STOP, 1 = ROTATE)",
     "desired_mode": "a desired mode (0 = STOP, 1 = ROTATE)",
@@ -70,11 +51,8 @@ IntArray = NDArray[np.int64]
 
 
 class LogFormatError(ValueError):
-    """A malformed log: ``"{path}, line {line}, column {column}: {problem}"``.
-
-    ``line`` is the 1-based line of the file (``None`` when the problem is the file as a whole,
-    e.g. a ``.gz`` file that is not gzip) and ``column`` names the column where there is one.
-    """
+    """A malformed log: ``"{path}, line {line}, column {column}: {problem}"``; ``line`` is None
+    when the problem is the whole file (a ``.gz`` that is not gzip), ``column`` when none."""
 
     def __init__(
         self, path: Path | str, line: int | None, problem: str, column: str | None = None
@@ -92,14 +70,18 @@ class BadValue(ValueError):
         super().__init__(f"row {row} (0-based), column {column!r}: {problem}")
 
 
+def _first(mask: NDArray[np.bool_]) -> int | None:
+    """The index of the first True, or None."""
+    return int(np.flatnonzero(mask)[0]) if mask.any() else None
+
+
 @dataclass(frozen=True)
 class RobotLog:
     """One robot's log, validated: every array has shape (T,), T ≥ 2.
 
-    ``behaviour_probability`` is NaN where unknown; ``desired_mode`` is None when the log has
-    no desired mode; ``surface`` is None when it has no surface labels. A bad value raises a
-    :class:`BadValue` (a ``ValueError``) naming its row (0-based) and column;
-    :func:`read_log` names file lines instead.
+    ``behaviour_probability`` is NaN where unknown; ``desired_mode`` and ``surface`` are None
+    when the log has none. A bad value raises a :class:`BadValue` (a ``ValueError``) naming its
+    row (0-based) and column; :func:`read_log` names file lines instead.
     """
 
     time_s: FloatArray
@@ -122,38 +104,30 @@ class RobotLog:
                 raise ValueError(f"{name} must have shape ({n},) like time_s; got {np.shape(arr)}")
         if self.surface is not None and len(self.surface) != n:
             raise ValueError(f"surface must have {n} labels like time_s; got {len(self.surface)}")
-        self._check_values()
-
-    def _check_values(self) -> None:
-        time_s = np.asarray(self.time_s, dtype=np.float64)
-        for name, reals in (("time_s", time_s), ("velocity", np.asarray(self.velocity, float))):
-            if not np.isfinite(reals).all():
-                i = _first(~np.isfinite(reals))
+        for name in ("time_s", "velocity"):
+            reals = np.asarray(getattr(self, name), dtype=np.float64)
+            if (i := _first(~np.isfinite(reals))) is not None:
                 raise BadValue(i, name, f"{float(reals[i])!r} is not a finite number")
-        if (np.diff(time_s) <= 0).any():
-            i = _first(np.diff(time_s) <= 0) + 1
+        time_s = np.asarray(self.time_s, dtype=np.float64)
+        if (i := _first(np.diff(time_s) <= 0)) is not None:
             raise BadValue(
-                i,
+                i + 1,
                 "time_s",
-                f"time goes backwards or stands still: {float(time_s[i])!r} after "
-                f"{float(time_s[i - 1])!r} (time_s must be strictly increasing)",
+                f"time goes backwards or stands still: {float(time_s[i + 1])!r} after "
+                f"{float(time_s[i])!r} (time_s must be strictly increasing)",
             )
         for name, meaning in CODES.items():
             if getattr(self, name) is None:
                 continue
             values = np.asarray(getattr(self, name))
-            bad = (values != STOP) & (values != ROTATE)
-            if bad.any():
-                i = _first(bad)
+            if (i := _first((values != STOP) & (values != ROTATE))) is not None:
                 raise BadValue(i, name, f"{values[i].item()!r} is not {meaning}")
             if values.dtype.kind not in "iu":
                 raise ValueError(
                     f"{name} must be an integer array of 0s and 1s; got {values.dtype}"
                 )
         b = np.asarray(self.behaviour_probability, dtype=np.float64)
-        bad_b = ~np.isnan(b) & ~((b > 0) & (b <= 1))
-        if bad_b.any():
-            i = _first(bad_b)
+        if (i := _first(~np.isnan(b) & ~((b > 0) & (b <= 1)))) is not None:
             raise BadValue(
                 i,
                 "behaviour_probability",
@@ -169,22 +143,17 @@ class RobotLog:
         return bool(np.all(~np.isnan(self.behaviour_probability)))
 
 
-def _first(mask: NDArray[np.bool_]) -> int:
-    return int(np.flatnonzero(mask)[0])
-
-
 # -- the text layer, shared with the Critterbot reader -----------------------------------------
 
 
 def read_lines(path: Path, columns_hint: str = "") -> list[str]:
-    """The lines of the text file at ``path`` (gunzipped if it ends in ``.gz``), unterminated,
-    without the blank lines that end it.
+    """The lines of the UTF-8 text file at ``path`` (gunzipped if it ends in ``.gz``), without
+    their ``\\n``/``\\r\\n``, a leading byte-order mark or the blank lines that end the file.
 
-    ``\\r\\n`` endings are accepted; the text must be UTF-8 (a leading byte-order mark is
-    dropped). An empty file is a :class:`LogFormatError` at line 1 ("line 1 should name the
-    columns" + ``columns_hint``), and so is a ``.gz`` file that is not gzip, corrupt or cut
-    short (named at the line the data stops in), a line that is not UTF-8 or holds a NUL byte.
-    A missing path is a ``FileNotFoundError``, a directory an ``IsADirectoryError``.
+    Raises FileNotFoundError, IsADirectoryError, or a :class:`LogFormatError` for an empty file
+    (at line 1: "line 1 should name the columns" + ``columns_hint``), a ``.gz`` that is not
+    gzip, corrupt or cut short (at the line where the data stops), a line that is not UTF-8 or
+    holds a NUL byte.
     """
     if path.is_dir():
         raise IsADirectoryError(f"{path} is a directory, not a log file")
@@ -214,27 +183,24 @@ def read_lines(path: Path, columns_hint: str = "") -> list[str]:
 
 
 def _read_bytes(path: Path) -> bytes:
-    """The file's bytes, decompressed if its name ends in ``.gz``."""
+    """The file's bytes, decompressed (in chunks, to name the line where damage begins) if its
+    name ends in ``.gz``."""
     raw = path.read_bytes()
     if path.suffix != ".gz":
         return raw
     if not raw.startswith(b"\x1f\x8b"):
         raise LogFormatError(path, None, "not a gzip file, although its name ends in .gz")
-    out = bytearray()  # read in chunks, to name the line where damaged data stops
+    out = bytearray()
     try:
         with gzip.GzipFile(fileobj=io.BytesIO(raw), mode="rb") as packed:
             while chunk := packed.read(1 << 20):
                 out += chunk
-    except EOFError:
+    except (EOFError, gzip.BadGzipFile, zlib.error) as error:
         n = out.count(b"\n")
-        raise LogFormatError(
-            path, n + 1, f"the gzip data is cut short (truncated file) after {n} complete line(s)"
-        ) from None
-    except (gzip.BadGzipFile, zlib.error) as error:
-        n = out.count(b"\n")
-        raise LogFormatError(
-            path, n + 1, f"corrupt gzip data after {n} complete line(s) ({error})"
-        ) from None
+        cut = isinstance(error, EOFError)
+        problem = "the gzip data is cut short (truncated file)" if cut else "corrupt gzip data"
+        detail = "" if cut else f" ({error})"
+        raise LogFormatError(path, n + 1, f"{problem} after {n} complete line(s){detail}") from None
     return bytes(out)
 
 
@@ -251,8 +217,7 @@ def check_column_names(path: Path, line: int, header: list[str]) -> None:
 def check_field_count(
     path: Path, line: int, fields: list[str], header: list[str], header_words: str = "the header"
 ) -> None:
-    """A :class:`LogFormatError` unless the step on ``line`` has one field per column of
-    ``header`` (a blank line, an extra field or a missing value, each named)."""
+    """A :class:`LogFormatError` unless the step on ``line`` has one field per column."""
     if len(fields) == len(header):
         return
     if not fields:
@@ -270,25 +235,22 @@ def check_field_count(
 
 @dataclass(frozen=True)
 class TextTable:
-    """A log's steps as text: one list of fields per step, one field per column of ``header``
-    (distinct names); ``lines[i]`` is the 1-based file line of ``rows[i]``, for the messages."""
+    """A log's steps as text, one field per column of ``header`` in each of ``rows``;
+    ``lines[i]`` is the 1-based file line of ``rows[i]``, for the messages."""
 
     path: Path
     header: list[str]
     rows: list[list[str]]
     lines: list[int]
 
-    def label(self, name: str) -> str:
-        """How a message names a column: its 1-based position and its name."""
-        return f"{self.header.index(name) + 1} {name!r}"
-
     def texts(self, name: str) -> list[str]:
         j = self.header.index(name)
         return [row[j] for row in self.rows]
 
     def error(self, i: int, name: str, problem: str) -> LogFormatError:
-        """The error for step i's value of column ``name``."""
-        return LogFormatError(self.path, self.lines[i], problem, self.label(name))
+        """The error for step i's value of column ``name`` (named by position and name)."""
+        column = f"{self.header.index(name) + 1} {name!r}"
+        return LogFormatError(self.path, self.lines[i], problem, column)
 
     def numbers(
         self, name: str, what: str = "a number", rows: Sequence[int] | None = None
@@ -320,20 +282,13 @@ class TextTable:
 
 
 def read_log(path: Path | str) -> RobotLog:
-    """Read and validate a log (see the module docstring for the format).
+    """Read and validate a log (the format: see the module docstring).
 
-    Raises:
-        FileNotFoundError: no file at ``path``.
-        IsADirectoryError: ``path`` is a directory.
-        LogFormatError: (a ``ValueError``) anything malformed, named as ``"{path}, line L,
-            column C 'name': problem"``: an empty or header-only file, a missing or repeated
-            column, a line with too many or too few fields, a blank or unparsable value, time
-            that goes backwards, an action or desired mode other than 0/1, a probability
-            outside (0, 1], a ``.gz`` file that is not gzip or is cut short, text that is not
-            UTF-8.
+    Raises FileNotFoundError (no file), IsADirectoryError, or a :class:`LogFormatError` (a
+    ``ValueError``) for anything malformed, as ``"{path}, line L, column C 'name': problem"``.
     """
     path = Path(path)
-    lines = read_lines(path, f" {list(REQUIRED_COLUMNS)}")
+    lines = read_lines(path, f" {REQUIRED_COLUMNS}")
     n_comments = 0
     while n_comments < len(lines) and lines[n_comments].startswith("#"):
         n_comments += 1
@@ -342,7 +297,7 @@ def read_log(path: Path | str) -> RobotLog:
             path,
             n_comments + 1,
             "no header after the comment lines; expected a line naming the columns "
-            f"{list(REQUIRED_COLUMNS)}",
+            f"{REQUIRED_COLUMNS}",
         )
     metadata = {}
     for comment in lines[:n_comments]:  # ``# key: value``; a comment without a colon is prose
@@ -354,8 +309,7 @@ def read_log(path: Path | str) -> RobotLog:
     for name, meaning in CODES.items():
         if name in table.header:
             codes = table.numbers(name, meaning)
-            if (codes % 1 != 0).any():
-                i = _first(codes % 1 != 0)
+            if (i := _first(codes % 1 != 0)) is not None:
                 raise table.error(i, name, f"{table.texts(name)[i]!r} is not {meaning}")
             columns[name] = codes.astype(np.int64)
     prob = np.full(len(table.rows), np.nan)
@@ -371,38 +325,42 @@ def read_log(path: Path | str) -> RobotLog:
         raise table.error(bad.row, bad.column, bad.problem) from None
 
 
-def _read_table(path: Path, lines: list[str], header_line: int) -> TextTable:
-    """The CSV header (on file line ``header_line``, the first of ``lines``) and the steps
-    after it, checked: named, distinct and complete columns, one field per column, T ≥ 2."""
+def _csv_records(path: Path, lines: list[str], first: int) -> Iterator[tuple[int, list[str]]]:
+    """(file line, fields) of each CSV record of ``lines``, which start on file line ``first``."""
     reader = csv.reader(lines, strict=True)
-    rows: list[list[str]] = []
-    row_lines: list[int] = []
-    start = 0  # lines of the header and rows read so far
+    done = 0  # the lines of the records read so far
     try:
-        header = [name.strip() for name in next(reader)]
-        check_column_names(path, header_line, header)
-        missing = [c for c in REQUIRED_COLUMNS if c not in header]
-        if missing:
-            raise LogFormatError(
-                path,
-                header_line,
-                f"the header lacks the required column(s) {missing}; it names {header}; "
-                f"required: {list(REQUIRED_COLUMNS)}, optional: {list(OPTIONAL_COLUMNS)}",
-            )
-        start = reader.line_num
         for fields in reader:
-            line = header_line + start
-            start = reader.line_num
-            check_field_count(path, line, fields, header, f"the header (line {header_line})")
-            rows.append(fields)
-            row_lines.append(line)
+            yield first + done, fields
+            done = reader.line_num
     except csv.Error as error:
-        raise LogFormatError(path, header_line + start, f"bad CSV: {error}") from None
+        raise LogFormatError(path, first + done, f"bad CSV: {error}") from None
+
+
+def _read_table(path: Path, lines: list[str], header_line: int) -> TextTable:
+    """The header (the first of ``lines``, on file line ``header_line``) and the steps after
+    it, checked: named, distinct and complete columns, one field per column, T ≥ 2."""
+    records = _csv_records(path, lines, header_line)
+    header = [name.strip() for name in next(records)[1]]
+    check_column_names(path, header_line, header)
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise LogFormatError(
+            path,
+            header_line,
+            f"the header lacks the required column(s) {missing}; it names {header}; "
+            f"required: {REQUIRED_COLUMNS}, optional: {OPTIONAL_COLUMNS}",
+        )
+    rows, row_lines = [], []
+    for line, fields in records:
+        check_field_count(path, line, fields, header, f"the header (line {header_line})")
+        rows.append(fields)
+        row_lines.append(line)
     if len(rows) < 2:
         problem = (
-            "the header names the columns but no step follows"
-            if not rows
-            else "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
+            "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
+            if rows
+            else "the header names the columns but no step follows"
         )
         raise LogFormatError(path, header_line + len(rows), problem)
     return TextTable(path, header, rows, row_lines)
@@ -414,11 +372,9 @@ def write_log(
     extra_columns: Mapping[str, ArrayLike] | None = None,
     metadata: Mapping[str, object] | None = None,
 ) -> Path:
-    """Write ``log`` (and any ``extra_columns``, one value per row) atomically.
-
-    Floats are written with ``repr`` precision, so :func:`read_log` gives back the same
-    numbers bit for bit. A ``.gz`` suffix compresses the file.
-    """
+    """Write ``log`` (and any ``extra_columns``, one value per row) atomically; ``.gz``
+    compresses it. Floats are written with ``repr`` precision: :func:`read_log` gives back the
+    same numbers bit for bit."""
     path = Path(path)
     columns: dict[str, Any] = {
         "time_s": log.time_s,
@@ -439,13 +395,12 @@ def write_log(
             )
         columns[name] = values
     frame = pd.DataFrame(columns)
-    header = {"format": f"horde robot log v{FORMAT_VERSION}", **log.metadata, **(metadata or {})}
+    header = {"format": "horde robot log v1", **log.metadata, **(metadata or {})}
     lines = "".join(f"# {k}: {str(v).replace(chr(10), ' ')}\n" for k, v in header.items())
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as raw:
-            # mtime = 0 and no file name in the gzip header: the same log gives the same bytes
-            packed: Any = raw  # a GzipFile for .gz
+            packed: Any = raw  # mtime = 0 and no file name: the same log gives the same bytes
             if path.suffix == ".gz":
                 packed = gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0)
             with io.TextIOWrapper(packed, encoding="utf-8", newline="") as handle:

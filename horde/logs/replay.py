@@ -1,46 +1,28 @@
-"""Replay a robot's log through the seed's time-to-stop demon, and say how far to trust it.
+r"""Replay a robot's log through the seed's time-to-stop demon, and say how far to trust it.
 
     python -m horde.logs.replay LOG.csv [--alpha 0.005 --lam 1.0 --plot ...]   (or: horde-replay)
 
-The log is a CSV (or ``.csv.gz``) in the format of :mod:`horde.logs.format`: one row per control
-step with the time, the measured wheel velocity, the commanded action and, if known, the
-behaviour's probability of it, the desired mode and the surface. The command runs the seed's demon
-q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ over it with GQ(λ), measures the empirical
-stopping times from the log's own STOP segments, and prints both for each stretch of the log on
-one surface (the whole log if it has no ``surface`` column), in steps and in seconds. It writes
-the same as JSON (with the settings, the horde version and commit, and the SHA-256 of the log)
-to ``--output``, by default ``horde-replay/<log name>.json`` under the current directory.
+The demon q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ learns with GQ(λ) from the log (the
+format of :mod:`horde.logs.format`). For each stretch of the log on one surface the command
+prints its prediction beside the stopping times measured from the log's own STOP segments, in
+steps and seconds, and writes them as JSON (with the settings, horde's version and commit and
+the log's SHA-256) to ``--output``, by default ``horde-replay/<log name>.json``.
 
-How far to trust the prediction
--------------------------------
-* **Convergence.** With W = min(``window``, half the stretch), the demon has converged on a
-  stretch when the mean prediction over its last W steps differs from the mean over the W steps
-  before by less than ``tolerance`` × max(|last mean|, 1 step), *and* the stretch's n STOP
-  visits to the state have brought the weight (1 − α)ⁿ of its starting value (0, or the
-  previous stretch's answer) to at most 5 %: a slowly creeping prediction changes little
-  between windows without having converged. It is *undetermined* (and
-  warned about) when the state gets no STOP visit in those 2W steps: a prediction that nothing
-  updates is flat without having converged.
-* **Divergence** is an error: if any Q(s, STOP) becomes non-finite or larger in magnitude than
-  the log's length T in steps (no stop measured in a log of T steps can take longer), the
-  command prints one line and exits with status 3, writing nothing.
-* **Too few visits.** A stretch whose reported state gets fewer than ``min_visits`` STOP steps
-  draws a warning: the prediction rests on few samples.
-* **α for short logs.** With a constant α, each visit moves the estimate a fraction α of the way
-  to its sample, so after n visits the initial guess (0) still weighs about (1 − α)ⁿ. When that
-  exceeds 5 % the command suggests α = min(1 − 0.05^(1/n), 1/L): the smallest α at which the
-  weight falls to 5 %, capped because at λ = 1 the state's trace grows to about L, the longest
-  run of STOP steps in it, and α · L ≥ 1 overshoots. A suggestion at or below the α used says
-  that the log is too short for this state at any stable α.
+* **Converged**: with W = min(``window``, half the stretch), the mean predictions over the last
+  W steps and the W before differ by less than ``tolerance`` × max(|last mean|, 1 step), *and*
+  the stretch's n STOP visits to the state have brought the weight (1 − α)ⁿ of its starting
+  value to at most 5 %. *Undetermined* (warned about) when the state has no STOP visit in those
+  2W steps: a prediction that nothing updates is flat without having converged.
+* **Diverged**, an error (exit status 3, nothing written): a Q(s, STOP) non-finite or beyond
+  the log's length T in steps, which no stop in it can take.
+* **Too few visits**: fewer than ``min_visits`` STOP steps in the state draw a warning.
+* **α for short logs**: when (1 − α)ⁿ > 5 % the command suggests α = min(1 − 0.05^(1/n), 1/L),
+  the smallest α at which the initial guess's weight falls to 5 %, capped because at λ = 1 the
+  state's trace grows to about L, its longest run of STOP steps, and α · L ≥ 1 overshoots.
 
-Errors
-------
-Every malformed input (an empty or header-only file, an extra field, a bad or blank value,
-time going backwards, an action other than 0/1, a truncated or non-gzip ``.gz``, a directory,
-a missing path) prints one line on stderr naming the file and, where there is one, its 1-based
-line and column, and exits with status 1; nothing is written. So does ``--plot`` without
-matplotlib, which horde installs only with its plot extra (``pip install 'horde[plot]'``).
-Exit status 2 is a usage error (an unknown option), 3 a diverged demon.
+A malformed input (named by file, line and column), or ``--plot`` without matplotlib (``pip
+install 'horde[plot]'``), is one line on stderr and exit status 1, with nothing written; exit
+status 2 is a usage error.
 """
 
 from __future__ import annotations
@@ -49,7 +31,7 @@ import argparse
 import dataclasses
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,6 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from horde import provenance
 from horde.logs.demon import (
     PROBABILITY_SOURCES,
     ProbabilitySource,
@@ -66,31 +49,39 @@ from horde.logs.demon import (
     stopping_steps,
 )
 from horde.logs.format import RobotLog, read_log
-from horde.logs.plot import draw_trace, new_figure
-from horde.provenance import (
-    REPO_ROOT,
-    atomic_write,
-    atomic_write_json,
-    file_sha256,
-    machine_facts,
-    run_metadata,
-)
 from horde.robot.encoding import N_SEED_STATES
 from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
 
 __all__ = ["DivergedError", "ReplaySettings", "main", "parse_args", "replay", "run", "stretches"]
 
 PROG = "python -m horde.logs.replay"
-EXIT_INPUT = 1
-"""exit status of a rejected input (a malformed log, a missing file, a bad setting)"""
+EXIT_INPUT = 1  # a malformed log, a missing file, a bad setting
 EXIT_DIVERGED = 3
-"""exit status when the demon diverges"""
 INITIAL_WEIGHT = 0.05
 """the weight (1 − α)ⁿ of the initial guess at which the α rule aims"""
 
 
 class DivergedError(ValueError):
     """The demon's prediction became non-finite or exceeded the log's length in steps."""
+
+
+def _finite(x: object) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x)
+
+
+RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "probabilities": (lambda x: x in PROBABILITY_SOURCES, f"one of {PROBABILITY_SOURCES}"),
+    "alpha": (lambda x: _finite(x) and x > 0, "> 0 and finite"),
+    "eta": (lambda x: _finite(x) and x >= 0, "a finite number >= 0"),
+    "lam": (lambda x: _finite(x) and 0 <= x <= 1, "in [0, 1]"),
+    "velocity_scale": (lambda x: _finite(x) and x > 0, "finite and > 0"),
+    "level": (lambda x: isinstance(x, int) and 0 <= x <= 7, "an int in 0..7"),
+    "mode": (lambda x: x in (0, 1), "0 (STOP) or 1 (ROTATE)"),
+    "window": (lambda x: isinstance(x, int) and x >= 1, "a positive int"),
+    "tolerance": (lambda x: _finite(x) and x > 0, "finite and > 0"),
+    "min_visits": (lambda x: isinstance(x, int) and x >= 0, "an int >= 0"),
+}
+"""each setting's check, and what a value must be to pass it"""
 
 
 @dataclass(frozen=True)
@@ -114,30 +105,9 @@ stopping times beside it."""
     plot: bool = False
 
     def __post_init__(self) -> None:
-        if self.probabilities not in PROBABILITY_SOURCES:
-            raise ValueError(
-                f"probabilities must be one of {PROBABILITY_SOURCES}; got {self.probabilities!r}"
-            )
-        for name in ("alpha", "eta", "lam"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
-        if not 0 < self.alpha:
-            raise ValueError(f"alpha must be > 0; got {self.alpha!r}")
-        if not self.lam <= 1:
-            raise ValueError(f"lam must be in [0, 1]; got {self.lam!r}")
-        if not (math.isfinite(self.velocity_scale) and self.velocity_scale > 0):
-            raise ValueError(f"velocity_scale must be finite and > 0; got {self.velocity_scale!r}")
-        if not (isinstance(self.level, int) and 0 <= self.level <= 7):
-            raise ValueError(f"level must be an int in 0..7; got {self.level!r}")
-        if self.mode not in (0, 1):
-            raise ValueError(f"mode must be 0 (STOP) or 1 (ROTATE); got {self.mode!r}")
-        if not (isinstance(self.window, int) and self.window >= 1):
-            raise ValueError(f"window must be a positive int; got {self.window!r}")
-        if not (math.isfinite(self.tolerance) and self.tolerance > 0):
-            raise ValueError(f"tolerance must be finite and > 0; got {self.tolerance!r}")
-        if not (isinstance(self.min_visits, int) and self.min_visits >= 0):
-            raise ValueError(f"min_visits must be an int >= 0; got {self.min_visits!r}")
+        for name, (ok, rule) in RULES.items():
+            if not ok(getattr(self, name)):
+                raise ValueError(f"{name} must be {rule}; got {getattr(self, name)!r}")
 
     @property
     def state(self) -> int:
@@ -169,12 +139,8 @@ HELP = {
     "PNG beside the JSON, drawn from a CSV of the trace written there too (needs matplotlib: "
     "pip install 'horde[plot]')",
 }
-"""what each field of :class:`ReplaySettings` means: the help of its option"""
-CHOICES: dict[str, Sequence[Any]] = {
-    "probabilities": PROBABILITY_SOURCES,
-    "level": range(8),
-    "mode": range(2),
-}
+"""the help of each setting's option"""
+CHOICES = {"probabilities": PROBABILITY_SOURCES, "level": range(8), "mode": range(2)}
 
 
 def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySettings:
@@ -227,30 +193,16 @@ def check_divergence(result: ReplayResult, n_rows: int) -> None:
 def suggested_alpha(
     alpha: float, visits: int, longest_run: int, weight: float = INITIAL_WEIGHT
 ) -> float | None:
-    """min(1 − weight^(1/n), 1/L) when (1 − α)ⁿ > weight (the log is short for α), else None.
-
-    n is the number of STOP visits to the state, L the longest run of consecutive STOP steps
-    in it: at λ = 1 the trace of the state grows to about L over such a run, and α · L ≥ 1
-    would overshoot.
-    """
+    """min(1 − weight^(1/n), 1/L) when (1 − α)ⁿ > weight, else None: n the STOP visits to the
+    state, L the longest run of consecutive STOP steps in it."""
     if visits < 1 or (1.0 - alpha) ** visits <= weight:
         return None
     return round(min(1.0 - weight ** (1.0 / visits), 1.0 / max(longest_run, 1)), 6)
 
 
-def _longest_run(mask: np.ndarray) -> int:
-    """The length of the longest run of True in a 1-D boolean array."""
-    padded = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
-    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-    return int((edges[1::2] - edges[::2]).max()) if edges.size else 0
-
-
 def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
-    """Learn the demon from ``log`` and measure its stopping times; the summary as a dict.
-
-    Raises:
-        DivergedError: the demon diverged (see the module docstring).
-    """
+    """Learn the demon from ``log`` and measure its stopping times: the summary (raises
+    :class:`DivergedError`)."""
     return _replay(log, settings)[0]
 
 
@@ -276,6 +228,7 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
     step_s = float(np.median(np.diff(log.time_s)))
     visit = (result.states == settings.state) & (np.asarray(log.action) == STOP)
     whole = empirical_stopping_times(log, None, edges, settings.stopped_below)
+    parts = stretches(log)
     summary = {
         "state": {"level": settings.level, "mode": settings.mode, "index": settings.state},
         "probability_source": result.probability_source,
@@ -283,7 +236,7 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
         "step_s": round(step_s, 6),
         "stretches": [
             _stretch_summary(log, part, prediction, visit, edges, step_s, settings)
-            for part in stretches(log)
+            for part in parts
         ],
         "states": [  # the demon's final answer: its values after the last update
             {
@@ -303,7 +256,7 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
             "time_s": log.time_s,
             "predicted_steps": np.append(prediction, np.nan),  # the last row has no update
             "measured_steps": np.where(visit, k, np.nan),
-            "surface": [s for s, a, b in stretches(log) for _ in range(a, b)],
+            "surface": [s for s, a, b in parts for _ in range(a, b)],
         }
     )
     return summary, trace
@@ -328,8 +281,12 @@ def _stretch_summary(
     )[settings.state]
     predicted = float(np.mean(prediction[first:last])) if last > first else math.nan
     visits = int(visit[start:end].sum())
-    run = _longest_run(visit[start:end])
-    return {
+    edge = np.flatnonzero(np.diff(np.concatenate([[0], visit[start:end], [0]]).astype(np.int8)))
+    run = int((edge[1::2] - edge[::2]).max()) if edge.size else 0  # the longest STOP run
+    w = min(settings.window, (last - start) // 2)
+    n = int(visit[start:last].sum())
+    weight = (1.0 - settings.alpha) ** n if settings.alpha < 1 else 0.0
+    out = {
         "surface": surface,
         "rows": [start, end],
         "seconds": round(float(log.time_s[end - 1] - log.time_s[start]), 4),
@@ -345,17 +302,6 @@ def _stretch_summary(
         "too_few_visits": visits < settings.min_visits,
         "longest_stop_run": run,
         "suggested_alpha": suggested_alpha(settings.alpha, visits, run),
-        **_convergence(prediction, visit, start, last, settings),
-    }
-
-
-def _convergence(
-    prediction: np.ndarray, visit: np.ndarray, start: int, last: int, settings: ReplaySettings
-) -> dict[str, Any]:
-    w = min(settings.window, (last - start) // 2)
-    n = int(visit[start:last].sum())
-    weight = (1.0 - settings.alpha) ** n if settings.alpha < 1 else 0.0
-    out: dict[str, Any] = {
         "converged": None,
         "window_steps": max(w, 0),
         "relative_change": None,
@@ -364,8 +310,7 @@ def _convergence(
     }
     if w < 1:
         out["undetermined"] = "the stretch has under 2 updates"
-    elif not visit[last - 2 * w : last].any():
-        # a prediction that nothing updates is flat, not converged
+    elif not visit[last - 2 * w : last].any():  # what nothing updates is flat, not converged
         out["undetermined"] = "no STOP visits to the state in the last two windows"
     else:
         recent = float(np.mean(prediction[last - w : last]))
@@ -376,14 +321,14 @@ def _convergence(
     return out
 
 
-def _steps(steps: float | None, step_s: float) -> str:
-    return "–" if steps is None else f"{steps:.2f} ({steps * step_s:.3g} s)"
-
-
 def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list[str]]:
     """The printed table and the warnings (each one line) of a summary."""
     s, step_s = summary["state"], summary["step_s"]
     tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
+
+    def steps(k: float | None) -> str:
+        return "–" if k is None else f"{k:.2f} ({k * step_s:.3g} s)"
+
     lines = [
         f"{settings.log.name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
         f"{s['level']}, mode {s['mode']}; b(a|s) from {summary['probability_source']}",
@@ -400,9 +345,8 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
             verdict = "yes" if p["converged"] else "NO"
             verdict += f" ({100 * change:.2g}% change over the last {p['window_steps']})"
         lines.append(
-            f"{name:<12}{_steps(p['predicted_steps'], step_s):>22}"
-            f"{_steps(p['empirical_steps'], step_s):>22}{p['empirical_visits']:>8}"
-            f"{p['censored_visits']:>9}  {verdict}"
+            f"{name:<12}{steps(p['predicted_steps']):>22}{steps(p['empirical_steps']):>22}"
+            f"{p['empirical_visits']:>8}{p['censored_visits']:>9}  {verdict}"
         )
         if p["converged"] is False:
             warnings.append(
@@ -430,13 +374,57 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
     return "\n".join(lines), warnings
 
 
-def run(settings: ReplaySettings) -> dict[str, Any]:
-    """Read the log, replay it, print the table and warnings, and write the outputs.
+def new_figure() -> Any:
+    """An empty matplotlib figure (imported only here); without it, an ImportError naming the
+    plot extra."""
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ImportError(
+            "--plot draws with matplotlib, which is not installed: pip install 'horde[plot]'"
+        ) from None
+    return Figure(figsize=(7.5, 4.3), layout="constrained")
 
-    Returns the summary written as JSON. Raises what :func:`horde.logs.format.read_log` raises
-    for a malformed log, :class:`DivergedError`, and an ImportError for ``--plot`` without
-    matplotlib; in each case nothing is written.
-    """
+
+def draw_trace(fig: Any, trace_path: Path, summary: dict[str, Any], png: Path) -> Path:
+    """Draw the trace CSV at ``trace_path`` and the summary's measured means of each stretch on
+    ``fig``, and save it as ``png``, atomically."""
+    trace = pd.read_csv(trace_path)
+    time_s, step_s = trace["time_s"], summary["step_s"]
+    ax = fig.add_subplot()
+    measured = trace.dropna(subset=["measured_steps"])
+    label = "measured in the log (each STOP step)"
+    x, y = measured["time_s"], measured["measured_steps"]
+    ax.scatter(x, y, s=6, color="tab:gray", alpha=0.5, label=label, zorder=1)
+    label = "demon's prediction"
+    ax.plot(time_s, trace["predicted_steps"], color="tab:blue", lw=1.6, zorder=3, label=label)
+    mean_style = {"color": "tab:orange", "lw": 2.0, "ls": (0, (4, 2)), "zorder": 4}
+    name_style = {"xycoords": ("data", "axes fraction"), "textcoords": "offset points"}
+    for i, p in enumerate(summary["stretches"]):
+        start, end = p["rows"]
+        if p["empirical_steps"] is not None:
+            label = "measured mean (last half of each stretch)" if i == 0 else "_nolegend_"
+            half, last = time_s.iloc[start + (end - start) // 2], time_s.iloc[end - 1]
+            ax.hlines(p["empirical_steps"], half, last, label=label, **mean_style)
+        if start > 0:
+            ax.axvline(time_s.iloc[start], color="black", lw=0.8, ls="--")
+        at = (time_s.iloc[start], 1.0)
+        ax.annotate(p["surface"], at, xytext=(4, -4), va="top", **name_style)
+    s = summary["state"]
+    ax.set_xlabel("time in the log [s]")
+    ax.set_ylabel(f"steps to stop from level {s['level']}, mode {s['mode']} [steps]")
+    seconds = ax.secondary_yaxis("right", functions=(lambda k: k * step_s, lambda t: t / step_s))
+    seconds.set_ylabel(f"seconds to stop (at {step_s:.3g} s per step)")
+    ax.set_ylim(bottom=min(0.0, float(trace["predicted_steps"].min())))
+    fig.legend(loc="outside lower center", ncols=3, fontsize="small", frameon=False)
+    return provenance.atomic_write(png, lambda tmp: fig.savefig(tmp, format="png", dpi=150))
+
+
+def run(settings: ReplaySettings) -> dict[str, Any]:
+    """Read the log, replay it, print the table and warnings, and write the outputs: the summary
+    written as JSON. Raises what :func:`horde.logs.format.read_log` raises,
+    :class:`DivergedError`, or an ImportError for ``--plot`` without matplotlib, and then writes
+    nothing."""
     fig = new_figure() if settings.plot else None  # before the work: a missing extra fails fast
     log = read_log(settings.log)
     summary, trace = _replay(log, settings)
@@ -445,18 +433,23 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     output = Path.cwd() / Path(str(settings.output).replace("{log}", name))
     record = {
         **summary,
-        "log": {"path": str(settings.log), "sha256": file_sha256(settings.log)},
-        "metadata": {**run_metadata(settings, None, root=REPO_ROOT), **machine_facts()},
+        "log": {"path": str(settings.log), "sha256": provenance.file_sha256(settings.log)},
+        "metadata": {
+            **provenance.run_metadata(settings, None, root=provenance.REPO_ROOT),
+            **provenance.machine_facts(),
+        },
     }
     written: list[Path] = []
     try:  # all the outputs or none: each file is atomic, and a failure removes the others
         if fig is not None:
             trace_path = output.with_suffix(".trace.csv")
             written.append(
-                atomic_write(trace_path, lambda tmp: trace.to_csv(tmp, index=False, na_rep=""))
+                provenance.atomic_write(
+                    trace_path, lambda tmp: trace.to_csv(tmp, index=False, na_rep="")
+                )
             )
             written.append(draw_trace(fig, trace_path, summary, output.with_suffix(".png")))
-        written.append(atomic_write_json(output, record))
+        written.append(provenance.atomic_write_json(output, record))
     except BaseException:
         for path in written:
             path.unlink(missing_ok=True)
