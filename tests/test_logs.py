@@ -177,8 +177,6 @@ def test_estimated_probabilities_are_laplace_counts() -> None:
     np.testing.assert_allclose(
         estimate_behaviour_probabilities(states, actions), [3 / 5, 3 / 5, 2 / 5, 2 / 3]
     )
-    with pytest.raises(ValueError, match="prior must be finite and > 0"):
-        estimate_behaviour_probabilities(states, actions, prior=0.0)
 
 
 def test_one_demon_update_by_hand() -> None:

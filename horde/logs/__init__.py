@@ -1,10 +1,6 @@
-"""The log side of horde: a robot's log on disk, and what the time-to-stop demon learns from it.
-
-* :mod:`horde.logs.format`: the CSV robot-log format (read, validate, write);
-* :mod:`horde.logs.critterbot`: a validating reader of Critterbot (RLPark ``.crtrlog``) logs;
-* :mod:`horde.logs.demon`: the demon learnt from a log, and the log's own stopping times;
-* :mod:`horde.logs.replay`: ``python -m horde.logs.replay LOG``, the command line over them.
-"""
+"""The log side of horde: robot logs (:mod:`~horde.logs.format`), Critterbot logs
+(:mod:`~horde.logs.critterbot`), the time-to-stop demon learnt from a log
+(:mod:`~horde.logs.demon`) and ``python -m horde.logs.replay LOG`` over them."""
 
 from horde.logs.critterbot import read_critterbot_log
 from horde.logs.demon import (

@@ -19,6 +19,7 @@ from horde.logs.format import (
     TextTable,
     check_column_names,
     check_field_count,
+    first_true,
     read_lines,
 )
 
@@ -41,78 +42,44 @@ def read_critterbot_log(path: Path | str) -> pd.DataFrame:
     """
     path = Path(path)
     lines = read_lines(path)
-    header = _header(path, lines)
-    rows = []
-    for number, line in enumerate(lines[1:], start=2):
-        fields = line.split()
+    header = lines[0].split()
+    if not header:
+        raise LogFormatError(path, 1, "blank header; line 1 should name the columns")
+    check_column_names(path, 1, header)
+    if missing := [c for c in REQUIRED_COLUMNS if c not in header]:
+        names = list(REQUIRED_COLUMNS)
+        raise LogFormatError(path, 1, f"the header lacks {missing}; a Critterbot log names {names}")
+    if len(lines) == 1:
+        raise LogFormatError(path, 1, "the header names the columns but no step follows")
+    rows = [line.split() for line in lines[1:]]
+    for number, fields in enumerate(rows, start=2):
         check_field_count(path, number, fields, header)
-        rows.append(fields)
     table = TextTable(path, header, rows, list(range(2, len(lines) + 1)))
     columns = {name: table.numbers(name) for name in header}
-    first = _data_start(table, columns["PowerSource"])
+    placeholder = columns["PowerSource"] < 0
+    if placeholder.all():
+        problem = "every step is a placeholder row (PowerSource < 0): the robot's data never begins"
+        raise table.error(len(rows) - 1, "PowerSource", problem)
+    first = int(np.argmin(placeholder))
+    if (i := first_true(placeholder[first:])) is not None:
+        problem = (
+            f"a placeholder row (PowerSource {table.texts('PowerSource')[first + i]}) after the "
+            f"robot's data began on line {table.lines[first]}"
+        )
+        raise table.error(first + i, "PowerSource", problem)
     local = columns["LocalTime"][first:]
-    _check_local_time(table, first, local)
+    if (i := first_true((local % 1 != 0) | (np.abs(local) >= 2.0**53))) is not None:  # exact
+        text = table.texts("LocalTime")[first + i]
+        problem = f"{text!r} is not a whole number of milliseconds (below 2^53)"
+        raise table.error(first + i, "LocalTime", problem)
+    if (i := first_true(np.diff(local) <= 0)) is not None:
+        problem = (
+            f"time goes backwards or stands still: {int(local[i + 1])} ms after "
+            f"{int(local[i])} ms (LocalTime must increase strictly)"
+        )
+        raise table.error(first + i + 1, "LocalTime", problem)
     frame = pd.DataFrame({name: values[first:] for name, values in columns.items()})
     frame["LocalTime"] = local.astype(np.int64)
     frame.attrs["source"] = str(path)
     frame.attrs["first_line"] = table.lines[first]
     return frame
-
-
-def _header(path: Path, lines: list[str]) -> list[str]:
-    """The column names on line 1, checked, and followed by at least one step."""
-    header = lines[0].split()
-    if not header:
-        raise LogFormatError(path, 1, "blank header; line 1 should name the columns")
-    check_column_names(path, 1, header)
-    missing = [c for c in REQUIRED_COLUMNS if c not in header]
-    if missing:
-        raise LogFormatError(
-            path, 1, f"the header lacks {missing}; a Critterbot log names {list(REQUIRED_COLUMNS)}"
-        )
-    if len(lines) == 1:
-        raise LogFormatError(path, 1, "the header names the columns but no step follows")
-    return header
-
-
-def _data_start(table: TextTable, power_source: np.ndarray) -> int:
-    """The first row with PowerSource ≥ 0, checked: it exists and no placeholder follows."""
-    placeholder = power_source < 0
-    if placeholder.all():
-        raise table.error(
-            len(table.rows) - 1,
-            "PowerSource",
-            "every step is a placeholder row (PowerSource < 0): the robot's data never begins",
-        )
-    first = int(np.argmin(placeholder))
-    later = placeholder[first:]
-    if later.any():
-        i = first + int(np.argmax(later))
-        raise table.error(
-            i,
-            "PowerSource",
-            f"a placeholder row (PowerSource {table.texts('PowerSource')[i]}) after the robot's "
-            f"data began on line {table.lines[first]}",
-        )
-    return first
-
-
-def _check_local_time(table: TextTable, first: int, local: np.ndarray) -> None:
-    """LocalTime from row ``first`` on: whole milliseconds (below 2⁵³), strictly increasing."""
-    fractional = (local % 1 != 0) | (np.abs(local) >= 2.0**53)  # 2⁵³: exact in float64
-    if fractional.any():
-        i = first + int(np.argmax(fractional))
-        raise table.error(
-            i,
-            "LocalTime",
-            f"{table.texts('LocalTime')[i]!r} is not a whole number of milliseconds (below 2^53)",
-        )
-    backwards = np.diff(local) <= 0
-    if backwards.any():
-        i = first + 1 + int(np.argmax(backwards))
-        raise table.error(
-            i,
-            "LocalTime",
-            f"time goes backwards or stands still: {int(local[i - first])} ms after "
-            f"{int(local[i - first - 1])} ms (LocalTime must increase strictly)",
-        )

@@ -20,24 +20,12 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.logs.format import RobotLog
+from horde.logs.format import FloatArray, IntArray, RobotLog
 from horde.progress import progress
 from horde.robot.encoding import N_SEED_STATES
 from horde.robot.stopping import StoppingDemons
 from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
 
-__all__ = [
-    "ReplayResult",
-    "StoppingTimes",
-    "empirical_stopping_times",
-    "estimate_behaviour_probabilities",
-    "learn_stopping_demon",
-    "stopping_steps",
-    "velocity_levels",
-]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 ProbabilitySource = Literal["auto", "log", "estimate", "estimate_given_previous"]
 PROBABILITY_SOURCES: tuple[str, ...] = get_args(ProbabilitySource)
 EDGES = LEVEL_EDGES_COUNTS_PER_S
@@ -73,48 +61,40 @@ def estimate_behaviour_probabilities(
     states: ArrayLike,
     actions: ArrayLike,
     n_states: int = N_SEED_STATES,
-    prior: float = 1.0,
     given_previous_action: bool = False,
 ) -> FloatArray:
-    """b̂(a_t|s_t) = (n(s, a) + prior) / (n(s) + 2 · prior) from the whole log's counts.
+    """b̂(a_t|s_t) = (n(s, a) + 1) / (n(s) + 2) from the whole log's counts (Laplace's rule).
 
-    ``prior`` = 1 is Laplace's rule (every estimate in (0, 1)). ``given_previous_action`` also
-    splits the counts by a_{t−1}: the model of a behaviour that holds a command for many steps
-    (b(STOP|s) near 1 once it has begun to stop, near 0 before), where plain counts give a ρ
-    that grows without bound over a STOP run.
+    ``given_previous_action`` also splits the counts by a_{t−1}: the model of a behaviour that
+    holds a command for many steps (b(STOP|s) near 1 once it has begun to stop, near 0 before),
+    where plain counts give a ρ that grows without bound over a STOP run.
     """
     s = np.asarray(states, dtype=np.int64)
     a = np.asarray(actions, dtype=np.int64)
     if s.shape != a.shape or s.ndim != 1:
         raise ValueError(f"states and actions must be 1-D of one shape; got {s.shape}, {a.shape}")
-    if not (math.isfinite(prior) and prior > 0):
-        raise ValueError(f"prior must be finite and > 0; got {prior!r}")
     context, n_context = s, n_states
     if given_previous_action:
         previous = np.concatenate([[2], a[:-1]])  # 2: no previous action
         context, n_context = 3 * s + previous, 3 * n_states
     counts = np.zeros((n_context, 2))
     np.add.at(counts, (context, a), 1.0)
-    b_hat = (counts + prior) / (counts.sum(axis=1, keepdims=True) + 2.0 * prior)
+    b_hat = (counts + 1.0) / (counts.sum(axis=1, keepdims=True) + 2.0)
     return np.asarray(b_hat[context, a], dtype=np.float64)
 
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """What the demon learnt from a log of T rows (T − 1 updates)."""
+    """What the demon learnt from a log of T rows: s_t (T,); after each of the T − 1 updates,
+    Q(s, STOP) of the 16 states (T − 1, 16), δ_t, ρ_t = π(a_t|s_t) / b(a_t|s_t) and the
+    b(a_t|s_t) used (T − 1,); and where b came from (``log``, its own column, or an estimate)."""
 
     states: IntArray
-    """s_t for every row, (T,)"""
     stop_values: FloatArray
-    """Q(s, STOP) of the 16 states after the update of step t, (T − 1, 16)"""
     delta: FloatArray
-    """δ_t, (T − 1,)"""
     rho: FloatArray
-    """ρ_t = π(a_t|s_t) / b(a_t|s_t), (T − 1,)"""
     behaviour_probability: FloatArray
-    """the b(a_t|s_t) used, (T − 1,)"""
     probability_source: str
-    """``log`` (the log's own column) or what estimated it"""
 
 
 def learn_stopping_demon(
@@ -185,16 +165,15 @@ def stopping_steps(
 
 @dataclass(frozen=True)
 class StoppingTimes:
-    """Empirical stopping times in one state, measured from a log."""
+    """A state's empirical stopping times in a log: the mean k (NaN if none) and count of its
+    uncensored STOP steps (what λ = 1 learns), of its censored ones, and of the first steps of
+    the STOP segments that begin in it."""
 
     state: int
     every_visit_mean: float
-    """mean k over every uncensored STOP step in the state (NaN if none): what λ = 1 learns"""
     every_visit_n: int
     censored_n: int
-    """STOP steps in the state whose run was censored"""
     segment_start_mean: float
-    """mean k over the first steps of STOP segments that begin in the state (NaN if none)"""
     segment_start_n: int
 
 
@@ -216,15 +195,10 @@ def empirical_stopping_times(
     for s in range(N_SEED_STATES):
         visit = keep & (states == s) & (action == STOP)
         done = visit & ~np.isnan(k)
-        first = done & start
-        out.append(
-            StoppingTimes(
-                state=s,
-                every_visit_mean=float(k[done].mean()) if done.any() else math.nan,
-                every_visit_n=int(done.sum()),
-                censored_n=int((visit & np.isnan(k)).sum()),
-                segment_start_mean=float(k[first].mean()) if first.any() else math.nan,
-                segment_start_n=int(first.sum()),
-            )
-        )
+        censored = int((visit & ~done).sum())
+        out.append(StoppingTimes(s, *_mean_n(k[done]), censored, *_mean_n(k[done & start])))
     return out
+
+
+def _mean_n(k: FloatArray) -> tuple[float, int]:
+    return (float(k.mean()) if k.size else math.nan), k.size

@@ -70,7 +70,7 @@ class BadValue(ValueError):
         super().__init__(f"row {row} (0-based), column {column!r}: {problem}")
 
 
-def _first(mask: NDArray[np.bool_]) -> int | None:
+def first_true(mask: NDArray[np.bool_]) -> int | None:
     """The index of the first True, or None."""
     return int(np.flatnonzero(mask)[0]) if mask.any() else None
 
@@ -93,46 +93,35 @@ class RobotLog:
     metadata: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        n = np.shape(self.time_s)[0] if np.ndim(self.time_s) == 1 else -1
+        shape = np.shape(self.time_s)
+        n = shape[0] if len(shape) == 1 else -1
         if n < 2:
-            raise ValueError(
-                f"time_s must be a 1-D array of at least 2 steps; got shape {np.shape(self.time_s)}"
-            )
-        for name in ("velocity", "action", "behaviour_probability", "desired_mode"):
+            raise ValueError(f"time_s must be a 1-D array of at least 2 steps; got shape {shape}")
+        for name in ("velocity", "action", "behaviour_probability", "desired_mode", "surface"):
             arr = getattr(self, name)
             if arr is not None and np.shape(arr) != (n,):
                 raise ValueError(f"{name} must have shape ({n},) like time_s; got {np.shape(arr)}")
-        if self.surface is not None and len(self.surface) != n:
-            raise ValueError(f"surface must have {n} labels like time_s; got {len(self.surface)}")
         for name in ("time_s", "velocity"):
             reals = np.asarray(getattr(self, name), dtype=np.float64)
-            if (i := _first(~np.isfinite(reals))) is not None:
+            if (i := first_true(~np.isfinite(reals))) is not None:
                 raise BadValue(i, name, f"{float(reals[i])!r} is not a finite number")
         time_s = np.asarray(self.time_s, dtype=np.float64)
-        if (i := _first(np.diff(time_s) <= 0)) is not None:
-            raise BadValue(
-                i + 1,
-                "time_s",
-                f"time goes backwards or stands still: {float(time_s[i + 1])!r} after "
-                f"{float(time_s[i])!r} (time_s must be strictly increasing)",
-            )
+        if (i := first_true(np.diff(time_s) <= 0)) is not None:
+            before, after = float(time_s[i]), float(time_s[i + 1])
+            problem = f"time goes backwards or stands still: {after!r} after {before!r}"
+            raise BadValue(i + 1, "time_s", problem + " (time_s must be strictly increasing)")
         for name, meaning in CODES.items():
             if getattr(self, name) is None:
                 continue
             values = np.asarray(getattr(self, name))
-            if (i := _first((values != STOP) & (values != ROTATE))) is not None:
+            if (i := first_true((values != STOP) & (values != ROTATE))) is not None:
                 raise BadValue(i, name, f"{values[i].item()!r} is not {meaning}")
             if values.dtype.kind not in "iu":
-                raise ValueError(
-                    f"{name} must be an integer array of 0s and 1s; got {values.dtype}"
-                )
+                raise ValueError(f"{name} must be an int array of 0s and 1s; got {values.dtype}")
         b = np.asarray(self.behaviour_probability, dtype=np.float64)
-        if (i := _first(~np.isnan(b) & ~((b > 0) & (b <= 1)))) is not None:
-            raise BadValue(
-                i,
-                "behaviour_probability",
-                f"{float(b[i])!r} is not a probability in (0, 1] (leave it empty where unknown)",
-            )
+        if (i := first_true(~np.isnan(b) & ~((b > 0) & (b <= 1)))) is not None:
+            problem = f"{float(b[i])!r} is not a probability in (0, 1]"
+            raise BadValue(i, "behaviour_probability", problem + " (leave it empty where unknown)")
 
     def __len__(self) -> int:
         return int(np.shape(self.time_s)[0])
@@ -159,20 +148,19 @@ def read_lines(path: Path, columns_hint: str = "") -> list[str]:
         raise IsADirectoryError(f"{path} is a directory, not a log file")
     if not path.is_file():
         raise FileNotFoundError(f"log {path} does not exist")
-    chunks = _read_bytes(path).split(b"\n")
-    if chunks[-1] == b"":
-        chunks.pop()
+    raw = path.read_bytes()
+    if path.suffix == ".gz":
+        raw = _gunzip(path, raw)
     lines = []
-    for number, chunk in enumerate(chunks, start=1):
+    for number, chunk in enumerate(raw.split(b"\n"), start=1):
         chunk = chunk.removesuffix(b"\r")
         if b"\x00" in chunk:
             raise LogFormatError(path, number, "holds a NUL byte: this is not a text log")
         try:
             lines.append(chunk.decode("utf-8-sig" if number == 1 else "utf-8"))
         except UnicodeDecodeError as error:
-            raise LogFormatError(
-                path, number, f"is not UTF-8 text (byte {error.start + 1} of the line)"
-            ) from None
+            problem = f"is not UTF-8 text (byte {error.start + 1} of the line)"
+            raise LogFormatError(path, number, problem) from None
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:
@@ -182,12 +170,9 @@ def read_lines(path: Path, columns_hint: str = "") -> list[str]:
     return lines
 
 
-def _read_bytes(path: Path) -> bytes:
-    """The file's bytes, decompressed (in chunks, to name the line where damage begins) if its
-    name ends in ``.gz``."""
-    raw = path.read_bytes()
-    if path.suffix != ".gz":
-        return raw
+def _gunzip(path: Path, raw: bytes) -> bytes:
+    """The bytes of the gzip file at ``path``, read in chunks to name the line where damage
+    begins."""
     if not raw.startswith(b"\x1f\x8b"):
         raise LogFormatError(path, None, "not a gzip file, although its name ends in .gz")
     out = bytearray()
@@ -289,35 +274,25 @@ def read_log(path: Path | str) -> RobotLog:
     """
     path = Path(path)
     lines = read_lines(path, f" {REQUIRED_COLUMNS}")
-    n_comments = 0
-    while n_comments < len(lines) and lines[n_comments].startswith("#"):
-        n_comments += 1
+    n_comments = next((i for i, line in enumerate(lines) if not line.startswith("#")), len(lines))
     if n_comments == len(lines):
-        raise LogFormatError(
-            path,
-            n_comments + 1,
-            "no header after the comment lines; expected a line naming the columns "
-            f"{REQUIRED_COLUMNS}",
-        )
-    metadata = {}
-    for comment in lines[:n_comments]:  # ``# key: value``; a comment without a colon is prose
-        key, sep, value = comment[1:].partition(":")
-        if sep:
-            metadata[key.strip()] = value.strip()
+        expected = f"expected a line naming the columns {REQUIRED_COLUMNS}"
+        raise LogFormatError(path, n_comments + 1, "no header after the comment lines; " + expected)
+    pairs = [comment[1:].partition(":") for comment in lines[:n_comments]]
+    metadata = {key.strip(): value.strip() for key, colon, value in pairs if colon}  # else prose
     table = _read_table(path, lines[n_comments:], header_line=n_comments + 1)
     columns: dict[str, Any] = {name: table.numbers(name) for name in ("time_s", "velocity")}
     for name, meaning in CODES.items():
         if name in table.header:
             codes = table.numbers(name, meaning)
-            if (i := _first(codes % 1 != 0)) is not None:
+            if (i := first_true(codes % 1 != 0)) is not None:
                 raise table.error(i, name, f"{table.texts(name)[i]!r} is not {meaning}")
             columns[name] = codes.astype(np.int64)
     prob = np.full(len(table.rows), np.nan)
     if "behaviour_probability" in table.header:
         known = [i for i, v in enumerate(table.texts("behaviour_probability")) if v.strip()]
-        prob[known] = table.numbers(
-            "behaviour_probability", "a probability in (0, 1] or empty", known
-        )
+        what = "a probability in (0, 1] or empty"
+        prob[known] = table.numbers("behaviour_probability", what, known)
     surface = tuple(table.texts("surface")) if "surface" in table.header else None
     try:
         return RobotLog(behaviour_probability=prob, surface=surface, metadata=metadata, **columns)
@@ -376,16 +351,8 @@ def write_log(
     compresses it. Floats are written with ``repr`` precision: :func:`read_log` gives back the
     same numbers bit for bit."""
     path = Path(path)
-    columns: dict[str, Any] = {
-        "time_s": log.time_s,
-        "velocity": log.velocity,
-        "action": log.action,
-        "behaviour_probability": log.behaviour_probability,
-    }
-    if log.desired_mode is not None:
-        columns["desired_mode"] = log.desired_mode
-    if log.surface is not None:
-        columns["surface"] = list(log.surface)
+    names = [*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS]
+    columns = {name: getattr(log, name) for name in names if getattr(log, name) is not None}
     for name, values in (extra_columns or {}).items():
         if name in columns:
             raise ValueError(f"extra column {name!r} clashes with a log column")

@@ -2,27 +2,19 @@ r"""Replay a robot's log through the seed's time-to-stop demon, and say how far 
 
     python -m horde.logs.replay LOG.csv [--alpha 0.005 --lam 1.0 --plot ...]   (or: horde-replay)
 
-The demon q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ learns with GQ(λ) from the log (the
-format of :mod:`horde.logs.format`). For each stretch of the log on one surface the command
-prints its prediction beside the stopping times measured from the log's own STOP segments, in
-steps and seconds, and writes them as JSON (with the settings, horde's version and commit and
-the log's SHA-256) to ``--output``, by default ``horde-replay/<log name>.json``.
-
-* **Converged**: with W = min(``window``, half the stretch), the mean predictions over the last
-  W steps and the W before differ by less than ``tolerance`` × max(|last mean|, 1 step), *and*
-  the stretch's n STOP visits to the state have brought the weight (1 − α)ⁿ of its starting
-  value to at most 5 %. *Undetermined* (warned about) when the state has no STOP visit in those
-  2W steps: a prediction that nothing updates is flat without having converged.
-* **Diverged**, an error (exit status 3, nothing written): a Q(s, STOP) non-finite or beyond
-  the log's length T in steps, which no stop in it can take.
-* **Too few visits**: fewer than ``min_visits`` STOP steps in the state draw a warning.
-* **α for short logs**: when (1 − α)ⁿ > 5 % the command suggests α = min(1 − 0.05^(1/n), 1/L),
-  the smallest α at which the initial guess's weight falls to 5 %, capped because at λ = 1 the
-  state's trace grows to about L, its longest run of STOP steps, and α · L ≥ 1 overshoots.
-
-A malformed input (named by file, line and column), or ``--plot`` without matplotlib (``pip
-install 'horde[plot]'``), is one line on stderr and exit status 1, with nothing written; exit
-status 2 is a usage error.
+For each stretch of the log (:mod:`horde.logs.format`) on one surface, prints the demon's
+prediction beside the stopping times measured from the log's own STOP segments, in steps and
+seconds, and writes them as JSON (with the settings, horde's version and commit and the log's
+SHA-256) to ``--output``. *Converged*: with W = min(``window``, half the stretch), the mean
+predictions over the last W steps and the W before differ by < ``tolerance`` × max(|last
+mean|, 1 step) and the n STOP visits to the state leave its starting value a weight (1 − α)ⁿ
+≤ 5 %; *undetermined* when no STOP visit updates it in those 2W steps. When (1 − α)ⁿ > 5 % it
+suggests α = min(1 − 0.05^(1/n), 1/L), capped because at λ = 1 the state's trace grows to about
+L, its longest STOP run, and α · L ≥ 1 overshoots. Fewer than ``min_visits`` visits draw a
+warning. A Q(s, STOP) non-finite or beyond the log's length T in steps (no stop in it can take
+longer) is a divergence: exit status 3. A malformed input, or ``--plot`` without matplotlib
+(``pip install 'horde[plot]'``), is one line on stderr naming file, line and column, and exit
+status 1; status 2 is a usage error. Nothing is written on an error.
 """
 
 from __future__ import annotations
@@ -190,14 +182,12 @@ def check_divergence(result: ReplayResult, n_rows: int) -> None:
         )
 
 
-def suggested_alpha(
-    alpha: float, visits: int, longest_run: int, weight: float = INITIAL_WEIGHT
-) -> float | None:
-    """min(1 − weight^(1/n), 1/L) when (1 − α)ⁿ > weight, else None: n the STOP visits to the
-    state, L the longest run of consecutive STOP steps in it."""
-    if visits < 1 or (1.0 - alpha) ** visits <= weight:
+def suggested_alpha(alpha: float, visits: int, longest_run: int) -> float | None:
+    """min(1 − w^(1/n), 1/L) when (1 − α)ⁿ > w = :data:`INITIAL_WEIGHT`, else None: n the STOP
+    visits to the state, L the longest run of consecutive STOP steps in it."""
+    if visits < 1 or (1.0 - alpha) ** visits <= INITIAL_WEIGHT:
         return None
-    return round(min(1.0 - weight ** (1.0 / visits), 1.0 / max(longest_run, 1)), 6)
+    return round(min(1.0 - INITIAL_WEIGHT ** (1.0 / visits), 1.0 / max(longest_run, 1)), 6)
 
 
 def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
