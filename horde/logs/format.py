@@ -267,7 +267,8 @@ class TextTable:
 
 
 def read_log(path: Path | str) -> RobotLog:
-    """Read and validate a log (the format: see the module docstring).
+    """Read and validate a log (the format: see the module docstring): named, distinct and
+    complete columns, one field per column on each line, T ≥ 2 steps, valid values.
 
     Raises FileNotFoundError (no file), IsADirectoryError, or a :class:`LogFormatError` (a
     ``ValueError``) for anything malformed, as ``"{path}, line L, column C 'name': problem"``.
@@ -280,7 +281,26 @@ def read_log(path: Path | str) -> RobotLog:
         raise LogFormatError(path, n_comments + 1, "no header after the comment lines; " + expected)
     pairs = [comment[1:].partition(":") for comment in lines[:n_comments]]
     metadata = {key.strip(): value.strip() for key, colon, value in pairs if colon}  # else prose
-    table = _read_table(path, lines[n_comments:], header_line=n_comments + 1)
+    first = n_comments + 1  # the header's line
+    records = _csv_records(path, lines[n_comments:], first)
+    header = [name.strip() for name in next(records)[1]]
+    check_column_names(path, first, header)
+    if missing := [c for c in REQUIRED_COLUMNS if c not in header]:
+        allowed = f"required: {REQUIRED_COLUMNS}, optional: {OPTIONAL_COLUMNS}"
+        problem = f"the header lacks the required column(s) {missing}; it names {header}; {allowed}"
+        raise LogFormatError(path, first, problem)
+    table = TextTable(path, header, rows=[], lines=[])
+    for line, fields in records:
+        check_field_count(path, line, fields, header, f"the header (line {first})")
+        table.rows.append(fields)
+        table.lines.append(line)
+    if len(table.rows) < 2:
+        problem = (
+            "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
+            if table.rows
+            else "the header names the columns but no step follows"
+        )
+        raise LogFormatError(path, first + len(table.rows), problem)
     columns: dict[str, Any] = {name: table.numbers(name) for name in ("time_s", "velocity")}
     for name, meaning in CODES.items():
         if name in table.header:
@@ -312,35 +332,6 @@ def _csv_records(path: Path, lines: list[str], first: int) -> Iterator[tuple[int
         raise LogFormatError(path, first + done, f"bad CSV: {error}") from None
 
 
-def _read_table(path: Path, lines: list[str], header_line: int) -> TextTable:
-    """The header (the first of ``lines``, on file line ``header_line``) and the steps after
-    it, checked: named, distinct and complete columns, one field per column, T ≥ 2."""
-    records = _csv_records(path, lines, header_line)
-    header = [name.strip() for name in next(records)[1]]
-    check_column_names(path, header_line, header)
-    missing = [c for c in REQUIRED_COLUMNS if c not in header]
-    if missing:
-        raise LogFormatError(
-            path,
-            header_line,
-            f"the header lacks the required column(s) {missing}; it names {header}; "
-            f"required: {REQUIRED_COLUMNS}, optional: {OPTIONAL_COLUMNS}",
-        )
-    rows, row_lines = [], []
-    for line, fields in records:
-        check_field_count(path, line, fields, header, f"the header (line {header_line})")
-        rows.append(fields)
-        row_lines.append(line)
-    if len(rows) < 2:
-        problem = (
-            "a log needs at least 2 steps (T rows give T − 1 updates); this one has 1"
-            if rows
-            else "the header names the columns but no step follows"
-        )
-        raise LogFormatError(path, header_line + len(rows), problem)
-    return TextTable(path, header, rows, row_lines)
-
-
 def write_log(
     path: Path | str,
     log: RobotLog,
@@ -356,10 +347,8 @@ def write_log(
     for name, values in (extra_columns or {}).items():
         if name in columns:
             raise ValueError(f"extra column {name!r} clashes with a log column")
-        if np.shape(values) != (len(log),):
-            raise ValueError(
-                f"extra column {name!r} must have shape ({len(log)},); got {np.shape(values)}"
-            )
+        if (shape := np.shape(values)) != (len(log),):
+            raise ValueError(f"extra column {name!r} must have shape ({len(log)},); got {shape}")
         columns[name] = values
     frame = pd.DataFrame(columns)
     header = {"format": "horde robot log v1", **log.metadata, **(metadata or {})}
