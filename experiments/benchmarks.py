@@ -1,17 +1,8 @@
-"""Turn ``make bench``'s pytest-benchmark output into ``paper/benchmarks.md``.
-
-``make bench`` runs the benchmarks (``benchmarks/``) with ``--benchmark-json
-data/bench/bench.json``; this module condenses that file into ``data/bench/summary.json`` (the
-machine, and one row per case) and renders ``paper/benchmarks.md.j2`` from it, so every speed
-quoted in ``paper/`` comes from a run anyone can repeat with ``make bench``. Speeds are stated
-as ratios against baselines measured in the same run (a per-demon Python loop, and an in-place
-stream over as much memory as the learner's state, the fastest a dense step can be), and with
-the machine they were measured on, including its caches, so the page can say whether a case's
-bound is set by a cache or by DRAM. The page's tables are this module's functions ``gq``,
-``lam0``, ``nexting`` and ``wheel`` (``{{ table("benchmarks.gq") }}``, the conventions of
-:mod:`experiments.report`); :func:`render_page` renders the page from a summary alone.
-
-Run ``python -m experiments.benchmarks --help``.
+"""``make bench``'s pytest-benchmark output (``data/bench/bench.json``) condensed into
+``data/bench/summary.json`` (the machine, its caches, one row per case) and rendered into
+``paper/benchmarks.md`` from ``paper/benchmarks.md.j2``, whose tables are this module's ``gq``,
+``lam0``, ``nexting`` and ``wheel`` (``{{ table("benchmarks.gq") }}``). Speeds are ratios
+against baselines measured in the same run. ``python -m experiments.benchmarks --help``.
 """
 
 from __future__ import annotations
@@ -26,8 +17,6 @@ import tyro
 
 from experiments.report import render
 from horde.provenance import REPO_ROOT, atomic_write, atomic_write_json, git_commit
-
-__all__ = ["gq", "lam0", "nexting", "render_page", "summarise", "wheel"]
 
 
 def _size(n_bytes: int) -> str:
@@ -47,79 +36,10 @@ def _fits_in(state_bytes: int, caches: list[dict[str, Any]]) -> str:
     return "DRAM"
 
 
-def _caches_text(caches: list[dict[str, Any]]) -> str:
-    if not caches:
-        return "not reported"
-    return ", ".join(
-        f"L{c['level']} {_size(c['size_bytes'])} (CPUs {c['shared_cpu_list']})" for c in caches
-    )
-
-
-def summarise(bench: dict[str, Any]) -> dict[str, Any]:
-    """The machine and one row per benchmark case, from pytest-benchmark's JSON."""
-    machine = bench["machine_info"]
-    caches = machine.get("caches", [])
-    gq, wheel = [], []
-    transaction: dict[str, Any] = {}
-    nexting: dict[str, Any] = {}
-    lam0_rows: list[dict[str, Any]] = []
-    for case in bench["benchmarks"]:
-        stats, extra, params = case["stats"], case["extra_info"], case.get("params") or {}
-        if case["name"].startswith("test_update"):
-            gq.append(
-                {
-                    "n_demons": extra["n_demons"],
-                    "n_features": extra["n_features"],
-                    "features": extra["features"],
-                    "n_active": extra["n_active"],
-                    "us_per_step": extra["us_per_step"],
-                    "steps_per_s": extra["steps_per_s"],
-                    "updates_per_s": extra["updates_per_s"],
-                    "speedup_vs_loop": extra["speedup_vs_loop"],
-                    "state_bytes": extra["state_bytes"],
-                    "state_fits_in": _fits_in(extra["state_bytes"], caches),
-                    "stream_numpy_GB_per_s": extra["stream_numpy_GB_per_s"],
-                    "stream_one_pass_GB_per_s": extra["stream_one_pass_GB_per_s"],
-                    "stream_GB_per_s": extra["stream_GB_per_s"],
-                    "bound_steps_per_s": extra["bound_steps_per_s"],
-                    "fraction_of_bound": extra["fraction_of_bound"],
-                }
-            )
-        elif case["name"].startswith("test_bench_transaction"):
-            transaction = dict(extra)
-            transaction["overhead_pct"] = 100.0 * extra["overhead"]
-            transaction["within_budget"] = "yes" if extra["overhead"] <= 0.05 else "no"
-        elif case["name"].startswith("test_bench_lam0"):
-            lam0_rows.append(dict(extra))
-        elif case["name"].startswith("test_bench_nexting"):
-            nexting = _nexting_summary(extra)
-        elif case["name"].startswith("test_bench_wheel"):
-            wheel.append(
-                {
-                    "batch_size": params["batch_size"],
-                    "noise": params["noise"],
-                    "half_period": params["half_period"],
-                    "us_per_step": stats["median"] * 1e6,
-                    "wheel_steps_per_s": params["batch_size"] / stats["median"],
-                }
-            )
-    return {
-        "machine": {
-            "cpu": machine["cpu"].get("brand_raw", machine.get("processor", "unknown")),
-            "cores": machine["cpu"].get("count"),
-            "python": machine["python_version"],
-            "system": f"{machine['system']} {machine['machine']}",
-            "caches": caches,
-            "caches_text": _caches_text(caches),
-        },
-        "datetime": bench["datetime"],
-        "git_commit": git_commit(),
-        "gq": gq,
-        "transaction": transaction,
-        "nexting": nexting,
-        "lam0": _lam0_summary(lam0_rows),
-        "wheel": sorted(wheel, key=lambda r: (r["batch_size"], r["half_period"], r["noise"])),
-    }
+_GQ_KEYS = ("n_demons", "n_features", "features", "n_active", "us_per_step", "steps_per_s",
+            "updates_per_s", "speedup_vs_loop", "state_bytes")  # fmt: skip
+_GQ_BOUND_KEYS = ("stream_numpy_GB_per_s", "stream_one_pass_GB_per_s", "stream_GB_per_s",
+                  "bound_steps_per_s", "fraction_of_bound")  # fmt: skip
 
 
 def _yes(flag: bool) -> str:
@@ -127,29 +47,76 @@ def _yes(flag: bool) -> str:
 
 
 def _nexting_summary(extra: dict[str, Any]) -> dict[str, Any]:
-    out = dict(extra)
     grouped = extra["rows"]["grouped"]["steps_per_s"]
-    out["grouped_steps_per_s"] = grouped
-    out["meets_100_steps_per_s"] = _yes(grouped >= 100)
-    out["meets_3x_ungrouped"] = _yes(extra["grouped_vs_ungrouped"] >= 3)
-    out["meets_3x_before"] = _yes(extra["grouped_vs_before"] >= 3)
-    out["float32_max_rel_error_pct"] = 100 * extra["float32_max_rel_error"]
     # the lazy learner's claims use its mean step time (its synchronisations included)
     lazy = extra["lazy_mean_steps_per_s"]
-    out["lazy_meets_100_steps_per_s"] = _yes(lazy >= 100)
-    out["lazy_meets_3x_ungrouped"] = _yes(extra["lazy_vs_ungrouped"] >= 3)
-    out["lazy_meets_1000_steps_per_s"] = _yes(lazy >= 1000)
-    return out
+    return extra | {
+        "grouped_steps_per_s": grouped,
+        "meets_100_steps_per_s": _yes(grouped >= 100),
+        "meets_3x_ungrouped": _yes(extra["grouped_vs_ungrouped"] >= 3),
+        "meets_3x_before": _yes(extra["grouped_vs_before"] >= 3),
+        "float32_max_rel_error_pct": 100 * extra["float32_max_rel_error"],
+        "lazy_meets_100_steps_per_s": _yes(lazy >= 100),
+        "lazy_meets_3x_ungrouped": _yes(extra["lazy_vs_ungrouped"] >= 3),
+        "lazy_meets_1000_steps_per_s": _yes(lazy >= 1000),
+    }
 
 
-def _lam0_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per size, the λ = 0 update on sparse features against the dense kernel (interleaved)."""
-    rows = sorted(rows, key=lambda r: r["n_demons"] * r["n_features"])
+def summarise(bench: dict[str, Any]) -> dict[str, Any]:
+    """The machine and one row per benchmark case, from pytest-benchmark's JSON."""
+    machine = bench["machine_info"]
+    caches = machine.get("caches", [])
+    gq, wheel, lam0_rows = [], [], []
+    transaction: dict[str, Any] = {}
+    nexting: dict[str, Any] = {}
+    for case in bench["benchmarks"]:
+        stats, extra, params = case["stats"], case["extra_info"], case.get("params") or {}
+        if case["name"].startswith("test_update"):
+            row = {key: extra[key] for key in _GQ_KEYS}
+            row["state_fits_in"] = _fits_in(extra["state_bytes"], caches)
+            gq.append(row | {key: extra[key] for key in _GQ_BOUND_KEYS})
+        elif case["name"].startswith("test_bench_transaction"):
+            transaction = extra | {
+                "overhead_pct": 100.0 * extra["overhead"],
+                "within_budget": _yes(extra["overhead"] <= 0.05),
+            }
+        elif case["name"].startswith("test_bench_lam0"):
+            lam0_rows.append(dict(extra))
+        elif case["name"].startswith("test_bench_nexting"):
+            nexting = _nexting_summary(extra)
+        elif case["name"].startswith("test_bench_wheel"):
+            wheel.append(
+                {key: params[key] for key in ("batch_size", "noise", "half_period")}
+                | {
+                    "us_per_step": stats["median"] * 1e6,
+                    "wheel_steps_per_s": params["batch_size"] / stats["median"],
+                }
+            )
+    lam0_rows.sort(key=lambda r: r["n_demons"] * r["n_features"])
+    caches_text = ", ".join(
+        f"L{c['level']} {_size(c['size_bytes'])} (CPUs {c['shared_cpu_list']})" for c in caches
+    )
     return {
-        "rows": rows,
-        # a microsecond call's timing noise is a few %: "slower" means by more than 5 %
-        "never_slower": _yes(all(r["ratio"] >= 0.95 for r in rows)),
-        "min_ratio": min((r["ratio"] for r in rows), default=float("nan")),
+        "machine": {
+            "cpu": machine["cpu"].get("brand_raw", machine.get("processor", "unknown")),
+            "cores": machine["cpu"].get("count"),
+            "python": machine["python_version"],
+            "system": f"{machine['system']} {machine['machine']}",
+            "caches": caches,
+            "caches_text": caches_text or "not reported",
+        },
+        "datetime": bench["datetime"],
+        "git_commit": git_commit(),
+        "gq": gq,
+        "transaction": transaction,
+        "nexting": nexting,
+        "lam0": {
+            "rows": lam0_rows,
+            # a microsecond call's timing noise is a few %: "slower" means by more than 5 %
+            "never_slower": _yes(all(r["ratio"] >= 0.95 for r in lam0_rows)),
+            "min_ratio": min((r["ratio"] for r in lam0_rows), default=float("nan")),
+        },
+        "wheel": sorted(wheel, key=lambda r: (r["batch_size"], r["half_period"], r["noise"])),
     }
 
 
@@ -262,6 +229,7 @@ def render_page(summary: dict[str, Any], template: Path = PAGE_TEMPLATE) -> str:
 
 
 def main(settings: BenchReportSettings) -> None:
+    """Write the summary and the page from ``settings.bench_json``."""
     if not settings.bench_json.exists():
         raise SystemExit(f"{settings.bench_json} is missing: run `make bench`")
     summary = summarise(json.loads(settings.bench_json.read_text()))
@@ -272,4 +240,4 @@ def main(settings: BenchReportSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(tyro.cli(BenchReportSettings))
+    main(tyro.cli(BenchReportSettings, prog="python -m experiments.benchmarks"))

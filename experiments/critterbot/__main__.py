@@ -1,9 +1,6 @@
 """``python -m experiments.critterbot``: replay the real Critterbot log (``--help``)."""
 
-from __future__ import annotations
-
-from experiments.common.cli import cli
-from experiments.critterbot.run import CritterbotSettings, main
+from experiments.critterbot.run import console
 
 if __name__ == "__main__":
-    main(cli(CritterbotSettings, "experiments.critterbot"))
+    console()

@@ -1,4 +1,15 @@
-"""The Critterbot log, converted per wheel to the horde log format and replayed."""
+"""The Critterbot log (``data/raw/critterbot/``, 100 Hz), per wheel in the horde log format:
+
+* ``time_s`` = (LocalTime − first LocalTime) / 1000, after the header rows (PowerSource < 0);
+* ``velocity`` = MotorSpeedN × ``counts_per_s_per_unit`` (assumed, README: about 4 encoder
+  clicks per 10 ms cycle), so the simulated wheel's level edges apply;
+* ``action`` = ROTATE if MotorCommandN ≠ 0 else STOP; no desired mode (every state has mode 0);
+* ``behaviour_probability`` is not recorded: the replay estimates b from the log's own counts of
+  (state, previous action, action), since the wandering behaviour holds a command for long.
+
+A demonstration that the pipeline runs on a real robot's data, not a reproduction of Fig. 1:
+the robot never stops outright nor is suspended, and a step is 10 ms.
+"""
 
 from __future__ import annotations
 
@@ -9,13 +20,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import tyro
 
 from experiments.paths import CRITTERBOT_LOG, DATA_DIR, read_critterbot_log
 from horde.logs import RobotLog, write_log
 from horde.logs.replay import ReplaySettings, replay
 from horde.provenance import atomic_write_json, run_metadata
-
-__all__ = ["CritterbotSettings", "convert", "main"]
 
 #: |prediction − the log's own time| / that time above which the demon is reported as not
 #: agreeing with the log (the Fig. 1 agreement)
@@ -33,9 +43,8 @@ class CritterbotSettings:
     counts_per_s_per_unit: float = 400.0
     """encoder counts per second per firmware velocity unit (assumed, README: ~4 clicks/10 ms)"""
     alpha: float = 0.0005
-    """GQ(λ) α: at 100 Hz a STOP run stays in one level for tens of steps (hundreds when the
-    other wheels drag the stopped one), the accumulating trace grows as large, and α·e must
-    stay well below 1 (α = 0.005 diverges on wheel 0)"""
+    """GQ(λ) α: at 100 Hz a STOP run stays in one level for tens of steps, and α times the
+    accumulating trace must stay well below 1 (α = 0.005 diverges on wheel 0)"""
     eta: float = 0.0
     """GQ(λ) η (moot at λ = 1)"""
     lam: float = 1.0
@@ -81,36 +90,36 @@ def convert(frame: pd.DataFrame, wheel: int, counts_per_s_per_unit: float) -> Ro
 
 
 def main(settings: CritterbotSettings) -> dict[str, Any]:
+    """Replay each wheel, write the converted logs and the results, print a summary."""
     started = time.perf_counter()
     frame = read_critterbot_log(settings.source)
     wheels: dict[str, Any] = {}
     for wheel in settings.wheels:
         log = convert(frame, wheel, settings.counts_per_s_per_unit)
         path = write_log(settings.out_dir / f"wheel{wheel}.csv.gz", log)
-        summary = replay(
-            log,
-            ReplaySettings(
-                log=path,
-                alpha=settings.alpha,
-                eta=settings.eta,
-                lam=settings.lam,
-                probabilities="estimate_given_previous",
-                window=settings.window,
-            ),
-        )
-        whole = summary["stretches"][0]
-        period = float(np.median(np.diff(log.time_s)))
-        wheels[f"wheel{wheel}"] = {
+        replay_settings = ReplaySettings(
+            log=path, alpha=settings.alpha, eta=settings.eta, lam=settings.lam,
+            probabilities="estimate_given_previous", window=settings.window,
+        )  # fmt: skip
+        whole = replay(log, replay_settings)["stretches"][0]
+        r = {
             "predicted_steps": whole["predicted_steps"],
             "empirical_steps": whole["empirical_steps"],
             "visits": whole["empirical_visits"],
             "censored_visits": whole["censored_visits"],
             "segment_start_steps": whole["segment_start_steps"],
             "segment_starts": whole["segment_starts"],
-            "median_step_s": round(period, 4),
+            "median_step_s": round(float(np.median(np.diff(log.time_s))), 4),
             "rows": len(log),
         }
-        wheels[f"wheel{wheel}"]["agrees"] = _agrees(wheels[f"wheel{wheel}"])
+        predicted, empirical = r["predicted_steps"], r["empirical_steps"]
+        # within AGREEMENT of the log's own time at the visits
+        r["agrees"] = bool(
+            predicted is not None
+            and empirical is not None
+            and abs(predicted / empirical - 1.0) <= AGREEMENT
+        )
+        wheels[f"wheel{wheel}"] = r
     results = {
         "critterbot": {
             "wheels": wheels,
@@ -119,39 +128,22 @@ def main(settings: CritterbotSettings) -> dict[str, Any]:
             "counts_per_s_per_unit": settings.counts_per_s_per_unit,
         }
     }
-    atomic_write_json(
-        settings.out_dir / "metadata.json",
-        run_metadata(settings, settings.seed),  # no wall time: a rebuild reproduces the file
-    )
-    print(f"critterbot: ran in {time.perf_counter() - started:.0f} s")
+    # no wall time in the metadata: a rebuild reproduces the file
+    atomic_write_json(settings.out_dir / "metadata.json", run_metadata(settings, settings.seed))
     atomic_write_json(settings.out_dir / "results.json", results)
-    print_summary(wheels, settings)
-    return results
-
-
-def _agrees(r: dict[str, Any]) -> bool:
-    """The prediction is within AGREEMENT of the log's own time at the visits."""
-    if r["predicted_steps"] is None or r["empirical_steps"] is None:
-        return False
-    return bool(abs(r["predicted_steps"] / r["empirical_steps"] - 1.0) <= AGREEMENT)
-
-
-def print_summary(wheels: dict[str, Any], settings: CritterbotSettings) -> None:
-    """A short table with units, a warning per wheel that does not agree, and the files."""
-    print(
-        f"{'wheel':<8} {'predicted [steps]':>18} {'log at the visits [steps]':>26} "
-        f"{'visits (censored)':>18}  step [s]"
-    )
+    print(f"critterbot: ran in {time.perf_counter() - started:.0f} s")
+    print("wheel     predicted [steps]  log at the visits [steps]  visits (censored)")
     for name, r in wheels.items():
         print(
             f"{name:<8} {r['predicted_steps']!s:>18} {r['empirical_steps']!s:>26} "
-            f"{r['visits']:>9} ({r['censored_visits']}){'':>4} {r['median_step_s']}"
+            f"{r['visits']:>9} ({r['censored_visits']})"
         )
-    for name, r in wheels.items():
         if not r["agrees"]:
-            print(
-                f"critterbot: {name}'s prediction is not within {100 * AGREEMENT:.0f}% of the "
-                "log's own stopping time: the demon has not converged on this log"
-            )
-    files = [*(f"wheel{w}.csv.gz" for w in settings.wheels), "metadata.json", "results.json"]
-    print("wrote " + ", ".join(str(settings.out_dir / f) for f in files))
+            print(f"critterbot: {name}'s prediction is not within {AGREEMENT:.0%} of the log's")
+    print(f"wrote the converted logs, metadata.json and results.json to {settings.out_dir}")
+    return results
+
+
+def console(args: list[str] | None = None) -> None:
+    """``python -m experiments.critterbot``: parse the command line and run."""
+    main(tyro.cli(CritterbotSettings, prog="python -m experiments.critterbot", args=args))

@@ -1,24 +1,15 @@
-"""Scoring the horde's answers against their truths: errors per window, phase and family.
+"""Scoring the horde's answers against their truths, per window, phase and family.
 
 A question's error over a window (the visits in ``window_steps`` consecutive steps) is
 
     e = sqrt(mean_v (V̂_v − G_v)²) / mean_v |G_v|,
 
-the visit-weighted RMSE of its answer V̂ against its truth G divided by the visit-weighted mean
-|truth| (the visits are every ``truth_every``-th step, so a state counts as often as the
-behaviour is in it). A window whose truths are all 0 scores 0 if the answers are 0 as well
-(to 1e-12), ∞ otherwise. A question is *within* when e ≤ ``tolerance`` (10%).
-
-Reported, per family and over all questions (:func:`summarise`):
-
-* ``fraction_within_10pct``: the fraction of questions within at the end of a phase (its last
-  window), the smaller of the two phases' (the criterion is "at the end of each phase"); each
-  phase's own is under ``by_phase``;
-* ``median_relative_error``: the median e at the end of a phase, the larger of the two phases';
-* ``reconvergence_steps``: after the surface changes, a question has re-converged at the end of
-  the first window from which on it is within in every window to the phase's end; the family's
-  figure is the median over its questions (None when more than half never re-converge).
-  ``convergence_steps`` is the same for the first phase, from θ = 0.
+visit-weighted; a window whose truths are all 0 scores 0 if the answers are 0 too (to 1e-12),
+∞ otherwise. A question is *within* when e ≤ ``tolerance``. Reported (:func:`summarise`), per
+family and overall: ``fraction_within_10pct`` at the end of a phase (its last window; the
+smaller of the two phases'), ``median_relative_error`` there (the larger), and
+``(re)convergence_steps``: the median over questions of the end of the first window from which
+on a question is within to the phase's end (None when more than half never are).
 """
 
 from __future__ import annotations
@@ -35,8 +26,6 @@ from experiments.common.settings import Phase
 from experiments.many_questions.questions import QuestionSpec
 from experiments.many_questions.settings import ManyQuestionsSettings
 from horde._types import FloatArray, IntArray
-
-__all__ = ["Scores", "relative_error", "score", "steps_to_within", "summarise"]
 
 #: an answer this close to an all-zero truth counts as exact
 ZERO = 1e-12
@@ -65,14 +54,10 @@ class Scores:
 
     relative: FloatArray
     rmse: FloatArray
-    scale: FloatArray
-    """mean |truth| over the window's visits"""
-    truth_error: FloatArray
-    """the truth's own Monte-Carlo standard error (RMS over the visits) / mean |truth|"""
-    window_end: IntArray
-    """(W,): the step at which each window ends"""
-    phase: IntArray
-    """(W,): the phase each window belongs to"""
+    scale: FloatArray  # mean |truth| over the window's visits
+    truth_error: FloatArray  # the truth's Monte-Carlo standard error (RMS) / mean |truth|
+    window_end: IntArray  # (W,): the step at which each window ends
+    phase: IntArray  # (W,): the phase each window belongs to
 
     def frame(self) -> pd.DataFrame:
         """Tidy: one row per (window, question)."""
@@ -129,11 +114,6 @@ def steps_to_within(relative: FloatArray, tolerance: float, width: int) -> Float
     return np.where(stays.any(axis=0), steps, np.inf)
 
 
-def _median_steps(steps: FloatArray) -> float | None:
-    value = float(np.median(steps))
-    return None if not np.isfinite(value) else value
-
-
 def _finite(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
@@ -155,49 +135,42 @@ def summarise(
         by_phase = {
             name: {
                 "fraction_within_10pct": float(np.mean(errors[i] <= tol)),
-                "median_relative_error": _finite(float(np.median(errors[i]))),
+                "median_relative_error": _finite(np.median(errors[i])),
                 "max_truth_standard_error": float(np.max(scores.truth_error[last[i], columns])),
             }
             for i, name in enumerate(phase_names)
         }
-        first = scores.phase == 0
-        later = scores.phase == len(phases) - 1
-        convergence = steps_to_within(
-            scores.relative[first][:, columns], tol, settings.window_steps
-        )
-        reconvergence = steps_to_within(
-            scores.relative[later][:, columns], tol, settings.window_steps
-        )
+        width = settings.window_steps
+        convergence = steps_to_within(scores.relative[scores.phase == 0][:, columns], tol, width)
+        later = scores.relative[scores.phase == len(phases) - 1][:, columns]
+        reconvergence = steps_to_within(later, tol, width)
         return {
             "n": int(columns.size),
             "n_off_policy": int(sum(specs[int(d)].off_policy for d in columns)),
             "fraction_within_10pct": float(np.min(np.mean(errors <= tol, axis=1))),
-            "median_relative_error": _finite(float(np.max(np.median(errors, axis=1)))),
-            "convergence_steps": _median_steps(convergence),
-            "reconvergence_steps": _median_steps(reconvergence),
+            "median_relative_error": _finite(np.max(np.median(errors, axis=1))),
+            "convergence_steps": _finite(np.median(convergence)),
+            "reconvergence_steps": _finite(np.median(reconvergence)),
             "fraction_reconverged": float(np.mean(np.isfinite(reconvergence))),
             "by_phase": by_phase,
         }
 
-    everything = np.arange(len(specs))
-    overall = block(everything)
-    families = {}
-    for family in dict.fromkeys(s.family for s in specs):
-        families[family] = block(np.array([d for d, s in enumerate(specs) if s.family == family]))
+    overall = block(np.arange(len(specs)))
+    families = {
+        family: block(np.array([d for d, s in enumerate(specs) if s.family == family]))
+        for family in dict.fromkeys(s.family for s in specs)
+    }
     # Questions whose truth is 0 at every scored visit (the current under π = STOP, when the
     # H-bridge coasts): they are scored exactly, but say nothing; report the rest alone too.
     trivial = np.all(scores.scale == 0, axis=0)
     missed = end_errors[-1] > tol  # not within at the end of the last phase
     missed_families = [specs[int(d)].family for d in np.flatnonzero(missed)]
     nontrivial = block(np.flatnonzero(~trivial))
+    overall_keys = ("fraction_within_10pct", "median_relative_error", "reconvergence_steps")
     return {
         "n_questions": overall["n"],
         "n_off_policy": overall["n_off_policy"],
-        "fraction_within_10pct": overall["fraction_within_10pct"],
-        "median_relative_error": overall["median_relative_error"],
-        "reconvergence_steps": overall["reconvergence_steps"],
-        "convergence_steps": overall["convergence_steps"],
-        "by_phase": overall["by_phase"],
+        **{key: overall[key] for key in (*overall_keys, "convergence_steps", "by_phase")},
         "n_trivial": int(trivial.sum()),
         "misses_at_end": int(missed.sum()),
         "misses_at_end_current": sum(f.startswith("current|") for f in missed_families),
@@ -206,9 +179,7 @@ def summarise(
         },
         "families": families,
         "tolerance": tol,
-        "window_steps": settings.window_steps,
-        "truth_every": settings.truth_every,
-        "truth_rollouts": settings.truth_rollouts,
+        **{k: getattr(settings, k) for k in ("window_steps", "truth_every", "truth_rollouts")},
         "phases": {p.surface: p.steps for p in phases},
         "gammas": list(settings.gammas),
         "epsilon": settings.epsilon,

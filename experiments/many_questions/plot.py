@@ -1,12 +1,6 @@
-"""The figure: every question's error over time, a heatmap sorted by family.
-
-    python -m experiments.many_questions.plot [--help]
-
-Reads only ``questions.csv`` and ``errors.csv`` of the run. Rows are questions, grouped by
-family (in the horde's order) and within a family by γ; columns are the error windows; the
-colour is the relative error on a log scale, centred on the 10% tolerance (blue within, red
-not). A white line marks the surface change.
-"""
+"""The figure from ``questions.csv`` and ``errors.csv``: every question's error over time, a
+heatmap by family and γ, log colour scale centred on the 10% tolerance, a white line at the
+surface change (``python -m experiments.many_questions.plot [--help]``)."""
 
 from __future__ import annotations
 
@@ -21,12 +15,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import tyro
 from matplotlib.colors import LogNorm
 
-from experiments.common.cli import cli
 from experiments.paths import DATA_DIR, FIGURES_DIR
-
-__all__ = ["PlotSettings", "plot"]
 
 #: the colour scale's range of relative errors (beyond it, the end colours)
 ERROR_RANGE = (1e-2, 1.0)
@@ -96,5 +88,5 @@ class PlotSettings:
 
 
 if __name__ == "__main__":
-    settings = cli(PlotSettings, "experiments.many_questions.plot")
+    settings = tyro.cli(PlotSettings, prog="python -m experiments.many_questions.plot")
     plot(settings.data_dir, settings.stem)

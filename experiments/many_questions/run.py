@@ -1,41 +1,13 @@
-"""Many questions on the wheel: one stream, one :class:`horde.Horde`, hundreds of ground truths.
+"""Many questions on the wheel (``python -m experiments.many_questions [--help]``).
 
-    python -m experiments.many_questions [--help]
-
-One simulated robot follows the seed's learned task behaviour (ε-greedy Q-learning rewarded for
-following the 5 s / 5 s desired mode, :class:`horde.robot.behaviours.TaskQLearning`) on wood, then
-suspended, through the shared stream loop (:func:`experiments.common.stream.run_stream`). A
-:class:`HordeObserver` turns each step into a :class:`~.questions.WheelObservation` and steps a
-:class:`horde.Horde` of every question of :mod:`.questions` (≥ 200, most of them off-policy)
-with GQ(λ) over the shared tile features. Its update lags the stream by one step, because
-π = b needs b(·|s_{t+1}) for φ̄_{t+1}, which the behaviour gives only at t + 1.
-
-Ground truth (the simulator's own measurement, no learning; :mod:`horde.robot.truth`, the module
-Fig. 1 uses). At every ``truth_every``-th step t (a *visit*) the observer keeps the wheel's
-physical state before a_t (speed, current, encoder phase), the reading, the mode's clock and the
-behaviour's Q-table. After the stream, every visit's state is restored in a
-:class:`~horde.robot.wheel.WheelBatch` (visits batched, one batch per surface and target policy) and
-the target policy is rolled out (:func:`horde.robot.truth.roll_out`) for K steps, γ_max^K ≤
-``truth_tail``. One rollout per visit serves every question with that policy: π = STOP and
-π = ROTATE and π = task are deterministic and the wheel has no noise, so one rollout is exact;
-π = b is averaged over ``truth_rollouts`` rollouts, the behaviour frozen as it was at the visit
-and following the desired mode's square wave from t on, stratified on the first action (half
-the rollouts start with each action, weighted by b(a|s_t)). A question's truth at a
-visit is its return from there, G = Σ_k (Π_{j<k} γ_j) c_k
-(:func:`horde.robot.truth.discounted_returns`),
-where the first action is drawn from π too; the horde's answer is V^π(s_t) = Σ_a π(a|s_t)
-Q(s_t, a), read just before it learns from step t.
-
-The error (:mod:`.analysis`): per question and window of ``window_steps`` steps, the RMSE of
-the answer against the truth over the window's visits, divided by the mean |truth| over the
-same visits (visits are every ``truth_every``-th step, so each is weighted by how often the
-behaviour is there). A question whose truth is 0 at every visit of a window (e.g. the current
-under π = STOP: the coasting H-bridge carries none) scores 0 if its answer is 0 there too,
-and ∞ otherwise.
-
-Outputs (``out_dir``, default ``data/many_questions``): ``questions.csv`` (one row per question),
-``errors.csv`` (question × window: relative error, RMSE, mean |truth|), ``results.json`` (key
-``many_questions``, merged into ``data/results.json``) and ``metadata.json``.
+One robot follows the learned task behaviour on wood, then suspended
+(:func:`~experiments.common.stream.run_stream`); a :class:`HordeObserver` steps a
+:class:`horde.Horde` of every question of :mod:`.questions`, one step behind the stream (π = b
+needs b(·|s_{t+1})). At every ``truth_every``-th step (a *visit*) it keeps the wheel's state;
+after the stream each visit is restored and the target policy rolled out for K steps,
+γ_max^K ≤ ``truth_tail``: once for a deterministic π (the wheel has no noise), and
+``truth_rollouts`` times for π = b (frozen as it was, stratified on the first action). The
+truth is the return G = Σ_k (Π_{j<k} γ_j) c_k, the answer V^π(s_t) = Σ_a π(a|s_t) Q(s_t, a).
 """
 
 from __future__ import annotations
@@ -47,11 +19,13 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import tyro
 from numpy.typing import NDArray
 
+from experiments.common.files import write_csv
 from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stream import StreamObserver, StreamStep, run_stream
-from experiments.many_questions.analysis import Scores, score, summarise
+from experiments.many_questions.analysis import score, summarise
 from experiments.many_questions.questions import (
     SPEED_SCALE,
     QuestionSpec,
@@ -62,13 +36,11 @@ from experiments.many_questions.questions import (
 from experiments.many_questions.settings import ManyQuestionsSettings
 from horde.horde import Horde
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
-from horde.questions import Policy, Question
+from horde.questions import Policy
 from horde.robot.behaviours import TaskQLearning, sample_actions
 from horde.robot.encoding import seed_state
 from horde.robot.truth import ActionPolicy, Trajectory, discounted_returns, hold, roll_out
 from horde.robot.wheel import ROTATE, STOP, WheelBatch, WheelState, desired_mode
-
-__all__ = ["HordeObserver", "Visits", "ground_truths", "run", "task_behaviour"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -83,37 +55,25 @@ def task_behaviour(settings: ManyQuestionsSettings) -> TaskQLearning:
 
 @dataclass
 class Visits:
-    """The scored steps: one entry per visit (arrays (V,) unless noted)."""
+    """The scored steps, one entry per visit: the wheel's physical state before a_t (speed,
+    current, encoder residual), the reading, the level, the behaviour's Q-table (V, n_states,
+    2) and b(·|s_t) (V, 2), and every answer V^π(s_t) before learning from step t (V, D)."""
 
     t: IntArray
     surface: list[str]
     wheel_speed: FloatArray
     current: FloatArray
     encoder_residual: FloatArray
-    """with wheel_speed and current: the wheel's physical state before a_t"""
     reading: IntArray
     level: IntArray
     behaviour_q: FloatArray
-    """the behaviour's Q-table used at t, (V, n_states, 2)"""
     behaviour: FloatArray
-    """b(·|s_t), (V, 2)"""
     prediction: FloatArray
-    """every question's answer V^π(s_t) before learning from step t, (V, D)"""
-
-    def start(self, rows: NDArray[np.intp]) -> WheelState:
-        return WheelState(
-            self.wheel_speed[rows].copy(), self.current[rows].copy(),
-            self.encoder_residual[rows].copy(),
-        )  # fmt: skip
 
 
 class HordeObserver(StreamObserver):
-    """Steps the hordes from robot 0 of the stream and keeps the visits.
-
-    Horde h answers the questions ``columns[h]`` of ``specs`` (together, each question once);
-    the hordes learn from transition t at step t + 1 (when b(·|s_{t+1}) is known), so the last
-    transition of the stream is not learned from.
-    """
+    """Steps the hordes (horde h answers the questions ``columns[h]``) from transition t at step
+    t + 1 (the stream's last is not learned from), and keeps the visits."""
 
     def __init__(
         self,
@@ -121,27 +81,12 @@ class HordeObserver(StreamObserver):
         columns: Sequence[NDArray[np.intp]],
         behaviour: TaskQLearning,
         truth_every: int,
-        specs: Sequence[QuestionSpec],
+        policies: Sequence[Policy],
     ) -> None:
-        self.hordes = list(hordes)
-        self.columns = [np.asarray(c, dtype=np.intp) for c in columns]
-        self.behaviour = behaviour
-        self.truth_every = truth_every
-        order = np.concatenate(self.columns)
-        if sorted(order.tolist()) != list(range(len(specs))) or [
-            h.n_demons for h in self.hordes
-        ] != [c.size for c in self.columns]:
-            raise ValueError("columns must give every question of specs to exactly one horde")
-        self.policies: list[Policy] = [self.hordes[0].questions[0].policy] * len(specs)
-        for horde, cols in zip(self.hordes, self.columns, strict=True):
-            for d, q in zip(cols, horde.questions, strict=True):
-                self.policies[d] = q.policy
+        self.hordes, self.columns, self.policies = hordes, columns, policies
+        self.behaviour, self.truth_every = behaviour, truth_every
         self.visits: Visits | None = None
         self.learn_seconds = 0.0
-
-    @property
-    def n_questions(self) -> int:
-        return sum(h.n_demons for h in self.hordes)
 
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
         if batch_size != 1:
@@ -151,7 +96,7 @@ class HordeObserver(StreamObserver):
             t=np.zeros(n, np.int64), surface=[], wheel_speed=np.zeros(n), current=np.zeros(n),
             encoder_residual=np.zeros(n), reading=np.zeros(n, np.int64),
             level=np.zeros(n, np.int64), behaviour_q=np.zeros((n, *self.behaviour.q.shape[1:])),
-            behaviour=np.zeros((n, 2)), prediction=np.zeros((n, self.n_questions)),
+            behaviour=np.zeros((n, 2)), prediction=np.zeros((n, len(self.policies))),
         )  # fmt: skip
         self._pending: tuple[WheelObservation, int, float] | None = None
         self._reading, self._current, self._clock, self._mode = 0, 0.0, 0, -1
@@ -191,10 +136,8 @@ class HordeObserver(StreamObserver):
             v.wheel_speed[i] = step.before.wheel_speed[0]
             v.current[i] = step.before.current[0]
             v.encoder_residual[i] = step.before.encoder_residual[0]
-            v.reading[i] = self._reading
-            v.level[i] = int(step.level[0])
-            v.behaviour_q[i] = self._q
-            v.behaviour[i] = observation.behaviour
+            v.reading[i], v.level[i] = self._reading, int(step.level[0])
+            v.behaviour_q[i], v.behaviour[i] = self._q, observation.behaviour
             v.prediction[i] = self.answers(observation)
             self._n += 1
         self._pending = (observation, int(step.action[0]), float(step.behaviour_probability[0]))
@@ -203,50 +146,34 @@ class HordeObserver(StreamObserver):
         self._q = self.behaviour.q[0].copy()
 
 
-def _rollout_steps(settings: ManyQuestionsSettings) -> int:
-    """K with γ_max^K ≤ truth_tail (at least enough for the time questions, checked later)."""
-    top = max(settings.gammas)
-    k = 1 if top == 0 else int(np.ceil(np.log(settings.truth_tail) / np.log(top)))
-    return max(k, 100)
-
-
 def _policy_rollout(
-    policy: str,
-    visits: Visits,
-    rows: NDArray[np.intp],
-    settings: ManyQuestionsSettings,
-    rng: np.random.Generator,
-) -> tuple[Trajectory, int]:
-    """Roll ``policy`` out from the visits ``rows`` (each repeated for a stochastic π); returns
-    the trajectory and the number of rollouts per visit."""
-    repeats = 1 if policy != "b" else settings.truth_rollouts
+    policy: str, visits: Visits, rows: NDArray[np.intp], repeats: int,
+    settings: ManyQuestionsSettings, rng: np.random.Generator,
+) -> Trajectory:  # fmt: skip
+    """Roll ``policy`` out ``repeats`` times from each of the visits ``rows``."""
     wheel_rows = np.repeat(rows, repeats)
     n = wheel_rows.size
-    surface = visits.surface[int(rows[0])]
     wheels = WheelBatch(
-        surface, n, rng=rng, control_period_s=settings.wheel.control_period_s,
+        visits.surface[int(rows[0])], n, rng=rng,
+        control_period_s=settings.wheel.control_period_s,
         encoder_noise=settings.wheel.encoder_noise,
     )  # fmt: skip
-    # a stochastic π's rollouts are stratified on the first action: the first half of each
-    # visit's rollouts start with STOP, the second half with ROTATE
-    first_action = np.tile(np.repeat(np.array([STOP, ROTATE]), repeats // 2), rows.size)
+    t0, task = visits.t[wheel_rows], settings.task
     act: ActionPolicy
     if policy in ("STOP", "ROTATE"):  # the wheel has no noise: one rollout is exact
         act = hold(STOP if policy == "STOP" else ROTATE, n)
     elif policy == "task":
-        t_task = visits.t[wheel_rows]
-        task_settings = settings.task
 
         def act(k: int, ticks: IntArray, levels: IntArray) -> IntArray:
-            mode = desired_mode(t_task + k, task_settings.rotate_steps, task_settings.stop_steps)
+            mode = desired_mode(t0 + k, task.rotate_steps, task.stop_steps)
             return np.asarray(mode, dtype=np.int64)
 
     else:  # the behaviour, frozen as it was at each visit, on the task's square wave
         frozen = task_behaviour(settings)
         frozen.reset(n, rng)
         frozen.q[...] = visits.behaviour_q[wheel_rows]
-        t0 = visits.t[wheel_rows]
-        task = settings.task
+        # stratified on the first action: each visit's first half of rollouts start with STOP
+        first_action = np.tile(np.repeat(np.array([STOP, ROTATE]), repeats // 2), rows.size)
 
         def act(k: int, ticks: IntArray, levels: IntArray) -> IntArray:
             if k == 0:
@@ -255,12 +182,15 @@ def _policy_rollout(
             state = seed_state(levels, mode)
             return sample_actions(frozen.probabilities(state, int(k)), rng.random(n))
 
-    trajectory = Trajectory()
-    roll_out(
-        wheels, visits.start(wheel_rows), act,
-        max_steps=_rollout_steps(settings), observe=trajectory,
+    top = max(settings.gammas)  # K with γ_max^K ≤ truth_tail, at least 100 steps
+    k = 1 if top == 0 else int(np.ceil(np.log(settings.truth_tail) / np.log(top)))
+    start = WheelState(
+        visits.wheel_speed[wheel_rows], visits.current[wheel_rows],
+        visits.encoder_residual[wheel_rows],
     )  # fmt: skip
-    return trajectory, repeats
+    trajectory = Trajectory()
+    roll_out(wheels, start, act, max_steps=max(k, 100), observe=trajectory)
+    return trajectory
 
 
 def _returns(
@@ -312,13 +242,13 @@ def ground_truths(
     surfaces = np.array(visits.surface)
     for policy in dict.fromkeys(s.policy for s in specs):
         mine = [(d, s) for d, s in enumerate(specs) if s.policy == policy]
-        repeats = 1 if policy != "b" else settings.truth_rollouts
-        chunk = max(1, ROLLOUT_CHUNK // repeats)
+        m = 1 if policy != "b" else settings.truth_rollouts  # rollouts per visit
+        chunk = max(1, ROLLOUT_CHUNK // m)
         for surface in dict.fromkeys(visits.surface):
             rows_all = np.flatnonzero(surfaces == surface)
             for lo in range(0, rows_all.size, chunk):
                 rows = rows_all[lo : lo + chunk]
-                trajectory, m = _policy_rollout(policy, visits, rows, settings, rng)
+                trajectory = _policy_rollout(policy, visits, rows, m, settings, rng)
                 first = np.repeat(visits.reading[rows], m)
                 first_pi = visits.behaviour[rows]  # b(a|s_t): the strata's weights
                 for d, g in _returns(mine, trajectory, first, settings).items():
@@ -335,7 +265,6 @@ def ground_truths(
 def run(settings: ManyQuestionsSettings) -> dict[str, Any]:
     """Run the stream with the horde, measure the truths, score, and write the data."""
     started = time.perf_counter()
-    questions: list[Question]
     questions, specs = build_questions(settings)
     task = settings.task
     mode_steps = max(task.rotate_steps, task.stop_steps)
@@ -348,16 +277,17 @@ def run(settings: ManyQuestionsSettings) -> dict[str, Any]:
         cols = np.array(
             [d for d, s in enumerate(specs) if (s.policy in ("task", "b")) == clock], np.intp
         )
-        mine = [questions[d] for d in cols]
         columns.append(cols)
         alpha = settings.alpha_total / features.n_active
+        mine = [questions[d] for d in cols]
         hordes.append(Horde(features, mine, alpha=alpha, eta=settings.eta, lam=settings.lam))
         n_features["task_clock" if clock else "speed_only"] = {
             "n_features": features.n_features,
             "n_active": features.n_active,
         }
     behaviour = task_behaviour(settings)
-    observer = HordeObserver(hordes, columns, behaviour, settings.truth_every, specs)
+    policies = [q.policy for q in questions]
+    observer = HordeObserver(hordes, columns, behaviour, settings.truth_every, policies)
     phases = [Phase("wood", settings.wood_steps), Phase("suspended", settings.suspended_steps)]
     run_stream(
         behaviour, phases, 1, settings.seed, DemonSettings(), settings.wheel, task,
@@ -366,35 +296,34 @@ def run(settings: ManyQuestionsSettings) -> dict[str, Any]:
     stream_seconds = time.perf_counter() - started
     visits = observer.visits
     assert visits is not None
-    truth_start = time.perf_counter()
     truth, standard_error = ground_truths(visits, specs, settings)
-    truth_seconds = time.perf_counter() - truth_start
     scores = score(visits.t, visits.prediction, truth, standard_error, phases, settings)
     results = summarise(scores, specs, phases, settings)
     # wall times are printed, not stored: a rebuild must reproduce results.json byte for byte
     print(
         f"many_questions: stream and learning {stream_seconds:.0f} s (stepping the hordes "
         f"{observer.learn_seconds / stream_seconds:.0%} of it), "
-        f"truth rollouts {truth_seconds:.0f} s"
+        f"truths and scores {time.perf_counter() - started - stream_seconds:.0f} s"
     )
     results["features"] = n_features
     results["n_visits"] = int(visits.t.size)
-    _write(settings, specs, scores, results)
-    return {"many_questions": results}
-
-
-def _write(
-    settings: ManyQuestionsSettings,
-    specs: Sequence[QuestionSpec],
-    scores: Scores,
-    results: dict[str, Any],
-) -> None:
     out = settings.out_dir
     table = pd.DataFrame([{**asdict(s), "off_policy": s.off_policy} for s in specs])
     table.index.name = "question"
     atomic_write(out / "questions.csv", lambda tmp: table.to_csv(tmp))
-    atomic_write(
-        out / "errors.csv", lambda tmp: scores.frame().to_csv(tmp, index=False, float_format="%.6g")
-    )
+    write_csv(out / "errors.csv", scores.frame())
     atomic_write_json(out / "metadata.json", run_metadata(settings, settings.seed))
     atomic_write_json(out / "results.json", {"many_questions": results})
+    return {"many_questions": results}
+
+
+def console(args: list[str] | None = None) -> None:
+    """``python -m experiments.many_questions``: parse the command line and run."""
+    settings = tyro.cli(
+        ManyQuestionsSettings, prog="python -m experiments.many_questions", args=args
+    )
+    summary = run(settings)["many_questions"]
+    print(
+        f"many_questions: {summary['n_questions']} questions ({summary['n_off_policy']} "
+        f"off-policy); within 10% at the end of each phase: {summary['by_phase']}"
+    )

@@ -1,4 +1,4 @@
-"""Settings of the many-questions experiment (a frozen dataclass behind a tyro CLI)."""
+"""Settings of the many-questions experiment."""
 
 from __future__ import annotations
 
@@ -8,21 +8,17 @@ from pathlib import Path
 from experiments.common.settings import TaskSettings, WheelSettings, check_positive_int
 from experiments.paths import DATA_DIR
 
-__all__ = ["ManyQuestionsSettings", "TileSettings"]
-
 
 @dataclass(frozen=True)
 class TileSettings:
-    """The demons' shared features (:class:`~experiments.many_questions.questions.WheelTiles`):
-    two one-dimensional :class:`horde.tiles.TileCoder`, of the reading and of the mode's clock."""
+    """The demons' shared tile features (:class:`~.questions.WheelTiles`)."""
 
     speed_tilings: int = 8
     """tilings of the velocity reading (ticks per step), each offset by 1/tilings of a bin"""
     speed_bins: int = 10
     """bins of each speed tiling over [0, ``max_ticks``]"""
     max_ticks: float = 1200.0
-    """the top of the speed tiles' range [ticks per step]; readings above share the top bin
-    (the fastest free-running surface, suspended, reads about 1070)"""
+    """top of the speed tiles' range [ticks per step] (suspended reads about 1070)"""
     clock_tilings: int = 8
     """tilings of the desired mode's clock (steps since the mode last changed), per mode"""
     clock_bins: int = 10
@@ -46,37 +42,31 @@ class ManyQuestionsSettings:
     suspended_steps: int = 20_000
     """control steps suspended, after wood"""
     gammas: tuple[float, ...] = (0.0, 0.5, 0.8, 0.9, 0.95, 0.98)
-    """the constant discounts of the nexting questions (γ = 0.98: about 5 s ahead)"""
+    """the constant discounts of the nexting questions"""
     level_thresholds: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
-    """k of the velocity-level questions, cumulant 1{level ≥ k} (1: the wheel moves at all)"""
+    """k of the velocity-level questions, cumulant 1{level ≥ k}"""
     settle_fraction: float = 0.02
-    """'full speed' is reached at the first step whose reading grows by less than this
-    fraction over the step before (2%: 5 steps from rest on wood, 3 suspended)"""
+    """'full speed': the first step whose reading grows by less than this fraction"""
     alpha_total: float = 0.1
-    """GQ(λ)'s α times the number of active features (the same for every demon)"""
+    """GQ(λ)'s α times the number of active features (every demon)"""
     lam: float = 0.9
     """GQ(λ)'s λ, every demon"""
     eta: float = 0.0
-    """GQ(λ)'s η (the secondary weights' step size relative to α), every demon"""
+    """GQ(λ)'s η, every demon"""
     epsilon: float = 0.2
-    """the task behaviour's exploration ε: b(a|s) ≥ ε/2, so ρ ≤ 2/ε = 10 for a deterministic
-    target and α_total · ρ ≤ 1; Fig. 1's ε = 0.01 gives ρ = 200 steps, each of which
-    overshoots a tile-coded answer many times over"""
+    """the task behaviour's exploration ε (ρ ≤ 2/ε for a deterministic target)"""
     behaviour_step_size: float = 0.5
     """the task Q-learner's step size"""
     tiles: TileSettings = field(default_factory=TileSettings)
     """the demons' features"""
     truth_every: int = 29
-    """a ground truth is measured at every ``truth_every``-th step (the visits that are scored);
-    prime to the square wave's 100-step period, so that the visits cover every phase of it"""
+    """a truth is measured at every ``truth_every``-th step (prime to the 100-step period)"""
     truth_rollouts: int = 16
-    """rollouts per visit for the stochastic target π = b: half start with STOP and half with
-    ROTATE, weighted by b(a|s_t) (stratified on the first action)"""
+    """rollouts per visit for π = b, stratified on the first action (half each)"""
     truth_tail: float = 1e-3
-    """rollouts run until γ_max^K ≤ ``truth_tail`` (342 steps for γ = 0.98)"""
+    """rollouts run until γ_max^K ≤ ``truth_tail``"""
     window_steps: int = 2_500
-    """the error's window: a question's error is scored over the visits of each window, and its
-    error 'at the end of a phase' over that phase's last window"""
+    """the error's window [steps]; 'at the end of a phase' is over its last window"""
     tolerance: float = 0.1
     """a question is 'within' when its relative error is at most this"""
     wheel: WheelSettings = field(default_factory=WheelSettings)
@@ -102,24 +92,14 @@ class ManyQuestionsSettings:
                 f"{2 * self.truth_every}); got {self.window_steps}"
             )
         if self.truth_rollouts % 2 or self.truth_rollouts < 4:
-            raise ValueError(
-                f"truth_rollouts must be even and >= 4 (half start with each action, and a "
-                f"stratum's variance needs two); got {self.truth_rollouts}"
-            )
+            raise ValueError(f"truth_rollouts must be even and >= 4; got {self.truth_rollouts}")
         if not self.gammas or any(not 0.0 <= g < 1.0 for g in self.gammas):
             raise ValueError(f"gammas must be values in [0, 1); got {self.gammas!r}")
         if any(not 1 <= k <= 7 for k in self.level_thresholds):
             raise ValueError(f"level_thresholds must be in 1..7; got {self.level_thresholds!r}")
-        checks = (
-            ("settle_fraction", self.settle_fraction, 0.0, 1.0),
-            ("alpha_total", self.alpha_total, 0.0, 1.0),
-            ("epsilon", self.epsilon, 0.0, 1.0),
-            ("tolerance", self.tolerance, 0.0, 1.0),
-            ("truth_tail", self.truth_tail, 0.0, 1.0),
-        )
-        for name, value, lo, hi in checks:
-            if not lo < value < hi:
-                raise ValueError(f"{name} must be in ({lo}, {hi}); got {value!r}")
+        for name in ("settle_fraction", "alpha_total", "epsilon", "tolerance", "truth_tail"):
+            if not 0.0 < getattr(self, name) < 1.0:
+                raise ValueError(f"{name} must be in (0.0, 1.0); got {getattr(self, name)!r}")
         if not 0.0 <= self.lam <= 1.0 or not self.eta >= 0.0:
             raise ValueError(f"lam must be in [0, 1] and eta >= 0; got {self.lam!r}, {self.eta!r}")
         if not 0.0 < self.behaviour_step_size <= 1.0:

@@ -6,8 +6,6 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["families"]
-
 
 def _family(name: str) -> str:
     """A family's name for a Markdown cell: "speed|STOP" → "speed, π = STOP" (no bar)."""

@@ -1,10 +1,6 @@
-"""Draw ``figures/nexting_critterbot.{pdf,png}`` from ``data/nexting/`` (run nexting first).
-
-    python -m experiments.nexting.plot [--help]
-
-Left: every demon's error per window against persistence, per timescale. Right: one sensor's
-demon against the ideal answer computed from the log, the ideal drawn on top so both show.
-"""
+"""``python -m experiments.nexting.plot``: ``figures/nexting_critterbot.{pdf,png}`` from
+``data/nexting/``: every demon's error per window against persistence, per timescale (left),
+and one sensor's demon against its ideal answer (right)."""
 
 from __future__ import annotations
 
@@ -13,11 +9,10 @@ from pathlib import Path
 
 import matplotlib
 
-from experiments.common.cli import cli
-
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
+import tyro
 
 from experiments.paths import DATA_DIR, FIGURES_DIR
 from experiments.plotting import save_figure
@@ -77,4 +72,4 @@ def plot(settings: NextingPlotSettings) -> None:
 
 
 if __name__ == "__main__":
-    plot(cli(NextingPlotSettings, "experiments.nexting.plot"))
+    plot(tyro.cli(NextingPlotSettings, prog="python -m experiments.nexting.plot"))

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import tyro
 
 from experiments.common.files import write_csv
 from experiments.paths import CRITTERBOT_LOG, DATA_DIR, read_critterbot_log
@@ -16,28 +17,9 @@ from horde.progress import progress
 from horde.provenance import atomic_write_json, run_metadata
 from horde.sparse import SparseFeatures
 
-__all__ = [
-    "NextingSettings",
-    "ideal_returns",
-    "main",
-    "run",
-    "tile_code",
-]
-
 #: Columns of the log that are bookkeeping or the behaviour's choices, not sensors.
-NON_SENSORS = (
-    "LocalTime",
-    "PowerSource",
-    "ChargeState",
-    "ErrorFlags",
-    "CycleTime",
-    "MonitorState",
-    "a[0]",
-    "a[1]",
-    "a[2]",
-    "ActionMode",
-    "optionIndex",
-)
+NON_SENSORS = ("LocalTime", "PowerSource", "ChargeState", "ErrorFlags", "CycleTime",
+               "MonitorState", "a[0]", "a[1]", "a[2]", "ActionMode", "optionIndex")  # fmt: skip
 
 
 @dataclass
@@ -49,27 +31,38 @@ class NextingSettings:
     out_dir: Path = DATA_DIR / "nexting"
     """where the tidy data, the results and the metadata are written"""
     gammas: tuple[float, ...] = (0.0, 0.5, 0.8, 0.9, 0.95, 0.98)
-    """timescales (those of the wheel's many-questions horde): γ = 0 predicts the next reading;
-    1/(1 − γ) steps at 100 Hz is 20 ms for 0.5, 0.1 s for 0.9 and 0.5 s for 0.98"""
+    """timescales: γ = 0 predicts the next reading; 1/(1 − γ) steps at 100 Hz"""
     bins: int = 8
     """bins per sensor in each tiling"""
     tilings: int = 2
     """tilings per sensor, offset by a fraction of a bin"""
     raw_values: bool = True
-    """also give every demon each sensor's scaled reading as a feature (then a demon can
-    represent persistence, x_j(t) / (1 − γ), exactly, and learn to improve on it)"""
+    """also give every demon each sensor's scaled reading as a feature (persistence exactly)"""
     alpha_total: float = 0.3
-    """α times the mean squared norm of φ: the step size shared over the active features"""
+    """α times the mean squared norm of φ"""
     lam: float = 0.9
     """trace decay λ"""
     passes: int = 1
-    """passes over the log; the errors are those of the last pass (1: a robot's one life)"""
+    """passes over the log; the errors are those of the last pass"""
     window: int = 500
     """steps per error window"""
     trace_sensor: str = "IRDistance0"
     """the sensor whose predictions are kept step by step for the figure"""
     seed: int = 0
     """recorded for the run's metadata; the replay itself draws no random numbers"""
+
+    def __post_init__(self) -> None:
+        if not self.gammas or any(not 0.0 <= g < 1.0 for g in self.gammas):
+            raise ValueError(
+                f"gammas must be a non-empty tuple of values in [0, 1); got {self.gammas}"
+            )
+        if self.alpha_total <= 0 or not 0 <= self.lam <= 1 or self.window < 1:
+            raise ValueError(
+                f"alpha_total must be > 0, lam in [0, 1] and window >= 1; got "
+                f"{self.alpha_total}, {self.lam}, {self.window}"
+            )
+        if self.passes < 1:
+            raise ValueError(f"passes must be >= 1; got {self.passes}")
 
 
 def sensor_matrix(frame: pd.DataFrame) -> tuple[list[str], np.ndarray]:
@@ -79,16 +72,12 @@ def sensor_matrix(frame: pd.DataFrame) -> tuple[list[str], np.ndarray]:
     low, high = values.min(axis=0), values.max(axis=0)
     varies = high > low
     names = [n for n, v in zip(names, varies, strict=True) if v]
-    scaled = (values[:, varies] - low[varies]) / (high[varies] - low[varies])
-    return names, scaled
+    return names, (values[:, varies] - low[varies]) / (high[varies] - low[varies])
 
 
 def tile_code(scaled: np.ndarray, bins: int, tilings: int) -> tuple[np.ndarray, int]:
-    """Active feature indices of every step: (T, m · tilings + 1) ints, and n_features.
-
-    Tiling k of sensor j offsets the bins by k / tilings of a bin, so the tilings together
-    resolve 1 / (bins · tilings) of the range. The last index is a bias feature, always on.
-    """
+    """Active feature indices of every step, (T, m · tilings + 1), and n_features: tiling k of
+    sensor j offsets the bins by k / tilings of a bin; the last index is a bias, always on."""
     if bins < 1 or tilings < 1:
         raise ValueError(f"bins and tilings must be >= 1; got bins={bins}, tilings={tilings}")
     steps, m = scaled.shape
@@ -113,53 +102,23 @@ def ideal_returns(cumulant: np.ndarray, gamma: float) -> np.ndarray:
     return g
 
 
-def _check(settings: NextingSettings) -> tuple[float, ...]:
-    gammas = tuple(float(g) for g in settings.gammas)
-    if not gammas or any(not 0.0 <= g < 1.0 for g in gammas):
-        raise ValueError(f"gammas must be a non-empty tuple of values in [0, 1); got {gammas}")
-    if settings.alpha_total <= 0 or not 0 <= settings.lam <= 1 or settings.window < 1:
-        raise ValueError(
-            f"alpha_total must be > 0, lam in [0, 1] and window >= 1; got "
-            f"{settings.alpha_total}, {settings.lam}, {settings.window}"
-        )
-    if settings.passes < 1:
-        raise ValueError(f"passes must be >= 1; got {settings.passes}")
-    return gammas
-
-
-def _features(scaled: np.ndarray, settings: NextingSettings) -> tuple[np.ndarray, np.ndarray, int]:
-    """Every step's active indices, their values and n_features (tiles, bias, raw readings)."""
+def _learn(
+    scaled: np.ndarray, gammas: tuple[float, ...], settings: NextingSettings
+) -> tuple[np.ndarray, int, int]:
+    """Every demon's prediction at every step of the last pass, (T, D); n_features, n_active."""
     active, n_features = tile_code(scaled, settings.bins, settings.tilings)
     steps, m = scaled.shape
     values = np.ones(active.shape)
     if settings.raw_values:
-        raw = np.broadcast_to(n_features + np.arange(m), (steps, m))
-        active = np.concatenate([active, raw], axis=1)
+        active = np.concatenate([active, np.broadcast_to(n_features + np.arange(m), (steps, m))], 1)
         values = np.concatenate([values, scaled], axis=1)
         n_features += m
-    return active, values, n_features
-
-
-def _learn(
-    scaled: np.ndarray,
-    gammas: tuple[float, ...],
-    settings: NextingSettings,
-) -> tuple[np.ndarray, int, int]:
-    """One online pass (or ``passes``): every demon's prediction at every step, (T, D)."""
-    active, values, n_features = _features(scaled, settings)
-    steps, m = scaled.shape
     mean_sq_norm = float((values**2).sum(axis=1).mean())
-    n_demons = m * len(gammas)
     gamma_of = np.repeat(gammas, m)  # demon d = (gamma index) · m + sensor
     sensor_of = np.tile(np.arange(m), len(gammas))
-    learner = GQLambda(
-        n_demons,
-        n_features,
-        alpha=settings.alpha_total / mean_sq_norm,
-        eta=0.0,
-        lam=settings.lam,
-    )
-    predictions = np.zeros((steps, n_demons))
+    alpha = settings.alpha_total / mean_sq_norm
+    learner = GQLambda(m * len(gammas), n_features, alpha=alpha, eta=0.0, lam=settings.lam)
+    predictions = np.zeros((steps, m * len(gammas)))
     schedule = [t for _ in range(settings.passes) for t in range(steps - 1)]
     for t in progress(schedule, desc="nexting", unit="step"):
         if t == 0:
@@ -171,80 +130,61 @@ def _learn(
     return predictions, n_features, int(active.shape[1])
 
 
-@dataclass
-class _Answers:
-    """The predictions, the ideal answers and persistence, (T, D), and the error scale."""
-
-    predictions: np.ndarray
-    ideal: np.ndarray
-    persistence: np.ndarray
-    usable: int
-    scale: np.ndarray
-
-    def nrmse(self, prediction: np.ndarray, rows: slice) -> np.ndarray:
-        return np.sqrt(((prediction[rows] - self.ideal[rows]) ** 2).mean(axis=0)) / self.scale
-
-
-def _answers(scaled: np.ndarray, predictions: np.ndarray, gammas: tuple[float, ...]) -> _Answers:
-    steps = scaled.shape[0]
+def _results(
+    scaled: np.ndarray, predictions: np.ndarray, names: list[str], gammas: tuple[float, ...],
+    settings: NextingSettings,
+) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, Any]]:  # fmt: skip
+    """errors.csv (every demon's NRMSE and persistence's per window), trace.csv (one sensor's
+    predictions and ideal answers) and the results by γ."""
+    steps, m = scaled.shape
     ideal = np.concatenate([ideal_returns(scaled, g) for g in gammas], axis=1)
-    # The reference a demon has to beat: "the reading stays as it is", x_j(t) / (1 − γ).
     persistence = np.concatenate([scaled / (1.0 - g) for g in gammas], axis=1)
     horizon = [int(np.ceil(np.log(1e-3) / np.log(g))) if g > 0 else 1 for g in gammas]
     usable = steps - 1 - max(horizon)
     scale = ideal[:usable].std(axis=0)
     scale[scale == 0] = 1.0
-    return _Answers(predictions, ideal, persistence, usable, scale)
 
+    def nrmse(prediction: np.ndarray, rows: slice) -> np.ndarray:
+        return np.sqrt(((prediction[rows] - ideal[rows]) ** 2).mean(axis=0)) / scale
 
-def _errors(a: _Answers, names: list[str], gammas: tuple[float, ...], window: int) -> pd.DataFrame:
-    """errors.csv: every demon's NRMSE and persistence's, per window."""
-    m = len(names)
-    rows = []
-    for start in range(0, a.usable - window + 1, window):
-        rows_ = slice(start, start + window)
-        nrmse, nrmse_p = a.nrmse(a.predictions, rows_), a.nrmse(a.persistence, rows_)
-        for d in range(m * len(gammas)):
-            rows.append((start, start + window, gammas[d // m], names[d % m], nrmse[d], nrmse_p[d]))
-    columns = ["window_start", "window_stop", "gamma", "sensor", "nrmse", "nrmse_persistence"]
-    return pd.DataFrame(rows, columns=columns)
-
-
-def _trace(a: _Answers, names: list[str], gammas: tuple[float, ...], sensor: str) -> pd.DataFrame:
-    """trace.csv: one sensor's predictions and ideal answers, step by step."""
-    j, m = names.index(sensor), len(names)
-    trace = pd.DataFrame({"step": np.arange(a.usable), "sensor": sensor})
+    window = settings.window
+    starts = np.arange(0, usable - window + 1, window)
+    horde = np.array([nrmse(predictions, slice(s, s + window)) for s in starts]).ravel()
+    still = np.array([nrmse(persistence, slice(s, s + window)) for s in starts]).ravel()
+    n = m * len(gammas)
+    errors = pd.DataFrame({
+        "window_start": np.repeat(starts, n), "window_stop": np.repeat(starts + window, n),
+        "gamma": np.tile(np.repeat(gammas, m), starts.size),
+        "sensor": np.tile(names, len(gammas) * starts.size),
+        "nrmse": horde, "nrmse_persistence": still,
+    })  # fmt: skip
+    j = names.index(settings.trace_sensor)
+    trace = pd.DataFrame({"step": np.arange(usable), "sensor": settings.trace_sensor})
     for gi, g in enumerate(gammas):
-        trace[f"prediction_gamma_{g:g}"] = a.predictions[: a.usable, gi * m + j]
-        trace[f"ideal_gamma_{g:g}"] = a.ideal[: a.usable, gi * m + j]
-    return trace
-
-
-def _by_gamma(
-    a: _Answers, errors: pd.DataFrame, m: int, gammas: tuple[float, ...]
-) -> dict[str, Any]:
+        trace[f"prediction_gamma_{g:g}"] = predictions[:usable, gi * m + j]
+        trace[f"ideal_gamma_{g:g}"] = ideal[:usable, gi * m + j]
     first = errors[errors.window_start == 0]
-    half = slice(a.usable // 2, a.usable)  # the second half of the log, one long window
-    horde_late, persistence_late = a.nrmse(a.predictions, half), a.nrmse(a.persistence, half)
+    half = slice(usable // 2, usable)  # the second half of the log, one long window
+    late, late_persistence = nrmse(predictions, half), nrmse(persistence, half)
     by_gamma = {}
     for gi, g in enumerate(gammas):
         demons = slice(gi * m, (gi + 1) * m)
         by_gamma[f"{g:g}"] = {
             "nrmse_median_first_window": float(first[first.gamma == g].nrmse.median()),
-            "nrmse_median_second_half": float(np.median(horde_late[demons])),
-            "nrmse_q90_second_half": float(np.quantile(horde_late[demons], 0.9)),
-            "persistence_nrmse_median_second_half": float(np.median(persistence_late[demons])),
+            "nrmse_median_second_half": float(np.median(late[demons])),
+            "nrmse_q90_second_half": float(np.quantile(late[demons], 0.9)),
+            "persistence_nrmse_median_second_half": float(np.median(late_persistence[demons])),
             "fraction_beating_persistence_second_half": float(
-                (horde_late[demons] < persistence_late[demons]).mean()
+                (late[demons] < late_persistence[demons]).mean()
             ),
             "n_demons": int(m),
         }
-    return by_gamma
+    return errors, trace, by_gamma
 
 
 def run(settings: NextingSettings) -> dict[str, Any]:
     """Learn every demon online in one pass over the log; write the data; return the results."""
-    gammas = _check(settings)
+    gammas = tuple(float(g) for g in settings.gammas)
     frame = read_critterbot_log(settings.log)
     names, scaled = sensor_matrix(frame)
     if settings.trace_sensor not in names:
@@ -252,8 +192,7 @@ def run(settings: NextingSettings) -> dict[str, Any]:
             f"trace_sensor must be one of the log's sensors {names}; got {settings.trace_sensor!r}"
         )
     predictions, n_features, n_active = _learn(scaled, gammas, settings)
-    answers = _answers(scaled, predictions, gammas)
-    errors = _errors(answers, names, gammas, settings.window)
+    errors, trace, by_gamma = _results(scaled, predictions, names, gammas, settings)
     steps, m = scaled.shape
     seconds = float((frame["LocalTime"].iloc[-1] - frame["LocalTime"].iloc[0]) / 1000.0)
     results = {
@@ -266,32 +205,26 @@ def run(settings: NextingSettings) -> dict[str, Any]:
             "n_steps": int(steps),
             "log_seconds": seconds,
             "window": int(settings.window),
-            "by_gamma": _by_gamma(answers, errors, m, gammas),
+            "by_gamma": by_gamma,
         }
     }
     out = settings.out_dir
     write_csv(out / "errors.csv", errors)
-    write_csv(out / "trace.csv", _trace(answers, names, gammas, settings.trace_sensor))
+    write_csv(out / "trace.csv", trace)
     atomic_write_json(out / "metadata.json", run_metadata(settings, settings.seed, sensors=names))
     atomic_write_json(out / "results.json", results)
     return results
 
 
-FILES = ("errors.csv", "trace.csv", "metadata.json", "results.json")
-
-
-def main(settings: NextingSettings) -> dict[str, Any]:
-    """Run, then print a short table (NRMSE: 1 = the best constant, 0 = perfect) and the files."""
-    results = run(settings)
-    r = results["nexting"]
+def console(args: list[str] | None = None) -> None:
+    """Run, then print a short table (NRMSE: 1 = the best constant, 0 = perfect)."""
+    settings = tyro.cli(NextingSettings, prog="python -m experiments.nexting", args=args)
+    r = run(settings)["nexting"]
     print(
         f"nexting: {r['n_demons']} demons ({r['n_sensors']} sensors x {len(r['by_gamma'])} "
         f"timescales), {r['n_steps']} steps ({r['log_seconds']:.0f} s) of the log"
     )
-    print(
-        f"{'gamma':>6} {'NRMSE first window':>19} {'NRMSE 2nd half':>15} "
-        f"{'persistence':>12} {'beat persistence':>17}"
-    )
+    print(" gamma  NRMSE first window  NRMSE 2nd half  persistence  beat persistence")
     for gamma, g in r["by_gamma"].items():
         print(
             f"{gamma:>6} {g['nrmse_median_first_window']:>19.3f} "
@@ -300,5 +233,4 @@ def main(settings: NextingSettings) -> dict[str, Any]:
             f"{100 * g['fraction_beating_persistence_second_half']:>16.0f}%"
         )
     print("(median over sensors; NRMSE 1 = the best constant prediction, 0 = perfect)")
-    print("wrote " + ", ".join(str(settings.out_dir / f) for f in FILES))
-    return results
+    print(f"wrote errors.csv, trace.csv, metadata.json and results.json to {settings.out_dir}")

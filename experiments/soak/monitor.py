@@ -12,8 +12,6 @@ import numpy as np
 
 from experiments.soak.settings import MemoryCheckSettings
 
-__all__ = ["MEASURED_KEYS", "Monitor", "resident_bytes"]
-
 _STATUS = Path("/proc/self/status")
 
 
@@ -31,12 +29,9 @@ def resident_bytes() -> int:
 class Monitor:
     """Samples resident memory and checks θ's finiteness every ``sample_every`` steps.
 
-    Memory is judged per *segment*, the steps one process ran (one segment unless the run was
-    stopped and resumed): a segment's start is its first sample ``warmup_steps`` or more after
-    the segment began, once that process has made its buffers and compiled its kernels. A
-    resumed process starts from another baseline (a fresh interpreter), so comparing its
-    memory with the killed one's would measure nothing; within each process, growth means a
-    leak. A segment too short to reach its start is not judged (``memory_flat`` null)."""
+    Memory is judged per *segment*, the steps one process ran: a segment's start is its first
+    sample ``warmup_steps`` or more after the segment began (a resumed process sits on another
+    baseline). A segment too short to reach its start is not judged (``memory_flat`` null)."""
 
     def __init__(self, settings: MemoryCheckSettings, theta: Callable[[], np.ndarray]) -> None:
         self.settings, self.theta = settings, theta

@@ -1,4 +1,5 @@
-"""The soak's two runs, their checkpoints, and the results file (see :mod:`experiments.soak`)."""
+"""The soak's two runs, their checkpoints, the results file and its table (see
+:mod:`experiments.soak`)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
+import tyro
 
+from experiments.paths import REPO_ROOT
+from experiments.report import markdown, render
 from experiments.soak.monitor import Monitor
 from experiments.soak.settings import RESULTS_NAME, SoakSettings
-from experiments.soak.table import format_kb, format_mb, render_table
-from horde._state import rng_state, set_rng_state
+from horde._state import rng_state, saved_int, set_rng_state
 from horde.checkpoint import load_state, remove_checkpoint, restore_parts, save_state
 from horde.features import OneHotStateAction
 from horde.horde import Horde
@@ -28,53 +32,26 @@ from horde.robot.behaviours import TaskQLearning, sample_actions
 from horde.robot.stopping import StoppingDemons
 from horde.robot.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 
-__all__ = ["checkpoint_path", "horde_questions", "main", "run_fig1_stream", "run_horde"]
-
+TEMPLATE = REPO_ROOT / "paper" / "soak.md.j2"
 #: The seed's desired mode over one period of its square wave (5 s ROTATE, 5 s STOP at 10 Hz).
 _PERIOD = 100
 MODES = [int(m) for m in desired_mode(np.arange(_PERIOD))]
-
-
-def _surface_at(step: int, total: int) -> str:
-    return "wood" if step < total // 2 else "suspended"
-
-
-def _task_robot(
-    seed: int, epsilon: float, step_size: float
-) -> tuple[WheelBatch, TaskQLearning, np.random.Generator]:
-    """One robot of the Fig. 1 stream: its wheel, the learned square-wave task behaviour, and
-    the generator of its action draws, each from its own child of ``seed``."""
-    wheel_seq, behaviour_seq, action_seq = np.random.SeedSequence(seed).spawn(3)
-    wheel = WheelBatch("wood", 1, rng=np.random.default_rng(wheel_seq))
-    behaviour = TaskQLearning(step_size=step_size, epsilon=epsilon)
-    behaviour.reset(1, np.random.default_rng(behaviour_seq))
-    return wheel, behaviour, np.random.default_rng(action_seq)
+RUNS = ("fig1_stream", "horde")
 
 
 class _SoakRun:
-    """One soak run: a robot on the Fig. 1 stream and what learns from it, a step at a time.
-
-    Subclasses set ``name``, build their learner and define :meth:`step` and :meth:`theta`;
-    ``parts`` are what a checkpoint saves (:mod:`horde.checkpoint`)."""
-
-    name = ""
+    """One robot of the Fig. 1 stream (its wheel, the learned square-wave task behaviour and
+    its action draws, each from its own child of ``seed``) and what learns from it; ``parts``
+    are what a checkpoint saves (:mod:`horde.checkpoint`)."""
 
     def __init__(self, seed: int, epsilon: float, step_size: float) -> None:
-        self.wheel, self.behaviour, self.action_rng = _task_robot(seed, epsilon, step_size)
-        self.level = 0
-        """the velocity level the next step starts from"""
+        wheel_seq, behaviour_seq, action_seq = np.random.SeedSequence(seed).spawn(3)
+        self.wheel = WheelBatch("wood", 1, rng=np.random.default_rng(wheel_seq))
+        self.behaviour = TaskQLearning(step_size=step_size, epsilon=epsilon)
+        self.behaviour.reset(1, np.random.default_rng(behaviour_seq))
+        self.action_rng = np.random.default_rng(action_seq)
+        self.level = 0  # the velocity level the next step starts from
         self.parts: dict[str, Any] = {"run": self, "wheel": self.wheel, "behaviour": self.behaviour}
-
-    def step(self, t: int, uniform: np.ndarray) -> None:
-        """Step t with the action uniform(s) drawn for it."""
-        raise NotImplementedError
-
-    def theta(self) -> np.ndarray:
-        raise NotImplementedError
-
-    def extra(self) -> dict[str, Any]:
-        """What the results file says of this run besides the monitor's measures."""
-        return {}
 
     def get_state(self) -> dict[str, Any]:
         return {"level": self.level, "action_rng": rng_state(self.action_rng)}
@@ -123,13 +100,11 @@ class _HordeRun(_SoakRun):
 
     def __init__(self, settings: SoakSettings) -> None:
         super().__init__(settings.seed + 1, settings.horde_epsilon, settings.behaviour_step_size)
+        demon = settings.horde_demon
         self.horde = Horde(
-            OneHotStateAction((8, 2), 2),
-            horde_questions(settings.horde_questions),
-            alpha=settings.horde_demon.alpha,
-            eta=settings.horde_demon.eta,
-            lam=settings.horde_demon.lam,
-        )
+            OneHotStateAction((8, 2), 2), horde_questions(settings.horde_questions),
+            alpha=demon.alpha, eta=demon.eta, lam=demon.lam,
+        )  # fmt: skip
         self.answer_bounds = answer_bounds(settings.horde_questions)
         self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
         self._zero = np.zeros(1)
@@ -164,46 +139,32 @@ class _HordeRun(_SoakRun):
         }
 
 
-class _Progress:
-    """The ``progress`` part of a soak checkpoint: the next step, or the finished result."""
-
-    def get_state(self) -> dict[str, Any]:
-        return {}
-
-    def set_state(self, state: dict[str, Any]) -> None:
-        next_step = state.get("next_step")
-        if isinstance(next_step, bool) or not isinstance(next_step, int) or next_step < 0:
-            raise ValueError(f"next_step must be an int >= 0; got {next_step!r}")
-
-
 def checkpoint_path(settings: SoakSettings, name: str) -> Path:
     """Where the run ``name`` (``fig1_stream`` or ``horde``) keeps its checkpoint."""
     return settings.out_dir / f"soak_checkpoint_{name}.npz"
 
 
-def _checkpoint_settings(settings: SoakSettings) -> dict[str, Any]:
-    """The settings a checkpoint is valid for: all but where outputs go and how often to save."""
-    skip = ("out_dir", "table", "checkpoint_every")
-    return {k: v for k, v in dataclasses.asdict(settings).items() if k not in skip}
-
-
-def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
-    """Drive ``run`` for ``total`` steps in chunks of ``memory.sample_every`` (one block of action
-    uniforms, one memory and θ sample each), saving a checkpoint every ``checkpoint_every``
-    steps; resume from the run's checkpoint if there is one, and return its result if it is
-    of a finished run."""
+def _soak(run: _Fig1Stream | _HordeRun, settings: SoakSettings, total: int) -> dict[str, Any]:
+    """Drive ``run`` for ``total`` steps in chunks of ``memory.sample_every`` (one block of
+    action uniforms, one memory and θ sample each), saving a checkpoint every
+    ``checkpoint_every`` steps; resume from the run's checkpoint if there is one (valid for
+    these settings but out_dir, table and checkpoint_every), or return its finished result."""
     monitor = Monitor(settings.memory, run.theta)
     parts = {**run.parts, "monitor": monitor}
     path, kind = checkpoint_path(settings, run.name), f"soak {run.name}"
-    identity = _checkpoint_settings(settings)
+    skip = ("out_dir", "table", "checkpoint_every")
+    identity = {k: v for k, v in dataclasses.asdict(settings).items() if k not in skip}
     saved = load_state(path, kind, identity)
     first = 0
     if saved is not None:
         done = saved.get("progress", {})
         if isinstance(done.get("result"), dict):
             return dict(done["result"])  # the run had finished before the interruption
-        restore_parts(path, saved, {**parts, "progress": _Progress()})
-        first = int(done["next_step"])
+        restore_parts(path, {k: v for k, v in saved.items() if k != "progress"}, parts)
+        try:
+            first = saved_int(done, "next_step")
+        except ValueError as err:
+            raise ValueError(f"{path}: {err}") from err
     chunk, every = settings.memory.sample_every, settings.checkpoint_every
 
     def save(next_step: int) -> None:
@@ -213,13 +174,12 @@ def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
 
     if every:
         # Save once before the memory at start is read: the first save makes its buffers (the
-        # archive's, zlib's; about 1.5 MB), as warm-up makes the kernels. The full soak saw
-        # that step at its first save after warm-up, and flat memory for the 16 saves after.
+        # archive's, zlib's; about 1.5 MB), as warm-up makes the kernels.
         save(first)
     uniforms = np.empty((chunk, 1))  # reused: nothing is allocated per chunk after warm-up
     monitor.begin_segment(first)
     for t0 in progress(range(first, total, chunk), desc=run.name, unit="chunk"):
-        run.wheel.set_surface(_surface_at(t0, total))
+        run.wheel.set_surface("wood" if t0 < total // 2 else "suspended")
         n = min(chunk, total - t0)
         run.action_rng.random(out=uniforms[:n])
         for k in range(n):
@@ -236,6 +196,11 @@ def _soak(run: _SoakRun, settings: SoakSettings, total: int) -> dict[str, Any]:
 def run_fig1_stream(settings: SoakSettings) -> dict[str, Any]:
     """The time-to-stop demon on one robot's Fig. 1 stream for ``stream_steps`` steps."""
     return _soak(_Fig1Stream(settings), settings, settings.stream_steps)
+
+
+def run_horde(settings: SoakSettings) -> dict[str, Any]:
+    """A ``horde_questions``-demon :class:`~horde.horde.Horde` on ``horde_steps`` steps."""
+    return _soak(_HordeRun(settings), settings, settings.horde_steps)
 
 
 #: the horde's discounts, cycled through in blocks of three questions (one per policy)
@@ -282,9 +247,53 @@ def answer_bounds(n: int) -> list[float]:
     return bounds
 
 
-def run_horde(settings: SoakSettings) -> dict[str, Any]:
-    """A ``horde_questions``-demon :class:`~horde.horde.Horde` on ``horde_steps`` steps."""
-    return _soak(_HordeRun(settings), settings, settings.horde_steps)
+def format_mb(n_bytes: float | None) -> str:
+    return "n/a" if n_bytes is None else f"{n_bytes / 1e6:.2f}"
+
+
+def format_kb(n_bytes: float | None) -> str:
+    return "n/a" if n_bytes is None else f"{n_bytes / 1e3:+.0f}"
+
+
+def runs(results: dict[str, Any]) -> pd.DataFrame:
+    """One row per run: its length, speed, memory and whether it stayed finite and flat."""
+    labels = {
+        "fig1_stream": "Fig. 1 stream (time-to-stop demon, one robot)",
+        "horde": f"Horde of {results['settings']['horde_questions']} demons",
+    }
+    return pd.DataFrame(
+        {
+            "run": label,
+            "steps": f"{r['steps']:,}",
+            "wall time [s]": f"{r['wall_time_s']:.0f}",
+            "µs/step": f"{r['us_per_step']:.1f}",
+            "memory at start [MB]": format_mb(r["rss_start_bytes"]),
+            "memory at end [MB]": format_mb(r["rss_end_bytes"]),
+            "growth [kB]": format_kb(r["rss_growth_bytes"]),
+            "peak growth [kB]": format_kb(r["rss_peak_growth_bytes"]),
+            "max abs θ": f"{r['max_abs_theta']:.4g}",
+            "finite": "yes" if r["finite"] else "NO",
+            "memory flat": "yes" if r["memory_flat"] else "NO",
+        }
+        for key, label in labels.items()
+        for r in [results[key]]
+    )
+
+
+def render_table(results: dict[str, Any]) -> str:
+    """``paper/soak.md`` from the results file's content (template ``paper/soak.md.j2``)."""
+    s = results["settings"]
+    # the runs that were stopped and resumed, with their number of processes
+    resumed = {
+        k: len(results[k]["segments"]) for k in RUNS if len(results[k].get("segments", ())) > 1
+    }
+    extra = {
+        "runs": markdown(runs(results)),
+        "memory": s.get("memory", s),  # results written before memory had its own group
+        "full": SoakSettings(),
+        "resumed": resumed,
+    }
+    return render(TEMPLATE.read_text(), results | extra, TEMPLATE.parent)
 
 
 def main(settings: SoakSettings) -> dict[str, Any]:
@@ -300,9 +309,9 @@ def main(settings: SoakSettings) -> dict[str, Any]:
     atomic_write_json(settings.out_dir / RESULTS_NAME, results)
     table = render_table(results)
     atomic_write(settings.table, lambda tmp: tmp.write_text(table))
-    for key in ("fig1_stream", "horde"):  # the soak is done: nothing to resume
+    for key in RUNS:  # the soak is done: nothing to resume
         remove_checkpoint(checkpoint_path(settings, key))
-    for key in ("fig1_stream", "horde"):
+    for key in RUNS:
         r = results[key]
         print(
             f"{key}: {r['steps']:,} steps in {r['wall_time_s']:.0f} s "
@@ -311,7 +320,7 @@ def main(settings: SoakSettings) -> dict[str, Any]:
             f"peak {format_kb(r['rss_peak_growth_bytes'])} kB); max |θ| {r['max_abs_theta']:.4g}"
         )
     print(f"wrote {settings.out_dir / RESULTS_NAME} and {settings.table}")
-    bad = [k for k in ("fig1_stream", "horde") if not results[k]["memory_flat"]]
+    bad = [k for k in RUNS if not results[k]["memory_flat"]]
     if bad:
         raise SystemExit(
             f"soak failed: resident memory grew by more than "
@@ -319,3 +328,8 @@ def main(settings: SoakSettings) -> dict[str, Any]:
             "enough after its warm-up to judge it)"
         )
     return results
+
+
+def console(args: list[str] | None = None) -> None:
+    """``python -m experiments.soak``: parse the command line and run both soaks."""
+    main(tyro.cli(SoakSettings, prog="python -m experiments.soak", args=args))

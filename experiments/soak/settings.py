@@ -8,8 +8,6 @@ from pathlib import Path
 from experiments.common.settings import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
 from experiments.paths import REPO_ROOT
 
-__all__ = ["RESULTS_NAME", "TABLE_PATH", "MemoryCheckSettings", "SoakSettings"]
-
 #: The paper's rendering of the results file.
 TABLE_PATH = REPO_ROOT / "paper" / "soak.md"
 #: The results file (not ``results.json``: the report merges those, and the soak is no result).
@@ -35,11 +33,6 @@ class MemoryCheckSettings:
                 raise ValueError(f"{name} must be an int >= 0; got {value!r}")
 
 
-def _horde_demon() -> DemonSettings:
-    """The horde's GQ(λ): λ = 0.5 bootstraps, so η = 0.1 corrects the gradient."""
-    return DemonSettings(alpha=0.01, eta=0.1, lam=0.5)
-
-
 @dataclass(frozen=True)
 class SoakSettings:
     """The soak: the Fig. 1 stream for 10⁷ steps, then a 1000-demon horde for 10⁶."""
@@ -58,8 +51,10 @@ class SoakSettings:
     """steps of the horde run (half on wood, then half suspended)"""
     horde_questions: int = 1000
     """demons in the horde run"""
-    horde_demon: DemonSettings = field(default_factory=_horde_demon)
-    """every horde demon's GQ(λ)"""
+    horde_demon: DemonSettings = field(
+        default_factory=lambda: DemonSettings(alpha=0.01, eta=0.1, lam=0.5)
+    )
+    """every horde demon's GQ(λ) (λ = 0.5 bootstraps, so η = 0.1 corrects the gradient)"""
     horde_epsilon: float = 0.1
     """the task behaviour's ε in the horde run (ρ ≤ 2/ε for the STOP and ROTATE demons)"""
     memory: MemoryCheckSettings = field(default_factory=MemoryCheckSettings)
