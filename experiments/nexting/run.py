@@ -217,20 +217,13 @@ def run(settings: NextingSettings) -> dict[str, Any]:
 
 
 def console(args: list[str] | None = None) -> None:
-    """Run, then print a short table (NRMSE: 1 = the best constant, 0 = perfect)."""
+    """Run, then print each timescale's median NRMSE (1 = the best constant, 0 = perfect)."""
     settings = tyro.cli(NextingSettings, prog="python -m experiments.nexting", args=args)
     r = run(settings)["nexting"]
-    print(
-        f"nexting: {r['n_demons']} demons ({r['n_sensors']} sensors x {len(r['by_gamma'])} "
-        f"timescales), {r['n_steps']} steps ({r['log_seconds']:.0f} s) of the log"
-    )
-    print(" gamma  NRMSE first window  NRMSE 2nd half  persistence  beat persistence")
+    print(f"nexting: {r['n_demons']} demons, {r['n_steps']} steps; wrote {settings.out_dir}")
     for gamma, g in r["by_gamma"].items():
         print(
-            f"{gamma:>6} {g['nrmse_median_first_window']:>19.3f} "
-            f"{g['nrmse_median_second_half']:>15.3f} "
-            f"{g['persistence_nrmse_median_second_half']:>12.3f} "
-            f"{100 * g['fraction_beating_persistence_second_half']:>16.0f}%"
+            f"γ = {gamma}: median NRMSE {g['nrmse_median_first_window']:.3f} in the first window, "
+            f"{g['nrmse_median_second_half']:.3f} in the second half (persistence "
+            f"{g['persistence_nrmse_median_second_half']:.3f})"
         )
-    print("(median over sensors; NRMSE 1 = the best constant prediction, 0 = perfect)")
-    print(f"wrote errors.csv, trace.csv, metadata.json and results.json to {settings.out_dir}")

@@ -227,11 +227,8 @@ def horde_questions(n: int) -> list[Question]:
         p, gamma, r = _question_plan(i)
         policy = policies[p]
         if r is None:
-            out.append(
-                discounted_return_question(
-                    lambda obs: float(obs[0]), gamma, policy, name=f"level-{policy.name}-{gamma}"
-                )
-            )
+            name = f"level-{policy.name}-{gamma}"
+            out.append(discounted_return_question(lambda o: float(o[0]), gamma, policy, name=name))
         else:
             out.append(Question(constant(r), constant(0.0), constant(gamma), policy, f"r{r}-{i}"))
     return out
@@ -240,11 +237,8 @@ def horde_questions(n: int) -> list[Question]:
 def answer_bounds(n: int) -> list[float]:
     """max |cumulant| / (1 − γ) of each of :func:`horde_questions`' ``n`` questions: no true
     answer, and so no exact θ of one-hot features, is larger in magnitude."""
-    bounds = []
-    for i in range(n):
-        _, gamma, r = _question_plan(i)
-        bounds.append((N_LEVELS - 1 if r is None else abs(r)) / (1.0 - gamma))
-    return bounds
+    plans = [_question_plan(i) for i in range(n)]
+    return [(N_LEVELS - 1 if r is None else abs(r)) / (1.0 - gamma) for _, gamma, r in plans]
 
 
 def format_mb(n_bytes: float | None) -> str:

@@ -8,8 +8,6 @@ from pathlib import Path
 from experiments.common.settings import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
 from experiments.paths import REPO_ROOT
 
-#: The paper's rendering of the results file.
-TABLE_PATH = REPO_ROOT / "paper" / "soak.md"
 #: The results file (not ``results.json``: the report merges those, and the soak is no result).
 RESULTS_NAME = "soak_results.json"
 
@@ -64,7 +62,7 @@ class SoakSettings:
     them"""
     out_dir: Path = REPO_ROOT / "data" / "soak"
     """where soak_results.json goes"""
-    table: Path = TABLE_PATH
+    table: Path = REPO_ROOT / "paper" / "soak.md"
     """where the markdown table goes"""
 
     def __post_init__(self) -> None:
