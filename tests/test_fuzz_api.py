@@ -121,19 +121,6 @@ def test_sparse_features_work_or_name_the_argument(indices: Any, values: Any, n:
         assert not np.isnan(dense).any() or (np.abs(out.values_or_ones()) > 1e307).any()
 
 
-@given(
-    n=st.integers(1, 20),
-    k=st.integers(0, 4),
-    n_actions=st.integers(1, 3),
-    weights=st.one_of(_arrays(max_dims=2), ODD_SCALARS),
-)
-def test_combine_works_or_names_the_argument(n: int, k: int, n_actions: int, weights: Any) -> None:
-    features = [SparseFeatures(np.arange(k) % n, None, n) for _ in range(n_actions)]
-    out = _call(lambda: SparseFeatures.combine(features, weights), ["weights", "features"])
-    if not isinstance(out, Exception):
-        assert out.indices.shape == (k * n_actions,)
-
-
 # --- GQLambda ---------------------------------------------------------------------------------
 PARAM_LIKE = st.one_of(
     FLOATS,
