@@ -8,8 +8,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["check_index_array", "check_number", "check_positive_int", "describe"]
-
 
 def describe(x: Any) -> str:
     """What ``x`` is, for an error message: an array's dtype and shape, else its type."""
@@ -22,9 +20,7 @@ def check_index_array(
     name: str, value: Any, shape: tuple[int | None, ...], limit: int, *, verb: str = "be"
 ) -> NDArray[np.int64]:
     """``value`` as a contiguous int64 array of ``shape`` (None: any size) with every entry in
-    [0, ``limit``), or a ``ValueError`` naming ``name`` and what it got.
-
-    ``verb`` words the message for a value a callback returned ("return")."""
+    [0, ``limit``), or a ``ValueError`` naming ``name`` (``verb="return"`` for a callback's)."""
     ok_shape = (
         type(value) is np.ndarray
         and value.ndim == len(shape)
@@ -44,9 +40,8 @@ def check_index_array(
 def check_number(
     name: str, value: Any, low: float = -math.inf, high: float = math.inf, *, open_low: bool = False
 ) -> float:
-    """``value`` as a float: a real number (a ``TypeError`` otherwise, a bool included) that is
-    finite and in [``low``, ``high``] (``(low, high]`` with ``open_low``), or a ``ValueError``
-    naming ``name`` and what it got."""
+    """``value`` as a float: a real number (else a ``TypeError``, for a bool too), finite and in
+    [``low``, ``high``] (``(low, high]`` with ``open_low``), else a ``ValueError`` naming it."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise TypeError(f"{name} must be a real number; got {type(value).__name__} {value!r}")
     x = float(value)
@@ -63,8 +58,7 @@ def check_number(
 
 
 def check_positive_int(name: str, value: Any) -> int:
-    """``value`` as an int ≥ 1: a ``TypeError`` if it is not an int (a bool included), a
-    ``ValueError`` if it is below 1, each naming ``name``."""
+    """``value`` as an int ≥ 1, else a ``TypeError`` (a bool too) or ``ValueError`` naming it."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise TypeError(f"{name} must be a positive int; got {type(value).__name__} {value!r}")
     if value < 1:

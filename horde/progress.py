@@ -5,16 +5,12 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Iterable
-from typing import Any, TypeVar
+from typing import Any
 
 from tqdm.auto import tqdm
 
-__all__ = ["progress"]
 
-T = TypeVar("T")
-
-
-def progress(iterable: Iterable[T] | None = None, **kwargs: Any) -> tqdm:
+def progress(iterable: Iterable[Any] | None = None, **kwargs: Any) -> tqdm:
     """``tqdm(iterable, **kwargs)``, disabled unless told otherwise when ``CI`` is set (to
     anything but ``""``/``0``/``false``/``no``) or stderr is no terminal."""
     ci = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")

@@ -1,27 +1,12 @@
 """Provenance and interruption-safe writing for every run's outputs.
 
-Every run writes its settings, the package version and the git commit beside its data, and
-writes each file atomically (to a temporary file in the same folder, then ``os.replace``), so an
-interrupted run leaves either the old file or the new one, never half of one.
-
-Which commit a run records
---------------------------
-The commit recorded is the *source commit*: the last commit that changed one of
-:data:`SOURCE_PATHS`, the tracked files that decide what a run computes (the library, the
-experiments and their make fragments, the build settings, the raw input data and the report
-templates). It is ``git log -1 --format=%H -- SOURCE_PATHS``, not ``HEAD``. It is marked
-``-dirty`` only when one of those paths differs from that commit in the work tree or the index
-(``git status --porcelain -- SOURCE_PATHS``, which also lists new, unignored files there).
-
-Outputs (``data/`` other than ``data/raw/``, ``figures/``, ``paper/report.md``,
-``paper/benchmarks.md``), tests, CI and documentation are not source: regenerating or deleting
-them (``make clean``) never marks a run dirty, and a commit that only adds regenerated outputs
-does not change what the next rebuild records, so a rebuild of a clean checkout writes the same
-metadata bytes and leaves ``git status`` clean. A shallow clone may not hold the source commit;
-the record is then the oldest commit it has.
-
-The record holds nothing that changes from run to run on one machine (no clock time, no
-kernel version); :func:`machine_facts` gives those for outputs that are not committed.
+A run writes its settings, the package version and the git commit beside its data, each file
+atomically. The commit recorded is the *source commit*, the last one that changed
+:data:`SOURCE_PATHS` (``git log -1 -- SOURCE_PATHS``, not ``HEAD``), marked ``-dirty`` when
+``git status --porcelain -- SOURCE_PATHS`` lists anything. Outputs, tests, CI and documentation
+are not source, so regenerating or committing outputs leaves the record, and a rebuild's
+metadata bytes, unchanged. The record holds nothing that changes from run to run on one machine;
+:func:`machine_facts` gives that, for outputs that are not committed.
 """
 
 from __future__ import annotations
@@ -43,25 +28,10 @@ from typing import Any
 
 import numpy
 
-__all__ = [
-    "REPO_ROOT",
-    "SOURCE_PATHS",
-    "atomic_write",
-    "atomic_write_json",
-    "file_sha256",
-    "git_commit",
-    "machine_facts",
-    "package_version",
-    "run_metadata",
-    "to_jsonable",
-]
-
-#: The checkout horde was imported from when it is used from one (``pip install -e``): the
-#: default root of the functions below, which take the root as an argument.
+#: The checkout horde was imported from (``pip install -e``): the functions' default root.
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
-#: Git pathspecs of the tracked inputs that decide what a run computes (see the module
-#: docstring). Everything else (outputs, tests, CI, README, CHANGELOG) is not source.
+#: Git pathspecs of the tracked inputs that decide what a run computes.
 SOURCE_PATHS: tuple[str, ...] = (
     "horde",
     "experiments",
@@ -76,11 +46,10 @@ SOURCE_PATHS: tuple[str, ...] = (
 
 
 def package_version() -> str:
-    """The installed horde version, or the source tree's (its pyproject.toml) if it is not
-    installed."""
+    """The installed horde version, else the source tree's pyproject.toml's."""
     try:
         return version("horde")
-    except PackageNotFoundError:  # running from a bare source tree
+    except PackageNotFoundError:
         pyproject = REPO_ROOT / "pyproject.toml"
         return str(tomllib.loads(pyproject.read_text())["project"]["version"])
 
@@ -94,16 +63,15 @@ def _git(root: Path, *args: str) -> str:
 
 def git_commit(root: Path | None = None, paths: tuple[str, ...] = SOURCE_PATHS) -> str:
     """The source commit of the checkout at ``root`` (default :data:`REPO_ROOT`), with
-    ``-dirty`` if its sources differ (see the module docstring); ``"unknown"`` unless ``root``
-    is the top of a git work tree (an installed wheel, say). Never raises."""
+    ``-dirty`` if its sources differ; ``"unknown"`` unless ``root`` is the top of a git work
+    tree (an installed horde inside a user's repository must not record its commit). Never
+    raises."""
     root = REPO_ROOT if root is None else Path(root)
     try:
-        # Only the checkout itself: an installed horde inside some other repository (a venv in
-        # a user's project, say) must not record that project's commit.
         if Path(_git(root, "rev-parse", "--show-toplevel")).resolve() != root.resolve():
             return "unknown"
         commit = _git(root, "log", "-1", "--format=%H", "--", *paths)
-        if not commit:  # no commit touches the paths (a bare new repository, say)
+        if not commit:  # no commit touches the paths
             commit = _git(root, "rev-parse", "HEAD")
         dirty = _git(root, "status", "--porcelain", "--", *paths)
     except (OSError, subprocess.SubprocessError):
@@ -111,20 +79,10 @@ def git_commit(root: Path | None = None, paths: tuple[str, ...] = SOURCE_PATHS) 
     return commit + ("-dirty" if dirty else "")
 
 
-def _relative(path: Path, root: Path | None) -> str:
-    if root is not None and path.is_absolute():
-        for candidate in (path, path.resolve()):
-            if candidate.is_relative_to(root.resolve()):
-                return candidate.relative_to(root.resolve()).as_posix()
-    return str(path)
-
-
 def to_jsonable(value: Any, root: Path | None = None) -> Any:
-    """``value`` as plain JSON types: dataclasses and mappings to dicts, paths to strings.
-
-    With ``root``, an absolute path under ``root`` becomes a path relative to it (POSIX
-    separators), so that a record does not depend on where the checkout lives.
-    """
+    """``value`` as plain JSON types: dataclasses and mappings to dicts, paths to strings
+    (relative to ``root``, POSIX separators, when absolute and under it), numpy scalars to
+    Python's."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {k: to_jsonable(v, root) for k, v in dataclasses.asdict(value).items()}
     if isinstance(value, Mapping):
@@ -132,8 +90,12 @@ def to_jsonable(value: Any, root: Path | None = None) -> Any:
     if isinstance(value, list | tuple):
         return [to_jsonable(v, root) for v in value]
     if isinstance(value, Path):
-        return _relative(value, root)
-    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        if root is not None and value.is_absolute():
+            for candidate in (value, value.resolve()):
+                if candidate.is_relative_to(root.resolve()):
+                    return candidate.relative_to(root.resolve()).as_posix()
+        return str(value)
+    if hasattr(value, "item") and callable(value.item):
         return value.item()
     return value
 
@@ -141,13 +103,8 @@ def to_jsonable(value: Any, root: Path | None = None) -> Any:
 def run_metadata(
     settings: Any, seed: int | list[int] | None, *, root: Path | None = None, **extra: Any
 ) -> dict[str, Any]:
-    """The record written beside a run's data: settings, seed(s), version, source commit.
-
-    Paths in it are relative to ``root`` (the checkout; default :data:`REPO_ROOT`) where they
-    lie under it. It holds nothing that changes between two runs of the same source on one
-    machine, so a rebuild writes the same bytes; for clock time and the kernel see
-    :func:`machine_facts`.
-    """
+    """The record written beside a run's data: settings, seed(s), version, source commit, and
+    ``extra``; paths relative to ``root`` (default :data:`REPO_ROOT`) where they lie under it."""
     root = REPO_ROOT if root is None else Path(root)
     return {
         "settings": to_jsonable(settings, root),
@@ -161,11 +118,7 @@ def run_metadata(
 
 
 def machine_facts() -> dict[str, Any]:
-    """What changes from run to run: the clock time (UTC) and the machine's platform string.
-
-    For outputs that are not committed (a user's replay); committed records leave it out so
-    that a rebuild reproduces them byte for byte.
-    """
+    """What changes from run to run: the platform string and the clock time (UTC)."""
     return {
         "platform": platform.platform(),
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
@@ -173,18 +126,15 @@ def machine_facts() -> dict[str, Any]:
 
 
 def file_sha256(path: Path | str) -> str:
-    """The SHA-256 of the bytes of the file at ``path`` (as stored: compressed if it is)."""
+    """The SHA-256 of the bytes of the file at ``path``."""
     with open(path, "rb") as handle:
         return hashlib.file_digest(handle, "sha256").hexdigest()
 
 
 def atomic_write(path: Path | str, write: Callable[[Path], object]) -> Path:
-    """Call ``write(tmp)`` to produce a file, then move it onto ``path`` in one step.
-
-    ``write`` receives a temporary path in ``path``'s folder (same filesystem, so the final
-    ``os.replace`` is atomic). If ``write`` raises, or the process is interrupted, ``path`` is
-    untouched and the temporary file is removed.
-    """
+    """Call ``write(tmp)`` on a temporary ``.<name>.*.tmp<suffix>`` in ``path``'s folder, flush
+    it to disk, then ``os.replace`` it onto ``path``: a run killed at any point (even by
+    ``kill -9``, or a power cut) leaves the old file or the new one, never half of one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(
@@ -194,8 +144,9 @@ def atomic_write(path: Path | str, write: Callable[[Path], object]) -> Path:
     tmp = Path(tmp_name)
     try:
         write(tmp)
-        # mkstemp makes the file private (0600); give it the permissions a plain open() would.
-        umask = os.umask(0)
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        umask = os.umask(0)  # mkstemp's file is private (0600): give it open()'s permissions
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)

@@ -1,24 +1,12 @@
-"""Resumable sweeps: many (settings, seed) runs, in parallel locally or on a Slurm cluster.
+"""Resumable sweeps: many ``run(settings, seed) -> dict`` runs, locally or on a Slurm cluster.
 
-The unit of work is a *run*: a pure, picklable function ``run(settings, seed) -> dict`` whose
-result is written to one JSON file named after the run. A sweep is plain data, a list of
-:class:`RunSpec`. :func:`run_sweep` skips every run whose result file already exists *and*
-records the same settings and seed (a file from other settings is redone, never reused), so an
-interrupted sweep restarts where it stopped; each file is written atomically (to a temporary
-file, flushed to disk, then renamed), so an interrupted run, even one killed with SIGKILL,
-leaves no half-written result, and a file that is not a whole result is redone, never read.
-
-Executors:
-
-* ``"local"`` (the default): a process pool over the local cores.
-* ``"serial"``: in this process, one after another (debugging, and no pickling).
-* ``"submitit-local"``: submitit's ``LocalExecutor`` (each run a subprocess), which tests the
-  cluster path on one machine.
-* ``"slurm"``: submitit's ``AutoExecutor`` submitting one Slurm job array; pass Slurm options
-  through ``slurm_parameters`` (e.g. ``{"slurm_partition": "cpu", "timeout_min": 30}``).
-
-The last two need submitit, which horde installs only with its sweep extra (``pip install
-'horde[sweep]'``); without it they raise an ImportError that says so.
+Each run's result is written atomically to ``<out_dir>/<name>.json`` with its metadata;
+:func:`run_sweep` skips a run whose file holds a finished result of the same settings and seed,
+so a sweep interrupted even by ``kill -9`` restarts where it stopped. Executors: ``"local"``
+(a process pool), ``"serial"`` (in this process), ``"submitit-local"`` (submitit's
+``LocalExecutor``, the cluster path on one machine) and ``"slurm"`` (one Slurm job array; pass
+options in ``slurm_parameters``, e.g. ``{"slurm_partition": "cpu", "timeout_min": 30}``). The
+last two need the extra ``horde[sweep]`` (submitit).
 """
 
 from __future__ import annotations
@@ -33,14 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from horde.progress import progress
-from horde.provenance import atomic_write, run_metadata, to_jsonable
-
-__all__ = ["EXECUTORS", "RunSpec", "is_done", "load_results", "run_sweep"]
+from horde.provenance import atomic_write_json, run_metadata, to_jsonable
 
 EXECUTORS = ("local", "serial", "submitit-local", "slurm")
-_SAFE_NAME = re.compile(r"^[A-Za-z0-9._=+-]+$")
-
-RunFunction = Callable[[Any, int], Mapping[str, Any]]
 
 
 @dataclass(frozen=True)
@@ -52,49 +35,26 @@ class RunSpec:
     seed: int
 
     def __post_init__(self) -> None:
-        if not _SAFE_NAME.match(self.name):
+        if not re.fullmatch(r"[A-Za-z0-9._=+-]+", self.name):
             raise ValueError(f"name must use only letters, digits and . _ = + -; got {self.name!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be a non-negative int; got {self.seed!r}")
 
 
-def _execute(run: RunFunction, spec: RunSpec, path: Path) -> Path:
-    """Run one spec and write its result with its metadata (this is what a worker does)."""
+def _execute(run: Callable[[Any, int], Mapping[str, Any]], spec: RunSpec, path: Path) -> Path:
+    """Run one spec and write its result with its metadata (what a worker does)."""
     result = dict(run(spec.settings, spec.seed))
-    record = {"result": result, "metadata": run_metadata(spec.settings, spec.seed, run=spec.name)}
-    text = json.dumps(to_jsonable(record), indent=2) + "\n"
-
-    def write(tmp: Path) -> None:
-        # on disk before the rename, so that not even a power cut leaves a half-written result
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-
-    return atomic_write(path, write)
+    metadata = run_metadata(spec.settings, spec.seed, run=spec.name)
+    return atomic_write_json(path, {"result": result, "metadata": metadata})
 
 
-def _submitit(executor: str) -> Any:
-    """The submitit module, which horde installs only with its sweep extra."""
-    try:
-        import submitit
-    except ImportError:
-        raise ImportError(
-            f"executor {executor!r} runs through submitit, which is not installed: "
-            "pip install 'horde[sweep]'"
-        ) from None
-    return submitit
-
-
-def is_done(spec: RunSpec, path: Path) -> bool:
+def _is_done(spec: RunSpec, path: Path) -> bool:
     """True if ``path`` holds a finished result of exactly this spec's settings and seed."""
-    if not path.exists():
-        return False
     try:
         record = json.loads(path.read_text())
         metadata, result = record["metadata"], record["result"]
     except (OSError, ValueError, KeyError, TypeError):
-        return False  # unreadable, cut short or foreign: redo it
+        return False  # missing, unreadable, cut short or foreign: redo it
     if not (isinstance(result, dict) and isinstance(metadata, dict)):
         return False
     # compared as JSON text, where 1, 1.0 and True differ (as Python values they are equal)
@@ -103,7 +63,7 @@ def is_done(spec: RunSpec, path: Path) -> bool:
 
 
 def run_sweep(
-    run: RunFunction,
+    run: Callable[[Any, int], Mapping[str, Any]],
     specs: Sequence[RunSpec],
     out_dir: Path | str,
     executor: str = "local",
@@ -111,8 +71,8 @@ def run_sweep(
     slurm_parameters: Mapping[str, Any] | None = None,
     description: str = "sweep",
 ) -> list[Path]:
-    """Run every spec without a finished result of its own settings and seed (see
-    :func:`is_done`); return all result paths, in spec order.
+    """Run every spec without a finished result of its own settings and seed; return all
+    result paths, in spec order.
 
     Args:
         run: a module-level (picklable) function ``run(settings, seed) -> dict``.
@@ -134,10 +94,10 @@ def run_sweep(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{s.name}.json" for s in specs]
-    for spec in specs:  # left by a writer that was killed (kill -9 skips its clean-up)
-        for tmp in out.glob(f".{spec.name}.json.*.tmp.json"):  # see provenance.atomic_write
+    for spec in specs:  # left by a writer that was killed (see provenance.atomic_write)
+        for tmp in out.glob(f".{spec.name}.json.*.tmp.json"):
             tmp.unlink(missing_ok=True)
-    todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not is_done(s, p)]
+    todo = [(s, p) for s, p in zip(specs, paths, strict=True) if not _is_done(s, p)]
     bar = progress(total=len(specs), initial=len(specs) - len(todo), desc=description, unit="run")
     try:
         if executor == "serial" or not todo:
@@ -147,12 +107,17 @@ def run_sweep(
         elif executor == "local":
             workers = min(max_workers or os.cpu_count() or 1, len(todo))
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(_execute, run, s, p) for s, p in todo]
-                for future in as_completed(futures):
+                for future in as_completed([pool.submit(_execute, run, *job) for job in todo]):
                     future.result()
                     bar.update()
         else:
-            submitit = _submitit(executor)
+            try:
+                import submitit
+            except ImportError:
+                raise ImportError(
+                    f"executor {executor!r} runs through submitit, which is not installed: "
+                    "pip install 'horde[sweep]'"
+                ) from None
             folder = out / "_submitit"
             ex: Any
             if executor == "submitit-local":
@@ -160,10 +125,8 @@ def run_sweep(
             else:
                 ex = submitit.AutoExecutor(folder=folder, cluster="slurm")
             ex.update_parameters(**{"timeout_min": 60, **(slurm_parameters or {})})
-            jobs = ex.map_array(
-                _execute, [run] * len(todo), [s for s, _ in todo], [p for _, p in todo]
-            )
-            for job in jobs:
+            specs_todo, paths_todo = zip(*todo, strict=True)
+            for job in ex.map_array(_execute, [run] * len(todo), specs_todo, paths_todo):
                 job.result()
                 bar.update()
     finally:
