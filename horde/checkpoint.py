@@ -1,53 +1,29 @@
-"""Checkpoints: the one module that writes and reads state, in one file format.
+"""Checkpoints: the one module that writes and reads state, so that a run stopped (even by
+``kill -9``) goes on step for step, bit for bit, as if never stopped.
 
-A horde on a robot runs for days, a soak for hours; a checkpoint lets them stop (even by
-``kill -9``) and go on, giving step for step the same numbers bit for bit as a run never
-stopped. Every part that can be saved gives its settings and its state as data: a learner
-(:data:`LEARNERS`) and a :class:`~horde.horde.Horde` have ``settings()`` (the constructor's
-arguments, or what a horde must share with the one saved) and ``get_state()`` /
-``set_state(state)`` (:class:`horde._state.Stateful`), and so do the parts of a run (wheels,
-behaviours, observers). This module is the only one that turns them into files:
+A learner (:data:`LEARNERS`) or a :class:`~horde.horde.Horde` has ``settings()`` and
+``get_state()`` / ``set_state()``: :func:`save` it, :func:`load` a new learner, or
+:func:`restore` into one of equal settings. A whole run's parts (wheels, behaviours, observers)
+go through :func:`save_state`, :func:`load_state`, :func:`restore_parts` and
+:func:`remove_checkpoint` (as :mod:`experiments.common.stream_checkpoint` does).
 
-* :func:`save` a learner or a horde; :func:`load` a new learner from a file;
-  :func:`restore` a file into a learner or a horde built with the same settings;
-* :func:`save_state` the parts of a whole run under the run's settings, :func:`load_state`
-  them back (None if there is no file), :func:`restore_parts` them, and
-  :func:`remove_checkpoint` when the run is done (the stream's use of them is
-  :mod:`experiments.common.stream_checkpoint`).
-
-File format, version 4 (earlier versions are not read)
-------------------------------------------------------
-An uncompressed numpy ``.npz`` archive, read with ``np.load(path, allow_pickle=False)``: it holds
-numbers and text only and nothing in it is ever unpickled, so a checkpoint received from
-someone else cannot run code. Members:
+File format, version 4 (earlier versions are not read): an uncompressed ``.npz`` read with
+``allow_pickle=False`` (nothing in it is ever unpickled, so a received file cannot run code):
 
 ``header``
-    a 0-d unicode array holding one JSON object: ``format`` (``"horde checkpoint"``),
-    ``version`` (4), ``kind`` (a learner's class name, ``"Horde"``, or what run wrote it, e.g.
-    ``"stream"``), ``settings`` (as JSON, arrays as lists; a file is read only by a learner,
-    horde or run whose settings are equal item by item, *in type as well as value*: 1, 1.0
-    and true differ), ``parts`` (part name → {key → JSON value}: each part's non-array state;
-    a learner's or a horde's one part is ``state``), ``arrays`` (part name → the keys of its
-    state that are arrays) and ``provenance`` (the horde version and git commit that wrote
-    it, for the record; not compared).
+    a 0-d unicode array of JSON: ``format`` (``"horde checkpoint"``), ``version`` (4), ``kind``
+    (a learner's class name, ``"Horde"`` or the run's name), ``settings`` (arrays as lists;
+    the reader's must be equal item by item, in type as well as value: 1, 1.0 and true
+    differ), ``parts`` (part → its non-array state; a learner's or horde's one part is
+    ``state``), ``arrays`` (part → its array keys) and ``provenance`` (version and commit).
 ``<part>/<key>``
-    each array of each part's state (e.g. ``state/theta``, ``behaviour/q``); a 0-d array is
-    kept in the header as a JSON number.
+    each array of each part's state; a 0-d array is kept in the header as a number.
 ``sha256``
-    a 0-d unicode array: the SHA-256 of the header's JSON text followed by, for every array
-    in name order, its name, dtype, shape and bytes (:func:`checksum`).
+    SHA-256 of the header text and each array's name, dtype, shape and bytes (:func:`checksum`).
 
-Writes are atomic (a temporary file in the same folder, flushed to disk, then renamed), so a
-run killed while saving leaves the previous checkpoint whole; a float array holding NaN or
-infinity is refused. A file that is truncated, corrupt, of another format, version or kind,
-or whose checksum does not match is a ``ValueError`` naming the file; so is one whose settings
-differ from what reads it (naming the first setting that differs), and one whose state does
-not fit a part (naming the part and the key).
-
-Adding a learner: give it ``settings()``, ``get_state()`` and ``set_state()`` (as
-:class:`horde.learners.base.LinearLearnerBase` does) and export it from :mod:`horde.learners`:
-:data:`LEARNERS` lists what that package exports. Bump
-:data:`VERSION` when the layout changes.
+Writes are atomic (:func:`horde.provenance.atomic_write`); NaN or infinity is refused. A file
+truncated, corrupt, of another format, version or kind, of other settings (the first that
+differs is named) or a state that does not fit is a ``ValueError`` naming the file.
 """
 
 from __future__ import annotations
@@ -55,7 +31,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import os
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -70,31 +45,17 @@ from horde._state import FlatState, _short, state_of
 from horde.horde import Horde
 from horde.provenance import atomic_write, git_commit, package_version, to_jsonable
 
-__all__ = [
-    "FORMAT",
-    "LEARNERS",
-    "VERSION",
-    "checksum",
-    "first_difference",
-    "load",
-    "load_state",
-    "remove_checkpoint",
-    "restore",
-    "restore_parts",
-    "save",
-    "save_state",
-]
-
 FORMAT = "horde checkpoint"
 VERSION = 4
 Learner = learners.GQLambda | learners.TrueOnlineGQLambda | learners.AutostepGQLambda
-#: The learners a checkpoint can hold, by the class name its ``kind`` records.
+#: Every learner a file can hold, by class name: those :mod:`horde.learners` exports.
 LEARNERS: dict[str, type[Learner]] = {name: getattr(learners, name) for name in learners.__all__}
-"""Every learner a file can hold, by class name: those :mod:`horde.learners` exports."""
-_HEADER, _CHECKSUM = "header", "sha256"
+_PICKLED = (
+    "holds a pickled object; a horde checkpoint holds only arrays of numbers and text, and "
+    "pickles are never loaded (they can run code)"
+)
 
 
-# --- learners and hordes ------------------------------------------------------------------------
 def save(obj: Learner | Horde, path: Path | str) -> Path:
     """Write a learner's or a horde's settings and state to ``path`` atomically; the path."""
     return save_state(path, _kind(obj), obj.settings(), {"state": obj.get_state()})
@@ -112,17 +73,13 @@ def load(path: Path | str) -> Learner:
             f"({', '.join(sorted(LEARNERS))}); a horde's is read with restore(horde, path)"
         )
     try:
-        kwargs: dict[str, Any] = {
-            k: np.asarray(v) if isinstance(v, list) else v for k, v in settings.items()
-        }
-        learner = cls(**kwargs)
+        learner = cls(
+            **{k: np.asarray(v) if isinstance(v, list) else v for k, v in settings.items()}
+        )
     except (TypeError, ValueError) as err:
         raise ValueError(f"{path}: the checkpoint's learner settings are invalid ({err})") from err
-    restore_parts(
-        path,
-        _parts(path, header, arrays, cls.__name__, _json(learner.settings())),
-        {"state": learner},
-    )
+    parts = _parts(path, header, arrays, cls.__name__, _json(learner.settings()))
+    restore_parts(path, parts, {"state": learner})
     return learner
 
 
@@ -131,12 +88,12 @@ def restore(obj: Learner | Horde, path: Path | str) -> None:
     settings (anything that differs is a ``ValueError`` naming it, and changes nothing)."""
     path = Path(path)
     header, arrays = _read(path)
-    saved = _parts(path, header, arrays, _kind(obj), _json(obj.settings()))
-    restore_parts(path, saved, {"state": obj})
+    restore_parts(
+        path, _parts(path, header, arrays, _kind(obj), _json(obj.settings())), {"state": obj}
+    )
 
 
 def _kind(obj: object) -> str:
-    """What a checkpoint of ``obj`` is of: ``"Horde"`` or the learner's class name."""
     if isinstance(obj, Horde):
         return "Horde"
     if LEARNERS.get(type(obj).__name__) is not type(obj):
@@ -147,9 +104,9 @@ def _kind(obj: object) -> str:
     return type(obj).__name__
 
 
-# --- whole runs ---------------------------------------------------------------------------------
 def save_state(path: Path | str, kind: str, settings: Any, parts: Mapping[str, FlatState]) -> Path:
     """Write every part's state and the ``settings`` it was made with to ``path`` (atomically)."""
+    path = Path(path)
     json_parts: dict[str, dict[str, Any]] = {}
     array_keys: dict[str, list[str]] = {}
     arrays: dict[str, NDArray[Any]] = {}
@@ -157,22 +114,36 @@ def save_state(path: Path | str, kind: str, settings: Any, parts: Mapping[str, F
         json_parts[name], array_keys[name] = {}, []
         for key, value in state.items():
             if isinstance(value, np.ndarray) and value.ndim == 0:
-                json_parts[name][key] = value.item()  # a 0-d array is a number
+                json_parts[name][key] = value.item()
             elif isinstance(value, np.ndarray):
+                if value.dtype.kind == "f" and not np.isfinite(value).all():
+                    raise ValueError(
+                        f"{path}: cannot checkpoint {name}/{key}: it holds NaN or infinity "
+                        "(reset the learner first)"
+                    )
                 array_keys[name].append(key)
-                arrays[f"{name}/{key}"] = value
+                arrays[f"{name}/{key}"] = np.ascontiguousarray(value)
             else:
                 json_parts[name][key] = to_jsonable(value)
-    header = {
-        "format": FORMAT,
-        "version": VERSION,
-        "kind": kind,
-        "settings": _json(settings),
-        "parts": json_parts,
-        "arrays": array_keys,
-        "provenance": _provenance(),
-    }
-    return _write(Path(path), header, arrays)
+    text = json.dumps(
+        {
+            "format": FORMAT,
+            "version": VERSION,
+            "kind": kind,
+            "settings": _json(settings),
+            "parts": json_parts,
+            "arrays": array_keys,
+            "provenance": _provenance(),
+        },
+        sort_keys=True,
+    )
+    members = {"header": np.array(text), "sha256": np.array(checksum(text, arrays)), **arrays}
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:  # a file object: numpy must not append ".npz" to the name
+            np.savez(f, **members)  # type: ignore[arg-type]
+
+    return atomic_write(path, write)
 
 
 def load_state(path: Path | str, kind: str, settings: Any) -> dict[str, FlatState] | None:
@@ -204,8 +175,7 @@ def restore_parts(
 
 
 def remove_checkpoint(path: Path | str) -> None:
-    """Delete a finished run's checkpoint, and any temporary file a run killed while saving
-    left beside it (:func:`horde.provenance.atomic_write` names them ``.<name>.*.tmp<suffix>``)."""
+    """Delete a finished run's checkpoint and any temporary file a killed save left beside it."""
     path = Path(path)
     for stale in path.parent.glob(f".{path.name}.*.tmp{path.suffix}"):
         stale.unlink(missing_ok=True)
@@ -219,8 +189,7 @@ def first_difference(saved: Any, here: Any, where: str = "") -> str | None:
         for key in sorted(set(saved) | set(here), key=str):
             inner = f"{where}.{key}" if where else str(key)
             if key not in saved or key not in here:
-                side = "the file" if key not in here else "this run"
-                return f"{inner}: only {side} has it"
+                return f"{inner}: only {'the file' if key not in here else 'this run'} has it"
             found = first_difference(saved[key], here[key], inner)
             if found:
                 return found
@@ -236,10 +205,8 @@ def first_difference(saved: Any, here: Any, where: str = "") -> str | None:
     return f"{where or 'settings'}: {_short(saved)} in the file, {_short(here)} here"
 
 
-# --- the file -----------------------------------------------------------------------------------
 def _json(value: Any) -> Any:
-    """Settings as JSON: arrays as lists (floats survive JSON exactly: Python writes the
-    shortest repr that reads back equal), dataclasses and mappings as dicts."""
+    """Settings as JSON, arrays as lists (floats survive JSON exactly)."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, Mapping):
@@ -250,11 +217,7 @@ def _json(value: Any) -> Any:
 
 
 def _parts(
-    path: Path,
-    header: dict[str, Any],
-    arrays: dict[str, NDArray[Any]],
-    kind: str,
-    settings: Any,
+    path: Path, header: dict[str, Any], arrays: dict[str, NDArray[Any]], kind: str, settings: Any
 ) -> dict[str, FlatState]:
     """The parts' states of a file read by :func:`_read`, after checking its kind and settings."""
     if header.get("kind") != kind:
@@ -287,43 +250,19 @@ def checksum(header_text: str, arrays: Mapping[str, NDArray[Any]]) -> str:
     return digest.hexdigest()
 
 
-def _write(path: Path, header: dict[str, Any], arrays: dict[str, NDArray[Any]]) -> Path:
-    for name, arr in arrays.items():
-        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
-            raise ValueError(
-                f"{path}: cannot checkpoint {name}: it holds NaN or infinity (reset the learner "
-                "first)"
-            )
-    text = json.dumps(header, sort_keys=True)
-    members = {
-        _HEADER: np.array(text),
-        _CHECKSUM: np.array(checksum(text, arrays)),
-        **{name: np.ascontiguousarray(arr) for name, arr in arrays.items()},
-    }
-
-    def write(tmp: Path) -> None:
-        # a file object, so that numpy does not append ".npz" to the temporary name
-        with open(tmp, "wb") as f:
-            np.savez(f, **members)  # type: ignore[arg-type]
-            f.flush()
-            os.fsync(f.fileno())
-
-    return atomic_write(path, write)
-
-
 def _read(path: Path) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
     """The header and arrays of a checkpoint, checked for format, version and checksum."""
     arrays = _load_arrays(path)
     texts = {}
-    for special in (_HEADER, _CHECKSUM):
+    for special in ("header", "sha256"):
         arr = arrays.pop(special, None)
         if arr is None or arr.dtype.kind != "U" or arr.shape != ():
             raise ValueError(f"{path}: not a horde checkpoint (no {special!r} text member)")
         texts[special] = str(arr)
-    if checksum(texts[_HEADER], arrays) != texts[_CHECKSUM]:
+    if checksum(texts["header"], arrays) != texts["sha256"]:
         raise ValueError(f"{path}: corrupt checkpoint (its SHA-256 checksum does not match)")
     try:
-        header = json.loads(texts[_HEADER])
+        header = json.loads(texts["header"])
     except ValueError as err:
         raise ValueError(f"{path}: corrupt checkpoint header ({err})") from err
     found = header.get("format") if isinstance(header, dict) else None
@@ -344,29 +283,20 @@ def _load_arrays(path: Path) -> dict[str, NDArray[Any]]:
         raise FileNotFoundError(f"{path}: no such checkpoint")
     if not path.is_file():
         raise ValueError(f"{path}: a checkpoint must be a file")
-    pickled = (
-        "holds a pickled object; a horde checkpoint holds only arrays of numbers and text, and "
-        "pickles are never loaded (they can run code)"
-    )
+    arrays: dict[str, NDArray[Any]] = {}
+    member = ""
     try:
         loaded = np.load(path, allow_pickle=False)
-    except ValueError as err:
-        why = pickled if "pickle" in str(err) else f"not a horde checkpoint ({err})"
-        raise ValueError(f"{path}: {why}") from err
-    except (OSError, EOFError, zipfile.BadZipFile) as err:
-        raise ValueError(f"{path}: not a readable horde checkpoint ({err})") from err
-    if not isinstance(loaded, np.lib.npyio.NpzFile):
-        raise ValueError(f"{path}: not a horde checkpoint (a single array, not an .npz archive)")
-    arrays: dict[str, NDArray[Any]] = {}
-    name = ""
-    try:
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            return {}  # a single array: no header, refused by _read
         with loaded:
             for name in loaded.files:
+                member = f"member {name!r} "
                 arrays[name] = loaded[name]
     except ValueError as err:
         if "pickle" in str(err) or "Object arrays" in str(err):
-            raise ValueError(f"{path}: member {name!r} {pickled}") from err
-        raise ValueError(f"{path}: corrupt checkpoint (member {name!r}: {err})") from err
+            raise ValueError(f"{path}: {member}{_PICKLED}") from err
+        raise ValueError(f"{path}: corrupt checkpoint ({member}{err})") from err
     except (OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
         raise ValueError(f"{path}: truncated or corrupt checkpoint ({err})") from err
     return arrays

@@ -1,18 +1,7 @@
-"""State-action features φ(s, a) for the demons.
+"""State-action features φ(s, a) for the demons (the seed's Q^w(s, a) = wᵀφ(s, a)).
 
-A feature function maps an observation to the features of every action at once, because the
-horde needs both φ(s_t, a_t) and φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a) (the seed paper's
-Q^w(s, a) = wᵀφ(s, a); Maei & Sutton's φ and φ̄).
-
-Two kinds are provided:
-
-* :class:`OneHotStateAction`: a discretised state (a tuple of small integers) is one-hot
-  encoded, then crossed with the action, so exactly one of the ``n_states · n_actions``
-  features is active. The seed's representation (8 velocity levels × the desired-mode bit = 16
-  state bits, crossed with the 2 actions = 32 features) is one of these,
-  :func:`horde.robot.encoding.seed_features`.
-* Any :class:`FeatureFunction` subclass: return a dense ``(n_actions, n_features)`` matrix, or
-  the active indices ``(n_actions, k)`` of binary features (sparse, for large hordes).
+A feature function gives the features of every action of an observation at once: the horde
+needs φ(s_t, a_t) and φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a).
 """
 
 from __future__ import annotations
@@ -23,15 +12,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FeatureFunction", "OneHotStateAction"]
-
 
 class FeatureFunction(abc.ABC):
-    """φ(s, a) for every action of one observation.
-
-    Subclasses set ``n_features`` and ``n_actions`` and implement :meth:`active_indices`
-    (binary features, ``is_sparse = True``) or :meth:`dense` (``is_sparse = False``).
-    """
+    """φ(s, a) for every action of one observation. Subclasses set ``n_features`` and
+    ``n_actions`` and implement :meth:`active_indices` (binary features, ``is_sparse = True``)
+    or :meth:`dense` (``is_sparse = False``)."""
 
     n_features: int
     n_actions: int
@@ -39,9 +24,8 @@ class FeatureFunction(abc.ABC):
 
     def dense(self, observation: Any) -> np.ndarray:
         """φ(s, ·) as a float64 array of shape ``(n_actions, n_features)``."""
-        indices = self.active_indices(observation)
         out = np.zeros((self.n_actions, self.n_features))
-        np.put_along_axis(out, indices, 1.0, axis=1)
+        np.put_along_axis(out, self.active_indices(observation), 1.0, axis=1)
         return out
 
     def active_indices(self, observation: Any) -> np.ndarray:
@@ -50,17 +34,16 @@ class FeatureFunction(abc.ABC):
 
 
 class OneHotStateAction(FeatureFunction):
-    """One-hot features of a discretised state crossed with the action.
-
-    The state is a tuple of integers ``(x_1, …, x_m)`` with ``0 ≤ x_j < sizes[j]``; its index is
-    the mixed-radix number ``s = ((x_1 · sizes[2] + x_2) · sizes[3] + …)``, and φ(s, a) has the
-    single active index ``a · n_states + s``.
+    """One-hot features of a discretised state crossed with the action: the state
+    ``(x_1, …, x_m)``, ``0 ≤ x_j < sizes[j]``, has the mixed-radix index
+    s = ((x_1 · sizes[2] + x_2) · sizes[3] + …), and φ(s, a) the one active index
+    a · n_states + s. The seed's 16 state bits × 2 actions are
+    :func:`horde.robot.encoding.seed_features`.
 
     Args:
         sizes: the number of values of each state component, e.g. ``(8, 2)``.
         n_actions: the number of actions.
-        discretise: maps an observation to the state tuple; the identity if omitted (then the
-            observation must already be a tuple or array of integers).
+        discretise: maps an observation to the state tuple; the identity if omitted.
     """
 
     is_sparse = True
@@ -84,60 +67,45 @@ class OneHotStateAction(FeatureFunction):
         self._action_offsets = (np.arange(self.n_actions, dtype=np.int64) * self.n_states)[:, None]
 
     def state_index(self, observation: Any) -> int:
-        """The index s of the observation's discretised state, in ``[0, n_states)``.
-
-        Each component must be an integer (an int, a numpy integer, or a float with an integer
-        value); anything else, e.g. a level of 1.99, is an error rather than truncated.
-        """
+        """The index s of the observation's state, in ``[0, n_states)``; a component that is
+        not an integer (an int, numpy integer, or float of integer value) is an error."""
         state = self._discretise(observation) if self._discretise is not None else observation
-        if type(state) is tuple and len(state) == len(self.sizes):
+        if type(state) is tuple and len(state) == len(self.sizes):  # the common case, fast
             index = 0
             for x, size in zip(state, self.sizes, strict=True):
                 if type(x) is not int or not 0 <= x < size:
-                    break  # not the common case: the careful path below says what is wrong
+                    break  # the careful path below says what is wrong
                 index = index * size + x
             else:
                 return index
-        return self._checked_state_index(state)
-
-    def _checked_state_index(self, state: Any) -> int:
+        m = len(self.sizes)
         try:
-            components = list(state)
+            parts = list(state)
         except TypeError as err:
             raise TypeError(
-                f"observation must discretise to a sequence of {len(self.sizes)} ints; "
-                f"got {state!r}"
+                f"observation must discretise to a sequence of {m} ints; got {state!r}"
             ) from err
-        parts = []
-        for j, x in enumerate(components):
-            if isinstance(x, bool | np.bool_):
-                value: Any = int(x)
-            elif isinstance(x, int | np.integer):
-                value = int(x)
-            elif isinstance(x, float | np.floating) and float(x).is_integer():
-                value = int(x)
-            elif isinstance(x, float | np.floating):
-                raise ValueError(
-                    f"state component {j} must be an integer; got {float(x)!r} (state {state!r})"
-                )
-            else:
-                raise TypeError(
-                    f"observation must discretise to a sequence of {len(self.sizes)} ints; "
-                    f"component {j} is {type(x).__name__} {x!r}"
-                )
-            parts.append(value)
-        if len(parts) != len(self.sizes):
+        if len(parts) != m:
             raise ValueError(
-                f"discretised state must have {len(self.sizes)} components (sizes {self.sizes}); "
+                f"discretised state must have {m} components (sizes {self.sizes}); "
                 f"got {len(parts)}: {parts}"
             )
         index = 0
         for j, (x, size) in enumerate(zip(parts, self.sizes, strict=True)):
-            if not 0 <= x < size:
-                raise ValueError(
-                    f"state component {j} must be in [0, {size}); got {x} (state {parts})"
+            if not isinstance(x, int | float | np.integer | np.floating | np.bool_):
+                raise TypeError(
+                    f"observation must discretise to a sequence of {m} ints; component {j} is "
+                    f"{type(x).__name__} {x!r}"
                 )
-            index = index * size + x
+            if isinstance(x, float | np.floating) and not float(x).is_integer():
+                raise ValueError(
+                    f"state component {j} must be an integer; got {x!r} (state {state!r})"
+                )
+            if not 0 <= int(x) < size:
+                raise ValueError(
+                    f"state component {j} must be in [0, {size}); got {x} (state {state!r})"
+                )
+            index = index * size + int(x)
         return index
 
     def index(self, observation: Any, action: int) -> int:

@@ -1,46 +1,28 @@
-"""Questions q = ⟨r, z, γ, π⟩ and target policies.
+"""Questions q = ⟨r, z, γ, π⟩ and target policies (seed paper, Sec. II).
 
-A demon answers one question with a generalized value function (seed paper, Sec. II):
+A demon answers one question with a generalized value function
 
     Q^q(s, a) = E[r_{t+1} + … + r_{t+T} + z_{t+T} | s_t = s, a_t = a],
 
-where the target policy π is followed after a, the cumulant r is collected every step, the
-episode continues each step with probability γ (Maei & Sutton's β = 1 − γ is the termination
-probability), and the outcome z is collected on termination.
-
-Here r, z and γ are functions of the transition ``(observation, action, next_observation)``;
-they give r_{t+1}, z_{t+1} and γ_{t+1}. π gives the action probabilities for an observation.
+following the target policy π after a: the cumulant r is collected every step, the episode
+continues each step with probability γ (Maei & Sutton's termination probability is β = 1 − γ)
+and the outcome z is collected on termination. r, z and γ are functions of the transition
+``(observation, action, next_observation)``; π gives the action probabilities of an observation.
 """
 
 from __future__ import annotations
 
 import abc
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-__all__ = [
-    "ConstantPolicy",
-    "DeterministicPolicy",
-    "Policy",
-    "Question",
-    "TransitionFunction",
-    "check_probabilities",
-    "constant",
-    "constant_value",
-    "discounted_return_question",
-    "stopping_time_question",
-]
 
 #: r, z or γ: a function of (observation, action, next_observation) giving a float.
 TransitionFunction = Callable[[Any, int, Any], float]
 
 _PROBABILITY_TOLERANCE = 1e-9
-#: The attribute that :func:`constant` sets on the functions it makes, so that a horde can read
-#: their value once instead of calling them every step.
-CONSTANT_VALUE_ATTRIBUTE = "constant_value"
 
 
 def check_probabilities(probabilities: Any, n_actions: int, name: str = "probabilities") -> None:
@@ -70,8 +52,8 @@ class Policy(abc.ABC):
 
     @property
     def key(self) -> Hashable:
-        """Policies with equal keys give the same probabilities for every observation, so a
-        horde computes φ̄ once for all of their demons. By default each object is its own."""
+        """Equal keys promise equal probabilities everywhere (a horde then computes φ̄ once for
+        all their demons); by default each object is its own."""
         return ("object", id(self))
 
 
@@ -109,14 +91,13 @@ class DeterministicPolicy(ConstantPolicy):
             raise ValueError(f"n_actions must be a positive int; got {n_actions!r}")
         if not isinstance(action, int | np.integer) or not 0 <= action < n_actions:
             raise ValueError(f"action must be an int in [0, {n_actions}); got {action!r}")
-        p = np.zeros(n_actions)
-        p[action] = 1.0
-        super().__init__(p, name=name or f"always{action}")
+        super().__init__(np.eye(n_actions)[action], name=name or f"always{action}")
         self.action = int(action)
 
 
 def constant(value: float) -> TransitionFunction:
-    """A transition function that always returns ``value`` (e.g. r = 1, z = 0)."""
+    """A transition function that always returns ``value`` (e.g. r = 1, z = 0); a horde reads
+    its value once (:func:`constant_value`) instead of calling it every step."""
     value = float(value)
     if not np.isfinite(value):
         raise ValueError(f"value must be finite; got {value!r}")
@@ -125,34 +106,27 @@ def constant(value: float) -> TransitionFunction:
         return value
 
     _constant.__name__ = f"constant({value!r})"
-    setattr(_constant, CONSTANT_VALUE_ATTRIBUTE, value)
+    _constant.constant_value = value  # type: ignore[attr-defined]
     return _constant
 
 
 def constant_value(function: TransitionFunction) -> float | None:
     """The value of a function made by :func:`constant`, or None for any other function."""
-    value = getattr(function, CONSTANT_VALUE_ATTRIBUTE, None)
+    value = getattr(function, "constant_value", None)
     return value if type(value) is float else None
 
 
 @dataclass(frozen=True)
 class Question:
-    """q = ⟨r, z, γ, π⟩ (seed paper, Sec. II), with a name for tables and plots.
-
-    Attributes:
-        cumulant: r(s_t, a_t, s_{t+1}) = r_{t+1}, collected every step.
-        outcome: z(s_t, a_t, s_{t+1}) = z_{t+1}, collected when the question terminates.
-        continuation: γ(s_t, a_t, s_{t+1}) = γ_{t+1} in [0, 1]; 1 − γ is the termination
-            probability β of Maei & Sutton (2010).
-        policy: the target policy π.
-        name: a label.
-    """
+    """q = ⟨r, z, γ, π⟩, with a name for tables and plots: ``cumulant`` r_{t+1}, collected
+    every step; ``outcome`` z_{t+1}, collected on termination; ``continuation`` γ_{t+1} in
+    [0, 1]; the target ``policy`` π."""
 
     cumulant: TransitionFunction
     outcome: TransitionFunction
     continuation: TransitionFunction
     policy: Policy
-    name: str = field(default="question")
+    name: str = "question"
 
     def __post_init__(self) -> None:
         for attr in ("cumulant", "outcome", "continuation"):
@@ -171,50 +145,25 @@ def stopping_time_question(
     n_actions: int = 2,
     name: str = "time_to_stop",
 ) -> Question:
-    """The seed's question q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ (Sec. III).
-
-    Its answer Q(s, a) is the expected number of steps, counting the step that takes a, until the
-    velocity reading of ``next_observation`` is 0 when STOP is applied from then on: a wheel
-    that reads 0 right after the action gives 1.
-
-    Args:
-        is_moving: ``is_moving(observation)`` is True when the wheel's velocity reading is not 0.
-        stop_action: the index of STOP.
-        n_actions: the number of actions.
-    """
+    """The seed's question q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ (Sec. III): Q(s, a)
+    is the expected number of steps, counting a's, until ``is_moving(next_observation)`` is
+    False when STOP is applied from then on (1 if the wheel reads 0 right after a)."""
 
     def continuation(observation: Any, action: int, next_observation: Any) -> float:
         return 1.0 if is_moving(next_observation) else 0.0
 
-    return Question(
-        cumulant=constant(1.0),
-        outcome=constant(0.0),
-        continuation=continuation,
-        policy=DeterministicPolicy(stop_action, n_actions, name="STOP"),
-        name=name,
-    )
+    policy = DeterministicPolicy(stop_action, n_actions, name="STOP")
+    return Question(constant(1.0), constant(0.0), continuation, policy, name)
 
 
 def discounted_return_question(
-    signal: Callable[[Any], float],
-    gamma: float,
-    policy: Policy,
-    name: str = "nexting",
+    signal: Callable[[Any], float], gamma: float, policy: Policy, name: str = "nexting"
 ) -> Question:
-    """A constant-γ prediction of a signal of the next observation (nexting):
-    q = ⟨r = signal(s_{t+1}), z = 0, γ, π⟩, whose answer is Σ_k γ^k signal_{t+k+1} under π.
-    """
+    """Nexting, q = ⟨r = signal(s_{t+1}), z = 0, γ, π⟩: Σ_k γ^k signal_{t+k+1} under π."""
     if not 0.0 <= float(gamma) <= 1.0:
         raise ValueError(f"gamma must be in [0, 1]; got {gamma!r}")
-    gamma = float(gamma)
 
     def cumulant(observation: Any, action: int, next_observation: Any) -> float:
         return float(signal(next_observation))
 
-    return Question(
-        cumulant=cumulant,
-        outcome=constant(0.0),
-        continuation=constant(gamma),
-        policy=policy,
-        name=name,
-    )
+    return Question(cumulant, constant(0.0), constant(float(gamma)), policy, name)
