@@ -1,10 +1,10 @@
 """horde: many off-policy GQ(λ) demons learning from one robot's sensorimotor stream.
 
 Reproduces and extends Modayil, Pilarski, White, Degris & Sutton, "Off-Policy Knowledge
-Maintenance for Robots" (the seed paper).
+Maintenance for Robots" (the seed paper). Every name imported here is public API.
 """
 
-from __future__ import annotations
+# ruff: noqa: F401
 
 from typing import Any
 
@@ -39,47 +39,8 @@ from horde.sparse import SparseFeatures
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "FIG1_STATE",
-    "N_SEED_STATES",
-    "ROTATE",
-    "STOP",
-    "SURFACES",
-    "AutostepGQLambda",
-    "ConstantPolicy",
-    "DeterministicPolicy",
-    "FeatureFunction",
-    "GQLambda",
-    "Horde",
-    "HordeStep",
-    "OneHotStateAction",
-    "Policy",
-    "Question",
-    "SparseFeatures",
-    "StoppingDemons",
-    "StoppingTime",
-    "Surface",
-    "TrueOnlineGQLambda",
-    "WheelBatch",
-    "WheelEnv",
-    "WheelParams",
-    "WheelState",
-    "__version__",
-    "constant",
-    "discounted_return_question",
-    "empirical_stopping_steps",
-    "make_params",
-    "roll_out",
-    "seed_features",
-    "seed_state",
-    "stop_rho",
-    "stopping_steps",
-    "stopping_time_question",
-]
-
-# horde/Wheel-v0 is registered on import, so that gymnasium.make("horde/Wheel-v0") works after
-# ``import horde``, when gymnasium (the extra horde[gym]) is installed; the env's own module,
-# horde.robot.wheel_env, is loaded only when the env is made or ``horde.WheelEnv`` is first used.
+# gymnasium.make("horde/Wheel-v0") works after ``import horde`` when the extra horde[gym] is
+# installed; horde.robot.wheel_env is loaded only when the env is made or horde.WheelEnv used.
 try:
     import gymnasium as _gym
 except ImportError:
@@ -90,7 +51,7 @@ else:
 
 
 def __getattr__(name: str) -> Any:
-    if name == "WheelEnv":  # imported lazily: it needs the optional gymnasium
+    if name == "WheelEnv":  # lazily: it needs the optional gymnasium
         from horde.robot.wheel_env import WheelEnv
 
         return WheelEnv

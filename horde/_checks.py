@@ -1,7 +1,5 @@
 """Argument checks shared by the library's classes (one wording for one kind of mistake)."""
 
-from __future__ import annotations
-
 import math
 from typing import Any
 

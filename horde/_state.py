@@ -2,24 +2,11 @@
 ``get_state() -> FlatState`` (everything needed to continue exactly) and ``set_state(state)``
 (a ``ValueError`` naming the key if it does not fit); :mod:`horde.checkpoint` writes them."""
 
-from __future__ import annotations
-
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-
-__all__ = [
-    "FlatState",
-    "part_of",
-    "prefixed",
-    "restore_array",
-    "rng_state",
-    "saved_int",
-    "set_rng_state",
-    "state_of",
-]
 
 FlatState = dict[str, Any]
 """A part's state: keys to numpy arrays or JSON values."""

@@ -26,8 +26,6 @@ truncated, corrupt, of another format, version or kind, of other settings (the f
 differs is named) or a state that does not fit is a ``ValueError`` naming the file.
 """
 
-from __future__ import annotations
-
 import functools
 import hashlib
 import json

@@ -4,8 +4,6 @@ A feature function gives the features of every action of an observation at once:
 needs φ(s_t, a_t) and φ̄_{t+1} = Σ_a π(a|s_{t+1}) φ(s_{t+1}, a).
 """
 
-from __future__ import annotations
-
 import abc
 from collections.abc import Callable, Sequence
 from typing import Any

@@ -1,18 +1,12 @@
 """The horde: many demons learning off-policy from one sensorimotor stream.
 
-A :class:`Horde` owns the features φ(s, a) and one learner row per demon d, whose question
-q_d = ⟨r_d, z_d, γ_d, π_d⟩ it learns from each transition with the importance-sampling ratio
+Demon d learns its question q_d = ⟨r_d, z_d, γ_d, π_d⟩ from each transition with the ratio
 ρ_{d,t} = π_d(a_t|s_t) / b(a_t|s_t) and the expected next features
-φ̄_{d,t+1} = Σ_a π_d(a|s_{t+1}) φ(s_{t+1}, a) (computed once per distinct target policy). A step
-returns the seed's curiosity reward (Eq. 1), r_c^t = Σ_d ‖θ_{d,t+1} − θ_{d,t}‖ (ℓ2 by default:
-the seed does not say which norm).
-
-Constant policies and :func:`~horde.questions.constant` signals are checked when the horde is
-built; whatever changes with the observation is checked every step (the learner checks ρ, r,
-z, γ and φ itself).
+φ̄_{d,t+1} = Σ_a π_d(a|s_{t+1}) φ(s_{t+1}, a) (once per distinct target policy). A step returns
+the seed's curiosity reward (Eq. 1) r_c^t = Σ_d ‖θ_{d,t+1} − θ_{d,t}‖ (ℓ2 unless told: the
+seed does not say). Constant policies and signals are checked when the horde is built, all else
+every step (the learner checks ρ, r, z, γ and φ itself).
 """
-
-from __future__ import annotations
 
 import math
 from collections.abc import Callable, Hashable, Sequence
@@ -25,14 +19,7 @@ from numpy.typing import NDArray
 from horde._checks import check_index_array, describe
 from horde.features import FeatureFunction, OneHotStateAction
 from horde.learners.gq import GQLambda
-from horde.questions import (
-    _PROBABILITY_TOLERANCE,
-    ConstantPolicy,
-    Policy,
-    Question,
-    check_probabilities,
-    constant_value,
-)
+from horde.questions import ConstantPolicy, Policy, Question, check_probabilities, constant_value
 from horde.sparse import SparseFeatures
 
 _NORMS: dict[Any, float] = {1: 1.0, 2: 2.0, "inf": np.inf, np.inf: np.inf}
@@ -55,14 +42,13 @@ class _Signal:
     """One of r, z, γ for every demon: ``base`` holds the constant questions' values (checked
     once), ``calls`` the (demon, function) pairs called every step."""
 
-    def __init__(
-        self, name: str, lo: float, hi: float, questions: Sequence[Question], attr: str
-    ) -> None:
-        self.name, self.lo, self.hi, self.questions = name, lo, hi, questions
+    def __init__(self, name: str, lo: float, hi: float, questions: list[Question]) -> None:
+        self.name, self.lo, self.hi = name, lo, hi
+        self.question_names = [q.name for q in questions]
         self.base = np.zeros(len(questions))
         self.calls: list[tuple[int, Callable[[Any, int, Any], Any]]] = []
         for d, q in enumerate(questions):
-            function = getattr(q, attr)
+            function = getattr(q, "continuation" if name == "gamma" else name)
             value = constant_value(function)
             if value is None:
                 self.calls.append((d, function))
@@ -72,21 +58,15 @@ class _Signal:
 
     def check(self, d: int, value: Any) -> float:
         """``value`` as a float in [lo, hi], or an error naming the question."""
-        if not isinstance(value, float):
-            if not isinstance(value, int | np.integer | np.floating) and not (
-                isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "biuf"
-            ):
-                raise TypeError(
-                    f"question {d} ({self.questions[d].name!r}) gave {self.name} of type "
-                    f"{type(value).__name__}; it must be a real number"
-                )
-            value = float(value)
+        which = f"question {d} ({self.question_names[d]!r}) gave {self.name}"
+        if not isinstance(value, int | float | np.integer | np.floating) and not (
+            isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "biuf"
+        ):
+            raise TypeError(f"{which} of type {type(value).__name__}; it must be a real number")
+        value = float(value)
         if not (self.lo <= value <= self.hi) or math.isinf(value):
             allowed = "in [0, 1]" if self.name == "gamma" else "finite"
-            raise ValueError(
-                f"question {d} ({self.questions[d].name!r}) gave {self.name} {value!r}; "
-                f"it must be {allowed}"
-            )
+            raise ValueError(f"{which} {value!r}; it must be {allowed}")
         return value
 
     def values(self, observation: Any, action: int, next_observation: Any) -> NDArray[np.float64]:
@@ -103,10 +83,10 @@ class _Signal:
 
 
 def _shared_traces(
-    questions: Sequence[Question], learner: Any, eta: Any, lam: Any, backend: str, share: Any
+    questions: list[Question], learner: Any, eta: Any, lam: Any, backend: str, share: Any
 ) -> dict[str, Any]:
-    """The learner's ``trace_groups`` (and ``lazy``) for ``share_traces=True``: one label per
-    (target policy, continuation, λ), numbered in order of first appearance."""
+    """``share_traces=True``'s ``trace_groups`` (one label per (target policy, continuation,
+    λ), in order of first appearance) and ``lazy``."""
     if share is not True:
         raise TypeError(f"share_traces must be True or False; got {share!r}")
     if learner is not GQLambda:
@@ -122,11 +102,8 @@ def _shared_traces(
     return {"trace_groups": np.asarray(groups, dtype=np.int64), "lazy": bool(lazy)}
 
 
-def _checked(
-    features: FeatureFunction, questions: Sequence[Question], learner: Any, norm: Any
-) -> list[Question]:
-    """The questions as a list, after checking every argument of :class:`Horde` but the rates
-    (which the learner checks)."""
+def _checked(features: Any, questions: Any, learner: Any, norm: Any) -> list[Question]:
+    """The questions as a list, after checking the other arguments but the rates."""
     if not callable(learner):
         raise TypeError(f"learner must be a learner class or factory; got {learner!r}")
     if not isinstance(features, FeatureFunction):
@@ -157,8 +134,8 @@ class Horde:
             scalars or one value per demon.
         norm: the curiosity reward's norm: 1, 2 or ``numpy.inf`` (or ``"inf"``).
         backend: the learner's backend (see :class:`~horde.learners.gq.GQLambda`).
-        learner: a learner class or factory called as ``learner(D, n, alpha=, eta=, lam=,
-            backend=)`` with GQLambda's contract (e.g. ``TrueOnlineGQLambda``).
+        learner: a class or factory called as ``learner(D, n, alpha=, eta=, lam=, backend=)``
+            with GQLambda's contract (e.g. ``TrueOnlineGQLambda``).
         share_traces: True (GQLambda only) gives the learner one trace group per (target
             policy, continuation, λ), whose traces are equal, and ``lazy=True`` when every
             η = 0 on numba: the fast paths of :mod:`horde.learners.gq`. They equal the default
@@ -177,28 +154,27 @@ class Horde:
         learner: Callable[..., Any] = GQLambda,
         share_traces: bool = False,
     ) -> None:
-        questions = _checked(features, questions, learner, norm)
-        self.features, self.questions, self.norm = features, questions, _NORMS[norm]
+        self.questions = qs = _checked(features, questions, learner, norm)
+        self.features, self.norm = features, _NORMS[norm]
         kwargs = {"alpha": alpha, "eta": eta, "lam": lam, "backend": backend}
         if share_traces is not False:
-            kwargs |= _shared_traces(questions, learner, eta, lam, backend, share_traces)
-        self.learner = learner(len(questions), features.n_features, **kwargs)
+            kwargs |= _shared_traces(qs, learner, eta, lam, backend, share_traces)
+        self.learner = learner(len(qs), features.n_features, **kwargs)
         # one φ̄ per group of demons whose target policies have equal keys
         self._policies: list[Policy] = []
         group_of: dict[Hashable, int] = {}
-        for q in questions:
+        for q in qs:
             if q.policy.key not in group_of:
                 group_of[q.policy.key] = len(self._policies)
                 self._policies.append(q.policy)
-        self._group_of_demon = np.asarray([group_of[q.policy.key] for q in questions], np.intp)
+        self._group_of_demon = np.asarray([group_of[q.policy.key] for q in qs], dtype=np.intp)
         self._signals = [
-            _Signal("cumulant", -math.inf, math.inf, questions, "cumulant"),
-            _Signal("outcome", -math.inf, math.inf, questions, "outcome"),
-            _Signal("gamma", 0.0, 1.0, questions, "continuation"),
+            _Signal("cumulant", -math.inf, math.inf, qs),
+            _Signal("outcome", -math.inf, math.inf, qs),
+            _Signal("gamma", 0.0, 1.0, qs),
         ]
         # constant target policies: π, ρ's numerator per action and φ̄'s weights computed once
         self._constant_pi: NDArray[np.float64] | None = None
-        self._rho_numerator: list[NDArray[np.float64]] = []
         self._bar_values: dict[int, NDArray[np.float64]] = {}
         if all(type(p).probabilities is ConstantPolicy.probabilities for p in self._policies):
             pi = np.stack([np.asarray(p.probabilities(None), np.float64) for p in self._policies])
@@ -223,18 +199,15 @@ class Horde:
 
     def _policy_probabilities(self, observation: Any, which: str) -> NDArray[np.float64]:
         """π_g(·|observation) for every policy group g: shape (G, n_actions)."""
-        n_actions = self.features.n_actions
-        probs = np.empty((len(self._policies), n_actions))
-        for g, policy in enumerate(self._policies):
-            p = policy.probabilities(observation)
-            if type(p) is np.ndarray and p.shape == (n_actions,) and p.dtype == np.float64:
-                # NaN and ±inf make the sum fail the comparison; a negative entry the minimum
-                if abs(float(p.sum()) - 1.0) <= _PROBABILITY_TOLERANCE and float(p.min()) >= 0:
-                    probs[g] = p
-                    continue
-            check_probabilities(p, n_actions, name=f"{which} target policy {g} ({policy!r})")
-            probs[g] = np.asarray(p, dtype=np.float64)
-        return probs
+        n = self.features.n_actions
+        return np.stack(
+            [
+                check_probabilities(
+                    p.probabilities(observation), n, f"{which} target policy {g} ({p!r})"
+                )
+                for g, p in enumerate(self._policies)
+            ]
+        )
 
     def _phi_of_all_actions(self, observation: Any, name: str) -> NDArray[Any]:
         """φ(s, ·): active indices (n_actions, k) if sparse, else dense (n_actions, n)."""
@@ -246,32 +219,28 @@ class Horde:
             where = f"features.active_indices({name})"
             return check_index_array(where, idx, (f.n_actions, None), f.n_features, verb="return")
         phi = f.dense(observation)
-        if (
-            type(phi) is not np.ndarray
-            or phi.shape != (f.n_actions, f.n_features)
-            or phi.dtype.kind not in "biuf"
-        ):
+        shape = (f.n_actions, f.n_features)
+        if type(phi) is not np.ndarray or phi.shape != shape or phi.dtype.kind not in "biuf":
             raise ValueError(
-                f"features.dense({name}) must return an array of real numbers of shape "
-                f"({f.n_actions}, {f.n_features}); got {describe(phi)}"
+                f"features.dense({name}) must return an array of real numbers of shape {shape}; "
+                f"got {describe(phi)}"
             )
         return phi  # its finiteness is checked by the learner's kernel
 
     def _check_transition(self, action: Any, b: Any) -> tuple[int, float]:
-        n_actions = self.features.n_actions
+        n = self.features.n_actions
         if type(action) is not int:
             if isinstance(action, bool) or not isinstance(action, int | np.integer):
                 raise TypeError(
-                    f"action must be an int in [0, {n_actions}); got {type(action).__name__} "
-                    f"{action!r}"
+                    f"action must be an int in [0, {n}); got {type(action).__name__} {action!r}"
                 )
             action = int(action)
-        if not 0 <= action < n_actions:
-            raise ValueError(f"action must be an int in [0, {n_actions}); got {action!r}")
+        if not 0 <= action < n:
+            raise ValueError(f"action must be an int in [0, {n}); got {action!r}")
         if type(b) is not float:
             if isinstance(b, bool) or not isinstance(b, int | float | np.integer | np.floating):
                 raise TypeError(
-                    f"behaviour_probability must be a real number in (0, 1]; got "
+                    "behaviour_probability must be a real number in (0, 1]; got "
                     f"{type(b).__name__} {b!r}"
                 )
             b = float(b)
@@ -290,8 +259,8 @@ class Horde:
     def step(
         self, observation: Any, action: int, behaviour_probability: float, next_observation: Any
     ) -> HordeStep:
-        """Update every demon from one transition (s_t, a_t, s_{t+1}); ``action`` is an int in
-        ``[0, n_actions)``, ``behaviour_probability`` b(a_t|s_t) in (0, 1].
+        """Update every demon from one transition (s_t, a_t, s_{t+1}), ``action`` an int in
+        ``[0, n_actions)`` taken with ``behaviour_probability`` b(a_t|s_t) in (0, 1].
 
         Raises:
             ValueError / TypeError: a bad argument, or a question, policy or feature function
@@ -307,9 +276,7 @@ class Horde:
             pi_t = self._policy_probabilities(observation, "current")
             pi_tp1 = self._policy_probabilities(next_observation, "next")
             rho = pi_t[groups, action] / b
-        cumulant, outcome, gamma = (
-            s.values(observation, action, next_observation) for s in self._signals
-        )
+        r, z, gamma = (s.values(observation, action, next_observation) for s in self._signals)
         phi_all_t = self._phi_of_all_actions(observation, "observation")
         phi_all_tp1 = self._phi_of_all_actions(next_observation, "next_observation")
         phi_t: np.ndarray | SparseFeatures
@@ -319,7 +286,7 @@ class Horde:
             phi_t = SparseFeatures._trusted(phi_all_t[action], None, nf)
             k = phi_all_tp1.shape[1]
             indices: NDArray[np.int64] = phi_all_tp1.reshape(-1)  # k per action a = 0, 1, …
-            values = self._bar_values.get(k) if self._constant_pi is not None else None
+            values = self._bar_values.get(k)
             if values is None:  # π(a|s_{t+1}) for each of φ̄'s n_actions · k indices
                 values = np.repeat(pi_tp1, k, axis=1)
                 values = values[0] if len(self._policies) == 1 else values[groups]
@@ -335,9 +302,9 @@ class Horde:
             phi_t = phi_all_t[action]
             bars = pi_tp1 @ phi_all_tp1  # (G, n)
             phi_bar = bars[0] if len(self._policies) == 1 else bars[groups]
-        delta = self.learner.update(phi_t, rho, cumulant, outcome, gamma, phi_bar)
+        delta = self.learner.update(phi_t, rho, r, z, gamma, phi_bar)
         curiosity = float(self.learner.last_theta_change_norm(self.norm).sum())
-        return HordeStep(delta, rho, cumulant, outcome, gamma, curiosity)
+        return HordeStep(delta, rho, r, z, gamma, curiosity)
 
     def predict(self, observation: Any, action: int) -> np.ndarray:
         """Every demon's answer Q_d(s, a) = θ_dᵀ φ(s, a), shape (D,)."""
@@ -355,12 +322,12 @@ class Horde:
         policies' probabilities, the features, the norm, and the learner's class and settings."""
         f = self.features
         policies = []
-        for policy in self._policies:
-            if type(policy).probabilities is ConstantPolicy.probabilities:
-                probabilities = [float(p) for p in policy.probabilities(None)]
-                policies.append({"class": type(policy).__name__, "probabilities": probabilities})
+        for p in self._policies:
+            if type(p).probabilities is ConstantPolicy.probabilities:
+                probabilities = [float(x) for x in p.probabilities(None)]
+                policies.append({"class": type(p).__name__, "probabilities": probabilities})
             else:
-                policies.append({"class": f"{type(policy).__module__}.{type(policy).__qualname__}"})
+                policies.append({"class": f"{type(p).__module__}.{type(p).__qualname__}"})
         constants = {}
         for signal in self._signals:
             called = {d for d, _ in signal.calls}

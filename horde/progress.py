@@ -1,7 +1,5 @@
 """Progress bars that stay quiet in CI and when output is not a terminal."""
 
-from __future__ import annotations
-
 import os
 import sys
 from collections.abc import Iterable

@@ -9,8 +9,6 @@ metadata bytes, unchanged. The record holds nothing that changes from run to run
 :func:`machine_facts` gives that, for outputs that are not committed.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import datetime as _dt
 import hashlib

@@ -10,14 +10,13 @@ and the outcome z is collected on termination. r, z and γ are functions of the 
 ``(observation, action, next_observation)``; π gives the action probabilities of an observation.
 """
 
-from __future__ import annotations
-
 import abc
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 #: r, z or γ: a function of (observation, action, next_observation) giving a float.
 TransitionFunction = Callable[[Any, int, Any], float]
@@ -25,9 +24,17 @@ TransitionFunction = Callable[[Any, int, Any], float]
 _PROBABILITY_TOLERANCE = 1e-9
 
 
-def check_probabilities(probabilities: Any, n_actions: int, name: str = "probabilities") -> None:
-    """Raise ``ValueError`` unless ``probabilities`` is a distribution over ``n_actions``."""
-    p = np.asarray(probabilities)
+def check_probabilities(
+    probabilities: Any, n_actions: int, name: str = "probabilities"
+) -> NDArray[np.float64]:
+    """``probabilities`` as float64, or an error naming ``name`` unless it is a distribution
+    over ``n_actions`` (within 1e-9 of summing to 1)."""
+    p = probabilities
+    if type(p) is np.ndarray and p.shape == (n_actions,) and p.dtype == np.float64:
+        # the common case: NaN and ±inf fail the sum's comparison, a negative entry the minimum
+        if abs(float(p.sum()) - 1.0) <= _PROBABILITY_TOLERANCE and float(p.min()) >= 0.0:
+            return p
+    p = np.asarray(p)
     if p.shape != (n_actions,):
         raise ValueError(f"{name} must have shape ({n_actions},); got shape {p.shape}")
     if not np.issubdtype(p.dtype, np.number) or np.issubdtype(p.dtype, np.complexfloating):
@@ -39,6 +46,7 @@ def check_probabilities(probabilities: Any, n_actions: int, name: str = "probabi
     total = float(p.sum())
     if abs(total - 1.0) > _PROBABILITY_TOLERANCE:
         raise ValueError(f"{name} must sum to 1; got {p.tolist()} (sum {total!r})")
+    return np.asarray(p, dtype=np.float64)
 
 
 class Policy(abc.ABC):

@@ -4,16 +4,12 @@ Repeated indices mean *summed*: the dense vector is ``x[j] = Σ_{i: indices[i] =
 (every GQ(λ) kernel in :mod:`horde.learners.gq` reads them so; φ̄ relies on it).
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from horde._checks import check_positive_int
-
-__all__ = ["SparseFeatures"]
 
 
 def _as_array(name: str, x: object) -> np.ndarray:
@@ -67,7 +63,7 @@ class SparseFeatures:
     @classmethod
     def _trusted(
         cls, indices: NDArray[np.int64], values: NDArray[np.float64] | None, n_features: int
-    ) -> SparseFeatures:
+    ) -> "SparseFeatures":
         """Build without checking, from arrays the caller made valid (the horde's per step)."""
         out = object.__new__(cls)
         object.__setattr__(out, "indices", indices)

@@ -9,8 +9,6 @@ options in ``slurm_parameters``, e.g. ``{"slurm_partition": "cpu", "timeout_min"
 last two need the extra ``horde[sweep]`` (submitit).
 """
 
-from __future__ import annotations
-
 import json
 import os
 import re

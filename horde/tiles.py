@@ -12,15 +12,11 @@ one tile, the resolution 1/n_tilings of a tile (divide a per-input step size by 
     active = coder.encode(readings)   # (B, 8) ints in [0, coder.n_features)
 """
 
-from __future__ import annotations
-
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-__all__ = ["TileCoder"]
 
 
 @dataclass(frozen=True)
