@@ -77,42 +77,24 @@ class OneHotStateAction(FeatureFunction):
             else:
                 return index
         m = len(self.sizes)
+        wanted = f"observation must discretise to a sequence of {m} ints; got {state!r}"
         try:
-            parts = list(state)
-        except TypeError as err:
-            raise TypeError(
-                f"observation must discretise to a sequence of {m} ints; got {state!r}"
-            ) from err
-        if len(parts) != m:
+            x = np.asarray(state)
+        except ValueError as err:  # ragged
+            raise TypeError(wanted) from err
+        if x.dtype.kind not in "biuf" or x.ndim != 1:
+            raise TypeError(wanted)
+        if x.shape != (m,):
+            raise ValueError(f"discretised state must have {m} components; got {state!r}")
+        if (x != np.floor(x)).any():
+            raise ValueError(f"state components must be integers; got {state!r}")
+        bad = (x < 0) | (x >= self.sizes)
+        if bad.any():
+            j = int(np.argmax(bad))
             raise ValueError(
-                f"discretised state must have {m} components (sizes {self.sizes}); "
-                f"got {len(parts)}: {parts}"
+                f"state component {j} must be in [0, {self.sizes[j]}); got {x[j]} (state {state!r})"
             )
-        index = 0
-        for j, (x, size) in enumerate(zip(parts, self.sizes, strict=True)):
-            if not isinstance(x, int | float | np.integer | np.floating | np.bool_):
-                raise TypeError(
-                    f"observation must discretise to a sequence of {m} ints; component {j} is "
-                    f"{type(x).__name__} {x!r}"
-                )
-            if isinstance(x, float | np.floating) and not float(x).is_integer():
-                raise ValueError(
-                    f"state component {j} must be an integer; got {x!r} (state {state!r})"
-                )
-            if not 0 <= int(x) < size:
-                raise ValueError(
-                    f"state component {j} must be in [0, {size}); got {x} (state {state!r})"
-                )
-            index = index * size + int(x)
-        return index
-
-    def index(self, observation: Any, action: int) -> int:
-        """The single active index of φ(s, a)."""
-        if isinstance(action, bool) or not isinstance(action, int | np.integer):
-            raise TypeError(f"action must be an int; got {type(action).__name__} {action!r}")
-        if not 0 <= int(action) < self.n_actions:
-            raise ValueError(f"action must be in [0, {self.n_actions}); got {action!r}")
-        return int(action) * self.n_states + self.state_index(observation)
+        return int(np.ravel_multi_index(tuple(x.astype(np.int64)), self.sizes))
 
     def active_indices(self, observation: Any) -> np.ndarray:
         return self._action_offsets + self.state_index(observation)

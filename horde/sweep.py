@@ -69,18 +69,10 @@ def run_sweep(
     slurm_parameters: Mapping[str, Any] | None = None,
     description: str = "sweep",
 ) -> list[Path]:
-    """Run every spec without a finished result of its own settings and seed; return all
-    result paths, in spec order.
-
-    Args:
-        run: a module-level (picklable) function ``run(settings, seed) -> dict``.
-        specs: the runs; names must be unique.
-        out_dir: the folder of result files (created if missing).
-        executor: one of :data:`EXECUTORS`.
-        max_workers: parallel processes for ``"local"``; the number of cores by default.
-        slurm_parameters: extra ``executor.update_parameters`` for the submitit executors.
-        description: the progress bar's label.
-    """
+    """Run every spec (names unique) without a finished result of its own settings and seed,
+    with ``executor`` (one of :data:`EXECUTORS`; ``max_workers`` processes for ``"local"``, the
+    cores by default; ``slurm_parameters`` for submitit's ``update_parameters``), writing to
+    ``out_dir``; return every result path, in spec order. ``run`` must be picklable."""
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}; got {executor!r}")
     if max_workers is not None and (not isinstance(max_workers, int) or max_workers < 1):

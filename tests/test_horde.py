@@ -125,13 +125,11 @@ def test_stopping_time_demon_learns_the_number_of_steps_to_stop() -> None:
 def test_seed_features_index_the_16_bit_state_crossed_with_the_action() -> None:
     phi = seed_features()
     assert (phi.n_states, phi.n_features) == (16, 32)
-    assert phi.index((7, 1), 0) == 15 and phi.index((7, 1), 1) == 31
-    assert phi.index((0, 0), 1) == 16
+    assert phi.active_indices((7, 1)).tolist() == [[15], [31]]
+    assert phi.active_indices((0, 0)).tolist() == [[0], [16]]
     assert phi.active_indices((3, 0)).tolist() == [[6], [22]]
     with pytest.raises(ValueError, match="state component 0 must be in \\[0, 8\\)"):
-        phi.index((8, 0), 0)
-    with pytest.raises(ValueError, match="action must be in \\[0, 2\\)"):
-        phi.index((1, 0), 2)
+        phi.active_indices((8, 0))
 
 
 class BadPolicy(Policy):
