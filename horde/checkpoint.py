@@ -1,29 +1,20 @@
 """Checkpoints: the one module that writes and reads state, so that a run stopped (even by
 ``kill -9``) goes on step for step, bit for bit, as if never stopped.
 
-A learner (:data:`LEARNERS`) or a :class:`~horde.horde.Horde` has ``settings()`` and
-``get_state()`` / ``set_state()``: :func:`save` it, :func:`load` a new learner, or
-:func:`restore` into one of equal settings. A whole run's parts (wheels, behaviours, observers)
-go through :func:`save_state`, :func:`load_state`, :func:`restore_parts` and
-:func:`remove_checkpoint` (as :mod:`experiments.common.stream_checkpoint` does).
+:func:`save` a learner (:data:`LEARNERS`) or a :class:`~horde.horde.Horde` (their
+``settings()``, ``get_state()``), :func:`load` a new learner, :func:`restore` into one of equal
+settings; a whole run's parts go through :func:`save_state`, :func:`load_state`,
+:func:`restore_parts` and :func:`remove_checkpoint`.
 
-File format, version 4 (earlier versions are not read): an uncompressed ``.npz`` read with
-``allow_pickle=False`` (nothing in it is ever unpickled, so a received file cannot run code):
-
-``header``
-    a 0-d unicode array of JSON: ``format`` (``"horde checkpoint"``), ``version`` (4), ``kind``
-    (a learner's class name, ``"Horde"`` or the run's name), ``settings`` (arrays as lists;
-    the reader's must be equal item by item, in type as well as value: 1, 1.0 and true
-    differ), ``parts`` (part → its non-array state; a learner's or horde's one part is
-    ``state``), ``arrays`` (part → its array keys) and ``provenance`` (version and commit).
-``<part>/<key>``
-    each array of each part's state; a 0-d array is kept in the header as a number.
-``sha256``
-    SHA-256 of the header text and each array's name, dtype, shape and bytes (:func:`checksum`).
-
-Writes are atomic (:func:`horde.provenance.atomic_write`); NaN or infinity is refused. A file
-truncated, corrupt, of another format, version or kind, of other settings (the first that
-differs is named) or a state that does not fit is a ``ValueError`` naming the file.
+Format version 4: an uncompressed ``.npz``, read with ``allow_pickle=False`` (a received file
+cannot run code). ``header`` is a 0-d unicode array of JSON: ``format`` ("horde checkpoint"),
+``version``, ``kind`` (a learner's class, "Horde" or the run's name), ``settings`` (arrays as
+lists; a reader's must equal them item by item, in type too: 1, 1.0 and true differ),
+``parts`` (each part's non-array state; a learner's or horde's one part is ``state``),
+``arrays`` (each part's array keys) and ``provenance``. ``<part>/<key>`` holds each array (a
+0-d one is a number in the header); ``sha256`` is :func:`checksum`. Writes are atomic and refuse
+NaN or infinity. A file truncated, corrupt, of another format, version, kind or settings (the
+first that differs is named), or whose state does not fit, is a ``ValueError`` naming it.
 """
 
 import functools
@@ -70,10 +61,11 @@ def load(path: Path | str) -> Learner:
             f"{path}: a checkpoint of a {_short(header.get('kind'))}, not of a learner "
             f"({', '.join(sorted(LEARNERS))}); a horde's is read with restore(horde, path)"
         )
+    kwargs: dict[str, Any] = {
+        k: np.asarray(v) if isinstance(v, list) else v for k, v in settings.items()
+    }
     try:
-        learner = cls(
-            **{k: np.asarray(v) if isinstance(v, list) else v for k, v in settings.items()}
-        )
+        learner = cls(**kwargs)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{path}: the checkpoint's learner settings are invalid ({err})") from err
     parts = _parts(path, header, arrays, cls.__name__, _json(learner.settings()))

@@ -11,12 +11,12 @@ and the outcome z is collected on termination. r, z and γ are functions of the 
 """
 
 import abc
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 #: r, z or γ: a function of (observation, action, next_observation) giving a float.
 TransitionFunction = Callable[[Any, int, Any], float]
@@ -68,9 +68,7 @@ class Policy(abc.ABC):
 class ConstantPolicy(Policy):
     """The same action distribution in every state."""
 
-    def __init__(
-        self, probabilities: Sequence[float] | np.ndarray, name: str | None = None
-    ) -> None:
+    def __init__(self, probabilities: ArrayLike, name: str | None = None) -> None:
         p = np.array(probabilities, dtype=float)
         if p.ndim != 1 or p.size < 1:
             raise ValueError(f"probabilities must be a non-empty 1-d sequence; got shape {p.shape}")
