@@ -1,12 +1,5 @@
-"""Where the experiments read and write, relative to this checkout (never the working directory).
-
-``REPO_ROOT`` is the folder holding ``experiments/``; every default output path of an experiment
-is built from it, and the vendored Critterbot log is read from ``CRITTERBOT_LOG``. Read that log
-only through :func:`horde.logs.critterbot.read_critterbot_log` (the library's validating reader,
-re-exported here: one reader for nexting and critterbot).
-"""
-
-from __future__ import annotations
+"""Where the experiments read and write: this checkout, never the working directory. Read the
+vendored Critterbot log only through :func:`~horde.logs.critterbot.read_critterbot_log`."""
 
 from pathlib import Path
 

@@ -1,17 +1,11 @@
-"""What every figure script shares: writing a figure as PDF and PNG, atomically and reproducibly.
-
-* :func:`save_figure` writes ``stem.pdf`` and ``stem.png``; :func:`write_figure` also prints
-  the paths and closes the figure.
-* :class:`FigureSettings` is the base of a figure's command-line settings: the experiment's
-  data folder and the output PDF; :func:`read_results` reads the experiment's results.json.
-* :class:`PredictionBand` and :func:`phase_prediction_figure` draw a Fig. 1-style figure (the
-  seed-mean prediction over time with its 95% Student-t band, wood then suspended, each
-  surface's reference lines, the surface change marked), which ``experiments.fig1.plot`` and
-  ``experiments.fig1_full_speed.plot`` share.
+"""What every figure script shares: writing a figure as PDF and PNG, atomically and reproducibly,
+its settings' base class, and the Fig. 1-style figure of ``experiments.fig1.plot`` and
+``experiments.fig1_full_speed.plot``.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,26 +24,14 @@ from scipy import stats
 
 from horde.provenance import atomic_write
 
-__all__ = [
-    "FigureSettings",
-    "PredictionBand",
-    "phase_prediction_figure",
-    "read_results",
-    "save_figure",
-    "write_figure",
-]
-
 
 def save_figure(fig: Figure, stem: Path, dpi: int = 150) -> list[Path]:
     """Write ``stem.pdf`` and ``stem.png``; the PDF carries no creation date, so the same data
     gives the same bytes. Each file is written atomically."""
     paths = []
     for fmt in ("pdf", "png"):
-
-        def save(tmp: Path, fmt: str = fmt) -> None:
-            metadata = {"CreationDate": None} if fmt == "pdf" else None
-            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=metadata)
-
+        metadata = {"CreationDate": None} if fmt == "pdf" else None
+        save = functools.partial(fig.savefig, format=fmt, dpi=dpi, metadata=metadata)
         paths.append(atomic_write(stem.with_suffix("." + fmt), save))
     return paths
 
@@ -112,14 +94,9 @@ class PredictionBand:
         return {"wood": (0.0, self.change_s), "suspended": (self.change_s, float(self.time_s[-1]))}
 
 
-References = Callable[[Axes, str, tuple[float, float], bool], None]
-"""draws one surface's reference lines: (axes, surface, its time span, whether it is the first
-surface, which labels the lines in the legend)"""
-
-
 def phase_prediction_figure(
     band: PredictionBand,
-    references: References,
+    references: Callable[[Axes, str, tuple[float, float], bool], None],
     *,
     band_label: str,
     line_label: str,
@@ -129,8 +106,9 @@ def phase_prediction_figure(
     ymax: float,
     height: float = 3.6,
 ) -> Figure:
-    """The prediction's mean and band against time, each phase's ``references``, and the
-    surface change marked; the y axis from 0 to ``ymax``."""
+    """The prediction's mean and band against time, the surface change marked, and each
+    phase's ``references(axes, surface, its time span, whether it is the first surface, which
+    labels the lines in the legend)``; the y axis from 0 to ``ymax``."""
     fig, ax = plt.subplots(figsize=(6.4, height), constrained_layout=True)
     t = band.time_s
     ax.fill_between(t, band.mean - band.half, band.mean + band.half, color="C0", alpha=0.3, lw=0,
@@ -139,9 +117,6 @@ def phase_prediction_figure(
     for i, (surface, span) in enumerate(band.spans().items()):
         references(ax, surface, span, i == 0)
     ax.axvline(band.change_s, color="C3", lw=1, label="robot suspended")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_xlim(0, float(t[-1]))
-    ax.set_ylim(0, ymax)
+    ax.set(xlabel=xlabel, ylabel=ylabel, xlim=(0, float(t[-1])), ylim=(0, ymax))
     ax.legend(loc="upper left", fontsize=7, frameon=False)
     return fig

@@ -1,30 +1,17 @@
 """Fill the report from the data with Jinja2: ``paper/report.md.j2`` → ``paper/report.md``.
 
-Every number in ``paper/`` comes from ``data/results.json``, the merge of the experiments' own
-``data/<name>/results.json`` (one top-level key each, :func:`collect_results`). A template sees
-its keys as variables and writes a number with the ``fmt`` filter, a Python format spec::
+Every number in ``paper/`` comes from ``data/results.json``, the merge of the experiments'
+``data/<name>/results.json`` (one top-level key each). A template sees those keys as variables
+(a key wins over a dict method: ``x.values`` is ``x["values"]``; a missing key is an error, never
+a blank) and writes a number with the ``fmt`` filter, a Python format spec::
 
     {{ fig1.wood.predicted_steps|fmt(".2f") }} of {{ fig1.wood.n_seeds }} seeds
-    {{ curiosity["curiosity_q@distractors"].fig1_state.n_converged }}
-    {% if curiosity_study.overall.no %}No{% endif %}
 
-The environment is ``StrictUndefined``: a key that is not in the data is an error, never a
-blank; and a key wins over a dict method of the same name (``x.values`` is ``x["values"]``).
-
-The conventions, so that adding an experiment ``<name>`` touches only its own package, its make
-rule and its report section:
-
-- **Sections.** Every ``paper/sections/NN_<name>.md.j2`` is a section; ``report.md.j2`` includes
-  them all in the order of their file names (its ``sections`` loop). There is no list to keep.
-- **Tables.** ``{{ table("fig1.surfaces") }}`` calls ``surfaces(results)`` in
-  ``experiments/fig1/tables.py`` (or in ``experiments/fig1.py``, a single-module experiment such
-  as :mod:`experiments.benchmarks`). The function returns a :class:`pandas.DataFrame` whose cells
-  it has written as text from the data, so each number's rounding is in that one function; it
-  is written with ``DataFrame.to_markdown``. A cell that is not text (an int is fine), or that
-  holds ``|`` or a line break, is an error.
-
-``tests/test_report.py`` re-renders the report from the data and fails if the committed one
-differs. Run ``python -m experiments.report --help``.
+Every ``paper/sections/NN_<name>.md.j2`` is a section, included in the order of the file names
+(the ``sections`` loop of ``report.md.j2``). ``{{ table("fig1.surfaces") }}`` is the Markdown
+of ``surfaces(results)`` in ``experiments/fig1/tables.py`` (or in a single-module experiment
+``experiments/<name>.py``): a DataFrame whose cells it wrote as text, so each number's rounding
+is in that one function. Run ``python -m experiments.report --help``.
 """
 
 from __future__ import annotations
@@ -37,18 +24,17 @@ from typing import Any
 
 import jinja2
 import pandas as pd
+import tyro
 
-from experiments.common.cli import cli
 from experiments.paths import REPO_ROOT
 from horde.provenance import atomic_write, atomic_write_json
-
-__all__ = ["ReportSettings", "collect_results", "markdown", "render", "table"]
 
 PAPER = REPO_ROOT / "paper"
 
 
 def markdown(frame: pd.DataFrame) -> str:
-    """``frame`` as a GitHub Markdown table; its cells are text already, never re-parsed."""
+    """``frame`` as a GitHub Markdown table; its cells must be text (or ints) without ``|`` or a
+    line break, and are never re-parsed."""
     header = [("header", h) for h in frame.columns]
     body = [(f"row {i}", c) for i, row in enumerate(frame.itertuples(index=False)) for c in row]
     for where, cell in header + body:
@@ -124,4 +110,4 @@ def main(settings: ReportSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(cli(ReportSettings, "experiments.report"))
+    main(tyro.cli(ReportSettings, prog="python -m experiments.report"))

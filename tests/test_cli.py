@@ -4,41 +4,44 @@ from __future__ import annotations
 
 import contextlib
 import io
+import runpy
+import sys
+import warnings
 
 import pytest
 
-from experiments.common.cli import cli
-from experiments.critterbot.run import CritterbotSettings
-from experiments.curiosity.plot import PlotSettings as CuriosityPlotSettings
-from experiments.curiosity.settings import StudySettings
-from experiments.fig1.plot import PlotSettings as Fig1PlotSettings
-from experiments.fig1.run import Fig1Settings
-from experiments.many_questions.plot import PlotSettings as ManyQuestionsPlotSettings
-from experiments.many_questions.settings import ManyQuestionsSettings
-from experiments.nexting.plot import NextingPlotSettings
-from experiments.nexting.run import NextingSettings
-from experiments.report import ReportSettings
-from experiments.soak.settings import SoakSettings
-
 COMMANDS = [
-    (Fig1Settings, "experiments.fig1"),
-    (Fig1PlotSettings, "experiments.fig1.plot"),
-    (StudySettings, "experiments.curiosity"),
-    (CuriosityPlotSettings, "experiments.curiosity.plot"),
-    (NextingSettings, "experiments.nexting"),
-    (NextingPlotSettings, "experiments.nexting.plot"),
-    (CritterbotSettings, "experiments.critterbot"),
-    (ManyQuestionsSettings, "experiments.many_questions"),
-    (ManyQuestionsPlotSettings, "experiments.many_questions.plot"),
-    (ReportSettings, "experiments.report"),
-    (SoakSettings, "experiments.soak"),
+    "experiments.fig1",
+    "experiments.fig1.plot",
+    "experiments.fig1_full_speed",
+    "experiments.fig1_full_speed.plot",
+    "experiments.adaptation",
+    "experiments.adaptation.plot",
+    "experiments.stopping_curve",
+    "experiments.stopping_curve.plot",
+    "experiments.curiosity",
+    "experiments.curiosity.plot",
+    "experiments.nexting",
+    "experiments.nexting.plot",
+    "experiments.critterbot",
+    "experiments.many_questions",
+    "experiments.many_questions.plot",
+    "experiments.report",
+    "experiments.soak",
 ]
 
 
-@pytest.mark.parametrize(("settings", "module"), COMMANDS)
-def test_help_shows_the_module_command(settings: type, module: str) -> None:
+@pytest.mark.parametrize("module", COMMANDS)
+def test_help_shows_the_module_command(module: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``python -m module --help``, run in this process as ``-m`` runs it."""
+    monkeypatch.setattr(sys, "argv", [module, "--help"])
     out = io.StringIO()
-    with contextlib.redirect_stdout(out), pytest.raises(SystemExit) as stop:
-        cli(settings, module, args=["--help"])
+    with (
+        contextlib.redirect_stdout(out),
+        pytest.raises(SystemExit) as stop,
+        warnings.catch_warnings(),  # runpy's warning: a plot module may be imported already
+    ):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        runpy.run_module(module, run_name="__main__", alter_sys=True)
     assert stop.value.code == 0
     assert out.getvalue().startswith(f"usage: python -m {module} ")

@@ -19,7 +19,7 @@ import pytest
 
 from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.files import predictions_frame, write_run_outputs
-from experiments.common.settings import settings_record
+from experiments.common.stream import settings_record
 from experiments.common.stats import t_half_width
 from experiments.fig1.run import Fig1Settings
 from experiments.fig1_full_speed.run import FullSpeedSettings
@@ -150,7 +150,7 @@ def _prerequisites(target: str) -> set[str]:
 @pytest.mark.parametrize("name", sorted(SETTINGS))
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
-    assert {f"experiments/{name}/run.py", "experiments/common/settings.py",
+    assert {f"experiments/{name}/run.py", "experiments/common/stream.py",
             "experiments/paths.py", "horde/learners/gq.py"} <= run  # fmt: skip
     drawing = {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
     assert not {p for p in drawing if not p.startswith("horde/")}  # the library's own may be

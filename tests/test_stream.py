@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.common.settings import DemonSettings, Phase
+from experiments.common.stream import DemonSettings, Phase
 from experiments.common.stream import (
     DivergenceGuard,
     StreamObserver,

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import horde.checkpoint
-from experiments.common.settings import DemonSettings, Phase, WheelSettings
+from experiments.common.stream import DemonSettings, Phase, WheelSettings
 from experiments.common.stream import (
     DivergenceGuard,
     StreamCheckpoint,

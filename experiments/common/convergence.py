@@ -1,25 +1,15 @@
-"""When does a demon know the answer? Fig. 1's criterion and the curiosity study's, shared.
+"""When does a demon know the answer? Fig. 1's criterion and the per-robot band.
 
-Fig. 1's criterion (:func:`converged_at`, ``experiments.fig1`` and ``experiments.fig1_full_speed``)
-asks no truth: the seed-mean prediction of one phase is cut into consecutive windows, and the
-phase has converged at the end of the first window from which on each window mean is within
-``tolerance`` (relative) of the one before, twice in a row at least.
+Fig. 1's (:func:`converged_at`) asks no truth: the seed-mean prediction of one phase is cut into
+windows, and the phase has converged at the end of the first window from which on each window
+mean is within ``tolerance`` (relative) of the one before, twice in a row at least.
 
-The curiosity study's (:func:`convergence_step`, also the adaptation study's) is per robot
-against the truth:
-a robot's demon has converged in a phase at the first step t such that its relative error
-|Q_t(s, STOP) − truth| / truth is ≤ ``band`` (5 %) at every step from t to the phase's end,
-held for at least ``min_hold`` steps; otherwise the robot is censored at the phase's end.
-
-The truth is the robot's own: the mean, over its STOP-visits to s during the phase, of the
-true number of steps to the first zero reading with STOP held from the wheel's physical state
-at that visit (:func:`horde.robot.truth.stopping_steps`), the every-visit Monte-Carlo target of a
-λ = 1 demon over those same visits (:func:`horde.robot.truth.visit_means`).
-
-How an experiment uses it: collect each STOP-visit's wheel state before the action (from
-:attr:`experiments.common.stream.StreamStep.before`), get :func:`stop_truths` and reduce them
-per robot with :func:`horde.robot.truth.visit_means`, then :func:`relative_error` of the demon's
-answers over time and :func:`convergence_step`; summarise with :func:`convergence_stats`.
+The curiosity and adaptation studies' (:func:`convergence_step`) is per robot, against the
+truth: the first step t from which on the relative error |Q_t(s, STOP) − truth| / truth stays
+≤ ``band`` to the phase's end, held for at least ``min_hold`` steps, else censored. The truth is
+the robot's own: the mean over its STOP-visits to s of the true steps to stop from the wheel's
+state at each visit (:func:`stop_truths`, reduced by :func:`horde.robot.truth.visit_means`), the
+every-visit Monte-Carlo target of a λ = 1 demon.
 """
 
 from __future__ import annotations
@@ -28,26 +18,18 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
-from experiments.common.settings import WheelSettings
 from experiments.common.stats import mean_ci
+from experiments.common.stream import WheelSettings
+from horde._types import FloatArray, IntArray
 from horde.robot.truth import stopping_steps
 from horde.robot.wheel import WheelBatch, WheelState
-
-__all__ = ["converged_at", "convergence_stats", "convergence_step", "relative_error", "stop_truths"]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 def converged_at(mean_prediction: FloatArray, window: int, tolerance: float) -> int | None:
     """The step (within the phase) at which Fig. 1's criterion is met for good, or None if it
-    is not met before the phase's last window (see the module docstring).
-
-    ``mean_prediction`` is the seed-mean prediction at each step of one phase; a leading
-    remainder of fewer than ``window`` steps is left out of the windows.
-    """
+    is not met before the phase's last window; a leading remainder of fewer than ``window``
+    steps of ``mean_prediction`` (one phase's) is left out of the windows."""
     x = np.asarray(mean_prediction, dtype=np.float64)
     if x.ndim != 1:
         raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
@@ -72,10 +54,8 @@ def convergence_step(error: FloatArray, band: float, min_hold: int) -> IntArray:
         raise ValueError(f"error must have shape (T, B); got {error.shape}")
     n = error.shape[0]
     outside = ~(error <= band)  # NaN and inf are outside
-    any_out = outside.any(axis=0)
-    last_out = np.where(any_out, n - 1 - np.argmax(outside[::-1], axis=0), -1)
-    first_in = last_out + 1
-    return np.where(n - first_in >= min_hold, first_in, -1).astype(np.int64)
+    last_out = np.where(outside.any(axis=0), n - 1 - np.argmax(outside[::-1], axis=0), -1)
+    return np.where(n - (last_out + 1) >= min_hold, last_out + 1, -1).astype(np.int64)
 
 
 def relative_error(q: FloatArray, truth: FloatArray) -> FloatArray:
@@ -94,22 +74,14 @@ def stop_truths(
     n = int(start.wheel_speed.shape[0])
     if n == 0:
         return np.zeros(0, np.int64)
-    wheels = WheelBatch(
-        surface,
-        n,
-        rng=rng,
-        control_period_s=wheel.control_period_s,
-        encoder_noise=wheel.encoder_noise,
-    )
+    wheels = WheelBatch(surface, n, rng=rng, **vars(wheel))
     return stopping_steps(wheels, start, max_steps=2000)
 
 
 def convergence_stats(steps: Sequence[int | None], horizon: int) -> dict[str, Any]:
-    """Mean and 95 % CI over converged robots, with censored robots counted, not averaged.
-
-    ``restricted_mean_steps`` counts a censored robot as ``horizon`` (the phase's length), so it
-    is a lower bound on the true mean that uses every robot.
-    """
+    """Mean and 95 % CI over converged robots, with censored robots counted, not averaged;
+    ``restricted_mean_steps`` counts a censored robot as ``horizon`` (the phase's length), a
+    lower bound on the true mean that uses every robot."""
     done = [s for s in steps if s is not None]
     mean, ci = mean_ci(done)
     rmean, rci = mean_ci([s if s is not None else horizon for s in steps])

@@ -1,13 +1,7 @@
 """Writing the experiments' data files: atomically, and the same bytes for the same data.
 
-:func:`write_csv` writes a DataFrame; a ``.gz`` path is gzip-compressed through
-``gzip.GzipFile(filename="", mtime=0)``, so the header holds neither the temporary file's name
-nor a time, and a rebuild leaves git clean. A new experiment writes every table through it.
-
-:func:`write_run_outputs` writes what every run leaves in its ``out_dir``: its tables, any
-other files, ``metadata.json`` (settings, seed, version, source commit; see
-:func:`horde.provenance.run_metadata`) and, last, ``results.json``, the make target, so an
-interrupted run leaves no results that look finished.
+A ``.gz`` table is compressed through ``gzip.GzipFile(filename="", mtime=0)``, so its header
+holds neither the temporary file's name nor a time, and a rebuild leaves git clean.
 """
 
 from __future__ import annotations
@@ -22,8 +16,6 @@ import numpy as np
 import pandas as pd
 
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
-
-__all__ = ["predictions_frame", "sampled_steps", "write_csv", "write_run_outputs"]
 
 DEFAULT_FLOAT_FORMAT = "%.6g"
 
@@ -59,23 +51,25 @@ def write_run_outputs(
     list_files: bool = True,
     **metadata: Any,
 ) -> list[Path]:
-    """Write a run's files into ``settings.out_dir``; returns their paths, results.json last.
+    """Write a run's files into ``settings.out_dir``; returns their paths, results.json last
+    (the make target, so an interrupted run leaves no results that look finished).
 
     ``tables`` are written by :func:`write_csv` (``float_formats`` per file name, else
-    ``%.6g``), then each of ``other_files`` by its writer (called with its path). The
-    metadata records ``settings``, ``seed``, the ``metadata`` items and, with ``list_files``,
-    the sorted names of every file written; results.json holds ``{key: results}``.
+    ``%.6g``), then each of ``other_files`` by its writer (called with its path), then
+    metadata.json (:func:`horde.provenance.run_metadata` of ``settings``, ``seed``, the
+    ``metadata`` items and, with ``list_files``, the sorted names of every file written) and
+    results.json, ``{key: results}``.
     """
     out = Path(settings.out_dir)
-    formats = {} if float_formats is None else float_formats
-    others = {} if other_files is None else other_files
+    formats = float_formats or {}
+    others = other_files or {}
     paths = [
         write_csv(out / name, frame, formats.get(name, DEFAULT_FLOAT_FORMAT))
         for name, frame in tables.items()
     ]
     paths += [write(out / name) for name, write in others.items()]
     if list_files:
-        metadata = {**metadata, "files": sorted([*tables, *others, "results.json"])}
+        metadata["files"] = sorted([*tables, *others, "results.json"])
     paths.append(atomic_write_json(out / "metadata.json", run_metadata(settings, seed, **metadata)))
     paths.append(atomic_write_json(out / "results.json", {key: results}))
     return paths

@@ -3,9 +3,8 @@
 ``python -m experiments.common.kernels`` runs a few hundred steps of every kernel whose results
 reach a data file (the three learners, dense and sparse, λ = 0 and λ > 0, with their θ-change
 norms; a horde step; the wheel) and prints their SHA-256 fingerprint. ``make figures`` runs it
-first, so that numba's on-disk cache holds every kernel before eight experiment processes
-start (each would otherwise compile them all again); ``tests/test_cpu_independence.py`` runs
-the same fingerprint as if on another CPU and requires the same bits.
+first, so that numba's on-disk cache holds every kernel before the experiments start;
+``tests/test_cpu_independence.py`` requires the same fingerprint as if on another CPU.
 """
 
 from __future__ import annotations
@@ -16,72 +15,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["fingerprint"]
+import horde
 
 
 def fingerprint() -> dict[str, str]:
     """SHA-256 of the outputs of a few hundred steps of every kernel that reaches a data file."""
-    import horde
-
     rng = np.random.default_rng(12345)
-    digests: dict[str, str] = {}
-    n_dense, n_sparse, k, n_demons = 64, 600, 8, 3
-    learners: dict[str, Any] = {
-        "gq": lambda n, lam: horde.GQLambda(n_demons, n, alpha=0.01, eta=0.5, lam=lam),
-        "true_online": lambda n, lam: horde.TrueOnlineGQLambda(
-            n_demons, n, alpha=0.01, eta=0.5, lam=lam
-        ),
-        "autostep": lambda n, lam: horde.AutostepGQLambda(
-            n_demons, n, alpha=0.01, eta=0.5, lam=lam
-        ),
-    }
-    for name, make in learners.items():
-        for kind in ("dense", "sparse"):
-            for lam in (0.0, 0.9):
-                n = n_dense if kind == "dense" else n_sparse
-                learner: Any = make(n, lam)
-                out = hashlib.sha256()
-                for _ in range(300):
-                    phi: Any
-                    phi_bar: Any
-                    if kind == "dense":
-                        phi = rng.standard_normal(n) / 8.0
-                        phi_bar = rng.standard_normal(n) / 8.0
-                    else:
-                        phi = horde.SparseFeatures(
-                            rng.choice(n, k, replace=False).astype(np.int64), rng.random(k), n
-                        )
-                        phi_bar = horde.SparseFeatures(
-                            rng.choice(n, k, replace=False).astype(np.int64), rng.random(k), n
-                        )
-                    rho = rng.random(n_demons) * 1.5
-                    r = rng.standard_normal(n_demons)
-                    delta = learner.update(phi, rho, r, 0.0, 0.9, phi_bar)
-                    out.update(delta.tobytes())
-                    for order in (1, 2, np.inf):
-                        out.update(learner.last_theta_change_norm(order).tobytes())
-                out.update(np.ascontiguousarray(learner.theta).tobytes())
-                digests[f"{name}/{kind}/lam={lam}"] = out.hexdigest()
-
-    # a horde step: ρ, φ̄ (a policy-weighted product over the actions) and the curiosity reward
-    def speed(obs: tuple[int, int]) -> float:
-        return float(obs[0])
-
-    questions = [
-        horde.stopping_time_question(is_moving=lambda obs: obs[0] != 0),
-        horde.discounted_return_question(speed, 0.9, horde.ConstantPolicy([0.3, 0.7])),
-    ]
-    demons = horde.Horde(horde.seed_features(), questions, alpha=0.1, eta=0.1, lam=0.9)
-    out, obs = hashlib.sha256(), (0, 1)
-    for t in range(2000):
-        action = int(rng.random() < 0.5)
-        level = min(obs[0] + 1, 7) if action else max(obs[0] - 1, 0)
-        next_obs = (level, (t // 50) % 2)
-        step = demons.step(obs, action, 0.5, next_obs)
-        out.update(np.float64(step.curiosity).tobytes() + np.asarray(step.delta).tobytes())
-        obs = next_obs
-    digests["horde"] = out.hexdigest()
-
+    digests = _learner_digests(rng)
+    digests["horde"] = _horde_digest(rng)
     wheels = horde.WheelBatch("wood", batch_size=4, rng=7)
     out = hashlib.sha256()
     for t in range(2000):
@@ -92,6 +33,60 @@ def fingerprint() -> dict[str, str]:
             wheels.set_surface("suspended")
     digests["wheel"] = out.hexdigest()
     return digests
+
+
+def _learner_digests(rng: np.random.Generator) -> dict[str, str]:
+    """Each learner, dense (64 features) and sparse (8 of 600 active), at λ = 0 and 0.9."""
+    n_demons = 3
+    learners = {
+        "gq": horde.GQLambda,
+        "true_online": horde.TrueOnlineGQLambda,
+        "autostep": horde.AutostepGQLambda,
+    }
+    digests = {}
+    for name, cls in learners.items():
+        for kind, n in (("dense", 64), ("sparse", 600)):
+            for lam in (0.0, 0.9):
+                learner: Any = cls(n_demons, n, alpha=0.01, eta=0.5, lam=lam)
+                out = hashlib.sha256()
+                for _ in range(300):
+                    phi, phi_bar = _features(rng, kind, n), _features(rng, kind, n)
+                    rho = rng.random(n_demons) * 1.5
+                    r = rng.standard_normal(n_demons)
+                    out.update(learner.update(phi, rho, r, 0.0, 0.9, phi_bar).tobytes())
+                    for order in (1, 2, np.inf):
+                        out.update(learner.last_theta_change_norm(order).tobytes())
+                out.update(np.ascontiguousarray(learner.theta).tobytes())
+                digests[f"{name}/{kind}/lam={lam}"] = out.hexdigest()
+    return digests
+
+
+def _features(rng: np.random.Generator, kind: str, n: int) -> Any:
+    """Random features: n dense ones, or 8 of n active."""
+    if kind == "dense":
+        return rng.standard_normal(n) / 8.0
+    active = rng.choice(n, 8, replace=False).astype(np.int64)
+    return horde.SparseFeatures(active, rng.random(8), n)
+
+
+def _horde_digest(rng: np.random.Generator) -> str:
+    """A horde step: ρ, φ̄ (a policy-weighted product over the actions) and the curiosity."""
+    questions = [
+        horde.stopping_time_question(is_moving=lambda obs: obs[0] != 0),
+        horde.discounted_return_question(
+            lambda obs: float(obs[0]), 0.9, horde.ConstantPolicy([0.3, 0.7])
+        ),
+    ]
+    demons = horde.Horde(horde.seed_features(), questions, alpha=0.1, eta=0.1, lam=0.9)
+    out, obs = hashlib.sha256(), (0, 1)
+    for t in range(2000):
+        action = int(rng.random() < 0.5)
+        level = min(obs[0] + 1, 7) if action else max(obs[0] - 1, 0)
+        next_obs = (level, (t // 50) % 2)
+        step = demons.step(obs, action, 0.5, next_obs)
+        out.update(np.float64(step.curiosity).tobytes() + np.asarray(step.delta).tobytes())
+        obs = next_obs
+    return out.hexdigest()
 
 
 if __name__ == "__main__":

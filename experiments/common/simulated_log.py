@@ -1,19 +1,12 @@
-"""A simulated robot's stream written as a robot log (the format of :mod:`horde.logs`).
-
-``record_to_log(record, robot)`` turns one robot of a
-:class:`~experiments.common.stream.StreamRecord` into a :class:`horde.logs.RobotLog`, so the
-simulator's runs can be replayed like a real robot's.
-"""
+"""A simulated robot's stream written as a robot log (:mod:`horde.logs`), to replay it like a
+real robot's."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from experiments.common.settings import DEFAULT_WHEEL, WheelSettings
-from experiments.common.stream import StreamRecord
+from experiments.common.stream import DEFAULT_WHEEL, StreamRecord, WheelSettings
 from horde.logs import RobotLog
-
-__all__ = ["record_to_log"]
 
 
 def record_to_log(rec: StreamRecord, robot: int, wheel: WheelSettings = DEFAULT_WHEEL) -> RobotLog:

@@ -1,15 +1,5 @@
-"""The statistics the experiments report, in one place.
-
-* :func:`t_half_width` and :func:`mean_ci`: the Student-t interval for a mean,
-  mean ± t_{(1+c)/2, n−1} · s / √n (s with ddof = 1);
-* :func:`median_ci`: medians over robots with a distribution-free 95 % interval from order
-  statistics (binomial quantiles);
-* :func:`holm`: Holm's step-down adjustment of a family of p-values;
-* :func:`logrank`: the log-rank test of two samples of convergence times with right-censoring;
-* :func:`mannwhitney_p`: the two-sided Mann-Whitney U test's p-value.
-
-A new experiment imports what it needs from here; none of these reads or writes files.
-"""
+"""The statistics the experiments report (scipy.stats): Student-t intervals, median CIs from
+order statistics, Holm's adjustment, the log-rank and Mann-Whitney tests."""
 
 from __future__ import annotations
 
@@ -18,12 +8,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy import stats
 
-__all__ = ["holm", "logrank", "mannwhitney_p", "mean_ci", "median_ci", "t_half_width", "t_quantile"]
-
-FloatArray = NDArray[np.float64]
+from horde._types import FloatArray
 
 
 def t_quantile(n: int, confidence: float = 0.95) -> float:
@@ -32,7 +20,8 @@ def t_quantile(n: int, confidence: float = 0.95) -> float:
 
 
 def t_half_width(values: ArrayLike, confidence: float = 0.95) -> float:
-    """Half-width of the Student-t interval for the mean of ``values`` (n − 1 dof)."""
+    """Half-width of the Student-t interval for the mean of ``values``, t_{(1+c)/2, n−1} · s / √n
+    (s with ddof = 1)."""
     x = np.asarray(values, dtype=np.float64)
     n = x.shape[0]
     if n < 2:
@@ -49,7 +38,7 @@ def mean_ci(x: Sequence[float]) -> tuple[float | None, list[float] | None]:
     m = float(a.mean())
     if a.size < 2:
         return m, None
-    half = float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size))
+    half = t_half_width(a)
     return m, [m - half, m + half]
 
 
@@ -67,26 +56,26 @@ def holm(p_values: dict[str, float | None]) -> dict[str, float | None]:
     """Holm's step-down adjustment over the family ``p_values`` (None: no test, left out):
     the i-th smallest of m p-values becomes max_{j ≤ i} min(1, (m − j + 1) p_(j))."""
     known = sorted((p, k) for k, p in p_values.items() if p is not None)
-    m = len(known)
-    out: dict[str, float | None] = {k: None for k, p in p_values.items() if p is None}
+    out: dict[str, float | None] = dict.fromkeys(p_values)  # in the family's order
     running = 0.0
     for i, (p, k) in enumerate(known):
-        running = max(running, min(1.0, (m - i) * p))
+        running = max(running, min(1.0, (len(known) - i) * p))
         out[k] = running
-    return {k: out[k] for k in p_values}  # in the family's order
+    return out
 
 
 def logrank(a: Sequence[int | None], b: Sequence[int | None], horizon: int) -> dict[str, Any]:
     """Log-rank test of two samples of convergence times; None is censored at ``horizon``."""
-
-    def censored(x: Sequence[int | None]) -> stats.CensoredData:
-        done = [float(s) for s in x if s is not None]
-        right = [float(horizon)] * sum(s is None for s in x)
-        return stats.CensoredData(uncensored=done, right=right)
-
     if all(s is None for s in (*a, *b)):
         return {"statistic": None, "p_value": None}
-    res = stats.logrank(censored(a), censored(b))
+    samples = [
+        stats.CensoredData(
+            uncensored=[float(s) for s in x if s is not None],
+            right=[float(horizon)] * sum(s is None for s in x),
+        )
+        for x in (a, b)
+    ]
+    res = stats.logrank(*samples)
     return {"statistic": float(res.statistic), "p_value": float(res.pvalue)}
 
 

@@ -1,96 +1,279 @@
 """The one robot stream, batched over seeds: wheel + behaviour + time-to-stop demon, per step.
 
-Every experiment drives this loop. For B independent robots at once, each control step t:
+For B robots at once, each control step t: the behaviour sees the seed state
+s_t = 2 · level_t + m_t (m_t the task's 5 s / 5 s square wave) and a_t is drawn from b(·|s_t);
+the wheel runs one control period under a_t, giving the reading (ticks) at t + 1; each demon
+learns on its own features of (reading, level, mode, a_{t−1}); its curiosity reward
+‖θ_{t+1} − θ_t‖ (seed Eq. 1), plus every extra source's, goes back to the behaviour with the
+task reward 1{a_t = m_t}; then the observers see the step (:class:`StreamStep`).
 
-1. the task's desired mode m_t (the 5 s / 5 s square wave) and the wheel's velocity level give
-   the seed's state s_t = 2 · level_t + m_t (:func:`horde.robot.encoding.seed_state`), which the
-   behaviour sees; the demon sees its own features of (reading_t, level_t, m_t);
-2. the behaviour gives b(·|s_t), and a_t is drawn from it;
-3. the batched wheel runs one control period under a_t, giving the reading (ticks) at t + 1;
-4. each robot's demon learns from (s_t, a_t, b(a_t|s_t), reading_{t+1}, s_{t+1}); its curiosity
-   reward ‖θ_{t+1} − θ_t‖ (seed Eq. 1), plus any extra sources', goes back to the behaviour
-   with the task reward 1{a_t = m_t};
-5. the observers see the whole step (:class:`StreamStep`).
+Randomness: ``SeedSequence(seed)`` is split into children for the wheel's sensor noise (0), the
+behaviour (1), the action draws (2) and each extra curiosity source (3, 4, …), so the same
+(settings, seed) gives the same stream, bit for bit, whatever hooks are added.
 
-Randomness: one ``numpy.random.SeedSequence(seed)`` is split into independent children for the
-wheel's sensor noise (0), the behaviour (1), the action draws (2) and each extra curiosity
-source (3, 4, …), so the same (settings, seed) gives the same stream, bit for bit, whatever
-hooks are added.
-
-How a new experiment plugs in (all keyword arguments of :func:`run_stream`)
-    ``features=``   a :class:`DemonFeatures`: ``n_states`` and ``encode(reading, level, mode,
-                    previous_action)`` → the active state indices, (B,) one-hot or (B, k)
-                    (e.g. the previous action a_{t−1} as one more bit, or tile codes of speed
-                    × mode); a_{−1} = STOP, the robot at rest; default :data:`SEED_FEATURES`.
-    ``learner=``    a :data:`horde.robot.stopping.LearnerFactory`, ``(n_demons, n_features, alpha,
-                    eta, lam) → learner`` with GQLambda's ``update(phi, rho, r, z, gamma,
-                    phi_bar)``; default GQLambda.
-    ``observers=``  :class:`StreamObserver` objects: ``on_start(total_steps, batch_size,
-                    n_states)``, ``on_step(step)`` with the step's physical state (wheel speed,
-                    current, encoder residual before and after, surface, action, b, …), and
-                    ``on_phase_end(index, phase, behaviour)``. :class:`StreamRecorder` keeps it
-                    all; a truth observer can restore ``step.before`` in
-                    :func:`horde.robot.truth.roll_out`.
-    ``curiosity_sources=``  :class:`CuriositySource` objects whose (B,) output is added to r_c
-                    (curiosity's distractor demons).
-    ``divergence=`` a :class:`DivergenceGuard`: resets a demon whose |θ| exceeds a bound and
-                    notes when.
-    ``checkpoint=`` a :class:`~experiments.common.stream_checkpoint.StreamCheckpoint`: save
-                    the whole loop every N steps and resume a run of the same settings bit
-                    for bit (off by default; the layout is in that module's doc). Every hook
-                    must then have ``get_state``/``set_state`` (the recorder, the guard and
-                    the behaviours here do); one that has not is refused by name.
+Every experiment's settings are one flat frozen dataclass of its own, turned into the pieces
+here (:class:`DemonSettings`, :class:`WheelSettings`, :class:`TaskSettings`, :class:`Phase`);
+the checks raise a ``ValueError`` naming the field, what it got and what is allowed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
-from experiments.common import stream_hooks
-from experiments.common.settings import (
-    DEFAULT_DEMON,
-    DEFAULT_TASK,
-    DEFAULT_WHEEL,
-    DemonSettings,
-    Phase,
-    TaskSettings,
-    WheelSettings,
-)
-from experiments.common.stream_checkpoint import (
-    ActionDraws,
-    StreamCheckpoint,
-    StreamPosition,
-    StreamSaver,
-    stream_settings,
-)
-from experiments.common.stream_hooks import (
-    SEED_FEATURES,
-    CuriositySource,
-    DemonFeatures,
-    DivergenceGuard,
-    StreamObserver,
-    StreamStep,
-)
-from experiments.common.stream_hooks import SeedFeatures as SeedFeatures
-from horde._state import FlatState, restore_array, saved_int
+from experiments.common.stream_checkpoint import StreamCheckpoint, stream_settings
+from horde._state import FlatState, restore_array, rng_state, saved_int, set_rng_state
 from horde._types import FloatArray, IntArray
+from horde.checkpoint import remove_checkpoint
 from horde.robot.behaviours import Behaviour, sample_actions
-from horde.robot.encoding import STOP, seed_state, stop_rho
-from horde.robot.stopping import LearnerFactory, StoppingDemons
-from horde.robot.wheel import WheelBatch, WheelState, desired_mode, rest_state
+from horde.robot.encoding import N_MODES, N_SEED_STATES, STOP, seed_state, stop_rho
+from horde.robot.stopping import Learner, LearnerFactory, StoppingDemons
+from horde.robot.wheel import SURFACES, WheelBatch, WheelState, desired_mode, rest_state
 
-__all__ = [
-    "StreamCheckpoint",
-    "StreamRecord",
-    "StreamRecorder",
-    "record_stream",
-    "run_stream",
-]
-__all__ += stream_hooks.__all__  # the hooks are imported from here
+BEHAVIOUR_EPSILON = 0.01
+"""every behaviour's uniform-exploration share (Fig. 1's task behaviour), so b(STOP|s) ≥ ε/2"""
+
+
+def check_positive_int(name: str, value: object) -> None:
+    """Raise ``ValueError`` unless ``value`` is an int ≥ 1 (a bool is not an int here)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive int; got {value!r}")
+
+
+def check_in(name: str, value: float, interval: str) -> None:
+    """Raise ``ValueError`` unless ``value`` lies in ``interval``, one of ``"[0, 1]"``,
+    ``"(0, 1)"``, ``"(0, 1]"`` or ``"> 0"``."""
+    ok = {
+        "[0, 1]": lambda v: 0 <= v <= 1,
+        "(0, 1)": lambda v: 0 < v < 1,
+        "(0, 1]": lambda v: 0 < v <= 1,
+        "> 0": lambda v: v > 0,
+    }[interval](value)
+    if not ok:
+        where = interval if interval.startswith(">") else f"in {interval}"
+        raise ValueError(f"{name} must be {where}; got {value!r}")
+
+
+@dataclass(frozen=True)
+class DemonSettings:
+    """A demon's GQ(λ) settings; the defaults are Fig. 1's time-to-stop demon's."""
+
+    alpha: float = 0.005
+    """step size α; small, because online accumulating traces bias the estimate of an aliased
+    state visited n times in a row by about −α n²/2 steps (n ≈ 9 on suspended)"""
+    eta: float = 0.0
+    """η, the secondary weights' step size relative to α (moot at λ = 1: γ(1 − λ)(wᵀe)φ̄ = 0)"""
+    lam: float = 1.0
+    """trace decay λ; 1 is a Monte-Carlo average, no bootstrapping through aliased states"""
+
+    def __post_init__(self) -> None:
+        check_in("alpha", self.alpha, "> 0")
+        check_in("lam", self.lam, "[0, 1]")
+        if not self.eta >= 0:
+            raise ValueError(f"eta must be >= 0; got {self.eta!r}")
+
+
+@dataclass(frozen=True)
+class WheelSettings:
+    """The simulated wheel."""
+
+    control_period_s: float = 0.1
+    """control period T [s] (10 Hz, the seed's rate)"""
+    encoder_noise: float = 0.0
+    """relative standard deviation of the encoder reading"""
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """The task: the square wave of the desired mode m (ROTATE, then STOP)."""
+
+    rotate_steps: int = 50
+    """control steps of ROTATE in each period of the desired mode (5 s)"""
+    stop_steps: int = 50
+    """control steps of STOP in each period of the desired mode (5 s)"""
+
+    @property
+    def period_steps(self) -> int:
+        return self.rotate_steps + self.stop_steps
+
+
+@dataclass(frozen=True)
+class Phase:
+    """Run ``steps`` control steps on ``surface``."""
+
+    surface: str
+    steps: int
+
+    def __post_init__(self) -> None:
+        if self.surface not in SURFACES:
+            raise ValueError(f"surface must be one of {sorted(SURFACES)}; got {self.surface!r}")
+        check_positive_int("steps", self.steps)
+
+
+DEFAULT_DEMON, DEFAULT_WHEEL, DEFAULT_TASK = DemonSettings(), WheelSettings(), TaskSettings()
+
+
+def settings_record(settings: Any) -> dict[str, Any]:
+    """The settings as results.json records them: every field but the output folder."""
+    return {k: v for k, v in dataclasses.asdict(settings).items() if k != "out_dir"}
+
+
+class DemonFeatures(Protocol):
+    """The demon's state features (it has ``n_states`` · 2 features, state × action)."""
+
+    @property
+    def n_states(self) -> int: ...
+
+    def encode(
+        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
+    ) -> IntArray:
+        """Active state indices in [0, n_states), (B,) or (B, k), from the reading at t (0 at
+        t = 0), the level, the desired mode (a scalar) and a_{t−1} (STOP at t = 0). Return a
+        new array: the inputs are the wheel's buffers."""
+        ...
+
+
+@dataclass(frozen=True)
+class SeedFeatures:
+    """The seed's 16 states, one active: s = 2 · level + mode."""
+
+    n_states: int = N_SEED_STATES
+
+    def encode(
+        self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
+    ) -> IntArray:
+        # levels and modes are in range by construction (the demons check every index)
+        return np.asarray(N_MODES * level + mode, dtype=np.int64)
+
+
+SEED_FEATURES = SeedFeatures()
+
+
+@dataclass
+class StreamStep:
+    """Everything about step t of the batch; arrays (B,), owned by the loop (copy to keep)."""
+
+    t: int
+    surface: str
+    level: IntArray
+    mode: IntArray
+    state: IntArray
+    """the seed state s_t the behaviour saw"""
+    demon_state: IntArray
+    """the demon's active state indices at t"""
+    action: IntArray
+    probabilities: FloatArray
+    """b(·|s_t), (B, n_actions)"""
+    behaviour_probability: FloatArray
+    """b(a_t|s_t)"""
+    before: WheelState
+    """the wheel's physical state before a_t"""
+    reading: IntArray
+    """the velocity reading (ticks) at t + 1"""
+    next_level: IntArray
+    next_mode: IntArray
+    next_state: IntArray
+    next_demon_state: IntArray
+    wheel_speed: FloatArray
+    """the true wheel speed at t + 1 [rad/s]"""
+    current: FloatArray
+    """the true motor current at t + 1 [A]"""
+    encoder_residual: FloatArray
+    """the encoder's fractional count at t + 1"""
+    task_reward: FloatArray
+    delta: FloatArray
+    curiosity: FloatArray
+    """r_c as the behaviour received it (the demon's ‖Δθ‖ plus every extra source's)"""
+    demons: StoppingDemons
+
+
+class StreamObserver:
+    """Sees the stream; override what you need (every method is a no-op here)."""
+
+    def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
+        """Before step 0."""
+
+    def on_step(self, step: StreamStep) -> None:
+        """After step t's learning (and any divergence reset)."""
+
+    def on_phase_end(self, index: int, phase: Phase, behaviour: Behaviour) -> None:
+        """After the last step of phase ``index``."""
+
+
+class CuriositySource(Protocol):
+    """An extra contributor to r_c, e.g. demons whose learning never settles."""
+
+    def start(self, batch_size: int, n_features: int, rng: np.random.Generator) -> None:
+        """Before step 0, with its own random stream."""
+
+    def step(self, step: StreamStep) -> FloatArray:
+        """Learn from the step (``step.curiosity`` not yet set); return each robot's share."""
+        ...
+
+
+class DivergenceGuard:
+    """A demon whose |θ| exceeds ``bound`` has diverged: its learner rows are reset to 0 (so the
+    batch's arithmetic stays finite) and ``diverged_at[b]`` keeps the first such step (−1)."""
+
+    def __init__(self, bound: float) -> None:
+        if not bound > 0:
+            raise ValueError(f"bound must be > 0; got {bound!r}")
+        self.bound = bound
+        self.diverged_at: IntArray = np.zeros(0, np.int64)
+
+    def start(self, batch_size: int) -> None:
+        self.diverged_at = np.full(batch_size, -1, np.int64)
+
+    def get_state(self) -> FlatState:
+        return {"diverged_at": self.diverged_at}
+
+    def set_state(self, state: FlatState) -> None:
+        restore_array(state, "diverged_at", self.diverged_at)
+
+    def check(self, t: int, learner: Learner) -> None:
+        blown = np.abs(learner.theta).max(axis=1) > self.bound
+        if blown.any():
+            self.diverged_at[blown & (self.diverged_at < 0)] = t
+            for name in ("theta", "w", "e"):
+                weights = getattr(learner, name, None)
+                if weights is not None:
+                    weights[blown] = 0.0
+
+
+class _Position:
+    """Where the loop is: the next step t, what it carries into it (the levels, seed states and
+    demon's active states at t), and the action generator's state at the start of t's phase (a
+    phase's uniforms are drawn at once, so a resume draws them again from there)."""
+
+    def __init__(
+        self, features: DemonFeatures, batch_size: int, mode: IntArray, rng: np.random.Generator
+    ) -> None:
+        self.t, self.rng, self.at_phase_start = 0, rng, rng_state(rng)
+        self.level = np.zeros(batch_size, np.int64)  # at rest: no reading, a_{−1} = STOP
+        at_rest = np.full(batch_size, STOP, np.int64)
+        self.demon_state = features.encode(
+            np.zeros(batch_size, np.int64), self.level, mode, at_rest
+        )
+        self.state = seed_state(self.level, mode)
+
+    def uniforms(self, steps: int, batch_size: int) -> FloatArray:
+        """The action uniforms of a phase's steps."""
+        self.at_phase_start = rng_state(self.rng)
+        return self.rng.random((steps, batch_size))
+
+    def get_state(self) -> FlatState:
+        arrays = {"level": self.level, "state": self.state, "demon_state": self.demon_state}
+        return {"t": self.t, **arrays, "rng_at_phase_start": self.at_phase_start}
+
+    def set_state(self, saved: FlatState) -> None:
+        self.t = saved_int(saved, "t")
+        for key in ("level", "state", "demon_state"):
+            restore_array(saved, key, getattr(self, key))
+        set_rng_state(self.rng, saved.get("rng_at_phase_start"), "rng_at_phase_start")
 
 
 def run_stream(
@@ -109,40 +292,52 @@ def run_stream(
     observers: Sequence[StreamObserver] = (),
     checkpoint: StreamCheckpoint | None = None,
 ) -> StoppingDemons:
-    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons."""
+    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons.
+
+    The hooks: ``features`` (default the seed's 16 states), ``learner`` (a
+    :data:`~horde.robot.stopping.LearnerFactory`; default GQLambda), ``curiosity_sources`` (added
+    to r_c), ``divergence``, ``observers`` (e.g. a :class:`StreamRecorder`) and ``checkpoint``
+    (off by default; every hook must then have ``get_state``/``set_state``).
+    """
     if not phases:
         raise ValueError("phases must hold at least one Phase; got none")
-    robots, actions, demons = _start(
-        behaviour, phases[0].surface, batch_size, seed, demon, wheel, features, learner,
-        curiosity_sources, divergence,
-    )  # fmt: skip
-    saver = None if checkpoint is None else StreamSaver(checkpoint, stream_settings(
-        seed, batch_size, phases, demon=demon, wheel=wheel, task=task, behaviour=behaviour,
-        features=features, learner=learner, curiosity_sources=curiosity_sources,
-        divergence=divergence, observers=observers))  # fmt: skip
+    children = np.random.SeedSequence(seed).spawn(3 + len(curiosity_sources))
+    robots = WheelBatch(phases[0].surface, batch_size, rng=np.random.default_rng(children[0]),
+                        control_period_s=wheel.control_period_s,
+                        encoder_noise=wheel.encoder_noise)  # fmt: skip
+    behaviour.reset(batch_size, np.random.default_rng(children[1]))
     total = sum(p.steps for p in phases)
+    mode_of = desired_mode(np.arange(total + 1), task.rotate_steps, task.stop_steps)
+    modes = np.asarray(mode_of, np.int64)
+    at = _Position(features, batch_size, modes[0], np.random.default_rng(children[2]))
+    demons = StoppingDemons(batch_size, demon.alpha, demon.eta, demon.lam,
+                            n_states=features.n_states, learner=learner)  # fmt: skip
+    for source, child in zip(curiosity_sources, children[3:], strict=True):
+        source.start(batch_size, demons.n_features, np.random.default_rng(child))
+    if divergence is not None:
+        divergence.start(batch_size)
     for observer in observers:
         observer.on_start(total, batch_size, features.n_states)
-    modes = np.asarray(
-        desired_mode(np.arange(total + 1), task.rotate_steps, task.stop_steps), np.int64
-    )
-    rows = np.arange(batch_size)
-    at = _at_rest(batch_size, features, modes[0])
-    if saver is not None:
-        saver.start(_parts(curiosity_sources, observers, stream=at, action_draws=actions,
-                           wheel=robots, behaviour=behaviour, demons=demons,
-                           divergence=divergence))  # fmt: skip
-    resumed_at, phase_end = at.t, 0
+    parts = {"stream": at, "wheel": robots, "behaviour": behaviour, "demons": demons}
+    parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
+    parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
+    parts |= {} if divergence is None else {"divergence": divergence}
+    if checkpoint is not None:
+        settings = stream_settings(seed, batch_size, phases, demon=demon, wheel=wheel, task=task,
+            behaviour=behaviour, features=features, learner=learner, observers=observers,
+            curiosity_sources=curiosity_sources, divergence=divergence)  # fmt: skip
+        checkpoint.resume(settings, parts)
+    rows, resumed_at, phase_end = np.arange(batch_size), at.t, 0
     for index, phase in enumerate(phases):
         phase_first, phase_end = phase_end, phase_end + phase.steps
         if phase_end <= resumed_at:
             continue  # done before the checkpoint
         robots.set_surface(phase.surface)
-        uniforms = actions.phase(phase.steps, batch_size)
+        uniforms = at.uniforms(phase.steps, batch_size)
         for k in range(at.t - phase_first, phase.steps):
             t = at.t
-            if saver is not None and t != resumed_at and saver.due(t):
-                saver.save()
+            if checkpoint is not None and t != resumed_at and t % checkpoint.every == 0:
+                checkpoint.save(settings, parts)
             before = robots.state
             probabilities = behaviour.probabilities(at.state, t)
             action = sample_actions(probabilities, uniforms[k])
@@ -161,91 +356,24 @@ def run_stream(
                 task_reward=(action == modes[t]).astype(np.float64),
                 delta=np.zeros(0), curiosity=np.zeros(0), demons=demons,
             )  # fmt: skip
-            _learn(step, curiosity_sources, divergence)
-            behaviour.observe(at.state, action, step.task_reward, step.curiosity,
-                              step.next_state, t)  # fmt: skip
+            step.delta = demons.update(step.demon_state, action, step.behaviour_probability,
+                                       ticks, step.next_demon_state)  # fmt: skip
+            curiosity = demons.curiosity()
+            for source in curiosity_sources:
+                curiosity = curiosity + source.step(step)
+            step.curiosity = curiosity
+            if divergence is not None:
+                divergence.check(t, demons.learner)
+            behaviour.observe(at.state, action, step.task_reward, curiosity, step.next_state, t)
             for observer in observers:
                 observer.on_step(step)
-            at.advance(next_level.copy(), step.next_state, step.next_demon_state)
+            at.t, at.level = t + 1, next_level.copy()
+            at.state, at.demon_state = step.next_state, step.next_demon_state
         for observer in observers:
             observer.on_phase_end(index, phase, behaviour)
-    if saver is not None:
-        saver.finish()
+    if checkpoint is not None:
+        remove_checkpoint(checkpoint.path)
     return demons
-
-
-def _parts(
-    curiosity_sources: Sequence[CuriositySource],
-    observers: Sequence[StreamObserver],
-    **parts: Any,
-) -> dict[str, Any]:
-    """Every stateful part of a run a checkpoint holds, by name (the absent ones left out)."""
-    parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
-    parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
-    return {name: part for name, part in parts.items() if part is not None}
-
-
-def _at_rest(batch_size: int, features: DemonFeatures, mode: IntArray) -> StreamPosition:
-    """Step 0: every robot at rest (level 0, no reading, a_{−1} = STOP)."""
-    level = np.zeros(batch_size, np.int64)
-    at_rest = np.full(batch_size, STOP, np.int64)
-    demon_state = features.encode(np.zeros(batch_size, np.int64), level, mode, at_rest)
-    return StreamPosition(0, level, seed_state(level, mode), demon_state)
-
-
-def _start(
-    behaviour: Behaviour,
-    surface: str,
-    batch_size: int,
-    seed: int,
-    demon: DemonSettings,
-    wheel: WheelSettings,
-    features: DemonFeatures,
-    learner: LearnerFactory | None,
-    curiosity_sources: Sequence[CuriositySource],
-    divergence: DivergenceGuard | None,
-) -> tuple[WheelBatch, ActionDraws, StoppingDemons]:
-    """The wheels, the action stream and the demons, each hook started with its own stream."""
-    children = np.random.SeedSequence(seed).spawn(3 + len(curiosity_sources))
-    robots = WheelBatch(
-        surface,
-        batch_size,
-        rng=np.random.default_rng(children[0]),
-        control_period_s=wheel.control_period_s,
-        encoder_noise=wheel.encoder_noise,
-    )
-    behaviour.reset(batch_size, np.random.default_rng(children[1]))
-    actions = ActionDraws(np.random.default_rng(children[2]))
-    demons = StoppingDemons(
-        batch_size, demon.alpha, demon.eta, demon.lam, n_states=features.n_states, learner=learner
-    )
-    for source, child in zip(curiosity_sources, children[3:], strict=True):
-        source.start(batch_size, demons.n_features, np.random.default_rng(child))
-    if divergence is not None:
-        divergence.start(batch_size)
-    return robots, actions, demons
-
-
-def _learn(
-    step: StreamStep,
-    curiosity_sources: Sequence[CuriositySource],
-    divergence: DivergenceGuard | None,
-) -> None:
-    """The demon's update, r_c (with every extra source) and the divergence check of a step."""
-    demons = step.demons
-    step.delta = demons.update(
-        step.demon_state,
-        step.action,
-        step.behaviour_probability,
-        step.reading,
-        step.next_demon_state,
-    )
-    curiosity = demons.curiosity()
-    for source in curiosity_sources:
-        curiosity = curiosity + source.step(step)
-    step.curiosity = curiosity
-    if divergence is not None:
-        divergence.check(step.t, demons.learner)
 
 
 @dataclass
@@ -270,8 +398,8 @@ class StreamRecord:
     current: FloatArray
     """the true motor current at t + 1 [A]"""
     encoder_residual: FloatArray
-    """the encoder's fractional count at t + 1; with wheel_speed and current, the wheel's whole
-    physical state, from which the simulator can measure the true stopping time of any visit"""
+    """the encoder's fractional count at t + 1: with wheel_speed and current, the wheel's whole
+    physical state, from which the simulator measures the true stopping time of any visit"""
     stop_values: FloatArray
     """Q(s, STOP) after the update of step t, (T, B, n_states)"""
     arm_probabilities: list[FloatArray] = field(default_factory=list)
@@ -295,31 +423,34 @@ class StreamRecord:
         return whole if t is None else WheelState(*(f[t] for f in whole))
 
 
+#: The record's (T, B, ...) arrays (every field but the first and the last, the lists), filled
+#: one row per step, and the step field each is copied from.
+_ARRAYS = [f.name for f in dataclasses.fields(StreamRecord)][1:-1]
+_FROM_STEP = {name: name for name in _ARRAYS if name not in ("rho", "stop_values")}
+_FROM_STEP["ticks"] = "reading"
+
+
 class StreamRecorder(StreamObserver):
     """Keeps every step of the stream in a :class:`StreamRecord` (``record``)."""
 
     def __init__(self) -> None:
         self.record: StreamRecord | None = None
-        self._t = 0
 
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
+        ints = ("level", "mode", "action", "ticks")
         shape = (total_steps, batch_size)
-        arrays: dict[str, Any] = {
-            name: np.zeros(shape, np.int64 if name in _INT_ARRAYS else np.float64)
-            for name in _RECORDED_ARRAYS
-        }
-        arrays["stop_values"] = np.zeros((total_steps, batch_size, n_states))
+        arrays = {a: np.zeros(shape, np.int64 if a in ints else np.float64) for a in _ARRAYS}
+        arrays["stop_values"] = np.zeros((*shape, n_states))
         self.record = StreamRecord(surface=[], **arrays)
 
     def on_step(self, step: StreamStep) -> None:
         rec = self.record
         assert rec is not None, "on_start was not called"
-        t = step.t
         rec.surface.append(step.surface)
         for name, source in _FROM_STEP.items():
-            getattr(rec, name)[t] = getattr(step, source)
-        rec.rho[t] = stop_rho(step.action, step.behaviour_probability)
-        rec.stop_values[t] = step.demons.stop_values()
+            getattr(rec, name)[step.t] = getattr(step, source)
+        rec.rho[step.t] = stop_rho(step.action, step.behaviour_probability)
+        rec.stop_values[step.t] = step.demons.stop_values()
 
     def on_phase_end(self, index: int, phase: Phase, behaviour: Behaviour) -> None:
         arms = getattr(behaviour, "arm_probabilities", None)
@@ -330,40 +461,27 @@ class StreamRecorder(StreamObserver):
         """The steps recorded so far: every array's first rows, the surfaces, the arms."""
         rec = self.record
         assert rec is not None, "on_start was not called"
-        n = len(rec.surface)
-        state: FlatState = {"steps": n, "surface": list(rec.surface)}
-        state |= {name: getattr(rec, name)[:n] for name in _RECORDED_ARRAYS}
-        state["n_arm_probabilities"] = len(rec.arm_probabilities)
-        state |= {f"arm_probabilities/{i}": p for i, p in enumerate(rec.arm_probabilities)}
-        return state
+        n, arms = len(rec.surface), rec.arm_probabilities
+        state: FlatState = {"steps": n, "surface": list(rec.surface), "n_arms": len(arms)}
+        state |= {name: getattr(rec, name)[:n] for name in _ARRAYS}
+        return state | {f"arm_probabilities/{i}": p for i, p in enumerate(arms)}
 
     def set_state(self, state: FlatState) -> None:
         rec = self.record
         assert rec is not None, "on_start was not called"
-        n = saved_int(state, "steps")
-        surface = state.get("surface")
+        n, surface = saved_int(state, "steps"), state.get("surface")
         if not (isinstance(surface, list) and len(surface) == n <= rec.level.shape[0]
                 and all(isinstance(s, str) for s in surface)):  # fmt: skip
             raise ValueError(f"surface must be {n} surface names; got {surface!r:.80}")
         rec.surface[:] = surface
-        for name in _RECORDED_ARRAYS:
+        for name in _ARRAYS:
             restore_array(state, name, getattr(rec, name)[:n])
         rec.arm_probabilities[:] = []
-        for i in range(saved_int(state, "n_arm_probabilities")):
+        for i in range(saved_int(state, "n_arms")):
             arms = state.get(f"arm_probabilities/{i}")
             if not isinstance(arms, np.ndarray) or arms.ndim != 2:
                 raise ValueError(f"arm_probabilities/{i} must be a 2-d array; got {arms!r:.80}")
             rec.arm_probabilities.append(arms.copy())
-
-
-#: The StreamRecord fields that are (T, B, ...) arrays, filled one row per step.
-_RECORDED_ARRAYS = tuple(
-    f.name for f in fields(StreamRecord) if f.name not in ("surface", "arm_probabilities")
-)
-_INT_ARRAYS = ("level", "mode", "action", "ticks")
-#: The record's arrays copied from the step as they are: record field → StreamStep field.
-_FROM_STEP = {name: name for name in _RECORDED_ARRAYS if name not in ("rho", "stop_values")}
-_FROM_STEP["ticks"] = "reading"
 
 
 def record_stream(
