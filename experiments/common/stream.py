@@ -1,22 +1,14 @@
 """The one robot stream, batched over seeds: wheel + behaviour + time-to-stop demon, per step.
 
-For B robots at once, each control step t: the behaviour sees the seed state
-s_t = 2 · level_t + m_t (m_t the task's 5 s / 5 s square wave) and a_t is drawn from b(·|s_t);
-the wheel runs one control period under a_t, giving the reading (ticks) at t + 1; each demon
+For B robots at once, step t: a_t ~ b(·|s_t), the seed state s_t = 2 · level_t + m_t (m_t the
+task's square wave); the wheel runs one control period, giving the reading at t + 1; each demon
 learns on its own features of (reading, level, mode, a_{t−1}); its curiosity reward
-‖θ_{t+1} − θ_t‖ (seed Eq. 1), plus every extra source's, goes back to the behaviour with the
-task reward 1{a_t = m_t}; then the observers see the step (:class:`StreamStep`).
-
-Randomness: ``SeedSequence(seed)`` is split into children for the wheel's sensor noise (0), the
-behaviour (1), the action draws (2) and each extra curiosity source (3, 4, …), so the same
-(settings, seed) gives the same stream, bit for bit, whatever hooks are added.
-
-Every experiment's settings are one flat frozen dataclass of its own, turned into the pieces
-here (:class:`DemonSettings`, :class:`WheelSettings`, :class:`TaskSettings`, :class:`Phase`);
-the checks raise a ``ValueError`` naming the field, what it got and what is allowed.
+‖θ_{t+1} − θ_t‖ (seed Eq. 1), plus every extra source's, goes back to the behaviour with the task
+reward 1{a_t = m_t}; then the observers see the step. Randomness: ``SeedSequence(seed)`` is split
+into children for the wheel's noise (0), the behaviour (1), the action draws (2) and each extra
+curiosity source (3, 4, …), so (settings, seed) gives the same stream whatever hooks are added.
+Checkpoints: :mod:`experiments.common.stream_checkpoint`.
 """
-
-from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
@@ -45,8 +37,8 @@ def check_positive_int(name: str, value: object) -> None:
 
 
 def check_in(name: str, value: float, interval: str) -> None:
-    """Raise ``ValueError`` unless ``value`` lies in ``interval``, one of ``"[0, 1]"``,
-    ``"(0, 1)"``, ``"(0, 1]"`` or ``"> 0"``."""
+    """Raise ``ValueError`` unless ``value`` lies in ``interval``: "[0, 1]", "(0, 1)", "(0, 1]"
+    or "> 0"."""
     ok = {
         "[0, 1]": lambda v: 0 <= v <= 1,
         "(0, 1)": lambda v: 0 < v < 1,
@@ -60,15 +52,14 @@ def check_in(name: str, value: float, interval: str) -> None:
 
 @dataclass(frozen=True)
 class DemonSettings:
-    """A demon's GQ(λ) settings; the defaults are Fig. 1's time-to-stop demon's."""
+    """A demon's GQ(λ) α, η and λ; the defaults are Fig. 1's. α is small because online
+    accumulating traces bias an aliased state visited n times in a row by about −α n²/2 steps
+    (n ≈ 9 on suspended); λ = 1 is a Monte-Carlo average (no bootstrapping through aliased
+    states) and makes η moot (γ(1 − λ)(wᵀe)φ̄ = 0)."""
 
     alpha: float = 0.005
-    """step size α; small, because online accumulating traces bias the estimate of an aliased
-    state visited n times in a row by about −α n²/2 steps (n ≈ 9 on suspended)"""
     eta: float = 0.0
-    """η, the secondary weights' step size relative to α (moot at λ = 1: γ(1 − λ)(wᵀe)φ̄ = 0)"""
     lam: float = 1.0
-    """trace decay λ; 1 is a Monte-Carlo average, no bootstrapping through aliased states"""
 
     def __post_init__(self) -> None:
         check_in("alpha", self.alpha, "> 0")
@@ -79,22 +70,19 @@ class DemonSettings:
 
 @dataclass(frozen=True)
 class WheelSettings:
-    """The simulated wheel."""
+    """The simulated wheel: control period T [s] (10 Hz, the seed's rate) and the relative
+    standard deviation of the encoder reading."""
 
     control_period_s: float = 0.1
-    """control period T [s] (10 Hz, the seed's rate)"""
     encoder_noise: float = 0.0
-    """relative standard deviation of the encoder reading"""
 
 
 @dataclass(frozen=True)
 class TaskSettings:
-    """The task: the square wave of the desired mode m (ROTATE, then STOP)."""
+    """The square wave of the desired mode m: ROTATE, then STOP, 5 s each."""
 
     rotate_steps: int = 50
-    """control steps of ROTATE in each period of the desired mode (5 s)"""
     stop_steps: int = 50
-    """control steps of STOP in each period of the desired mode (5 s)"""
 
     @property
     def period_steps(self) -> int:
@@ -123,18 +111,16 @@ def settings_record(settings: Any) -> dict[str, Any]:
 
 
 class DemonFeatures(Protocol):
-    """The demon's state features (it has ``n_states`` · 2 features, state × action)."""
+    """The demon's ``n_states`` states (× 2 actions) and ``encode``: the active state indices,
+    (B,) or (B, k), from the reading at t (0 at t = 0), the level, the desired mode (a scalar)
+    and a_{t−1} (STOP at t = 0), as a new array (the inputs are the wheel's buffers)."""
 
     @property
     def n_states(self) -> int: ...
 
     def encode(
         self, reading: IntArray, level: IntArray, mode: IntArray, previous_action: IntArray
-    ) -> IntArray:
-        """Active state indices in [0, n_states), (B,) or (B, k), from the reading at t (0 at
-        t = 0), the level, the desired mode (a scalar) and a_{t−1} (STOP at t = 0). Return a
-        new array: the inputs are the wheel's buffers."""
-        ...
+    ) -> IntArray: ...
 
 
 @dataclass(frozen=True)
@@ -155,39 +141,33 @@ SEED_FEATURES = SeedFeatures()
 
 @dataclass
 class StreamStep:
-    """Everything about step t of the batch; arrays (B,), owned by the loop (copy to keep)."""
+    """Step t of the batch: arrays (B,), owned by the loop (copy to keep). ``state`` is the seed
+    state s_t, ``demon_state`` the demon's active states, ``probabilities`` b(·|s_t) (B, n_actions),
+    ``before`` the wheel's physical state before a_t; ``reading`` (ticks), ``wheel_speed``
+    [rad/s], ``current`` [A] and ``encoder_residual`` are at t + 1; ``curiosity`` is r_c as the
+    behaviour received it (the demon's ‖Δθ‖ plus every extra source's)."""
 
     t: int
     surface: str
     level: IntArray
     mode: IntArray
     state: IntArray
-    """the seed state s_t the behaviour saw"""
     demon_state: IntArray
-    """the demon's active state indices at t"""
     action: IntArray
     probabilities: FloatArray
-    """b(·|s_t), (B, n_actions)"""
     behaviour_probability: FloatArray
-    """b(a_t|s_t)"""
     before: WheelState
-    """the wheel's physical state before a_t"""
     reading: IntArray
-    """the velocity reading (ticks) at t + 1"""
     next_level: IntArray
     next_mode: IntArray
     next_state: IntArray
     next_demon_state: IntArray
     wheel_speed: FloatArray
-    """the true wheel speed at t + 1 [rad/s]"""
     current: FloatArray
-    """the true motor current at t + 1 [A]"""
     encoder_residual: FloatArray
-    """the encoder's fractional count at t + 1"""
     task_reward: FloatArray
     delta: FloatArray
     curiosity: FloatArray
-    """r_c as the behaviour received it (the demon's ‖Δθ‖ plus every extra source's)"""
     demons: StoppingDemons
 
 
@@ -205,14 +185,13 @@ class StreamObserver:
 
 
 class CuriositySource(Protocol):
-    """An extra contributor to r_c, e.g. demons whose learning never settles."""
+    """An extra contributor to r_c: ``start`` before step 0 with its own random stream, then
+    ``step`` learns from each step (``step.curiosity`` not yet set) and returns each robot's
+    share."""
 
-    def start(self, batch_size: int, n_features: int, rng: np.random.Generator) -> None:
-        """Before step 0, with its own random stream."""
+    def start(self, batch_size: int, n_features: int, rng: np.random.Generator) -> None: ...
 
-    def step(self, step: StreamStep) -> FloatArray:
-        """Learn from the step (``step.curiosity`` not yet set); return each robot's share."""
-        ...
+    def step(self, step: StreamStep) -> FloatArray: ...
 
 
 class DivergenceGuard:
@@ -292,36 +271,18 @@ def run_stream(
     observers: Sequence[StreamObserver] = (),
     checkpoint: StreamCheckpoint | None = None,
 ) -> StoppingDemons:
-    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons.
-
-    The hooks: ``features`` (default the seed's 16 states), ``learner`` (a
-    :data:`~horde.robot.stopping.LearnerFactory`; default GQLambda), ``curiosity_sources`` (added
-    to r_c), ``divergence``, ``observers`` (e.g. a :class:`StreamRecorder`) and ``checkpoint``
-    (off by default; every hook must then have ``get_state``/``set_state``).
-    """
+    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons."""
     if not phases:
         raise ValueError("phases must hold at least one Phase; got none")
-    children = np.random.SeedSequence(seed).spawn(3 + len(curiosity_sources))
-    robots = WheelBatch(phases[0].surface, batch_size, rng=np.random.default_rng(children[0]),
-                        control_period_s=wheel.control_period_s,
-                        encoder_noise=wheel.encoder_noise)  # fmt: skip
-    behaviour.reset(batch_size, np.random.default_rng(children[1]))
     total = sum(p.steps for p in phases)
-    mode_of = desired_mode(np.arange(total + 1), task.rotate_steps, task.stop_steps)
-    modes = np.asarray(mode_of, np.int64)
-    at = _Position(features, batch_size, modes[0], np.random.default_rng(children[2]))
-    demons = StoppingDemons(batch_size, demon.alpha, demon.eta, demon.lam,
-                            n_states=features.n_states, learner=learner)  # fmt: skip
-    for source, child in zip(curiosity_sources, children[3:], strict=True):
-        source.start(batch_size, demons.n_features, np.random.default_rng(child))
-    if divergence is not None:
-        divergence.start(batch_size)
-    for observer in observers:
+    steps = np.arange(total + 1)
+    modes = np.asarray(desired_mode(steps, task.rotate_steps, task.stop_steps), np.int64)
+    parts = _start(behaviour, phases[0].surface, batch_size, seed, demon, wheel, features,
+                   learner, curiosity_sources, divergence, modes[0])  # fmt: skip
+    robots, demons, at = parts["wheel"], parts["demons"], parts["stream"]
+    for i, observer in enumerate(observers):
         observer.on_start(total, batch_size, features.n_states)
-    parts = {"stream": at, "wheel": robots, "behaviour": behaviour, "demons": demons}
-    parts |= {f"source{i}": source for i, source in enumerate(curiosity_sources)}
-    parts |= {f"observer{i}": observer for i, observer in enumerate(observers)}
-    parts |= {} if divergence is None else {"divergence": divergence}
+        parts[f"observer{i}"] = observer
     if checkpoint is not None:
         settings = stream_settings(seed, batch_size, phases, demon=demon, wheel=wheel, task=task,
             behaviour=behaviour, features=features, learner=learner, observers=observers,
@@ -356,15 +317,9 @@ def run_stream(
                 task_reward=(action == modes[t]).astype(np.float64),
                 delta=np.zeros(0), curiosity=np.zeros(0), demons=demons,
             )  # fmt: skip
-            step.delta = demons.update(step.demon_state, action, step.behaviour_probability,
-                                       ticks, step.next_demon_state)  # fmt: skip
-            curiosity = demons.curiosity()
-            for source in curiosity_sources:
-                curiosity = curiosity + source.step(step)
-            step.curiosity = curiosity
-            if divergence is not None:
-                divergence.check(t, demons.learner)
-            behaviour.observe(at.state, action, step.task_reward, curiosity, step.next_state, t)
+            _learn(step, curiosity_sources, divergence)
+            behaviour.observe(at.state, action, step.task_reward, step.curiosity,
+                              step.next_state, t)  # fmt: skip
             for observer in observers:
                 observer.on_step(step)
             at.t, at.level = t + 1, next_level.copy()
@@ -376,34 +331,78 @@ def run_stream(
     return demons
 
 
+def _learn(
+    step: StreamStep,
+    curiosity_sources: Sequence[CuriositySource],
+    divergence: DivergenceGuard | None,
+) -> None:
+    """The demon's update, r_c (with every extra source's) and the divergence check of a step."""
+    step.delta = step.demons.update(step.demon_state, step.action, step.behaviour_probability,
+                                    step.reading, step.next_demon_state)  # fmt: skip
+    curiosity = step.demons.curiosity()
+    for source in curiosity_sources:
+        curiosity = curiosity + source.step(step)
+    step.curiosity = curiosity
+    if divergence is not None:
+        divergence.check(step.t, step.demons.learner)
+
+
+def _start(
+    behaviour: Behaviour,
+    surface: str,
+    batch_size: int,
+    seed: int,
+    demon: DemonSettings,
+    wheel: WheelSettings,
+    features: DemonFeatures,
+    learner: LearnerFactory | None,
+    curiosity_sources: Sequence[CuriositySource],
+    divergence: DivergenceGuard | None,
+    mode: IntArray,
+) -> dict[str, Any]:
+    """The wheels, the loop's position, the demons and each hook, started (each with its own
+    random stream), by the names of their checkpoint parts."""
+    children = np.random.SeedSequence(seed).spawn(3 + len(curiosity_sources))
+    parts: dict[str, Any] = {"behaviour": behaviour}
+    parts["wheel"] = WheelBatch(surface, batch_size, rng=np.random.default_rng(children[0]),
+                                **vars(wheel))  # fmt: skip
+    behaviour.reset(batch_size, np.random.default_rng(children[1]))
+    parts["stream"] = _Position(features, batch_size, mode, np.random.default_rng(children[2]))
+    demons = StoppingDemons(batch_size, demon.alpha, demon.eta, demon.lam,
+                            n_states=features.n_states, learner=learner)  # fmt: skip
+    for i, (source, child) in enumerate(zip(curiosity_sources, children[3:], strict=True)):
+        source.start(batch_size, demons.n_features, np.random.default_rng(child))
+        parts[f"source{i}"] = source
+    if divergence is not None:
+        divergence.start(batch_size)
+        parts["divergence"] = divergence
+    return parts | {"demons": demons}
+
+
 @dataclass
 class StreamRecord:
-    """Everything one batched stream logged; arrays are (T, B) unless noted."""
+    """Everything one batched stream logged; arrays are (T, B) unless noted. ``rho`` is ρ_t for
+    π = STOP; ``ticks`` (the reading), ``wheel_speed``, ``current`` and ``encoder_residual`` are
+    at t + 1 (the wheel's whole physical state, from which the simulator measures the true
+    stopping time of any visit); ``stop_values`` is Q(s, STOP) after step t's update,
+    (T, B, n_states); ``arm_probabilities``, for a behaviour with arms (GradientBandit), is
+    softmax(H) at each phase's end, (B, n_arms)."""
 
     surface: list[str]
-    """the surface during each step, length T"""
     level: IntArray
     mode: IntArray
     action: IntArray
     behaviour_probability: FloatArray
     rho: FloatArray
-    """ρ_t for π = STOP (:func:`horde.robot.encoding.stop_rho`)"""
     delta: FloatArray
     curiosity: FloatArray
     task_reward: FloatArray
     ticks: IntArray
-    """the velocity reading at t + 1"""
     wheel_speed: FloatArray
-    """the true wheel speed at t + 1 [rad/s]"""
     current: FloatArray
-    """the true motor current at t + 1 [A]"""
     encoder_residual: FloatArray
-    """the encoder's fractional count at t + 1: with wheel_speed and current, the wheel's whole
-    physical state, from which the simulator measures the true stopping time of any visit"""
     stop_values: FloatArray
-    """Q(s, STOP) after the update of step t, (T, B, n_states)"""
     arm_probabilities: list[FloatArray] = field(default_factory=list)
-    """for a behaviour with arms (GradientBandit): softmax(H) at each phase's end, (B, n_arms)"""
 
     @property
     def state(self) -> IntArray:
@@ -418,13 +417,12 @@ class StreamRecord:
             if t == 0:
                 return rest_state(self.level.shape[1])
             return WheelState(*(f[t - 1].copy() for f in fields))
-        shifted = [np.vstack([np.zeros((1, f.shape[1])), f[:-1]]) for f in fields]
-        whole = WheelState(*shifted)
+        whole = WheelState(*(np.vstack([np.zeros((1, f.shape[1])), f[:-1]]) for f in fields))
         return whole if t is None else WheelState(*(f[t] for f in whole))
 
 
-#: The record's (T, B, ...) arrays (every field but the first and the last, the lists), filled
-#: one row per step, and the step field each is copied from.
+#: The record's (T, B, ...) arrays (every field but the lists, first and last), filled one row
+#: per step, and the step field each is copied from (rho and stop_values are computed).
 _ARRAYS = [f.name for f in dataclasses.fields(StreamRecord)][1:-1]
 _FROM_STEP = {name: name for name in _ARRAYS if name not in ("rho", "stop_values")}
 _FROM_STEP["ticks"] = "reading"
@@ -476,12 +474,10 @@ class StreamRecorder(StreamObserver):
         rec.surface[:] = surface
         for name in _ARRAYS:
             restore_array(state, name, getattr(rec, name)[:n])
-        rec.arm_probabilities[:] = []
-        for i in range(saved_int(state, "n_arms")):
-            arms = state.get(f"arm_probabilities/{i}")
-            if not isinstance(arms, np.ndarray) or arms.ndim != 2:
-                raise ValueError(f"arm_probabilities/{i} must be a 2-d array; got {arms!r:.80}")
-            rec.arm_probabilities.append(arms.copy())
+        arms = [state.get(f"arm_probabilities/{i}") for i in range(saved_int(state, "n_arms"))]
+        if not all(isinstance(a, np.ndarray) and a.ndim == 2 for a in arms):
+            raise ValueError(f"arm_probabilities must be 2-d arrays; got {arms!r:.80}")
+        rec.arm_probabilities[:] = [a.copy() for a in arms]
 
 
 def record_stream(

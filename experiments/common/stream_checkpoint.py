@@ -1,14 +1,12 @@
 """Checkpoints of the stream loop: ``run_stream(..., checkpoint=StreamCheckpoint(path, every))``.
 
 Before every ``every``-th step the loop writes (atomically: a kill leaves the previous file
-whole) a :mod:`horde.checkpoint` file of kind ``"stream"``: under ``settings`` (the seed, batch
-size, phases, demon, wheel and task settings, and :func:`describe` of every hook), one part per
-piece of state, each its ``get_state()``: ``stream`` (the next step t, the values the loop
-carries into it, the action generator at the start of t's phase), ``wheel``, ``behaviour``,
-``demons`` (the learner), ``divergence``, ``source<i>`` and ``observer<i>``. A run of the same
-settings resumes from it, bit for bit; one of other settings is a ``ValueError`` naming the
+whole) a :mod:`horde.checkpoint` file of kind ``"stream"``: each part's ``get_state()`` (the
+loop's position and action generator, wheel, behaviour, demons, divergence guard, curiosity
+sources, observers) under the run's settings (:func:`stream_settings`). A run of the same
+settings resumes from it bit for bit; one of other settings is a ``ValueError`` naming the
 first difference; a part without ``get_state``/``set_state`` is refused by name before the
-first step. A finished run deletes the file. Checkpoints are off unless asked for.
+first step; a finished run deletes the file. Checkpoints are off unless asked for.
 """
 
 from __future__ import annotations
@@ -22,17 +20,14 @@ from horde._state import state_of
 from horde.checkpoint import load_state, restore_parts, save_state
 from horde.provenance import to_jsonable
 
-KIND = "stream"
-
 
 @dataclass(frozen=True)
 class StreamCheckpoint:
-    """Where and how often a stream saves its state."""
+    """Save the stream to ``path`` (an ``.npz``; its folder is made if missing) before every
+    ``every``-th step, and resume from it."""
 
     path: Path
-    """the checkpoint file (an ``.npz``); its folder is made if missing"""
     every: int = 10_000
-    """steps between two saves"""
 
     def __post_init__(self) -> None:
         if isinstance(self.every, bool) or not isinstance(self.every, int) or self.every < 1:
@@ -45,25 +40,27 @@ class StreamCheckpoint:
         """Refuse any part that cannot checkpoint; restore them all if a checkpoint exists."""
         for name, part in parts.items():
             state_of(name, part)
-        saved = load_state(self.path, KIND, settings)
+        saved = load_state(self.path, "stream", settings)
         if saved is not None:
             restore_parts(self.path, saved, parts)
 
     def save(self, settings: Mapping[str, Any], parts: Mapping[str, Any]) -> None:
-        """Write every part's state now."""
         states = {name: state_of(name, part) for name, part in parts.items()}
-        save_state(self.path, KIND, settings, states)
+        save_state(self.path, "stream", settings, states)
 
 
-def _is_settings(x: Any) -> bool:
-    """A frozen dataclass instance: the project's settings, which describe themselves."""
-    params = getattr(type(x), "__dataclass_params__", None)
-    return params is not None and params.frozen and not isinstance(x, type)
+def stream_settings(
+    seed: int, batch_size: int, phases: Sequence[Any], **parts: Any
+) -> dict[str, Any]:
+    """The settings a stream checkpoint is valid for: the seed, batch size and phases, and
+    :func:`describe` of the demon, wheel and task settings and of every hook."""
+    described = {name: describe(part) for name, part in parts.items()}
+    return {"seed": seed, "batch_size": batch_size, "phases": to_jsonable(list(phases))} | described
 
 
 def describe(part: Any) -> Any:
     """What a part of a run is, as JSON: its class and its public settings (numbers, text,
-    settings dataclasses, lists of parts), never its state (arrays)."""
+    frozen dataclasses, lists of parts), never its state (arrays)."""
     if part is None or isinstance(part, bool | int | float | str):
         return part
     if isinstance(part, list | tuple):
@@ -86,9 +83,7 @@ def describe(part: Any) -> Any:
     return out
 
 
-def stream_settings(
-    seed: int, batch_size: int, phases: Sequence[Any], **parts: Any
-) -> dict[str, Any]:
-    """The settings a stream checkpoint is valid for (see the module doc)."""
-    described = {name: describe(part) for name, part in parts.items()}
-    return {"seed": seed, "batch_size": batch_size, "phases": to_jsonable(list(phases))} | described
+def _is_settings(x: Any) -> bool:
+    """A frozen dataclass instance: the project's settings, which describe themselves."""
+    params = getattr(type(x), "__dataclass_params__", None)
+    return params is not None and params.frozen and not isinstance(x, type)
