@@ -3,8 +3,6 @@ its settings' base class, and the Fig. 1-style figure of ``experiments.fig1.plot
 ``experiments.fig1_full_speed.plot``.
 """
 
-from __future__ import annotations
-
 import functools
 import json
 from collections.abc import Callable
@@ -26,8 +24,8 @@ from horde.provenance import atomic_write
 
 
 def save_figure(fig: Figure, stem: Path, dpi: int = 150) -> list[Path]:
-    """Write ``stem.pdf`` and ``stem.png``; the PDF carries no creation date, so the same data
-    gives the same bytes. Each file is written atomically."""
+    """Write ``stem.pdf`` and ``stem.png``, each atomically; the PDF carries no creation date,
+    so the same data gives the same bytes."""
     paths = []
     for fmt in ("pdf", "png"):
         metadata = {"CreationDate": None} if fmt == "pdf" else None
@@ -50,8 +48,7 @@ class FigureSettings:
     """Draw one figure from an experiment's data folder (a subclass sets both defaults)."""
 
     data_dir: Path
-    """the experiment's data folder, with its results.json (written by ``python -m
-    experiments.<name>``)"""
+    """the experiment's data folder, with its results.json"""
     output: Path
     """the PDF; a PNG is written beside it"""
 
@@ -75,7 +72,7 @@ class PredictionBand:
     """the time of the first row on another surface than the first: the surface change"""
 
     @classmethod
-    def read(cls, path: Path) -> PredictionBand:
+    def read(cls, path: Path) -> "PredictionBand":
         frame = pd.read_csv(path)
         grouped = frame.groupby("step")
         count = grouped["predicted_steps"].count().to_numpy()

@@ -1,20 +1,12 @@
 """Fill the report from the data with Jinja2: ``paper/report.md.j2`` → ``paper/report.md``.
 
-Every number in ``paper/`` comes from ``data/results.json``, the merge of the experiments'
-``data/<name>/results.json`` (one top-level key each). A template sees those keys as variables
-(a key wins over a dict method: ``x.values`` is ``x["values"]``; a missing key is an error, never
-a blank) and writes a number with the ``fmt`` filter, a Python format spec::
-
-    {{ fig1.wood.predicted_steps|fmt(".2f") }} of {{ fig1.wood.n_seeds }} seeds
-
-Every ``paper/sections/NN_<name>.md.j2`` is a section, included in the order of the file names
-(the ``sections`` loop of ``report.md.j2``). ``{{ table("fig1.surfaces") }}`` is the Markdown
-of ``surfaces(results)`` in ``experiments/fig1/tables.py`` (or in a single-module experiment
-``experiments/<name>.py``): a DataFrame whose cells it wrote as text, so each number's rounding
-is in that one function. Run ``python -m experiments.report --help``.
+A template sees the keys of ``data/results.json`` (the merge of every ``data/<name>/results.json``)
+as variables, a key before a dict method (``x.values`` is ``x["values"]``), a missing one an
+error; ``{{ x|fmt(".2f") }}`` formats a number. Each ``paper/sections/NN_<name>.md.j2`` is a
+section, included in the order of the file names. ``{{ table("fig1.surfaces") }}`` is the
+Markdown of ``surfaces(results)`` in ``experiments/fig1/tables.py`` (or in the single-module
+``experiments/<name>.py``), a DataFrame of cells written as text.
 """
-
-from __future__ import annotations
 
 import importlib
 import json

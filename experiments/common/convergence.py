@@ -1,18 +1,8 @@
-"""When does a demon know the answer? Fig. 1's criterion and the per-robot band.
-
-Fig. 1's (:func:`converged_at`) asks no truth: the seed-mean prediction of one phase is cut into
-windows, and the phase has converged at the end of the first window from which on each window
-mean is within ``tolerance`` (relative) of the one before, twice in a row at least.
-
-The curiosity and adaptation studies' (:func:`convergence_step`) is per robot, against the
-truth: the first step t from which on the relative error |Q_t(s, STOP) − truth| / truth stays
-≤ ``band`` to the phase's end, held for at least ``min_hold`` steps, else censored. The truth is
-the robot's own: the mean over its STOP-visits to s of the true steps to stop from the wheel's
-state at each visit (:func:`stop_truths`, reduced by :func:`horde.robot.truth.visit_means`), the
-every-visit Monte-Carlo target of a λ = 1 demon.
-"""
-
-from __future__ import annotations
+"""When does a demon know the answer? Fig. 1's window criterion (:func:`converged_at`, no
+truth) and the per-robot band against the truth (:func:`convergence_step`, the curiosity and
+adaptation studies'). A robot's truth is the mean over its STOP-visits to s of the true steps to
+stop from the wheel's state at each visit (:func:`stop_truths`, reduced by
+:func:`horde.robot.truth.visit_means`), the every-visit Monte-Carlo target of a λ = 1 demon."""
 
 from collections.abc import Sequence
 from typing import Any
@@ -27,9 +17,10 @@ from horde.robot.wheel import WheelBatch, WheelState
 
 
 def converged_at(mean_prediction: FloatArray, window: int, tolerance: float) -> int | None:
-    """The step (within the phase) at which Fig. 1's criterion is met for good, or None if it
-    is not met before the phase's last window; a leading remainder of fewer than ``window``
-    steps of ``mean_prediction`` (one phase's) is left out of the windows."""
+    """Fig. 1's criterion: the seed-mean prediction of one phase is cut into windows (a leading
+    remainder of fewer than ``window`` steps left out), and the phase has converged at the end
+    of the first window from which on each window mean is within ``tolerance`` (relative) of
+    the one before, twice in a row at least. Returns that step (in the phase) or None."""
     x = np.asarray(mean_prediction, dtype=np.float64)
     if x.ndim != 1:
         raise ValueError(f"mean_prediction must be 1-D; got shape {x.shape}")
@@ -47,8 +38,9 @@ def converged_at(mean_prediction: FloatArray, window: int, tolerance: float) -> 
 
 
 def convergence_step(error: FloatArray, band: float, min_hold: int) -> IntArray:
-    """Per column of ``error`` (T, B): the first t with error ≤ band at every step from t on,
-    or −1 (censored) if there is none or it held for fewer than ``min_hold`` steps."""
+    """Per column of ``error`` (T, B), the relative error |Q_t(s, STOP) − truth| / truth: the
+    first t with error ≤ band at every step from t on, or −1 (censored) if there is none or it
+    held for fewer than ``min_hold`` steps."""
     error = np.asarray(error, dtype=np.float64)
     if error.ndim != 2:
         raise ValueError(f"error must have shape (T, B); got {error.shape}")
@@ -74,8 +66,7 @@ def stop_truths(
     n = int(start.wheel_speed.shape[0])
     if n == 0:
         return np.zeros(0, np.int64)
-    wheels = WheelBatch(surface, n, rng=rng, **vars(wheel))
-    return stopping_steps(wheels, start, max_steps=2000)
+    return stopping_steps(WheelBatch(surface, n, rng=rng, **vars(wheel)), start, max_steps=2000)
 
 
 def convergence_stats(steps: Sequence[int | None], horizon: int) -> dict[str, Any]:

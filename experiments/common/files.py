@@ -4,8 +4,6 @@ A ``.gz`` table is compressed through ``gzip.GzipFile(filename="", mtime=0)``, s
 holds neither the temporary file's name nor a time, and a rebuild leaves git clean.
 """
 
-from __future__ import annotations
-
 import gzip
 import io
 from collections.abc import Callable, Mapping
@@ -51,15 +49,11 @@ def write_run_outputs(
     list_files: bool = True,
     **metadata: Any,
 ) -> list[Path]:
-    """Write a run's files into ``settings.out_dir``; returns their paths, results.json last
-    (the make target, so an interrupted run leaves no results that look finished).
-
-    ``tables`` are written by :func:`write_csv` (``float_formats`` per file name, else
-    ``%.6g``), then each of ``other_files`` by its writer (called with its path), then
-    metadata.json (:func:`horde.provenance.run_metadata` of ``settings``, ``seed``, the
-    ``metadata`` items and, with ``list_files``, the sorted names of every file written) and
-    results.json, ``{key: results}``.
-    """
+    """Write ``tables`` (``float_formats`` per file name, else ``%.6g``), ``other_files`` (each
+    writer called with its path), metadata.json (:func:`horde.provenance.run_metadata` of
+    ``settings``, ``seed``, the ``metadata`` items and, with ``list_files``, every file's name)
+    and last results.json, ``{key: results}`` (the make target: an interrupted run leaves no
+    results that look finished) into ``settings.out_dir``; returns the paths."""
     out = Path(settings.out_dir)
     formats = float_formats or {}
     others = other_files or {}

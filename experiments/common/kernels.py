@@ -1,13 +1,7 @@
-"""Compile every numba kernel once, before the experiments run side by side.
-
-``python -m experiments.common.kernels`` runs a few hundred steps of every kernel whose results
-reach a data file (the three learners, dense and sparse, λ = 0 and λ > 0, with their θ-change
-norms; a horde step; the wheel) and prints their SHA-256 fingerprint. ``make figures`` runs it
-first, so that numba's on-disk cache holds every kernel before the experiments start;
-``tests/test_cpu_independence.py`` requires the same fingerprint as if on another CPU.
-"""
-
-from __future__ import annotations
+"""``python -m experiments.common.kernels``: run every numba kernel whose results reach a data
+file (the three learners, dense and sparse, λ = 0 and λ > 0, with their θ-change norms; a horde
+step; the wheel) and print their SHA-256 fingerprint. ``make figures`` runs it first, to fill
+numba's on-disk cache; ``tests/test_cpu_independence.py`` runs it as if on another CPU."""
 
 import hashlib
 import json

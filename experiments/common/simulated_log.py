@@ -1,8 +1,6 @@
 """A simulated robot's stream written as a robot log (:mod:`horde.logs`), to replay it like a
 real robot's."""
 
-from __future__ import annotations
-
 import numpy as np
 
 from experiments.common.stream import DEFAULT_WHEEL, StreamRecord, WheelSettings

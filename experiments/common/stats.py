@@ -1,8 +1,6 @@
 """The statistics the experiments report (scipy.stats): Student-t intervals, median CIs from
 order statistics, Holm's adjustment, the log-rank and Mann-Whitney tests."""
 
-from __future__ import annotations
-
 import math
 from collections.abc import Sequence
 from typing import Any

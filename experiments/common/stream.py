@@ -437,7 +437,9 @@ class StreamRecorder(StreamObserver):
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
         ints = ("level", "mode", "action", "ticks")
         shape = (total_steps, batch_size)
-        arrays = {a: np.zeros(shape, np.int64 if a in ints else np.float64) for a in _ARRAYS}
+        arrays: dict[str, Any] = {
+            a: np.zeros(shape, np.int64 if a in ints else np.float64) for a in _ARRAYS
+        }
         arrays["stop_values"] = np.zeros((*shape, n_states))
         self.record = StreamRecord(surface=[], **arrays)
 
@@ -477,7 +479,7 @@ class StreamRecorder(StreamObserver):
         arms = [state.get(f"arm_probabilities/{i}") for i in range(saved_int(state, "n_arms"))]
         if not all(isinstance(a, np.ndarray) and a.ndim == 2 for a in arms):
             raise ValueError(f"arm_probabilities must be 2-d arrays; got {arms!r:.80}")
-        rec.arm_probabilities[:] = [a.copy() for a in arms]
+        rec.arm_probabilities[:] = [np.array(a) for a in arms]
 
 
 def record_stream(

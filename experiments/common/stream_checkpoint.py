@@ -9,8 +9,6 @@ first difference; a part without ``get_state``/``set_state`` is refused by name 
 first step; a finished run deletes the file. Checkpoints are off unless asked for.
 """
 
-from __future__ import annotations
-
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
