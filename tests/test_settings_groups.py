@@ -19,8 +19,8 @@ import pytest
 
 from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.files import predictions_frame, write_run_outputs
-from experiments.common.stream import settings_record
 from experiments.common.stats import t_half_width
+from experiments.common.stream import settings_record
 from experiments.fig1.run import Fig1Settings
 from experiments.fig1_full_speed.run import FullSpeedSettings
 from experiments.plotting import PredictionBand

@@ -7,9 +7,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.common.stream import DemonSettings, Phase
 from experiments.common.stream import (
+    DemonSettings,
     DivergenceGuard,
+    Phase,
     StreamObserver,
     StreamStep,
     record_stream,

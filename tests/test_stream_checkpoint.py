@@ -16,13 +16,15 @@ import numpy as np
 import pytest
 
 import horde.checkpoint
-from experiments.common.stream import DemonSettings, Phase, WheelSettings
 from experiments.common.stream import (
+    DemonSettings,
     DivergenceGuard,
+    Phase,
     StreamCheckpoint,
     StreamObserver,
     StreamRecord,
     StreamStep,
+    WheelSettings,
     record_stream,
     run_stream,
 )
