@@ -605,20 +605,20 @@ def test_off_policy_tabular_converges_to_q_pi(spec: LearnerSpec) -> None:
 def test_sizes_past_numpys_largest_array_are_named_where_memory_is_unknown(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import horde.learners._arguments as base
+    import horde.learners.base as base
 
     monkeypatch.setattr(base, "machine_memory_bytes", lambda: None)
-    base.check_weights_fit(10**6, 10**4)  # 75 GiB: more than this machine, less than numpy's
+    base.check_sizes(10**6, 10**4)  # 75 GiB: more than this machine, less than numpy's
     with pytest.raises(ValueError, match=r"n_demons × n_features = .*numpy's largest array"):
-        base.check_weights_fit(2**40, 2**30)
+        base.check_sizes(2**40, 2**30)
 
 
 def test_the_size_check_allows_one_array_exactly_as_large_as_memory(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import horde.learners._arguments as base
+    import horde.learners.base as base
 
     monkeypatch.setattr(base, "machine_memory_bytes", lambda: 8 * 100)  # 100 float64s
-    base.check_weights_fit(10, 10)
+    base.check_sizes(10, 10)
     with pytest.raises(ValueError, match=r"10 × 11 is too large.*than this machine's memory"):
-        base.check_weights_fit(10, 11)
+        base.check_sizes(10, 11)

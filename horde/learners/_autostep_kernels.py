@@ -17,15 +17,9 @@ from horde.learners._true_online_kernels import _begin, _demon_rows, _dots, _end
 
 @nb.njit(cache=True, boundscheck=False)
 def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out):
-    """One Autostep true online GQ(λ) step for all demons, in place.
-
-    state: (9, D, n), rows θ, w, e, ē, e^w, Δθ, α (step sizes), h, v. Features and mode bits
-    as in :func:`horde.learners._true_online_kernels.true_online_step`. params: (10, D), rows ρ_t,
-    r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max; row γ_t receives γ_{t+1}.
-    scratch: (2, n) zeros, returned zeroed. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
-
-    Returns -1, or the first demon whose new weights (or δ) are not finite.
-    """
+    """One Autostep true online GQ(λ) step for all demons, in place; returns as
+    true_online_step. state: (9, D, n), rows θ, w, e, ē, e^w, Δθ, α (step sizes), h, v.
+    params: (10, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max."""
     step_size, h_all, v_all = state[6], state[7], state[8]  # α, h, v
     n_demons, n = state.shape[1], state.shape[2]
     f_phi, f_pbar = _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch)

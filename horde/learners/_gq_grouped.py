@@ -1,26 +1,14 @@
 """Fused numba kernel for GQ(λ) demons that share eligibility traces (private; see
 :mod:`horde.learners.gq`, ``trace_groups``).
 
-Demons whose λ is equal and whose ρ_t and γ_t are equal at every step, over one φ_t shared
-by all, have equal traces: e_t = φ_t + γ_t λ ρ_t e_{t−1} is the same vector for each. A group
-of them keeps one trace ê (G traces for G groups, instead of D), so a step is
-
-.. code-block:: text
-
-    ê_t(g)  = φ_t + c_g ê_{t−1}(g)          c_g = γ_t λ ρ_t of the group (once per group)
-    then, per demon d of group g, exactly the GQ(λ) step of horde.learners.gq with e_t = ê_t(g).
-
-The traces are computed first into a scratch block (G · n, in cache), checked, and copied
-over the old ones only when the step commits. Per demon the row passes are those of
-:func:`horde.learners._gq_kernels.gq_step` without e: pass 1 reads θ (and w) for θᵀφ_t, θᵀφ̄_{t+1}
-(wᵀφ_t, wᵀê_t), pass 2 writes θ_{t+1} (and w_{t+1}). Main memory sees 16·D·n bytes per step
-in float64 (32·D·n with w), against 48·D·n for the ungrouped kernel.
-
-The transaction is that of gq_step (same bounds, same DIVERGED/CHECKED/FAST statuses), with
-‖ê_t‖_1 known exactly. A group whose new trace is beyond the limit makes every one of its
-demons diverge; with RESET_DIVERGED they are reset and so is the group's trace. A demon
-that diverges on its own is reset to θ = w = 0 and keeps its group's trace (which does not
-depend on weights).
+Demons with equal λ that receive equal ρ_t and γ_t over one shared φ_t have equal traces, so a
+group keeps one trace: ê_t(g) = φ_t + c_g ê_{t−1}(g) (c_g = γ_t λ ρ_t, once per group), then
+each demon d of group g takes exactly GQ(λ)'s step with e_t = ê_t(g). The traces are computed
+into scratch, checked, and copied over the old ones only when the step commits; per demon the
+passes are those of :func:`horde.learners._gq_kernels.gq_step` without e (16·D·n bytes per step
+in float64, 32·D·n with w, against 48·D·n). The transaction is gq_step's with ‖ê_t‖_1 exact: a
+group whose trace passes the limit makes all its demons diverge (and is reset with them); a
+demon that diverges on its own is reset to θ = w = 0 and keeps its group's trace.
 """
 
 from __future__ import annotations
@@ -74,17 +62,11 @@ def _grouped_write(th, wd, x, xb, eg, n, a_delta, pbar_coef, ae_delta, ae_wphi, 
 def gq_step_grouped(
     state, traces, group, leader, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas
 ):
-    """One GQ(λ) step for all demons with shared traces, transactional.
+    """One GQ(λ) step for all demons with shared traces, transactional; returns as gq_step.
 
-    state: (2, D, n), θ, w. traces: (2, G, n); traces[0] holds ê_{t−1} and, once the step
-    commits, ê_t; traces[1] is scratch. group: (D,) int64, each demon's group; leader: (G,)
-    int64, a member of each group (whose ρ, γ, λ stand for the group's: the caller checked
-    that they are equal). phi, phi_idx: the shared φ_t, dense (1, n) or sparse (1, k). Other
-    arguments as in :func:`horde.learners._gq_kernels.gq_step` (scratch rows 4 and 5 hold feature
-    norms, guard's SUM_E row is not used: ‖ê_t‖_1 is computed exactly).
-
-    Returns as gq_step: OK, PHI_NOT_FINITE / PBAR_NOT_FINITE, BOUND_BROKEN or the first
-    diverging demon.
+    state: (2, D, n), θ, w. traces: (2, G, n): ê_{t−1} (ê_t once the step commits) and
+    scratch. group: (D,) each demon's group; leader: (G,) a member of each group (whose ρ, γ,
+    λ stand for the group's). phi, phi_idx: the shared φ_t. Others as in gq_step.
     """
     not_finite = _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch)
     if not_finite != OK:

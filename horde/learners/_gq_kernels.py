@@ -1,51 +1,30 @@
 """Fused numba kernels for one GQ(λ) step of every demon (private; see :mod:`horde.learners.gq`).
 
-One demon row at a time, two passes over its θ, w, e (a row of the three fits in L2 cache):
-pass 1 reads them and forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and wᵀe_t (e_t built on the fly),
-pass 2 writes e_t, θ_{t+1}, w_{t+1} and puts Δθ in a scratch row (in L1/L2) whose ‖·‖_1,
-‖·‖_2, ‖·‖_∞ a helper takes.
-Main memory sees each array read once and written once.
+One demon row at a time, two passes over its θ, w, e: pass 1 forms θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t and
+wᵀe_t (e_t built on the fly), pass 2 writes e_t, θ_{t+1}, w_{t+1} and Δθ (into scratch, for
+its norms). No kernel uses ``fastmath``: every sum runs in loop order, with no fused
+multiply-add, so the bits do not depend on the CPU (``tests/test_cpu_independence.py``).
 
-**The same bits on every CPU.** No kernel is compiled with ``fastmath``: every sum runs in
-the order the loop writes it, and no product is contracted into a fused multiply-add, so the
-results (which reach the data files, the curiosity reward among them) do not depend on the
-CPU's vector width or on whether it has FMA (``tests/test_cpu_independence.py``). With
-``reassoc``, the θ-change norms behind the curiosity reward differed in their last digits
-between an AVX-512 Xeon and an AMD EPYC.
-
-**Transactions.** An update either changes nobody's state (it raises) or every demon's state
-is finite afterwards (with ``on_divergence="reset"``, failing demons are reset). Checking a
-row after writing it cannot give that (the demons before it are already written), and
-checking every row before writing any would read the state twice. Instead, per-demon upper
-bounds on the row sums T ≥ Σ|θ|, W ≥ Σ|w|, E ≥ ‖e_{t−1}‖_1 (each also bounds the row's
-max-norm) bound everything the next step can compute (:func:`_row_safe`): with X = ‖φ_t‖_1
-and B = ‖φ̄_{t+1}‖_1,
+**Transactions.** Per-demon upper bounds T ≥ Σ|θ|, W ≥ Σ|w|, E ≥ ‖e_{t−1}‖_1 bound the next
+step (:func:`_row_safe`), with X = ‖φ_t‖_1, B = ‖φ̄_{t+1}‖_1 and c = γ_t λ ρ_t:
 
 .. code-block:: text
 
-    ‖e_t‖_1        ≤ X + |c| E                             c = γ_t λ ρ_t
+    ‖e_t‖_1        ≤ X + |c| E
     |δ_t|          ≤ |r| + |1 − γ| |z| + γ T B + T X        =: δ̂
     |w_tᵀe_t|      ≤ W ‖e_t‖_1
     Σ|θ_{t+1}|     ≤ T + α (δ̂ ‖e_t‖_1 + γ (1 − λ) |w_tᵀe_t| B)
     Σ|w_{t+1}|     ≤ W + α η (δ̂ ‖e_t‖_1 + W X · X)
 
-If every bound is ≤ ``limit`` (1e300 in float64, 1e36 in float32, so that rounding cannot
-reach the overflow threshold) the row cannot become non-finite and is written in the one
-fused sweep, and its bounds are carried forward at O(1) cost from quantities the step has
-anyway: T + ‖Δθ‖_1, X + |c| E, W + α η (|δ| ‖e_t‖_1 + |wᵀφ| X). They only grow, by the
-step's size (polynomially unless the demon truly diverges), and are recomputed exactly
-whenever a row is checked exactly.
+If every bound is ≤ ``limit`` (1e300 in float64, 1e36 in float32) the row cannot become
+non-finite and is written in the one fused sweep; its bounds are carried forward at O(1)
+(T + ‖Δθ‖_1, X + |c| E, W + α η (|δ| ‖e_t‖_1 + |wᵀφ| X)). A row whose bound fails is first
+computed exactly without being written; only when every such row is finite (or ``reset`` is
+asked for) does the sweep write anything, reusing the checked dot products. When the state
+may have been edited in place, the sums are first recomputed from the rows.
 
-A row whose bound fails (its weights are near overflow) is first computed exactly without
-being written (pass 1, then pass 2 without stores); only when every such row
-is finite (or ``reset`` is asked for) does the sweep write anything. Its dot products are
-kept, so the sweep writes exactly what was checked. When the caller may have edited the
-state in place (the learner handed out its arrays), the sums are first recomputed from the
-rows (one extra read of the state for that call).
-
-Sparse features are scattered into a dense scratch row (O(k)) and cleared afterwards, so the
-inner loops are the dense ones; a shared sparse vector is scattered once per call. Scattering
-with ``+=`` sums repeated indices, as :class:`horde.sparse.SparseFeatures` documents.
+Sparse features are scattered into a dense scratch row (O(k)) and cleared afterwards
+(repeated indices summed, as :class:`horde.sparse.SparseFeatures` documents).
 """
 
 from __future__ import annotations
@@ -53,52 +32,25 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-# The per-demon rows that gq.GQLambda packs into one (N_ROWS, D) block for the kernels (one
-# argument instead of nineteen: numba's dispatch costs ~45 ns per argument): N_PARAMS
-# parameter rows, then N_GUARD rows of the transactional check, then the 3 rows of ‖Δθ‖.
-# Rows of the parameter block (rows[:N_PARAMS]):
-RHO = 0  # ρ_t, this call's importance-sampling ratio
-R = 1  # r_{t+1}
-Z = 2  # z_{t+1}
-GAMMA_TP1 = 3  # γ_{t+1}, this call's continuation probability
-GAMMA_T = 4  # γ_t, the previous call's γ_{t+1} (0 before the first call)
-ALPHA = 5  # α
-ETA = 6  # η
-LAM = 7  # λ
+# gq.GQLambda packs the per-demon rows into one (N_ROWS, D) block (one kernel argument, not
+# nineteen: numba's dispatch costs ~45 ns per argument): the parameter rows ρ_t, r_{t+1},
+# z_{t+1}, γ_{t+1}, γ_t (the previous call's γ_{t+1}), α, η, λ; then, from GUARD_ROWS, the
+# transactional check's rows: bounds on Σ|θ|, Σ|w|, ‖e‖_1, this call's STATUS of each row and
+# the dot products of a CHECKED row (reused by the writing sweep); then ‖Δθ‖_1, _2, _∞.
+RHO, R, Z, GAMMA_TP1, GAMMA_T, ALPHA, ETA, LAM = range(8)
 N_PARAMS = 8
-
-# Rows of the guard block (rows[GUARD_ROWS:NORM_ROWS]) the transactional check keeps per demon.
-SUM_THETA = 0  # an upper bound on Σ_j |θ_j| (exact after a dense step)
-SUM_W = 1  # an upper bound on Σ_j |w_j|
-SUM_E = 2  # an upper bound on ‖e‖_1
-STATUS = 3  # this call: FAST (bounded), CHECKED (computed exactly, finite) or DIVERGED
-TH_PHI = 4  # the dot products of a CHECKED row, reused by the writing sweep
-TH_PBAR = 5
-W_PHI = 6
-W_E = 7
-N_GUARD = 8
-GUARD_ROWS = N_PARAMS  # where the guard block starts
-NORM_ROWS = N_PARAMS + N_GUARD  # ‖Δθ‖_1, _2, _∞ of the last update, 3 rows from here
+SUM_THETA, SUM_W, SUM_E, STATUS, TH_PHI, TH_PBAR, W_PHI, W_E = range(8)
+GUARD_ROWS = N_PARAMS
+NORM_ROWS = GUARD_ROWS + 8
 N_ROWS = NORM_ROWS + 3
-FAST = 0.0
-CHECKED = 1.0
-DIVERGED = 2.0
-
-# Bits of the kernels' ``mode`` argument.
-PHI_SPARSE = 1
-PHI_HAS_VALUES = 2
-PBAR_SPARSE = 4
-PBAR_HAS_VALUES = 8
-SUMS_UNKNOWN = 16  # the state may have been edited in place: recompute the row sums
-RESET_DIVERGED = 32  # on_divergence="reset": reset failing demons, write the others
-SKIP_W = 64  # every η = 0 and w ≡ 0: w is neither read nor written
-E_SUPPORT_KNOWN = 128  # gq_step_sparse_lam0: e is zero outside prev_idx (else clear it all)
-
-# Return codes besides a demon index.
-OK = -1
-PHI_NOT_FINITE = -2
-PBAR_NOT_FINITE = -3
-BOUND_BROKEN = -4  # a row the bound declared safe became non-finite (a bug)
+FAST, CHECKED, DIVERGED = 0.0, 1.0, 2.0  # STATUS: bounded; checked exactly, finite; diverged
+# Bits of the kernels' ``mode`` argument; SUMS_UNKNOWN: recompute the bounds from the state;
+# RESET_DIVERGED: on_divergence="reset"; SKIP_W: every η = 0 and w ≡ 0, w neither read nor
+# written; E_SUPPORT_KNOWN (gq_step_sparse_lam0): e is zero outside prev_idx.
+PHI_SPARSE, PHI_HAS_VALUES, PBAR_SPARSE, PBAR_HAS_VALUES = 1, 2, 4, 8
+SUMS_UNKNOWN, RESET_DIVERGED, SKIP_W, E_SUPPORT_KNOWN = 16, 32, 64, 128
+# Return codes besides a demon index (BOUND_BROKEN: a row proven bounded overflowed, a bug).
+OK, PHI_NOT_FINITE, PBAR_NOT_FINITE, BOUND_BROKEN = -1, -2, -3, -4
 
 
 @nb.njit(cache=True, inline="always")
@@ -189,9 +141,8 @@ def _within(x, limit):
 
 @nb.njit(cache=True, inline="always")
 def _row_safe_en(guard, params, d, en1, x1, b1, limit):
-    """True when the bounds of the module docstring prove demon d's step finite, given a
-    bound en1 on ‖e_t‖_1, x1 on ‖φ_t‖_1 and b1 on ‖φ̄_{t+1}‖_1 (its T, W from the guard
-    rows, its r, z, γ_{t+1}, α, η, λ from the parameter rows)."""
+    """True when the module docstring's bounds prove demon d's step finite, given bounds en1
+    on ‖e_t‖_1, x1 on ‖φ_t‖_1 and b1 on ‖φ̄_{t+1}‖_1."""
     t1 = guard[SUM_THETA, d]
     w1 = guard[SUM_W, d]
     r = params[R, d]
@@ -244,8 +195,7 @@ def _dots(th, wd, ed, x, xb, c, n, use_w, e_formed):
 
 @nb.njit(cache=True, boundscheck=False, inline="always")
 def _row_finite(th, wd, ed, x, xb, c, n, coefs, use_w, e_formed, limit):
-    """Pass 2 without stores: True when e_t (as in :func:`_dots`), θ_{t+1}, w_{t+1} of the row
-    are all ≤ limit; coefs: Δθ's α δ and φ̄_{t+1} coefficient, Δw's αηδ and αη wᵀφ_t."""
+    """Pass 2 without stores: True when the row's e_t, θ_{t+1}, w_{t+1} are all ≤ limit."""
     a_delta, pbar_coef, ae_delta, ae_wphi = coefs
     for j in range(n):
         xj = x[j]
@@ -284,7 +234,6 @@ def _write_row(th, wd, ed, x, xb, c, n, a_delta, pbar_coef, ae_delta, ae_wphi, d
 
 @nb.njit(cache=True, inline="always")
 def _mode_bits(mode):
-    """(φ_t sparse, φ_t has values, φ̄_{t+1} sparse, φ̄_{t+1} has values, w used) from mode."""
     return (
         (mode & PHI_SPARSE) != 0,
         (mode & PHI_HAS_VALUES) != 0,
@@ -296,9 +245,8 @@ def _mode_bits(mode):
 
 @nb.njit(cache=True, inline="always")
 def _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch):
-    """Scratch rows 4 and 5 receive each row's ‖φ_t‖_1 and ‖φ̄_{t+1}‖_1 (for a sparse row
-    :func:`_values_l1`'s bound); returns OK, or PHI_NOT_FINITE / PBAR_NOT_FINITE when a
-    dense row is not finite. phi, pbar: the dense rows, or the sparse rows' values."""
+    """Scratch rows 4, 5 receive each row's ‖φ_t‖_1, ‖φ̄_{t+1}‖_1 (bounds, for sparse rows);
+    returns OK, or PHI_NOT_FINITE / PBAR_NOT_FINITE when a dense row is not finite."""
     if (mode & PHI_SPARSE) != 0:
         _values_l1(phi_idx, phi, (mode & PHI_HAS_VALUES) != 0, scratch[4])
     elif not _row_l1(phi, scratch[4]):
@@ -312,22 +260,17 @@ def _feature_l1(phi, phi_idx, pbar, pbar_idx, mode, scratch):
 
 @nb.njit(cache=True, inline="always")
 def _row_blocks(rows):
-    """The per-demon block's parameter and guard rows, the guard's STATUS row and the ‖Δθ‖
-    rows (views)."""
     guard = rows[GUARD_ROWS:NORM_ROWS]
     return rows[:N_PARAMS], guard, guard[STATUS], rows[NORM_ROWS:]
 
 
 @nb.njit(cache=True, inline="always")
 def _scratch_rows(scratch, n):
-    """The scratch rows: sparse φ_t and φ̄_{t+1} scattered, a demon's Δθ, and ‖φ_t‖_1,
-    ‖φ̄_{t+1}‖_1 of each feature row."""
     return scratch[0], scratch[1], scratch[2, :n], scratch[4], scratch[5]
 
 
 @nb.njit(cache=True, inline="always")
 def _param_rows(params):
-    """The parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, α, η, λ (RHO … LAM)."""
     return (
         params[RHO],
         params[R],
@@ -342,8 +285,7 @@ def _param_rows(params):
 
 @nb.njit(cache=True, inline="always")
 def _check_exactly(guard, params, d, th, wd, ed, x, xb, c, n, use_w, e_formed, limit, first_bad):
-    """Phase 1 for a row its bounds do not cover: demon d's step computed without stores
-    (e_t as in :func:`_dots`) and recorded by :func:`_record_check` (returned likewise)."""
+    """Phase 1 for a row its bounds do not cover: its step computed without stores."""
     th_phi, th_pbar, w_phi, w_e = _dots(th, wd, ed, x, xb, c, n, use_w, e_formed)
     g = params[GAMMA_TP1, d]
     delta = params[R, d] + (1.0 - g) * params[Z, d] + g * th_pbar - th_phi
@@ -357,14 +299,12 @@ def _check_exactly(guard, params, d, th, wd, ed, x, xb, c, n, use_w, e_formed, l
 
 @nb.njit(cache=True, inline="always")
 def _kept_dots(guard, d):
-    """The dot products θᵀφ_t, θᵀφ̄_{t+1}, wᵀφ_t, wᵀe_t that _record_check kept for demon d."""
     return guard[TH_PHI, d], guard[TH_PBAR, d], guard[W_PHI, d], guard[W_E, d]
 
 
 @nb.njit(cache=True, inline="always")
 def _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad):
-    """Phase 1's verdict on demon d: CHECKED with its dot products kept for phase 2, or
-    DIVERGED; returns the first diverged demon so far (-1: none)."""
+    """Demon d CHECKED (its dot products kept) or DIVERGED; the first diverged demon so far."""
     if ok:
         guard[STATUS, d] = CHECKED
         guard[TH_PHI, d] = th_phi
@@ -378,8 +318,7 @@ def _record_check(guard, d, ok, th_phi, th_pbar, w_phi, w_e, first_bad):
 
 @nb.njit(cache=True, inline="always")
 def _reset_outputs(guard, norms_out, deltas, d, has_e):
-    """A diverged demon that was reset (its weights zeroed by the caller): its row sums (of
-    e too when has_e; the grouped kernel keeps no SUM_E) and ‖Δθ‖ are 0 and its δ NaN."""
+    """A reset demon's row sums (of e too when has_e) and ‖Δθ‖ are 0 and its δ NaN."""
     guard[SUM_THETA, d] = 0.0
     guard[SUM_W, d] = 0.0
     if has_e:
@@ -392,23 +331,20 @@ def _reset_outputs(guard, norms_out, deltas, d, has_e):
 
 @nb.njit(cache=True, inline="always")
 def _shared_row(sp, idx, val, has_val, sparse, rows, sign):
-    """Scatter (sign 1) or clear (sign 0) a sparse feature row that every demon shares."""
     if sparse and rows == 1:
         _fill(sp, idx, val, has_val, 0, sign)
 
 
 @nb.njit(cache=True, inline="always")
 def _scatter_row(sp, idx, val, has_val, rows, d, sign):
-    """Scatter (sign 1) or clear (sign 0) demon d's sparse row when rows are per demon."""
     if rows != 1:
         _fill(sp, idx, val, has_val, d, sign)
 
 
 @nb.njit(cache=True, inline="always")
 def _demon_row(floats, sp, idx, has_val, sparse, rows, d):
-    """Demon d's feature vector: its dense row of floats (row 0 when shared), or sp holding its
-    sparse row (values: floats), scattered here when the rows are per demon (clear with
-    _scatter_row(..., 0))."""
+    """Demon d's feature vector: its dense row (row 0 when shared) or sp holding its sparse row
+    (scattered here when the rows are per demon; clear with _scatter_row(..., 0))."""
     if sparse:
         _scatter_row(sp, idx, floats, has_val, rows, d, 1)
         return sp
@@ -417,20 +353,14 @@ def _demon_row(floats, sp, idx, has_val, sparse, rows, d):
 
 @nb.njit(cache=True, boundscheck=False)
 def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, deltas):
-    """One GQ(λ) step for all demons, transactional (few arguments: numba's dispatch costs
-    ~0.1 µs per argument, which matters at small sizes).
+    """One GQ(λ) step for all demons, transactional.
 
-    state: (3, D, n), θ, w, e (float64 or float32). phi / pbar, phi_idx / pbar_idx: φ_t and
-    φ̄_{t+1}, each as float64 rows and int64 indices (:func:`horde.learners.base.kernel_args`):
-    dense, the rows (1, n) or (D, n); sparse, the indices (1, k) or (D, k) and their values
-    (the rows, of the same shape, when mode says so). mode: the bits above.
-    scratch: (6, max(n, D)) float64 zeros; rows 0 and 1 receive sparse φ_t and φ̄_{t+1}
-    scattered (and are cleared again), row 2 a demon's Δθ, row 3 is gq_step_sparse_lam0's Δθ
-    accumulator, rows 4 and 5 receive each feature row's ‖·‖_1. rows: (N_ROWS, D), the
-    per-demon block: parameters named by RHO … LAM (after a step that wrote, row GAMMA_T
-    holds γ_{t+1}, 0 for a reset demon), the guard named by SUM_THETA … W_E, and ‖Δθ‖_1,
-    _2, _∞ (received). limit: the bound below which a value cannot overflow the state's
-    dtype. deltas: (D,) receives δ_t.
+    state: (3, D, n), θ, w, e (float64 or float32). phi, phi_idx, pbar, pbar_idx, mode: φ_t
+    and φ̄_{t+1} as :func:`horde.learners.base.kernel_features` gives them, with the mode bits
+    above. scratch: (6, max(n, D)) float64 zeros; rows 0 and 1 receive sparse φ_t and φ̄_{t+1}
+    (cleared again), row 2 a demon's Δθ, row 3 is gq_step_sparse_lam0's Δθ accumulator, rows
+    4 and 5 each feature row's ‖·‖_1. rows: (N_ROWS, D), the per-demon block (row GAMMA_T
+    receives γ_{t+1}, 0 for a reset demon). limit: the divergence limit. deltas: (D,) ← δ_t.
 
     Returns OK; PHI_NOT_FINITE / PBAR_NOT_FINITE (nothing changed); BOUND_BROKEN; or the
     first demon whose step is not finite: without RESET_DIVERGED nothing was changed, with
@@ -535,146 +465,4 @@ def gq_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, rows, limit, del
         gamma_t[d] = 0.0 if status[d] == DIVERGED else g_tp1[d]
     if broken:
         return BOUND_BROKEN
-    return first_bad
-
-
-@nb.njit(cache=True, boundscheck=False)
-def gq_step_sparse_lam0(
-    state, phi, phi_idx, pbar, pbar_idx, mode, prev_idx, scratch, rows, limit, deltas
-):
-    """The O(k) step when every λ = 0 and φ_t, φ̄_{t+1} are sparse: then e_t = φ_t, so
-
-        θ_{t+1} = θ_t + α [δ_t φ_t − γ_{t+1} (w_tᵀφ_t) φ̄_{t+1}]
-        w_{t+1} = w_t + α η (δ_t − w_tᵀφ_t) φ_t
-
-    touch only the active indices. e (which must equal φ_t afterwards) is cleared on the
-    previous support prev_idx (or wholly, without the mode bit E_SUPPORT_KNOWN) and φ_t
-    written into it.
-    scratch row 3 is the Δθ accumulator (zeros, returned zeroed): Δθ is gathered there so
-    that repeated and shared indices of φ and φ̄ count once in the norms. ρ is not read: it
-    enters only through λ ρ e_{t−1}, which is 0. The transaction is as in gq_step, with the
-    row sums kept as upper bounds (Σ|θ_{t+1}| ≤ Σ|θ_t| + ‖Δθ‖_1); a row the bounds do not
-    cover is checked by computing its touched entries (w conservatively: |w_j| + |αη(δ −
-    wᵀφ)| ‖φ‖_1). Arguments otherwise as in gq_step (phi, pbar: the sparse values).
-    """
-    theta = state[0]
-    w = state[1]
-    e = state[2]
-    n_demons = theta.shape[0]
-    params, guard, status, norms_out = _row_blocks(rows)
-    phi_has_val = (mode & PHI_HAS_VALUES) != 0
-    pbar_has_val = (mode & PBAR_HAS_VALUES) != 0
-    r = params[R]
-    z = params[Z]
-    g_tp1 = params[GAMMA_TP1]
-    gamma_t = params[GAMMA_T]
-    alpha = params[ALPHA]
-    eta = params[ETA]
-    dtheta_acc = scratch[3]
-    phi_l1 = scratch[4]
-    pbar_l1 = scratch[5]
-    _values_l1(phi_idx, phi, phi_has_val, phi_l1)
-    _values_l1(pbar_idx, pbar, pbar_has_val, pbar_l1)
-    k_phi = phi_idx.shape[1]
-    k_pbar = pbar_idx.shape[1]
-    if (mode & SUMS_UNKNOWN) != 0:
-        for d in range(n_demons):
-            guard[SUM_THETA, d] = _sum_abs(theta[d])
-            guard[SUM_W, d] = _sum_abs(w[d])
-    first_bad = -1
-    for pass_ in range(2):  # 0: bound and check, nothing written; 1: write
-        if pass_ == 1 and first_bad >= 0 and (mode & RESET_DIVERGED) == 0:
-            return first_bad
-        for d in range(n_demons):
-            rp = 0 if phi_idx.shape[0] == 1 else d
-            rb = 0 if pbar_idx.shape[0] == 1 else d
-            th = theta[d]
-            wd = w[d]
-            x1 = phi_l1[rp]
-            if pass_ == 0:
-                if _row_safe_en(guard, params, d, x1, x1, pbar_l1[rb], limit):  # e_t = φ_t
-                    status[d] = FAST
-                    continue
-            elif status[d] == DIVERGED:
-                th[:] = 0.0
-                wd[:] = 0.0
-                _reset_outputs(guard, norms_out, deltas, d, False)
-                continue
-            th_phi = 0.0
-            w_phi = 0.0
-            for i in range(k_phi):
-                j = phi_idx[rp, i]
-                v = phi[rp, i] if phi_has_val else 1.0
-                th_phi += th[j] * v
-                w_phi += wd[j] * v
-            th_pbar = 0.0
-            for i in range(k_pbar):
-                v = pbar[rb, i] if pbar_has_val else 1.0
-                th_pbar += th[pbar_idx[rb, i]] * v
-            g = g_tp1[d]
-            delta = r[d] + (1.0 - g) * z[d] + g * th_pbar - th_phi
-            a = alpha[d]
-            a_delta = a * delta
-            k_corr = a * g * w_phi
-            w_step = a * eta[d] * (delta - w_phi)
-            for i in range(k_phi):
-                v = phi[rp, i] if phi_has_val else 1.0
-                j = phi_idx[rp, i]
-                dtheta_acc[j] += a_delta * v
-                if pass_ == 1:
-                    wd[j] += w_step * v
-            for i in range(k_pbar):
-                v = pbar[rb, i] if pbar_has_val else 1.0
-                dtheta_acc[pbar_idx[rb, i]] -= k_corr * v
-            # Apply Δθ once per index: a repeat finds dtheta_acc[j] already cleared and adds 0.
-            n1 = 0.0
-            n2 = 0.0
-            ninf = 0.0
-            ok = abs(delta) <= limit and abs(w_phi) <= limit
-            w_reach = abs(w_step) * x1
-            for i in range(k_phi + k_pbar):
-                j = phi_idx[rp, i] if i < k_phi else pbar_idx[rb, i - k_phi]
-                dth = dtheta_acc[j]
-                dtheta_acc[j] = 0.0
-                tn = th[j] + dth
-                if pass_ == 0:
-                    ok = ok and abs(tn) <= limit and abs(wd[j]) + w_reach <= limit
-                    continue
-                th[j] = tn
-                adth = abs(dth)
-                n1 += adth
-                n2 += dth * dth
-                ninf = max(ninf, adth)
-            if pass_ == 0:
-                if ok:
-                    status[d] = CHECKED
-                else:
-                    status[d] = DIVERGED
-                    if first_bad < 0:
-                        first_bad = d
-                continue
-            deltas[d] = delta
-            norms_out[0, d] = n1
-            norms_out[1, d] = np.sqrt(n2)
-            norms_out[2, d] = ninf
-            guard[SUM_THETA, d] += n1
-            guard[SUM_W, d] += w_reach
-    # e_t = φ_t: clear the old support, then scatter (repeats summed).
-    if (mode & E_SUPPORT_KNOWN) == 0:
-        e[:, :] = 0.0
-    else:
-        for d in range(n_demons):
-            rq = 0 if prev_idx.shape[0] == 1 else d
-            for i in range(prev_idx.shape[1]):
-                e[d, prev_idx[rq, i]] = 0.0
-    for d in range(n_demons):
-        if status[d] == DIVERGED:  # reset: e stays 0 (it was cleared on the support)
-            guard[SUM_E, d] = 0.0
-            continue
-        rp = 0 if phi_idx.shape[0] == 1 else d
-        guard[SUM_E, d] = phi_l1[rp]
-        for i in range(k_phi):
-            e[d, phi_idx[rp, i]] += phi[rp, i] if phi_has_val else 1.0
-    for d in range(n_demons):
-        gamma_t[d] = 0.0 if status[d] == DIVERGED else g_tp1[d]
     return first_bad

@@ -1,25 +1,10 @@
 r"""Lazy GQ(λ) weights for demons that share traces over sparse binary features (private; see
 :mod:`horde.learners.gq`, ``lazy=True``).
 
-The exact case covered: η = 0 and w ≡ 0 for every demon (so GQ(λ) is off-policy TD(λ) and
-Δθ_d = α_d δ_d e_t), trace groups (the demons of a group share λ and receive equal ρ and γ),
-and one binary sparse φ_t and φ̄_{t+1} shared by all demons. A group's accumulating trace
-e_t = φ_t + c_t e_{t−1} (c_t = γ_t λ ρ_t) is kept as a scalar times a vector,
-
-.. code-block:: text
-
-    e_t = C_t u_t,          C_t = c_t C_{t−1},     u_t = u_{t−1} + φ_t / C_t,
-
-so a step changes only the k active entries of u. Each demon keeps a running sum
-S_{d,t} = Σ_{s ≤ t} δ_{d,s} C_s (since the last synchronisation), and its weights as
-
-.. code-block:: text
-
-    θ_d[i] = θ̃_d[i] + α_d u[i] S_d          (exact at every step, never stored)
-
-with θ̃ stored. Between two steps where feature i is active, u[i] and θ̃_d[i] are constant
-and θ_d[i] grows by α_d δ_{d,t} C_t u[i] = α_d δ_{d,t} e_t[i], GQ(λ)'s step. When i is active
-at step t, u[i] grows by 1/C_t, and θ̃_d[i] −= α_d S_{d,t−1} / C_t keeps θ_d[i] exact. So a step
+The exact case: η = 0 and w ≡ 0 (so Δθ_d = α_d δ_d e_t), trace groups, and one binary sparse
+φ_t and φ̄_{t+1} shared by all demons. A group's trace is kept as e_t = C_t u_t with
+C_t = c_t C_{t−1} (c_t = γ_t λ ρ_t), and each demon's weights as θ_d[i] = θ̃_d[i] + α_d u[i] S_d
+with the running sum S_{d,t} = Σ_s δ_{d,s} C_s, so a step
 
 .. code-block:: text
 
@@ -28,24 +13,13 @@ at step t, u[i] grows by 1/C_t, and θ̃_d[i] −= α_d S_{d,t−1} / C_t keeps 
     θ̃_d[i]  −= α_d S_d / C_t  (i ∈ φ_t);   u[i] += 1 / C_t;   S_d += δ_d C_t
     ‖Δθ_d‖_p  = |α_d δ_d| ‖e_t‖_p,  ‖e_t‖_1 = C_t Σu, ‖e_t‖_2 = C_t (Σu²)^½, ‖e_t‖_∞ = C_t max u
 
-reads 2k and writes k entries per demon: O(k·D), not O(n·D). Σu, Σu² and max u are kept
-incrementally (binary φ and C > 0 make u ≥ 0 and only growing, so max u is exact).
-
-**Synchronisation** (``resync``) brings every weight up to date, θ̃ ← θ̃ + α u S, S ← 0, and
-renormalises the trace, u ← C u, C ← 1 (the represented θ and e are unchanged; it recomputes
-Σu, Σu², max u and each demon's max |θ| exactly). It runs before a step whenever
-C_{t−1} c_t would leave [2^−10, 2^10] (so that the sums cannot under- or overflow, and the
-cancellation in θ̃ + α u S stays within 10 bits), whenever some c_t = 0 (the trace restarts:
-u ← 0), and at least every ``interval`` steps.
-
-**Transaction.** A step first computes δ and a bound on every new |θ_d[i]|: B_d ≥ max_i |θ_d[i]|,
-exact after a synchronisation and grown by |α_d δ_d| ‖e_t‖_∞ per step. It commits only when
-every |δ_d|, B_d + |α_d δ_d| ‖e_t‖_∞ and ‖e_t‖_∞ are within the limit (so no entry can
-diverge); otherwise it returns UNSAFE having changed nothing but (possibly) a
-synchronisation, and the caller runs the dense grouped kernel, whose transaction is exact.
-
-θ̃ is stored feature-major, (n, D), so an active feature's entries of all demons are one
-contiguous row.
+reads 2k and writes k entries per demon (Σu, Σu², max u kept incrementally: u only grows).
+``resync`` brings every weight up to date (θ̃ ← θ̃ + α u S, S ← 0, u ← C u, C ← 1) whenever
+C would leave [2^−10, 2^10], some c_t = 0 (the trace restarts), and at least every
+``interval`` steps. **Transaction**: B_d ≥ max_i |θ_d[i]| (exact at a sync, grown by
+|α_d δ_d| ‖e_t‖_∞ per step); a step commits only when every |δ_d|, ‖e_t‖_∞ and
+B_d + |α_d δ_d| ‖e_t‖_∞ are within the limit, else it returns UNSAFE having changed nothing
+(but a sync) and the caller takes the grouped kernel's exact step. θ̃ is stored (n, D).
 """
 
 from __future__ import annotations
@@ -57,12 +31,14 @@ import numba as nb
 import numpy as np
 
 from horde._state import FlatState, prefixed, restore_array, saved_int
+from horde.learners._gq_kernels import ALPHA, GAMMA_T, GAMMA_TP1, LAM, RHO, R, Z
 
 OK = -1
 UNSAFE = -10
-RENORM_LOW = 2.0**-10
-"""Synchronise before C would fall below this (or rise above its inverse)."""
+RENORM_LOW = 2.0**-10  # synchronise before C would fall below this (or rise above 1/this)
 RENORM_HIGH = 2.0**10
+LAZY_SYNC_INTERVAL = 256  # every weight is brought up to date exactly at least this often
+_FACTOR_LOW = 2.0**-500  # a lazy step's γλρ within [this, 1/this] (after a sync)
 
 
 @nb.njit(cache=True, boundscheck=False)
@@ -106,32 +82,18 @@ def lazy_resync(theta_t, u, scale, u_sums, run_sum, alpha, group, bound):
 
 @nb.njit(cache=True, boundscheck=False)
 def lazy_step(
-    theta_t,
-    u,
-    scale,
-    u_sums,
-    run_sum,
-    bound,
-    group,
-    factor,
-    restart,
-    phi_idx,
-    pbar_idx,
-    params_r,
-    params_z,
-    params_gtp1,
-    gamma_t,
-    alpha,
-    limit,
-    norms_out,
-    delta_out,
-):
+    theta_t, u, scale, u_sums, run_sum, bound, group, factor, restart, phi_idx, pbar_idx, params,
+    limit, norms_out, delta_out,
+):  # fmt: skip
     """One lazy step (module docstring); returns OK or UNSAFE (then nothing was changed).
 
     factor: (G,) c_t = γ_t λ ρ_t of each group. restart: (G,) bool, the groups whose c_t = 0
     (their factor is then ignored): e_t = φ_t, so u ← 0 and C ← 1 at commit; the caller has
-    synchronised (S = 0), so θ does not depend on u there.
+    synchronised (S = 0), so θ does not depend on u there. params: GQLambda's parameter rows
+    (row GAMMA_T receives γ_{t+1} at commit).
     """
+    params_r, params_z, params_gtp1 = params[R], params[Z], params[GAMMA_TP1]
+    gamma_t, alpha = params[GAMMA_T], params[ALPHA]
     n_demons = theta_t.shape[1]
     n_groups = u.shape[0]
     k = phi_idx.shape[0]
@@ -283,6 +245,29 @@ class LazyState:
         self.scale.fill(1.0)
         self.run_sum.fill(0.0)
         self.resync(alpha, group)
+
+    def step(self, params, groups, leaders, phi_idx, pbar_idx, limit, norms, delta) -> int:
+        """One lazy step after :meth:`load`; UNSAFE means: take the dense step instead."""
+        alpha = params[ALPHA]
+        factor = params[GAMMA_T, leaders] * params[LAM, leaders] * params[RHO, leaders]
+        new_scale = self.scale * factor
+        restart = factor == 0.0
+        if (
+            self.since_sync >= self.interval
+            or restart.any()
+            or not (new_scale.min() >= RENORM_LOW and new_scale.max() <= RENORM_HIGH)
+        ):
+            self.resync(alpha, groups)
+            factor[restart] = 1.0  # the kernel restarts these traces when the step commits
+            if not (factor.min() >= _FACTOR_LOW and factor.max() <= 1.0 / _FACTOR_LOW):
+                return UNSAFE  # 1/C would lose range: this step is the dense one
+        status = lazy_step(
+            self.theta_t, self.u, self.scale, self.u_sums, self.run_sum, self.bound, groups,
+            factor, restart, phi_idx, pbar_idx, params, limit, norms, delta,
+        )  # fmt: skip
+        if status != UNSAFE:
+            self.since_sync += 1
+        return int(status)
 
     def resync(self, alpha, group) -> None:
         lazy_resync(

@@ -1,11 +1,9 @@
 """Fused numba kernel for one true online GQ(λ) step of every demon (private; see
 :mod:`horde.learners.true_online`).
 
-One demon row at a time, two passes over its six state rows (θ, w, e, ē, e^w, Δθ):
-pass 1 forms the seven dot products the step needs (θᵀφ_t, θᵀφ̄_{t+1}, Δθ_{t−1}ᵀφ_t,
-e_{t−1}ᵀφ_t, e^w_{t−1}ᵀφ_t, wᵀφ_t and wᵀē_t, with ē_t built on the fly), pass 2 writes
-every row's new value and ‖Δθ‖. Sparse features are scattered into a dense scratch row and
-cleared afterwards (repeated indices summed, as :class:`horde.sparse.SparseFeatures` says).
+Two passes per demon row over θ, w, e, ē, e^w, Δθ: pass 1 forms the seven dot products the
+step needs (ē_t built on the fly), pass 2 writes every row and ‖Δθ‖. Sparse features are
+scattered into a dense scratch row and cleared afterwards (repeated indices summed).
 """
 
 from __future__ import annotations
@@ -19,9 +17,8 @@ from horde.learners._gq_kernels import _fill as _scatter
 
 @nb.njit(cache=True, inline="always")
 def _feature_arg(floats, idx, buf, mode, sparse_bit, values_bit):
-    """One feature argument as the tuple the helpers below take: (floats: the dense rows or
-    the sparse values, indices, scratch row, sparse?, has values?, row count), a row count of
-    1 meaning shared by all."""
+    """(floats: dense rows or sparse values, indices, scratch row, sparse?, has values?, row
+    count, 1 meaning shared by all): one feature argument as the helpers below take it."""
     sparse = (mode & sparse_bit) != 0
     rows = idx.shape[0] if sparse else floats.shape[0]
     return (floats, idx, buf, sparse, (mode & values_bit) != 0, rows)
@@ -29,15 +26,13 @@ def _feature_arg(floats, idx, buf, mode, sparse_bit, values_bit):
 
 @nb.njit(cache=True, inline="always")
 def _scatter_shared(f, sign):
-    """Scatter (sign 1) or clear (sign 0) a sparse feature row that every demon shares."""
     if f[3] and f[5] == 1:
         _scatter(f[2], f[1], f[0], f[4], 0, sign)
 
 
 @nb.njit(cache=True, inline="always")
 def _demon_features(f, d):
-    """Demon d's feature vector: its dense row (or the shared one), or the scratch row holding
-    the sparse row, scattered here when the rows are per demon (cleared by _clear_demon)."""
+    """Demon d's feature vector (a per-demon sparse row scattered: clear with _clear_demon)."""
     if f[3]:
         if f[5] != 1:
             _scatter(f[2], f[1], f[0], f[4], d, 1)
@@ -47,15 +42,13 @@ def _demon_features(f, d):
 
 @nb.njit(cache=True, inline="always")
 def _clear_demon(f, d):
-    """Clear what :func:`_demon_features` scattered for demon d."""
     if f[3] and f[5] != 1:
         _scatter(f[2], f[1], f[0], f[4], d, 0)
 
 
 @nb.njit(cache=True, inline="always")
 def _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch):
-    """The two feature arguments as :func:`_feature_arg` tuples (φ_t in scratch row 0, φ̄_{t+1}
-    in row 1), their shared sparse rows scattered."""
+    """φ_t and φ̄_{t+1} as :func:`_feature_arg` tuples, their shared sparse rows scattered."""
     f_phi = _feature_arg(phi, phi_idx, scratch[0], mode, 1, 2)
     f_pbar = _feature_arg(pbar, pbar_idx, scratch[1], mode, 4, 8)
     _scatter_shared(f_phi, 1)
@@ -65,7 +58,6 @@ def _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch):
 
 @nb.njit(cache=True, inline="always")
 def _demon_rows(state, f_phi, f_pbar, d):
-    """Demon d's φ_t and φ̄_{t+1} and its θ, w, e, ē, e^w and Δθ rows (state rows 0 to 5)."""
     x = _demon_features(f_phi, d)
     xb = _demon_features(f_pbar, d)
     return x, xb, state[0, d], state[1, d], state[2, d], state[3, d], state[4, d], state[5, d]
@@ -91,8 +83,8 @@ def _dots(x, xb, th, wd, ed, ewd, dth, ebd, c, n):
 
 @nb.njit(cache=True, inline="always")
 def _finish_demon(norms_out, delta_out, d, n1, n2, ninf, delta, flag, bad, f_phi, f_pbar):
-    """Store demon d's δ and ‖Δθ‖_1, _2, _∞, clear its sparse rows; return the first
-    non-finite demon so far (-1: none), flag being 0 unless a new weight is inf or NaN."""
+    """Store demon d's δ and ‖Δθ‖, clear its sparse rows; the first non-finite demon so far
+    (-1: none), flag being 0 unless a new weight is inf or NaN."""
     delta_out[d] = delta
     norms_out[0, d] = n1
     norms_out[1, d] = np.sqrt(n2)
@@ -106,7 +98,6 @@ def _finish_demon(norms_out, delta_out, d, n1, n2, ninf, delta, flag, bad, f_phi
 
 @nb.njit(cache=True, inline="always")
 def _end(f_phi, f_pbar, gamma_t, g_tp1):
-    """Clear the shared sparse rows; γ_{t+1} becomes the next step's γ_t."""
     _scatter_shared(f_phi, 0)
     _scatter_shared(f_pbar, 0)
     for d in range(gamma_t.shape[0]):
@@ -117,17 +108,13 @@ def _end(f_phi, f_pbar, gamma_t, g_tp1):
 def true_online_step(
     state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out
 ):
-    """One true online GQ(λ) step for all demons, in place.
+    """One true online GQ(λ) step for all demons, in place; returns -1, or the first demon
+    whose new weights (or δ) are not finite.
 
-    state: (6, D, n), rows θ, w, e, ē, e^w, Δθ (Δθ = θ_t − θ_{t−1} on entry, θ_{t+1} − θ_t
-    on exit). phi / pbar, phi_idx / pbar_idx: φ_t and φ̄_{t+1} as float64 rows and int64
-    indices, as in :func:`horde.learners._gq_kernels.gq_step` (dense (1, n) or (D, n); sparse, the
-    indices (1, k) or (D, k) and their values). mode bits: 1 phi sparse, 2 phi has values,
-    4 phi_bar sparse, 8 phi_bar has values.
-    params: (8, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, α, η, λ; row γ_t receives γ_{t+1}.
-    scratch: (2, n) zeros, returned zeroed. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
-
-    Returns -1, or the first demon whose new weights (or δ) are not finite.
+    state: (6, D, n), rows θ, w, e, ē, e^w, Δθ (θ_t − θ_{t−1} on entry, θ_{t+1} − θ_t on
+    exit). Features and mode: :func:`horde.learners.base.kernel_features`. params: (8, D),
+    rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t (receives γ_{t+1}), α, η, λ. scratch: (2, n)
+    zeros, returned zeroed. norms_out: (3, D) receives ‖Δθ‖_1, _2, _∞.
     """
     n_demons, n = state.shape[1], state.shape[2]
     f_phi, f_pbar = _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch)

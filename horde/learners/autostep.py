@@ -32,41 +32,16 @@ starting at α_0, h = v = 0. w's step sizes are η α_t, so that the secondary w
 times faster than θ however Autostep moves α (GQ(λ)'s two time scales; a fixed step for w
 lets θ outrun it, and the w, 2w example of the tests then diverges).
 
-From the paper to TD. Autostep is written for LMS, y ≈ wᵀx with error δ = y − wᵀx. Its
-meta-gradient δ x_i h_i and its normalisers use the input x. For TD(λ) the update direction
-δ x becomes δ ē (the λ-return's gradient), and x_i², the curvature of the LMS loss along
-feature i, becomes the i-th diagonal entry ē_i (φ_i − γ φ̄_i) of the expected TD update's
-matrix, so M bounds the step as Dabney & Barto (2012) bound α for TD: Σ α_i ē_i(φ_i − γφ̄_i)
-≤ 1 means the step does not overshoot the current δ. h_i, the trace of ∂θ_i/∂ log α_i, decays
-by [1 − α_i ē_i φ_i]⁺ as in TIDBD (Kearney, Veeriah, Travnik, Pilarski & Sutton, 2019). This
-mapping is ours, not the paper's; μ = 0 gives the base method with fixed α as long as M = 1.
+From the paper to TD (our mapping, not the paper's): LMS's direction δ x becomes δ ē and
+its curvature x_i² the diagonal entry ē_i (φ_i − γ φ̄_i) of the expected TD update's matrix, so
+M bounds the step as Dabney & Barto (2012) bound α for TD; h_i decays by [1 − α_i ē_i φ_i]⁺
+as in TIDBD (Kearney, Veeriah, Travnik, Pilarski & Sutton, 2019). μ = 0 gives the base
+method with fixed α as long as M = 1. A known weakness: a feature with φ_{t,i} = φ̄_{t+1,i}
+and γ = 1 has u_i = 0, so M does not bound its α_i; in the time-to-stop trials (issue 11)
+μ ≥ 0.07 let some demons diverge. The ceiling ``alpha_max`` (ours; default ∞) made that rarer.
 
-A known weakness of this normaliser: a feature whose next expected feature is itself (an
-aliased state that stays aliased, φ_{t,i} = φ̄_{t+1,i} with γ = 1) has u_i = 0, so M does not
-bound its α_i. In our time-to-stop trials (issue 11 prototypes, 10 robots per seed) μ ≥ 0.07
-let some demons diverge, and μ = 0.05 one robot of 30. The LMS normaliser of the forward
-view, u_i = φ_i², bounds α_i ≤ 1 there but adapted more slowly, and at μ = 0.2 also let one
-robot go astray: δ_t ē_i h_i is only a proxy for the forward view's LMS gradient, whose
-error G_k − θᵀφ_k is not known online. A ceiling ``alpha_max`` (not in the paper; default ∞,
-no ceiling) made them rarer in the prototypes: μ = 0.1 with α_max = 0.05 converged on every
-robot of three seeds of 10, and on 29 of 30 on a fourth seed (the 30th ended 38% low).
-
-Symbols, here / Mahmood et al. (2012) / the true online learner:
-
-==============  =============================  =========================================
-here            Autostep paper                 :mod:`horde.learners.true_online`
-==============  =============================  =========================================
-``step_size``   α_i (a vector)                 α (there one scalar per demon)
-``alpha``  α_0  α_i(0), the initial value      α
-``mu``     μ    μ, meta step size (10⁻² rec.)  —
-``tau``    τ    τ (10⁴ recommended)            —
-``alpha_max``   — (ours: a ceiling on α_i)     —
-``h``           h_i                            —
-``v``           v_i                            —
-``theta``  θ    w                              θ
-``e``, ``e_bar``, ``e_w``, ``w``, ``theta_change``: as in :mod:`horde.learners.true_online`
-==============  =============================  =========================================
-
+Symbols: ``step_size`` the paper's α_i, ``alpha`` α_0 (their α_i(0)), ``mu`` μ, ``tau`` τ,
+``h``, ``v`` their h_i, v_i, ``theta`` θ (their w); the rest as :mod:`horde.learners.true_online`.
 Two backends compute the same step: ``"numba"`` (default,
 :mod:`horde.learners._autostep_kernels`) and ``"numpy"``, the plain reference, tested equal.
 """
@@ -78,21 +53,11 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from horde.learners._arguments import (
-    INF,
-    in_range,
-    per_demon_param,
-    rowdot,
-)
 from horde.learners._autostep_kernels import autostep_step
-from horde.learners.base import (
-    ArrayField,
-    LinearLearnerBase,
-)
+from horde.learners.base import INF, ArrayField, LinearLearnerBase, in_range, rowdot, state_row
+from horde.learners.gq import per_demon
 
 __all__ = ["AutostepGQLambda"]
-
-_E, _E_BAR, _E_W, _ALPHA, _H, _V = 2, 3, 4, 6, 7, 8  # state rows besides θ, w, Δθ (0, 1, 5)
 
 
 class AutostepGQLambda(LinearLearnerBase):
@@ -137,10 +102,14 @@ class AutostepGQLambda(LinearLearnerBase):
         alpha_max: ArrayLike = float("inf"),
         backend: str = "numba",
     ) -> None:
-        self._alpha0, self._eta, lam_ = self._set_sizes(n_demons, n_features, alpha, eta, lam)
+        # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max
+        self._allocate(n_demons, n_features, backend, 9, 10)
         d = self.n_demons
-        mu_ = per_demon_param("mu", mu, d, 0.0, INF, False)
-        self._tau = per_demon_param("tau", tau, d, 0.0, INF, True)
+        self._alpha0 = per_demon("alpha", alpha, d, 0.0, INF, True)
+        self._eta = per_demon("eta", eta, d, 0.0, INF, False)
+        lam_ = per_demon("lam", lam, d, 0.0, 1.0, False)
+        mu_ = per_demon("mu", mu, d, 0.0, INF, False)
+        self._tau = per_demon("tau", tau, d, 0.0, INF, True)
         ceiling: ArrayLike = alpha_max  # ∞ means none; the kernel takes the largest float
         if isinstance(alpha_max, float | int | np.ndarray | list) and not isinstance(
             alpha_max, bool
@@ -148,14 +117,11 @@ class AutostepGQLambda(LinearLearnerBase):
             arr = np.asarray(alpha_max)
             if arr.dtype.kind in "iuf":
                 ceiling = np.where(np.isposinf(arr), np.finfo(np.float64).max, arr)
-        self._alpha_max = per_demon_param("alpha_max", ceiling, d, 0.0, INF, True)
-        # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max
-        self._allocate(backend, 9, 10)
+        self._alpha_max = per_demon("alpha_max", ceiling, d, 0.0, INF, True)
         self._params[5], self._params[9] = self._eta, self._alpha_max
         self._params[6], self._params[7], self._params[8] = lam_, mu_, 1.0 / self._tau
         self.reset()
 
-    # --- hyper-parameters and state ---------------------------------------------------------
     alpha = ArrayField(
         "_alpha0", None, "α_0 per demon, the step sizes' initial value, shape (D,), read-only."
     )
@@ -169,16 +135,12 @@ class AutostepGQLambda(LinearLearnerBase):
         "The ceiling on every step size per demon, shape (D,), read-only (the largest float"
         " when there is none).",
     )
-    e = ArrayField("_state", _E, "e, shape (D, n): the dutch trace of θ (A_t inside).", view=False)
-    e_bar = ArrayField("_state", _E_BAR, "ē, shape (D, n): the accumulating trace.", view=False)
-    e_w = ArrayField("_state", _E_W, "e^w, shape (D, n): the dutch trace of w.", view=False)
-    step_size = ArrayField(
-        "_state",
-        _ALPHA,
-        "The per-feature step sizes α_i of the last update, shape (D, n), read-only.",
-    )
-    h = ArrayField("_state", _H, "Autostep's h, shape (D, n), read-only.")
-    v = ArrayField("_state", _V, "Autostep's v, shape (D, n), read-only.")
+    e = state_row(2, "e, shape (D, n): the dutch trace of θ (A_t inside).", settable=False)
+    e_bar = state_row(3, "ē, shape (D, n): the accumulating trace.", settable=False)
+    e_w = state_row(4, "e^w, shape (D, n): the dutch trace of w.", settable=False)
+    step_size = ArrayField("_state", 6, "The step sizes α_i of the last update, (D, n), read-only.")
+    h = ArrayField("_state", 7, "Autostep's h, shape (D, n), read-only.")
+    v = ArrayField("_state", 8, "Autostep's v, shape (D, n), read-only.")
 
     def settings(self) -> dict[str, object]:
         """The constructor's arguments, as plain values and (D,) float64 copies (``alpha``
@@ -199,11 +161,10 @@ class AutostepGQLambda(LinearLearnerBase):
 
     def reset(self) -> None:
         """Weights, traces, h, v to 0, step sizes to α_0, the stored γ_t to 0, steps to 0."""
-        self._reset_common()
-        self._state[_ALPHA] = self._alpha0[:, np.newaxis]
+        super().reset()
+        self._state[6] = self._alpha0[:, np.newaxis]
 
-    # --- the step ----------------------------------------------------------------------------
-    def _step_numpy(self, x: NDArray, xb: NDArray, delta: NDArray) -> int:
+    def _step_numpy(self, x: NDArray, xb: NDArray, delta: NDArray) -> tuple[NDArray, NDArray]:
         """The reference step: the module docstring's equations as numpy expressions."""
         rho_t, r_tp1, z_tp1, gamma_tp1, gamma_t, eta, lam, mu, inv_tau, alpha_max = self._params
         theta, w, e, e_bar, e_w, d_theta, alpha, h, v = self._state
@@ -238,4 +199,4 @@ class AutostepGQLambda(LinearLearnerBase):
         )
         e[...], e_bar[...], e_w[...], d_theta[...] = e_t, e_bar_t, e_w_t, step
         v[...], alpha[...] = v_new, alpha_t
-        return self._numpy_outcome(step, delta, alpha_t)
+        return step, alpha_t
