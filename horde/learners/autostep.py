@@ -26,11 +26,8 @@ Each call to :meth:`AutostepGQLambda.update` does, for every demon and every fea
     w_{t+1}  = w_t + δ_t e^w_t − η (w_tᵀ φ_t) α ∘ φ_t
     h_i      ← h_i [1 − α_i ē_{t,i} φ_{t,i}]⁺ + α_i δ_t ē_{t,i}
 
-with the conventions of :mod:`horde.learners.gq` (φ_t = φ(s_t, a_t), φ̄_{t+1} = Σ_a π(a|s_{t+1})
-φ(s_{t+1}, a), ρ_t = π(a_t|s_t)/b(a_t|s_t), γ_t the previous update's γ, 0 at first), α_i
-starting at α_0, h = v = 0. w's step sizes are η α_t, so that the secondary weights stay η
-times faster than θ however Autostep moves α (GQ(λ)'s two time scales; a fixed step for w
-lets θ outrun it, and the w, 2w example of the tests then diverges).
+with the conventions of :mod:`horde.learners.gq`, α_i starting at α_0 and h = v = 0. w's step
+sizes are η α_t, so that w stays η times faster than θ however Autostep moves α.
 
 From the paper to TD (our mapping, not the paper's): LMS's direction δ x becomes δ ē and
 its curvature x_i² the diagonal entry ē_i (φ_i − γ φ̄_i) of the expected TD update's matrix, so

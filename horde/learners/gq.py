@@ -97,35 +97,28 @@ class GQLambda(GQState):
       backend: ``"numba"`` (fused, default) or ``"numpy"`` (the plain reference).
       on_divergence: ``"raise"`` (default) or ``"reset"``; see the module docstring.
       dtype: ``numpy.float64`` (default) or ``numpy.float32``, the dtype of θ, w and e (sums
-        and dot products in float64 either way). On a nexting-like stream float32 predictions
-        stay within a relative 1e-4 of float64's (``tests/test_gq_groups.py``).
-      trace_groups: None (a trace per demon) or a (D,) array of int or str labels: demons with
-        one label share one trace. They must have the same λ (checked here) and receive the
-        same ρ and γ at every update, over a φ_t shared by all demons (checked at every
-        update: a ValueError naming two demons, changing nothing). Results equal the
-        ungrouped learner's to rounding. With ``"reset"``, a diverging demon keeps its group's
-        trace; a group whose trace overflows is reset with all its demons.
+        in float64 either way; float32 predictions stay within 1e-4 of float64's on a
+        nexting-like stream, ``tests/test_gq_groups.py``).
+      trace_groups: None (a trace per demon) or (D,) int or str labels: demons with one label
+        share one trace. They must have one λ (checked here) and receive the same ρ and γ at
+        every update over a φ_t shared by all (checked at every update: a ValueError naming
+        two demons). With ``"reset"``, a diverging demon keeps its group's trace; a group
+        whose trace overflows is reset with all its demons.
       lazy: True keeps the weights lazily whenever a step is the lazy step's exact case (one
-        binary sparse φ_t and φ̄_{t+1} shared by all, w ≡ 0), else takes the grouped step.
-        Needs ``trace_groups``, η = 0, the numba backend and float64 (else a ValueError).
-        The transaction is kept (a lazy step commits only when a bound proves it finite).
-        Reading ``theta`` synchronises (O(D·n)); :meth:`predict` with a 1-D SparseFeatures
-        and :meth:`get_state` do not, so a restored learner continues bit for bit.
+        binary sparse φ_t and φ̄_{t+1} shared by all, w ≡ 0). Needs ``trace_groups``, η = 0,
+        the numba backend and float64 (else a ValueError). Reading ``theta`` synchronises;
+        :meth:`predict` with a 1-D SparseFeatures and :meth:`get_state` do not.
 
-    Attributes:
-      theta, w: (D, n), θ and w. e: (D, n), the traces e_t of the last update (with trace
-        groups a read-only copy expanded from ``traces``, (G, n), each group's trace).
-      trace_groups: (D,) the labels given, or None; group_index: (D,) each demon's group.
-      alpha, eta, lam: (D,) float64 arrays, read-only.
-      steps: updates done since construction or :meth:`reset` (one that raised is not
-        counted); last_reset: (D,) bool, the demons the last update reset; n_resets: (D,)
-        int64, resets per demon.
+    Attributes: ``theta``, ``w``, ``e`` ((D, n); with trace groups ``e`` is a read-only copy
+    expanded from ``traces``, (G, n)); ``trace_groups`` (the labels, or None) and
+    ``group_index`` (each demon's group); ``alpha``, ``eta``, ``lam`` ((D,), read-only);
+    ``steps`` (updates since construction or :meth:`reset`; one that raised is not counted);
+    ``last_reset`` ((D,) bool) and ``n_resets`` ((D,) int64).
 
     Assigning ``theta``, ``w`` or ``e`` copies into the learner's own arrays (any shape that
-    broadcasts to (D, n)); in-place edits like ``learner.theta[0] = 1.0`` also work, at the
-    cost of one extra read of the state by the next update (to re-derive the bounds of its
-    divergence check). :meth:`settings` and :meth:`get_state` are plain data; a learner built
-    with those settings and given the state (:meth:`set_state`) continues bit for bit.
+    broadcasts to (D, n)); in-place edits also work (the next update then re-reads the state
+    for its divergence bounds). :meth:`settings` and :meth:`get_state` are plain data; a
+    learner built with those settings and given the state continues bit for bit.
     """
 
     def __init__(
