@@ -78,7 +78,7 @@ curiosity_study: $(CURIOSITY_RUNS_STAMP)  ## rerun the curiosity study (minutes)
 # The sweep reuses the run files of the same settings (horde.sweep), so that a stopped study
 # resumes; a change to what a run computes voids them all.
 $(CURIOSITY_RUNS_STAMP): $(STAMP) $(LIBRARY_SOURCES) $(filter-out %/plot.py %/tables.py %/analysis.py \
-  %/study.py %/__main__.py,$(wildcard $(ROOT)/experiments/curiosity/*.py))
+  %/__main__.py,$(wildcard $(ROOT)/experiments/curiosity/*.py))
 	rm -rf $(ROOT)/data/curiosity/runs
 	mkdir -p $(ROOT)/data/curiosity/runs
 	touch $@

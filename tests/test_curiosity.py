@@ -15,8 +15,7 @@ import pytest
 
 from experiments.common import stats
 from experiments.common.convergence import convergence_stats, convergence_step, relative_error
-from experiments.common.settings import DemonSettings, Phase, WheelSettings
-from experiments.common.stream import record_stream
+from experiments.common.stream import DemonSettings, Phase, WheelSettings, record_stream
 from experiments.curiosity import run as runs
 from experiments.curiosity import settings as cs
 from experiments.curiosity import tables

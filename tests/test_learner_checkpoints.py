@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
-from experiments.common.settings import DemonSettings, Phase
-from experiments.common.stream import StreamCheckpoint, run_stream
+from experiments.common.stream import DemonSettings, Phase, StreamCheckpoint, run_stream
 from horde import checkpoint
 from horde.features import OneHotStateAction
 from horde.horde import Horde

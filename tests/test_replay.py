@@ -15,9 +15,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.common.settings import DemonSettings, Phase
 from experiments.common.simulated_log import record_to_log
-from experiments.common.stream import record_stream
+from experiments.common.stream import DemonSettings, Phase, record_stream
 from experiments.critterbot import CritterbotSettings, convert
 from horde.logs import (
     ReplayResult,

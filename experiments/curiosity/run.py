@@ -15,9 +15,15 @@ from numpy.typing import NDArray
 
 from experiments.common.convergence import convergence_step, relative_error, stop_truths
 from experiments.common.files import write_csv
-from experiments.common.settings import DemonSettings, WheelSettings
 from experiments.common.stats import median_ci
-from experiments.common.stream import DivergenceGuard, StreamRecord, StreamStep, record_stream
+from experiments.common.stream import (
+    DemonSettings,
+    DivergenceGuard,
+    StreamRecord,
+    StreamStep,
+    WheelSettings,
+    record_stream,
+)
 from experiments.curiosity.analysis import finite_or_none, study, summarise
 from experiments.curiosity.settings import PHASES, RunSettings, StudySettings, make_behaviour
 from horde._state import part_of, prefixed, rng_state, set_rng_state

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from experiments.common.settings import (
+from experiments.common.stream import (
     BEHAVIOUR_EPSILON,
     DemonSettings,
     Phase,

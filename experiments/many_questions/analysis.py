@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from experiments.common.settings import Phase
+from experiments.common.stream import Phase
 from experiments.many_questions.questions import QuestionSpec
 from experiments.many_questions.settings import ManyQuestionsSettings
 from horde._types import FloatArray, IntArray

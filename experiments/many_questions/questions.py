@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from experiments.common.settings import check_positive_int
+from experiments.common.stream import check_positive_int
 from experiments.many_questions.settings import ManyQuestionsSettings, TileSettings
 from horde import (
     ROTATE,

@@ -23,8 +23,7 @@ import tyro
 from numpy.typing import NDArray
 
 from experiments.common.files import write_csv
-from experiments.common.settings import DemonSettings, Phase
-from experiments.common.stream import StreamObserver, StreamStep, run_stream
+from experiments.common.stream import DemonSettings, Phase, StreamObserver, StreamStep, run_stream
 from experiments.many_questions.analysis import score, summarise
 from experiments.many_questions.questions import (
     SPEED_SCALE,

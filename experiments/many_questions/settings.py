@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from experiments.common.settings import TaskSettings, WheelSettings, check_positive_int
+from experiments.common.stream import TaskSettings, WheelSettings, check_positive_int
 from experiments.paths import DATA_DIR
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from experiments.common.settings import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
+from experiments.common.stream import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
 from experiments.paths import REPO_ROOT
 
 #: The results file (not ``results.json``: the report merges those, and the soak is no result).
