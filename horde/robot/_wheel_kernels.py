@@ -1,14 +1,7 @@
-"""Numba kernel for the wheel: the exact piecewise solution of one control period, batched.
-
-Private: the physics and its documentation live in :mod:`horde.robot.wheel`; this module only holds
-the compiled loop. Between friction/circuit regime changes the state x = (i, ω) obeys the
-linear time-invariant system ẋ = A x + c, whose solution is x(τ) = x_ss + e^{Aτ}(x₀ − x_ss)
-with x_ss = −A⁻¹c. e^{Aτ} of a 2×2 matrix has a closed form (Cayley–Hamilton), so every
-segment is solved exactly; regime changes (ω = 0, i = 0 under coast, breakaway) are located
-by sign checks on ``n_check`` sub-intervals and then bisection to machine precision.
-
-The parameter vector ``p`` is laid out by ``horde.robot.wheel._param_vector``; the indices below
-must match it.
+"""Numba kernel for the wheel (:mod:`horde.robot.wheel` documents the physics): one control
+period, batched. Between regime changes x = (i, ω) obeys ẋ = A x + c, so
+x(τ) = x_ss + e^{Aτ}(x₀ − x_ss) with x_ss = −A⁻¹c, and e^{Aτ} of a 2×2 A has a closed form
+(Cayley–Hamilton). The layout of ``p`` (indices below) is ``horde.robot.wheel._param_vector``'s.
 """
 
 from __future__ import annotations
@@ -61,8 +54,9 @@ def _expm2(a11, a12, a21, a22, t):
 
 
 @njit(cache=True)
-def _slip_eval(a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau):
+def _slip_eval(seg, tau):
     """State and wheel angle at τ of the affine LTI segment; di0, dw0 = x₀ − x_ss."""
+    a11, a12, a21, a22, ia21, ia22, iss, wss, di0, dw0 = seg
     e11, e12, e21, e22 = _expm2(a11, a12, a21, a22, tau)
     i = iss + e11 * di0 + e12 * dw0
     w = wss + e21 * di0 + e22 * dw0
@@ -74,11 +68,9 @@ def _slip_eval(a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, t
 
 
 @njit(cache=True)
-def _event_g(
-    a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau, sgn, coast, i_sign0
-):
+def _event_g(seg, tau, sgn, coast, i_sign0):
     """Event function: > 0 while slipping in direction sgn with (coast) current of sign i_sign0."""
-    i, w, _ = _slip_eval(a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau)
+    i, w, _ = _slip_eval(seg, tau)
     g = w * sgn
     if coast:
         g = min(g, i * i_sign0)
@@ -198,16 +190,13 @@ def _advance(i, w, rotate, p):
         c2 = -sgn * tc / jj
         iss = -(ia11 * c1 + ia12 * c2)
         wss = -(ia21 * c1 + ia22 * c2)
-        di0 = i - iss
-        dw0 = w - wss
+        seg = (a11, a12, a21, a22, ia21, ia22, iss, wss, i - iss, w - wss)
         i_sign0 = 1.0 if i > 0.0 else -1.0
         tau_lo = 0.0
         event = False
         while tau_lo < rem:
             tau_hi = min(tau_lo + h, rem)
-            i1, w1, _ = _slip_eval(
-                a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, tau_hi
-            )
+            i1, w1, _ = _slip_eval(seg, tau_hi)
             w_evt = w1 * sgn <= 0.0
             i_evt = coast and i1 * i_sign0 <= 0.0
             if w_evt or i_evt:
@@ -215,9 +204,7 @@ def _advance(i, w, rotate, p):
                 break
             tau_lo = tau_hi
         if not event:
-            i, w, d_angle = _slip_eval(
-                a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, rem
-            )
+            i, w, d_angle = _slip_eval(seg, rem)
             angle += d_angle
             break
         # The earliest regime change in (tau_lo, tau_hi] is the first zero of
@@ -225,12 +212,8 @@ def _advance(i, w, rotate, p):
         # (regula falsi with halving) converges superlinearly; hi always keeps g ≤ 0.
         lo = tau_lo
         hi = tau_hi
-        g_lo = _event_g(
-            a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, lo, sgn, coast, i_sign0
-        )
-        g_hi = _event_g(
-            a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, hi, sgn, coast, i_sign0
-        )
+        g_lo = _event_g(seg, lo, sgn, coast, i_sign0)
+        g_hi = _event_g(seg, hi, sgn, coast, i_sign0)
         side = 0
         for _k in range(_ROOT_ITERS):
             if hi - lo <= _ROOT_TOL_S or g_hi == 0.0:
@@ -238,24 +221,7 @@ def _advance(i, w, rotate, p):
             mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
             if not lo < mid < hi:
                 mid = 0.5 * (lo + hi)
-            g_mid = _event_g(
-                a11,
-                a12,
-                a21,
-                a22,
-                ia11,
-                ia12,
-                ia21,
-                ia22,
-                iss,
-                wss,
-                di0,
-                dw0,
-                mid,
-                sgn,
-                coast,
-                i_sign0,
-            )
+            g_mid = _event_g(seg, mid, sgn, coast, i_sign0)
             if g_mid <= 0.0:
                 hi, g_hi = mid, g_mid
                 if side == -1:
@@ -266,9 +232,7 @@ def _advance(i, w, rotate, p):
                 if side == 1:
                     g_hi *= 0.5
                 side = 1
-        i1, w1, d_angle = _slip_eval(
-            a11, a12, a21, a22, ia11, ia12, ia21, ia22, iss, wss, di0, dw0, hi
-        )
+        i1, w1, d_angle = _slip_eval(seg, hi)
         angle += d_angle
         t += hi
         if w1 * sgn <= 0.0:

@@ -1,7 +1,7 @@
-"""The wheel's parameters: the motor, gearbox, encoder and control constants, and the surface.
+"""The wheel's constants (motor, gearbox, encoder, control) and the surfaces under it.
 
-Every constant has its unit in its name and its source (a datasheet, the real log) or the word
-"assumed". The equations they enter are in :mod:`horde.robot.wheel`.
+Each constant has its unit in its name and its source (a datasheet, the real log) or the word
+"assumed"; the equations they enter are in :mod:`horde.robot.wheel`.
 """
 
 from __future__ import annotations
@@ -20,11 +20,8 @@ STOP_MODES = ("coast", "brake")
 
 @dataclass(frozen=True)
 class Surface:
-    """What the floor (or the air) adds at the wheel.
-
-    On the floor the wheel drags its share of the robot's body: a reflected inertia and a
-    rolling resistance (tyre and the omni-wheel rollers scrubbing). Suspended, it adds nothing.
-    """
+    """What the floor (or the air) adds at the wheel: on the floor the wheel drags its share of
+    the robot's body (reflected inertia, rolling resistance); suspended, nothing."""
 
     name: str
     body_inertia_kgm2: float
@@ -41,104 +38,69 @@ class Surface:
             check_number(name, getattr(self, name), 0.0)
 
 
-# Robot body: 4.5 kg (assumed: a ~0.5 m battery-powered three-wheeled base), three omni-wheels
-# of radius 0.05 m (assumed), so one wheel carries about (m/3) r² = 1.5 · 0.05² kg m².
-_ROBOT_MASS_KG = 4.5
-_WHEEL_RADIUS_M = 0.05
-_BODY_SHARE_KGM2 = _ROBOT_MASS_KG / 3.0 * _WHEEL_RADIUS_M**2
-
+# Sources: body share (m/3) r² of one of three omni-wheels, m = 4.5 kg, r = 0.05 m (assumed);
+# wood's rolling resistance is calibrated to a 0.6 s stop from cruise, inside the real log's
+# 0.3–1 s (data/raw/critterbot/README.md); the others are assumed relative to wood.
+_BODY_SHARE_KGM2 = 4.5 / 3.0 * 0.05**2
 SURFACES: dict[str, Surface] = {
-    "wood": Surface(
-        "wood",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.29,
-        viscous_nms=0.0,
-        source=(
-            "body share (m/3) r² with m = 4.5 kg, r = 0.05 m (assumed); rolling resistance "
-            "calibrated so a wheel slows from cruise to 0 in ≈ 0.6 s, inside the 0.3–1 s the "
-            "real Critterbot log shows on its floor (data/raw/critterbot/README.md)"
-        ),
-    ),
-    "carpet": Surface(
-        "carpet",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.45,
-        viscous_nms=0.002,
-        source=(
-            "same body share as wood; rolling resistance ≈ 1.5× wood and a little pile "
-            "damping (assumed: tyres sink into the pile), giving the fastest stop"
-        ),
-    ),
-    "low_friction": Surface(
-        "low_friction",
-        body_inertia_kgm2=_BODY_SHARE_KGM2,
-        coulomb_torque_nm=0.10,
-        viscous_nms=0.0,
-        source=(
-            "same body share as wood; rolling resistance ≈ 1/3 of wood (assumed: polished "
-            "tile or the seed's 'ice' example)"
-        ),
-    ),
-    "suspended": Surface(
-        "suspended",
-        body_inertia_kgm2=0.0,
-        coulomb_torque_nm=0.0,
-        viscous_nms=0.0,
-        source=(
-            "robot lifted: the wheel turns only itself and the drivetrain (seed paper: "
-            "'greatly reduced friction and inertia')"
-        ),
-    ),
+    s.name: s
+    for s in (
+        Surface("wood", _BODY_SHARE_KGM2, 0.29, 0.0, "calibrated to the log's 0.3–1 s stop"),
+        Surface("carpet", _BODY_SHARE_KGM2, 0.45, 0.002, "assumed: 1.5× wood, pile damping"),
+        Surface("low_friction", _BODY_SHARE_KGM2, 0.10, 0.0, "assumed: 1/3 of wood (tile, ice)"),
+        Surface("suspended", 0.0, 0.0, 0.0, "lifted: 'greatly reduced friction and inertia'"),
+    )
 }
 
 
-# Pololu 37D 12 V motor: K_e = (V_s − R i_free)/ω_free with 10 000 RPM and 0.15 A free-run,
-# R = 12 V / 5.5 A stall.
+# Pololu 37D 12 V: R = 12 V / 5.5 A stall; K_e = (V_s − R i_free)/ω_free, 10 000 RPM, 0.15 A.
 _R_POLOLU_OHM = 12.0 / 5.5
 _KE_POLOLU_V_S = (12.0 - 0.15 * _R_POLOLU_OHM) / (10_000.0 * 2.0 * math.pi / 60.0)
 _NO_LOAD_TORQUE_WHEEL_NM = 30.0 * _KE_POLOLU_V_S * 0.15  # N K_t i_free at the 30:1 output
 _NO_LOAD_SPEED_WHEEL_RAD_S = 330.0 * 2.0 * math.pi / 60.0
 
 
+_POSITIVE = (
+    "supply_voltage_v resistance_ohm inductance_h back_emf_v_s_per_rad torque_constant_nm_per_a "
+    "gear_ratio rotor_inertia_kgm2 wheel_inertia_kgm2 encoder_cpr_motor control_period_s"
+).split()
+
+
 @dataclass(frozen=True)
 class WheelParams:
     """Motor, gearbox, encoder and control constants, plus the surface under the wheel.
 
-    Motor and encoder: Pololu 30:1 Metal Gearmotor 37D 12 V with 64 CPR encoder (item #4752;
-    pololu.com/product/1442 family table): at 12 V, 10 000 RPM and 0.15 A free-run at the motor
-    (330 RPM at the 30:1 output), 5.5 A stall. The Critterbot's own motors are not public; this
-    gearmotor matches the log's magnitudes (free speed ≈ 106 counts per 10 ms, the public
-    firmware's setpoint clamp of ±100 clicks per 10 ms; data/raw/critterbot/README.md).
+    Motor and encoder: Pololu 30:1 Metal Gearmotor 37D 12 V with 64 CPR encoder (item #4752,
+    pololu.com/product/1442): at 12 V 10 000 RPM and 0.15 A free-run at the motor (330 RPM at
+    the output), 5.5 A stall. It matches the Critterbot log's magnitudes (free speed ≈ 106
+    counts per 10 ms; firmware clamp ±100; data/raw/critterbot/README.md).
     """
 
     surface: Surface = field(default_factory=lambda: SURFACES["wood"])
     """The surface under the wheel; :data:`SURFACES` holds the named ones."""
     supply_voltage_v: float = 12.0
-    """Full (ROTATE) voltage V_s [V]; the gearmotor's rated voltage (Pololu 37D)."""
+    """Full (ROTATE) voltage V_s [V] (Pololu 37D rating)."""
     resistance_ohm: float = _R_POLOLU_OHM
-    """Armature resistance R [Ω] = V_s / stall current 5.5 A (Pololu 37D 12 V)."""
+    """Armature resistance R [Ω] = V_s / 5.5 A stall (Pololu 37D)."""
     inductance_h: float = 1.0e-3
-    """Armature inductance L [H]; assumed (not in the datasheet; typical of 35 mm can
-    motors), L/R ≈ 0.46 ms."""
+    """Armature inductance L [H]; assumed (typical of 35 mm can motors), L/R ≈ 0.46 ms."""
     back_emf_v_s_per_rad: float = _KE_POLOLU_V_S
-    """K_e [V s/rad] = (V_s − R i_free) / ω_free with ω_free = 10 000 RPM (Pololu 37D)."""
+    """K_e [V s/rad] = (V_s − R i_free) / ω_free, ω_free = 10 000 RPM (Pololu 37D)."""
     torque_constant_nm_per_a: float = _KE_POLOLU_V_S
     """K_t [N m/A]; equal to K_e in SI units for an ideal PM DC motor."""
     gear_ratio: float = 30.0
     """N, motor turns per wheel turn (Pololu 37D 30:1)."""
     rotor_inertia_kgm2: float = 3.0e-6
-    """J_rotor [kg m²] at the motor shaft; assumed (not published): ≈ ½ m r² of a 60 g,
-    10 mm-radius armature in the 34.5 mm can."""
+    """J_rotor [kg m²] at the motor shaft; assumed: ½ m r² of a 60 g, 10 mm armature."""
     wheel_inertia_kgm2: float = 1.5e-4
     """J_wheel [kg m²]; assumed: a 0.1 kg omni-wheel of radius 0.05 m, 0.6 m r²."""
     drivetrain_coulomb_nm: float = 0.7 * _NO_LOAD_TORQUE_WHEEL_NM
-    """τ_c of motor brushes and gearbox at the wheel [N m]: 70 % of the no-load torque
-    N K_t i_free (i_free = 0.15 A, Pololu 37D); the 70/30 Coulomb/viscous split is assumed."""
+    """τ_c of brushes and gearbox at the wheel [N m]: 70 % (assumed split) of the no-load
+    torque N K_t i_free (Pololu 37D)."""
     drivetrain_viscous_nms: float = 0.3 * _NO_LOAD_TORQUE_WHEEL_NM / _NO_LOAD_SPEED_WHEEL_RAD_S
-    """b of the drivetrain at the wheel [N m s/rad]: the other 30 % of the no-load torque,
-    divided by the no-load wheel speed 330 RPM (Pololu 37D)."""
+    """b of the drivetrain at the wheel [N m s/rad]: the other 30 % over 330 RPM (Pololu 37D)."""
     stiction_ratio: float = 1.3
-    """τ_s / τ_c, breakaway over sliding friction; assumed (typical dry-contact ratio)."""
+    """τ_s / τ_c, breakaway over sliding friction; assumed (typical dry contact)."""
     encoder_cpr_motor: float = 64.0
     """Encoder counts per motor revolution, quadrature (Pololu 37D encoder)."""
     control_period_s: float = 0.1
@@ -153,18 +115,7 @@ class WheelParams:
     def __post_init__(self) -> None:
         if not isinstance(self.surface, Surface):
             raise ValueError(f"surface must be a Surface, got {self.surface!r}")
-        for name in (
-            "supply_voltage_v",
-            "resistance_ohm",
-            "inductance_h",
-            "back_emf_v_s_per_rad",
-            "torque_constant_nm_per_a",
-            "gear_ratio",
-            "rotor_inertia_kgm2",
-            "wheel_inertia_kgm2",
-            "encoder_cpr_motor",
-            "control_period_s",
-        ):
+        for name in _POSITIVE:
             check_number(name, getattr(self, name), 0.0, open_low=True)
         for name in ("drivetrain_coulomb_nm", "drivetrain_viscous_nms", "encoder_noise"):
             check_number(name, getattr(self, name), 0.0)
@@ -206,26 +157,20 @@ class WheelParams:
     @property
     def free_speed_rad_s(self) -> float:
         """Analytic steady ω under ROTATE: N K_t (V_s − K_e N ω)/R = b ω + τ_c."""
-        n, kt, ke, r = (
-            self.gear_ratio,
-            self.torque_constant_nm_per_a,
-            self.back_emf_v_s_per_rad,
-            self.resistance_ohm,
-        )
+        n, kt, r = self.gear_ratio, self.torque_constant_nm_per_a, self.resistance_ohm
         stall = n * kt * self.supply_voltage_v / r
         if stall <= self.breakaway_torque_nm:
             return 0.0
-        return (stall - self.coulomb_torque_nm) / (self.viscous_nms + n * n * kt * ke / r)
+        return (stall - self.coulomb_torque_nm) / (
+            self.viscous_nms + n * n * kt * self.back_emf_v_s_per_rad / r
+        )
 
     @property
     def free_current_a(self) -> float:
         """Steady current under ROTATE [A]."""
         w = self.free_speed_rad_s
-        if w == 0.0:
-            return self.supply_voltage_v / self.resistance_ohm
-        return (
-            self.supply_voltage_v - self.back_emf_v_s_per_rad * self.gear_ratio * w
-        ) / self.resistance_ohm
+        ke_n_w = 0.0 if w == 0.0 else self.back_emf_v_s_per_rad * self.gear_ratio * w
+        return (self.supply_voltage_v - ke_n_w) / self.resistance_ohm
 
 
 def get_surface(surface: str | Surface) -> Surface:
