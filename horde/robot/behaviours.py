@@ -1,39 +1,17 @@
-"""Behaviour policies for a batch of B independent robots, with exact action probabilities.
-
-The demons learn off-policy from whatever the robot does, but they need the behaviour's exact
-probability b(a_t|s_t) of the action it took for ρ_t = π(a_t|s_t) / b(a_t|s_t). Every behaviour
-here returns those probabilities, for a whole batch at once, before the action is drawn:
+"""Behaviour policies for a batch of B robots, with the exact probabilities b(a_t|s_t) that
+the off-policy demons' ρ_t = π(a_t|s_t) / b(a_t|s_t) needs:
 
     p = behaviour.probabilities(state, t)          # (B, n_actions), rows sum to 1
     a = sample_actions(p, uniforms)                # (B,)
-    ...
-    behaviour.observe(state, a, task_reward, curiosity, next_state, t)   # learners learn
+    behaviour.observe(state, a, task_reward, curiosity, next_state, t)
 
-``state`` is an int array (B,) of discrete state indices (the seed's 16-bit state,
-``2 · velocity_level + desired_mode``, by default); ``t`` is the control step. Every behaviour
-mixes in ε of uniform exploration so that every action, STOP in particular, has probability at
-least ε / n_actions in every state (π = STOP demons need b(STOP|s) > 0 to learn everywhere).
-
-Behaviours (the seed paper's Sec. III and its curiosity proposal, Sec. II):
-
-* :class:`TaskQLearning`: ε-greedy Q-learning rewarded for following the desired mode (the
-  seed's "learned robot behaviour [that] quickly converges to the optimal policy").
-* :class:`Alternation`: ROTATE for ``half_period`` steps, then STOP for ``half_period``
-  ("rapid alternation between ROTATE and STOP" at ``half_period = 1``).
-* :class:`UniformRandom`.
-* :class:`CuriosityQLearning`: ε-greedy Q-learning on the blended reward
-  (1 − w) · task + w · r_c / scale, where r_c is the seed's curiosity reward (Eq. 1); w = 1 is
-  pure curiosity, 0 < w < 1 a blend.
-* :class:`GradientBandit`: a gradient bandit (Sutton & Barto 2018, §2.8) choosing, every
-  ``block_steps`` steps, which of several fixed behaviours to follow, rewarded by the mean
-  curiosity reward over the block.
-
-Checkpoints: every behaviour here gives ``get_state()`` (what it has learnt or drawn: Q, the
-bandit's preferences and chosen arms, its random generator's state; a flat dict of arrays and
-JSON values, :mod:`horde._state`) and takes it back with ``set_state(state)`` after a
-``reset`` of the same batch size, so that a stream stopped and resumed continues bit for bit.
-A subclass that keeps state of its own must override both (the base class refuses, naming it,
-unless the class declares ``stateless = True``).
+``state`` is (B,) ints (by default the seed's 2 · velocity_level + desired_mode), ``t`` the
+step. Every behaviour mixes in ε of uniform exploration, so b(STOP|s) ≥ ε / n_actions
+everywhere. The seed's task Q-learner and "rapid alternation" (Sec. III), uniform random,
+curiosity-driven Q-learning on Eq. 1's reward and its blend with the task (Sec. II), and a
+gradient bandit over behaviours. For checkpoints ``get_state()`` returns what a behaviour has
+learnt or drawn (:mod:`horde._state`) and ``set_state`` takes it back after a ``reset`` of the
+same batch size; a subclass with state of its own overrides both or declares ``stateless``.
 """
 
 from __future__ import annotations
@@ -76,12 +54,8 @@ def sample_actions(probabilities: FloatArray, uniforms: FloatArray) -> IntArray:
 
 
 class Behaviour(abc.ABC):
-    """A batched behaviour policy b(·|s) over ``n_actions`` actions (2: STOP = 0, ROTATE = 1).
-
-    Attributes:
-        epsilon: the uniform-exploration share; every action has probability ≥ ε / n_actions.
-        name: a label for tables and plots.
-    """
+    """A batched behaviour policy b(·|s) over ``n_actions`` actions (2: STOP = 0, ROTATE = 1),
+    with ``epsilon`` its uniform-exploration share and ``name`` a label for tables and plots."""
 
     n_actions: int = 2
     name: str = "behaviour"
@@ -116,7 +90,7 @@ class Behaviour(abc.ABC):
         return None
 
     def get_state(self) -> FlatState:
-        """Everything the behaviour has learnt or drawn since ``reset`` (see the module doc)."""
+        """What the behaviour has learnt or drawn since ``reset`` (see the module doc)."""
         if not self.stateless:
             raise TypeError(
                 f"{type(self).__name__} cannot be checkpointed: it defines no get_state and "
@@ -148,11 +122,8 @@ class UniformRandom(Behaviour):
 
 
 class Alternation(Behaviour):
-    """ROTATE for ``half_period`` steps, then STOP for ``half_period`` steps, and again.
-
-    ``half_period = 1`` alternates every step (the seed's "rapid alternation"); with 50 steps at
-    10 Hz it is the 5 s / 5 s square wave itself. The phase starts with ROTATE at ``t = 0``.
-    """
+    """ROTATE for ``half_period`` steps from ``t = 0``, then STOP for ``half_period``, and again
+    (1: the seed's "rapid alternation"; 50 at 10 Hz: the 5 s / 5 s square wave)."""
 
     stateless = True
 
@@ -169,11 +140,11 @@ class Alternation(Behaviour):
 
 
 class _EpsilonGreedyQLearning(Behaviour):
-    """Tabular ε-greedy Q-learning, one table per robot: Q has shape (B, n_states, n_actions).
+    """Tabular ε-greedy Q-learning, one table per robot, Q of shape (B, n_states, n_actions):
 
         Q(s_t, a_t) ← Q(s_t, a_t) + α_b [R_{t+1} + γ_b max_a Q(s_{t+1}, a) − Q(s_t, a_t)]
 
-    Greedy ties are broken uniformly, so b(·|s) is exact: (1 − ε) / |argmax| + ε / n_actions.
+    Greedy ties are split evenly: b(·|s) = (1 − ε) / |argmax| + ε / n_actions, exactly.
     """
 
     def __init__(
@@ -243,12 +214,9 @@ class TaskQLearning(_EpsilonGreedyQLearning):
 
 
 class CuriosityQLearning(_EpsilonGreedyQLearning):
-    """ε-greedy Q-learning on (1 − w) · task reward + w · r_c / ``curiosity_scale``.
-
-    ``weight = 1`` is the seed's curiosity-driven behaviour; ``0 < weight < 1`` its blend of
-    "external reward" and curiosity (Sec. II). ``curiosity_scale`` puts r_c on the task
-    reward's scale (both are then of order 1).
-    """
+    """ε-greedy Q-learning on (1 − w) · task reward + w · r_c / ``curiosity_scale``: ``weight``
+    1 is the seed's curiosity-driven behaviour, below 1 its blend with "external reward"
+    (Sec. II); ``curiosity_scale`` puts r_c on the task reward's scale."""
 
     def __init__(
         self,
@@ -270,18 +238,15 @@ class CuriosityQLearning(_EpsilonGreedyQLearning):
 
 
 class GradientBandit(Behaviour):
-    """A gradient bandit over behaviour choices (Sutton & Barto 2018, §2.8).
+    """A gradient bandit over behaviours (Sutton & Barto 2018, §2.8).
 
-    Every ``block_steps`` steps each robot draws an arm k with probability
-    softmax(H)_k, then follows ``arms[k]`` for the block. At the block's end its reward R is
-    the mean curiosity reward over the block divided by ``reward_scale``, and
+    Every ``block_steps`` steps each robot draws arm k with probability softmax(H)_k and
+    follows ``arms[k]`` for the block (so b(·|s) stays exact). The block's reward R is its mean
+    curiosity reward over ``reward_scale``, and
 
         H_k ← H_k + α_H (R − R̄)(1{k = chosen} − softmax(H)_k),    then R̄ ← R̄ + (R − R̄) / n,
 
-    with R̄ the mean reward of the n − 1 earlier blocks (R̄ = R at the first block, so the first
-    block does not move H). Within a block b(·|s) is the chosen arm's, which is the
-    exact probability of the action given the behaviour's internal state (the arm), so ρ
-    stays exact.
+    with R̄ the mean reward of the n − 1 earlier blocks (R̄ = R at the first block).
     """
 
     def __init__(

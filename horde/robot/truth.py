@@ -1,31 +1,10 @@
-"""Physical ground truths, measured in the simulator from recorded wheel states (no learning).
+"""Physical ground truths, measured by restoring recorded wheel states in a
+:class:`~horde.robot.wheel.WheelBatch` and rolling them forward (no learning).
 
-A demon's answer is judged against what the wheel really does. Everything here restores a
-wheel's physical state (ω, i, encoder phase: a :class:`~horde.robot.wheel.WheelState`) in a
-:class:`~horde.robot.wheel.WheelBatch` and rolls it forward:
-
-* :func:`roll_out`, the one rollout loop: from a restored state, follow an action policy for
-  up to ``max_steps`` control steps, hand every step's readings to an observer, and note when
-  each wheel first meets a terminal condition.
-* :func:`stopping_steps`: hold STOP until the first zero reading. The count k ≥ 1 (counting
-  that step) is the return of the seed's question q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0},
-  π = STOP⟩ from that state.
-* :func:`empirical_stopping_steps`: the same from the steady full (ROTATE) speed, or from given
-  states, over seeds; its mean is "the time from steady full speed".
-* :func:`visit_means`: the per-robot (and per-state) mean of the truths at a robot's visits,
-  the every-visit Monte-Carlo target of a λ = 1 demon over the same visits.
-* :func:`reachable_levels`: the velocity levels the wheel passes through when it spins up from
-  rest under ROTATE or stops from full speed under STOP.
-* :func:`discounted_returns`: G = Σ_k (Π_{j<k} γ_j) c_k over a recorded rollout, for any
-  cumulant c and continuation γ (e.g. from :class:`Trajectory`).
-
-How a new experiment uses it (say, many questions about the wheel with their own π, c and γ):
-restore the visited states with ``wheels.reset(state)`` inside :func:`roll_out` (pass the start
-state), give it ``policy(k, ticks, levels) → actions`` (π; :func:`hold` for a constant
-command), record the steps with a :class:`Trajectory` observer, and reduce them with
-:func:`discounted_returns`. :func:`stopping_steps` is exactly that with π = STOP, c = 1 and
-γ = 1{reading ≠ 0}, written with a terminal condition so that it stops as soon as every wheel
-has stopped.
+:func:`roll_out` is the one rollout loop (a policy π, an observer, a terminal condition);
+:func:`stopping_steps` is it with π = STOP until the first zero reading, the return of the
+seed's q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩; a new question records a rollout with
+:class:`Trajectory` and reduces it with :func:`discounted_returns`.
 """
 
 from __future__ import annotations
@@ -45,7 +24,6 @@ from horde.robot.wheel import (
     Surface,
     WheelBatch,
     WheelState,
-    make_params,
     rest_state,
     steady_state,
 )
@@ -89,9 +67,8 @@ def roll_out(
 ) -> IntArray:
     """Restore ``start`` in ``wheels`` and follow ``policy`` for up to ``max_steps`` steps.
 
-    Returns, per wheel, the step k ≥ 1 at which ``terminal(ticks)`` first held (−1 if it never
-    did). With a ``terminal`` the rollout ends once every wheel has met it, and not meeting it
-    within ``max_steps`` is a RuntimeError; without one it runs all ``max_steps``.
+    Returns per wheel the step k ≥ 1 at which ``terminal(ticks)`` first held, −1 if never. With
+    a ``terminal`` it ends once every wheel met it (a RuntimeError if not within ``max_steps``).
     """
     check_positive_int("max_steps", max_steps)
     wheels.reset(start)
@@ -148,11 +125,8 @@ class Trajectory:
 
 
 def discounted_returns(cumulants: ArrayLike, continuations: ArrayLike) -> FloatArray:
-    """G = Σ_k (Π_{j<k} γ_j) c_k per column of (K, n) cumulants c_k and continuations γ_k.
-
-    γ_k is the continuation after step k's cumulant (γ_k = 0 ends the return there), as in the
-    seed's q = ⟨r, z = 0, γ⟩. With c = 1 and γ_k = 1{reading_k ≠ 0} it is the stopping count.
-    """
+    """G = Σ_k (Π_{j<k} γ_j) c_k per column of (K, n) cumulants c_k and continuations γ_k
+    (γ_k follows step k's cumulant; c = 1, γ_k = 1{reading_k ≠ 0} gives the stopping count)."""
     c = np.asarray(cumulants, dtype=np.float64)
     g = np.asarray(continuations, dtype=np.float64)
     if c.shape != g.shape or c.ndim != 2:
@@ -170,11 +144,9 @@ def visit_means(
     state: ArrayLike | None = None,
     n_states: int = 1,
 ) -> tuple[FloatArray, IntArray]:
-    """Per robot (and state): the mean of ``values`` over its visits, and the visit counts.
-
-    ``values``, ``robot`` (and ``state``) are one entry per visit. Returns (n_robots, n_states)
-    means (NaN where a robot never visited a state) and counts; with ``state`` None, (n_robots,).
-    """
+    """Per robot (and state): the mean of ``values`` over its visits (NaN if none) and the
+    visit counts, (n_robots, n_states), or (n_robots,) with ``state`` None. The every-visit
+    Monte-Carlo target of a λ = 1 demon; one entry per visit in each argument."""
     robot_arr = np.asarray(robot, dtype=np.int64)
     cell = robot_arr if state is None else robot_arr * n_states + np.asarray(state, np.int64)
     size = n_robots * n_states
@@ -210,20 +182,19 @@ def empirical_stopping_steps(
     max_steps: int = 10_000,
     **overrides: Any,
 ) -> StoppingTime:
-    """Steps until the velocity reading is 0 after STOP, measured in the simulator.
+    """Per seed, the steps k ≥ 1 to the first zero reading with STOP held (:func:`stopping_steps`).
 
-    From ``start`` (default: the analytic steady full speed under ROTATE, with each seed's
-    encoder phase drawn uniformly in [0, 1) counts), STOP is applied every step; the count
-    for a seed is the k ≥ 1 at which the reading is 0 for the first time (k = 1 if the very
-    next reading is 0), i.e. the return of q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩.
-    ``start`` may have shape (1,) or (n_seeds,). Seeds differ in the encoder noise draws
-    (``noise`` = relative std) and encoder phase. ``overrides`` go to
-    :func:`horde.robot.wheel.make_params`.
+    From ``start`` ((1,) or (n_seeds,); default the analytic steady ROTATE speed with each
+    seed's encoder phase uniform in [0, 1)); seeds differ in phase and encoder noise (``noise``,
+    the relative std). ``overrides`` go to :func:`horde.robot.wheel.make_params`.
     """
     if int(n_seeds) != n_seeds or n_seeds < 1:
         raise ValueError(f"n_seeds must be a positive integer, got {n_seeds!r}")
-    params = make_params(surface, control_period_s=control_period, encoder_noise=noise, **overrides)
     rng = np.random.default_rng(seed)
+    batch = WheelBatch(
+        surface, n_seeds, rng=rng, control_period_s=control_period, encoder_noise=noise, **overrides
+    )
+    params = batch.params
     if start is None:
         s = steady_state(params, n_seeds)
         s = s._replace(encoder_residual=rng.uniform(0.0, 1.0, n_seeds))
@@ -231,8 +202,6 @@ def empirical_stopping_steps(
         s = WheelState(
             *(np.broadcast_to(np.asarray(f, dtype=np.float64), (n_seeds,)).copy() for f in start)
         )
-    batch = WheelBatch(params.surface, n_seeds, rng=rng)
-    batch.set_params(params)
     counts = stopping_steps(batch, s, max_steps)
     return StoppingTime(
         surface=params.surface.name,
@@ -244,21 +213,11 @@ def empirical_stopping_steps(
 
 
 def reachable_levels(surface: str, control_period_s: float = 0.1) -> list[int]:
-    """The velocity levels seen spinning up from rest (200 steps of ROTATE) and stopping from
-    the steady full speed (STOP until the reading is 0), with level 0, sorted."""
-    levels = {0}
-
-    def collect(k: int, ticks: IntArray, level: IntArray, info: dict[str, FloatArray]) -> None:
-        levels.add(int(level[0]))
-
+    """The levels, sorted with 0, seen spinning up from rest (200 steps of ROTATE) and stopping
+    from the steady full speed (STOP until the reading is 0)."""
     wheel = WheelBatch(surface, 1, control_period_s=control_period_s)
-    roll_out(wheel, rest_state(1), hold(ROTATE, 1), max_steps=200, observe=collect)
-    roll_out(
-        wheel,
-        steady_state(wheel.params, 1),
-        hold(STOP, 1),
-        max_steps=2000,
-        terminal=lambda ticks: ticks == 0,
-        observe=collect,
-    )
-    return sorted(levels)
+    seen = Trajectory()
+    roll_out(wheel, rest_state(1), hold(ROTATE, 1), max_steps=200, observe=seen)
+    start = steady_state(wheel.params, 1)
+    roll_out(wheel, start, hold(STOP, 1), max_steps=2000, terminal=lambda t: t == 0, observe=seen)
+    return sorted({0, *(int(level[0]) for level in seen.levels)})

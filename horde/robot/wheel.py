@@ -46,13 +46,7 @@ from numpy.typing import NDArray
 from horde._checks import check_number, check_positive_int
 from horde._state import FlatState, restore_array, rng_state, set_rng_state
 from horde.robot import _wheel_kernels as _k
-from horde.robot.wheel_params import (
-    SURFACES,
-    Surface,
-    WheelParams,
-    get_surface,
-    make_params,
-)
+from horde.robot.wheel_params import SURFACES, Surface, WheelParams, get_surface, make_params
 
 __all__ = [
     "LEVEL_EDGES_COUNTS_PER_S",

@@ -55,14 +55,7 @@ from typing import Any
 
 import numpy as np
 
-from horde.robot.wheel import (
-    ROTATE,
-    STOP,
-    Surface,
-    WheelBatch,
-    desired_mode,
-    get_surface,
-)
+from horde.robot.wheel import ROTATE, STOP, Surface, WheelBatch, desired_mode, get_surface
 
 try:
     import gymnasium as gym
