@@ -1,8 +1,5 @@
-"""The seed's encoding of the robot's situation, in one place.
-
-"The robot's state is represented by a 16 bit vector, combining eight discretized velocity
-levels for one wheel (v_wheel) with a Boolean variable m_spinning for the desired command"
-(seed, Sec. III). Here that sentence becomes numbers:
+"""The seed's encoding: "a 16 bit vector, combining eight discretized velocity levels for one
+wheel (v_wheel) with a Boolean variable m_spinning for the desired command" (seed, Sec. III).
 
 ==========================  =====================================================
 velocity levels             ``N_LEVELS`` = 8 (:data:`horde.robot.wheel.N_LEVELS`), 0 = stopped
@@ -10,18 +7,12 @@ desired mode m              ``N_MODES`` = 2: 0 = STOP, 1 = ROTATE
 state index                 s = N_MODES · level + m, in 0 .. ``N_SEED_STATES`` − 1 = 15
 φ(s, a) (one-hot, 32)       active index a · N_SEED_STATES + s
 Q(s, STOP)                  θ's STOP block, θ[STOP · N_SEED_STATES + s]
-ρ for π = STOP              ρ_t = π(a_t|s_t) / b(a_t|s_t) = 1{a_t = STOP} / b(a_t|s_t)
+ρ for π = STOP              ρ_t = 1{a_t = STOP} / b(a_t|s_t)
 ==========================  =====================================================
 
-``FIG1_STATE`` is the state the seed's Fig. 1 plots: the top velocity level (full speed) with
-the desired mode STOP.
-
-How a new experiment uses it: build states with :func:`seed_state` (it validates), or a
-horde's features with :func:`seed_features`; label them
-with :func:`state_label`, read a demon's answers with :func:`stop_block`, and weight its updates
-with :func:`stop_rho`. A representation other than the seed's (say 32 velocity levels, or tile
-codes of the speed) keeps :func:`state_action_index`, :func:`stop_block` and :func:`stop_rho`
-and passes its own ``n_states``.
+``FIG1_STATE`` is the state Fig. 1 plots: the top level (full speed), desired mode STOP.
+Another representation keeps :func:`state_action_index`, :func:`stop_block` and
+:func:`stop_rho` with its own ``n_states``.
 """
 
 from __future__ import annotations
@@ -76,11 +67,8 @@ def _integer_array(name: str, x: ArrayLike) -> NDArray[np.int64]:
 
 
 def seed_state(level: ArrayLike, mode: ArrayLike) -> NDArray[np.int64]:
-    """The seed's state index s = N_MODES · level + mode, in 0 .. N_SEED_STATES − 1.
-
-    ``level`` must be whole numbers in 0 .. N_LEVELS − 1 and ``mode`` 0 or 1; anything else
-    (including 1.99) is a ValueError naming the argument.
-    """
+    """s = N_MODES · level + mode for whole ``level`` in 0 .. N_LEVELS − 1 and ``mode`` 0 or 1;
+    anything else (1.99 included) is a ValueError naming the argument."""
     level_arr = _integer_array("level", level)
     mode_arr = _integer_array("mode", mode)
     if np.any((level_arr < 0) | (level_arr >= N_LEVELS)):
@@ -131,15 +119,10 @@ def stop_rho(action: ArrayLike, behaviour_probability: ArrayLike) -> NDArray[np.
 
 
 def seed_features(discretise: Callable[[Any], Sequence[int]] | None = None) -> OneHotStateAction:
-    """The seed paper's representation for a :class:`~horde.horde.Horde`: the 16 state bits
-    crossed with the 2 actions (32 features).
-
-    The state tuple is ``(velocity_level, desired_mode)`` (``discretise`` maps an observation
-    to it; the identity if omitted), and the active index of φ(s, a) is
-    ``a · 16 + 2 · velocity_level + desired_mode``, :func:`state_action_index` of
-    :func:`seed_state`. A level that is not a whole number (1.99) is a ValueError, never
-    truncated.
-    """
+    """The seed's 32 features for a :class:`~horde.horde.Horde`: φ(s, a) active at
+    a · 16 + 2 · velocity_level + desired_mode for the state ``(velocity_level,
+    desired_mode)`` that ``discretise`` (default the identity) maps an observation to; a level
+    that is not whole (1.99) is a ValueError, never truncated."""
 
     def checked(observation: Any) -> tuple[int, int]:
         state = discretise(observation) if discretise is not None else observation

@@ -1,24 +1,12 @@
-"""The seed's time-to-stop demon, for a batch of B independent robots at once.
+"""The seed's time-to-stop demon, batched over B robots: q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0},
+π = STOP⟩ (seed, Sec. III) over state-action features (:mod:`horde.robot.encoding`).
 
-Each robot has one demon answering q = ⟨r = 1, z = 0, γ = 1{v_wheel ≠ 0}, π = STOP⟩ (seed,
-Sec. III) over state-action features crossed with the action (:mod:`horde.robot.encoding`). With the
-seed's encoding the state is s = 2 · velocity_level + desired_mode, 16 states, 32 features, one
-active; its answer Q(s, STOP) = θ[STOP · 16 + s] is the expected number of control steps,
-counting the step that takes STOP, until the velocity reading is 0 when STOP is held from then
-on.
-
-The B demons are the D = B rows of one learner (by default
-:class:`~horde.learners.GQLambda`), so a
-batch of seeds costs one fused update per step. Row d learns only from robot d's stream.
-
-How a new experiment uses it
-    * another representation: ``StoppingDemons(B, α, η, λ, n_states=32)`` and pass each step's
-      active state indices, (B,) for one-hot or (B, k) for k active binary features (tile
-      codes); φ(s, a) is the state block of action a
-      (:func:`~horde.robot.encoding.state_action_index`).
-    * another learner: ``learner=`` any callable ``(n_demons, n_features, alpha, eta, lam)`` →
-      an object with GQLambda's contract (:class:`Learner`): ``update(phi, rho, r, z, gamma,
-      phi_bar) → δ``, ``theta`` (D, n), and ``last_theta_change_norm(ord)``.
+With the seed's 16 states (32 features, one active) Q(s, STOP) = θ[STOP · 16 + s] is the
+expected number of steps, counting the one taking STOP, until the reading is 0 with STOP held.
+The B demons are the rows of one learner (default :class:`~horde.learners.GQLambda`), one
+fused update per step; row d learns only from robot d's stream. ``n_states=`` takes another
+representation ((B, k) active indices for k binary features, e.g. tile codes); ``learner=``
+any ``(n_demons, n_features, alpha, eta, lam) →`` :class:`Learner` (e.g. TrueOnlineGQLambda).
 """
 
 from __future__ import annotations
@@ -46,7 +34,8 @@ __all__ = ["Learner", "LearnerFactory", "StoppingDemons"]
 
 
 class Learner(Protocol):
-    """What the demons need of a learner: GQLambda's update contract and its weights."""
+    """What the demons need of a learner: GQLambda's ``update`` (returning δ), θ (D, n) and
+    ``last_theta_change_norm``."""
 
     theta: NDArray[np.float64]
 
@@ -62,16 +51,9 @@ LearnerFactory = Callable[[int, int, ArrayLike, ArrayLike, ArrayLike], Learner]
 
 
 class StoppingDemons:
-    """B time-to-stop demons, one per robot, learning with GQ(λ) (or ``learner``).
-
-    Args:
-        batch_size: B, the number of robots (seeds).
-        alpha, eta, lam: GQ(λ)'s α, η and λ (scalars or one per robot).
-        backend: the default learner's backend.
-        n_states: the size of the state block (16: the seed's encoding).
-        learner: builds the learner (see the module docstring), e.g.
-            :class:`~horde.learners.true_online.TrueOnlineGQLambda`; default GQLambda.
-    """
+    """B time-to-stop demons, one per robot: GQ(λ)'s ``alpha``, ``eta``, ``lam`` (scalars or
+    one per robot) go straight to the learner (GQLambda with ``backend``, or ``learner``);
+    ``n_states`` is the state block's size (16: the seed's encoding)."""
 
     def __init__(
         self,
@@ -106,18 +88,15 @@ class StoppingDemons:
         next_reading: NDArray[np.int64],
         next_state: NDArray[np.int64],
     ) -> NDArray[np.float64]:
-        """One learner step for every robot; returns δ_t, shape (B,).
+        """One learner step for every robot; returns δ_t, (B,).
 
-        Args:
-            state: s_t's active state indices, (B,) or (B, k) ints in [0, n_states).
-            action: a_t, (B,) ints, 0 = STOP, 1 = ROTATE.
-            behaviour_probability: b(a_t|s_t), (B,) in (0, 1].
-            next_reading: the velocity reading (encoder ticks) at t + 1; γ_{t+1} = 1{≠ 0}.
-            next_state: s_{t+1}'s active state indices, like ``state``.
+        ``state`` and ``next_state`` are active state indices, (B,) or (B, k) ints in
+        [0, n_states); ``action`` (B,) 0 = STOP or 1 = ROTATE; ``behaviour_probability``
+        b(a_t|s_t) in (0, 1]; ``next_reading`` the encoder ticks at t + 1 (γ_{t+1} = 1{≠ 0}).
         """
-        state = _check_indices("state", state, self.batch_size, self.n_states)
+        state = _active("state", state, self.batch_size, self.n_states)
         action = check_index_array("action", np.asarray(action), (self.batch_size,), N_ACTIONS)
-        next_state = _check_indices("next_state", next_state, self.batch_size, self.n_states)
+        next_state = _active("next_state", next_state, self.batch_size, self.n_states)
         reading = np.asarray(next_reading)
         if reading.shape != (self.batch_size,) or reading.dtype.kind not in "iu":
             raise ValueError(
@@ -132,14 +111,8 @@ class StoppingDemons:
             )
         gamma = (reading != 0).astype(np.float64)
         n, k = self.n_features, self.n_states
-        phi_t = SparseFeatures(
-            indices=_columns(state_action_index(state, _column(action, state), k)),
-            values=None,
-            n_features=n,
-        )
-        phi_bar = SparseFeatures(
-            indices=_columns(state_action_index(next_state, STOP, k)), values=None, n_features=n
-        )
+        phi_t = SparseFeatures(state_action_index(state, action[:, None], k), None, n)
+        phi_bar = SparseFeatures(state_action_index(next_state, STOP, k), None, n)
         rho = stop_rho(action, b)
         return self.learner.update(phi_t, rho, self._ones, self._zeros, gamma, phi_bar)
 
@@ -148,8 +121,7 @@ class StoppingDemons:
         return stop_block(self.learner.theta, self.n_states)
 
     def get_state(self) -> FlatState:
-        """The learner's state, for a checkpoint (:mod:`horde._state`); a learner without
-        ``get_state`` is a ``TypeError`` naming it."""
+        """The learner's state for a checkpoint (a TypeError if the learner has none)."""
         return state_of("the demons' learner", self.learner)
 
     def set_state(self, state: FlatState) -> None:
@@ -162,19 +134,9 @@ class StoppingDemons:
         return self.learner.last_theta_change_norm(ord)
 
 
-def _check_indices(name: str, x: ArrayLike, batch_size: int, limit: int) -> NDArray[np.int64]:
-    """Active state indices, (B,) or (B, k) ints in [0, limit), or a ValueError naming them."""
+def _active(name: str, x: ArrayLike, batch_size: int, limit: int) -> NDArray[np.int64]:
+    """Active state indices, (B,) or (B, k) ints in [0, limit), as (B, k); else a ValueError."""
     arr = np.asarray(x)
-    return check_index_array(
-        name, arr, (batch_size,) if arr.ndim < 2 else (batch_size, None), limit
-    )
-
-
-def _column(action: NDArray[np.int64], state: NDArray[np.int64]) -> NDArray[np.int64]:
-    """``action`` shaped to broadcast against ``state`` ((B,) or (B, k))."""
-    return action if state.ndim == 1 else action[:, None]
-
-
-def _columns(indices: NDArray[np.int64]) -> NDArray[np.int64]:
-    """Active indices as SparseFeatures wants them, (B, k)."""
-    return indices[:, None] if indices.ndim == 1 else indices
+    shape = (batch_size,) if arr.ndim < 2 else (batch_size, None)
+    arr = check_index_array(name, arr, shape, limit)
+    return arr[:, None] if arr.ndim == 1 else arr

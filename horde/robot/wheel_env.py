@@ -1,51 +1,14 @@
-"""``horde/Wheel-v0``: one Critterbot wheel as a Gymnasium environment.
+"""``horde/Wheel-v0``: one :class:`~horde.robot.wheel.WheelBatch` wheel as a Gymnasium env.
 
-A thin wrapper of a batch of one :class:`horde.robot.wheel.WheelBatch`; the physics, the encoder and
-their sources are documented in :mod:`horde.robot.wheel`.
-
-## Action Space
-
-``Discrete(2)``:
-
-=====  =========  ==============================================
- Num   Name       Meaning
-=====  =========  ==============================================
- 0     STOP       the motor's STOP (``coast`` by default, or ``brake``)
- 1     ROTATE     full supply voltage (12 V) on the motor
-=====  =========  ==============================================
-
-## Observation Space
-
-``Dict``:
-
-================  ====================================  ==========================================
- Key              Space                                 Meaning
-================  ====================================  ==========================================
- ``ticks``        ``Box(-M, M, (1,), int64)``           encoder counts over the last control step
-                                                        (the measured velocity); M bounds the
-                                                        no-load speed
- ``level``        ``Discrete(8)``                       velocity level of ``ticks``; 0 = no motion
- ``desired_mode``  ``Discrete(2)``                      m_spinning for the *next* action: the
-                                                        square wave, ``rotate_steps`` ROTATE then
-                                                        ``stop_steps`` STOP
-================  ====================================  ==========================================
-
-## Reward
-
-The task reward for following the desired mode: r_{t+1} = 1 if a_t equals the desired mode
-shown in the observation at t, else 0.
-
-## Starting State and Episode End
-
-Reset puts the wheel at rest (ω = 0, i = 0) at step 0 of the square wave; with
-``options={"surface": name}`` it also changes the surface. ``step`` before the first ``reset``
-raises ``gymnasium.error.ResetNeeded``, as Gymnasium's order enforcer does. The episode never
-terminates; it is truncated after ``max_episode_steps`` steps if that is not ``None``.
-
-## Info
-
-``wheel_speed`` (true ω, rad/s; a stable contract), ``current`` (A), ``surface`` (name),
-``desired_mode``, ``step`` (index of the next step).
+Actions ``Discrete(2)``: 0 = STOP (``coast`` by default, or ``brake``), 1 = ROTATE (full 12 V).
+Observations ``Dict``: ``ticks`` (``Box(-M, M, (1,), int64)``, encoder counts over the last
+step, M bounding the no-load speed), ``level`` (``Discrete(8)``, 0 = no motion) and
+``desired_mode`` (``Discrete(2)``, m_spinning for the *next* action: ``rotate_steps`` ROTATE
+then ``stop_steps`` STOP). Reward r_{t+1} = 1 if a_t equals the desired mode shown at t.
+Reset puts the wheel at rest at step 0 of the square wave (``options={"surface": name}``
+changes the surface); ``step`` before ``reset`` raises ``gymnasium.error.ResetNeeded``. It
+never terminates; it is truncated after ``max_episode_steps`` unless that is ``None``. Info:
+``wheel_speed`` (true ω, rad/s), ``current`` (A), ``surface``, ``desired_mode``, ``step``.
 """
 
 from __future__ import annotations
@@ -55,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from horde.robot.wheel import ROTATE, STOP, Surface, WheelBatch, desired_mode, get_surface
+from horde.robot.wheel import ROTATE, STOP, Surface, WheelBatch, desired_mode
 
 try:
     import gymnasium as gym
@@ -69,18 +32,9 @@ __all__ = ["ROTATE", "STOP", "WheelEnv"]
 
 
 class WheelEnv(gym.Env[dict[str, Any], int]):
-    """One wheel on a named surface, stepped at ``control_period`` seconds.
-
-    Args:
-      surface: a name in :data:`~horde.robot.wheel.SURFACES` or a
-        :class:`~horde.robot.wheel.Surface`.
-      control_period: seconds per step (0.1 = the seed's 10 Hz).
-      stop_mode: ``"coast"`` (default; the Critterbot firmware's STOP) or ``"brake"``.
-      noise: relative std of the encoder counts per step (0 = noiseless).
-      rotate_steps, stop_steps: the square wave of the desired mode.
-      max_episode_steps: truncate after this many steps; ``None`` never truncates.
-      **overrides: further :class:`~horde.robot.wheel.WheelParams` or Surface fields.
-    """
+    """One wheel on ``surface`` (a name in :data:`~horde.robot.wheel.SURFACES` or a Surface),
+    stepped every ``control_period`` s, with relative encoder ``noise``; ``overrides`` are
+    further :class:`~horde.robot.wheel.WheelParams` or Surface fields."""
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (gymnasium's own pattern)
 
@@ -123,9 +77,7 @@ class WheelEnv(gym.Env[dict[str, Any], int]):
         )
         # Discrete is a Space[np.int64]; gymnasium's Env typing wants Space[int].
         self.action_space = spaces.Discrete(2)  # type: ignore[assignment]
-        self._t = 0
-        self._ticks = 0
-        self._level = 0
+        self._t = self._ticks = self._level = 0
         self._has_reset = False
 
     @property
@@ -135,7 +87,7 @@ class WheelEnv(gym.Env[dict[str, Any], int]):
 
     def set_surface(self, surface: str | Surface) -> None:
         """Change the surface mid-run, as when the robot is lifted; the wheel keeps its state."""
-        self._batch.set_surface(get_surface(surface))
+        self._batch.set_surface(surface)
 
     def _obs(self) -> dict[str, Any]:
         return {
@@ -161,9 +113,7 @@ class WheelEnv(gym.Env[dict[str, Any], int]):
             self.set_surface(options["surface"])
         self._batch.rng = self.np_random
         self._batch.reset()
-        self._t = 0
-        self._ticks = 0
-        self._level = 0
+        self._t = self._ticks = self._level = 0
         self._has_reset = True
         return self._obs(), self._info()
 
