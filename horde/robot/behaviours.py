@@ -35,16 +35,6 @@ from horde._state import (
 from horde._types import FloatArray, IntArray
 from horde.robot.encoding import N_SEED_STATES
 
-__all__ = [
-    "Alternation",
-    "Behaviour",
-    "CuriosityQLearning",
-    "GradientBandit",
-    "TaskQLearning",
-    "UniformRandom",
-    "sample_actions",
-]
-
 
 def sample_actions(probabilities: FloatArray, uniforms: FloatArray) -> IntArray:
     """Draw one action per row of ``probabilities`` (B, n_actions) from uniforms in [0, 1)."""

@@ -24,27 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from horde.features import OneHotStateAction
-from horde.robot.wheel import N_LEVELS, ROTATE, STOP
-
-__all__ = [
-    "FIG1_LEVEL",
-    "FIG1_MODE",
-    "FIG1_STATE",
-    "N_ACTIONS",
-    "N_LEVELS",
-    "N_MODES",
-    "N_SEED_STATES",
-    "ROTATE",
-    "STOP",
-    "seed_features",
-    "seed_state",
-    "state_action_index",
-    "state_label",
-    "state_level",
-    "state_mode",
-    "stop_block",
-    "stop_rho",
-]
+from horde.robot.wheel import N_LEVELS, STOP
+from horde.robot.wheel import ROTATE as ROTATE  # re-exported with the encoding
 
 N_MODES = 2
 """the desired mode m: 0 = STOP, 1 = ROTATE"""

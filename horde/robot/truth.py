@@ -28,20 +28,6 @@ from horde.robot.wheel import (
     steady_state,
 )
 
-__all__ = [
-    "ActionPolicy",
-    "StepObserver",
-    "StoppingTime",
-    "Trajectory",
-    "discounted_returns",
-    "empirical_stopping_steps",
-    "hold",
-    "reachable_levels",
-    "roll_out",
-    "stopping_steps",
-    "visit_means",
-]
-
 ActionPolicy = Callable[[int, IntArray, IntArray], ArrayLike]
 """π for a rollout: ``(k, ticks_k, levels_k) → actions`` for step k (ticks/levels of the
 reading before it; zeros at k = 0, as after :meth:`WheelBatch.reset`)."""

@@ -16,21 +16,14 @@ STOP, ``brake``        terminals shorted, V = 0
 
 STOP is ``coast`` by default, as the Critterbot firmware's (issue 3): the real log's current
 reads 0 on 87–94 % of command-0 steps, and its 0.3–1 s slow-down matches coasting on wood.
-The constants, with units and sources, are in :mod:`horde.robot.wheel_params`.
+Constants, units and sources: :mod:`horde.robot.wheel_params`. Between regime changes
+(friction sign, stick/slip, coast current reaching 0) (i, ω) is linear and solved in closed
+form; the changes are located by Illinois root-finding to 1e-13 s (``_wheel_kernels``), within
+≈ 1e-11 rad/s and 3e-10 A of ``solve_ivp`` (DOP853, rtol 1e-12; ``tests/test_wheel.py``).
 
-Between regime changes (friction sign, stick/slip, the coast current reaching 0) (i, ω) is
-linear time-invariant and solved in closed form (a 2×2 matrix exponential); regime changes are
-found on ``n_check`` sub-intervals per period and located by Illinois root-finding to 1e-13 s
-(``_wheel_kernels``). Against ``solve_ivp`` (DOP853, rtol 1e-12) the error is ≈ 1e-11 rad/s in
-ω and 3e-10 A in i (``tests/test_wheel.py`` asserts 1e-8).
-
-Sensing: a quadrature encoder on the motor, 64 N = 1920 counts per wheel turn. The reading is
-the tick count per control step, ``floor`` of the accumulated count; optional relative noise
-scales the counts of a step by (1 + σ ε), ε ~ N(0, 1). A wheel that does not move reads 0.
-
-The stopping time of q = ⟨r = 1, z = 0, γ = 1{reading ≠ 0}, π = STOP⟩: after STOP at t, the
-k ≥ 1 steps to the first reading of 0 at t + k, counting it
-(:func:`horde.robot.truth.empirical_stopping_steps`).
+The reading is the encoder's tick count per control step (64 N = 1920 counts per wheel turn),
+``floor`` of the accumulated count, optionally scaled by (1 + σ ε), ε ~ N(0, 1); a wheel that
+does not move reads 0.
 """
 
 from __future__ import annotations
@@ -46,27 +39,8 @@ from numpy.typing import NDArray
 from horde._checks import check_number, check_positive_int
 from horde._state import FlatState, restore_array, rng_state, set_rng_state
 from horde.robot import _wheel_kernels as _k
-from horde.robot.wheel_params import SURFACES, Surface, WheelParams, get_surface, make_params
-
-__all__ = [
-    "LEVEL_EDGES_COUNTS_PER_S",
-    "N_LEVELS",
-    "ROTATE",
-    "STOP",
-    "SURFACES",
-    "Surface",
-    "WheelBatch",
-    "WheelParams",
-    "WheelState",
-    "desired_mode",
-    "encoder_ticks",
-    "get_surface",
-    "make_params",
-    "rest_state",
-    "steady_state",
-    "step",
-    "velocity_level",
-]
+from horde.robot.wheel_params import SURFACES as SURFACES  # re-exported with the wheel
+from horde.robot.wheel_params import Surface, WheelParams, get_surface, make_params
 
 STOP = 0
 ROTATE = 1
@@ -187,8 +161,7 @@ def encoder_ticks(
 
 
 def velocity_level(ticks: Any, control_period_s: float = 0.1) -> Any:
-    """Velocity level in 0..7 of readings (ticks per step), scalars or arrays: 0 iff the reading
-    is 0, else 1 + the number of :data:`LEVEL_EDGES_COUNTS_PER_S` that |ticks|/T reaches."""
+    """Velocity level 0..7 of readings: 0 iff 0, else 1 + the edges that |ticks|/T reaches."""
     check_number("control_period_s", control_period_s, 0.0, open_low=True)
     t = np.asarray(ticks)
     speed = np.abs(t) / control_period_s
@@ -198,8 +171,7 @@ def velocity_level(ticks: Any, control_period_s: float = 0.1) -> Any:
 
 
 def desired_mode(step_index: Any, rotate_steps: int = 50, stop_steps: int = 50) -> Any:
-    """The seed's square wave m_spinning: ROTATE for ``rotate_steps``, then STOP for
-    ``stop_steps`` (5 s each at 10 Hz), starting with ROTATE at step 0."""
+    """The seed's square wave m_spinning: ROTATE for ``rotate_steps`` from step 0, then STOP."""
     if rotate_steps < 0 or stop_steps < 0 or rotate_steps + stop_steps == 0:
         raise ValueError(
             f"rotate_steps and stop_steps must be >= 0 and not both 0, got "

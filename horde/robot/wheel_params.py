@@ -70,10 +70,9 @@ _POSITIVE = (
 class WheelParams:
     """Motor, gearbox, encoder and control constants, plus the surface under the wheel.
 
-    Motor and encoder: Pololu 30:1 Metal Gearmotor 37D 12 V with 64 CPR encoder (item #4752,
-    pololu.com/product/1442): at 12 V 10 000 RPM and 0.15 A free-run at the motor (330 RPM at
-    the output), 5.5 A stall. It matches the Critterbot log's magnitudes (free speed ≈ 106
-    counts per 10 ms; firmware clamp ±100; data/raw/critterbot/README.md).
+    Pololu 30:1 Metal Gearmotor 37D 12 V, 64 CPR encoder (item #4752, pololu.com/product/1442):
+    10 000 RPM and 0.15 A free-run at the motor, 5.5 A stall. It matches the Critterbot log
+    (free speed ≈ 106 counts per 10 ms, firmware clamp ±100; data/raw/critterbot/README.md).
     """
 
     surface: Surface = field(default_factory=lambda: SURFACES["wood"])
@@ -95,8 +94,7 @@ class WheelParams:
     wheel_inertia_kgm2: float = 1.5e-4
     """J_wheel [kg m²]; assumed: a 0.1 kg omni-wheel of radius 0.05 m, 0.6 m r²."""
     drivetrain_coulomb_nm: float = 0.7 * _NO_LOAD_TORQUE_WHEEL_NM
-    """τ_c of brushes and gearbox at the wheel [N m]: 70 % (assumed split) of the no-load
-    torque N K_t i_free (Pololu 37D)."""
+    """τ_c of brushes and gearbox [N m]: 70 % (assumed) of no-load N K_t i_free (Pololu 37D)."""
     drivetrain_viscous_nms: float = 0.3 * _NO_LOAD_TORQUE_WHEEL_NM / _NO_LOAD_SPEED_WHEEL_RAD_S
     """b of the drivetrain at the wheel [N m s/rad]: the other 30 % over 330 RPM (Pololu 37D)."""
     stiction_ratio: float = 1.3
