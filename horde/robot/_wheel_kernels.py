@@ -93,16 +93,8 @@ def _coulomb_viscous(w0, sgn, k, a, tau):
 @njit(cache=True)
 def _advance(i, w, rotate, p):
     """Advance one wheel by one control period; returns (i, ω, wheel angle travelled in rad)."""
-    vs = p[P_V]
-    r = p[P_R]
-    ell = p[P_L]
-    n = p[P_N]
-    kt = p[P_KT]
-    jj = p[P_J]
-    b = p[P_B]
-    tc = p[P_TC]
-    ts = p[P_TS]
-    period = p[P_T]
+    vs, r, ell, n, kt, jj = p[P_V], p[P_R], p[P_L], p[P_N], p[P_KT], p[P_J]
+    b, tc, ts, period = p[P_B], p[P_TC], p[P_TS], p[P_T]
     brake = p[P_BRAKE] > 0.5
     n_check = int(p[P_NCHECK])
     coast = (not rotate) and (not brake)
@@ -112,10 +104,7 @@ def _advance(i, w, rotate, p):
     a21 = n * kt / jj
     a22 = -b / jj
     det = a11 * a22 - a12 * a21
-    ia11 = a22 / det
-    ia12 = -a12 / det
-    ia21 = -a21 / det
-    ia22 = a11 / det
+    ia11, ia12, ia21, ia22 = a22 / det, -a12 / det, -a21 / det, a11 / det
     i_break = ts / (n * kt)  # current whose torque equals the breakaway torque
     h = period / n_check
 
@@ -168,7 +157,6 @@ def _advance(i, w, rotate, p):
                 i_evt = 0.0
                 if coast:
                     t_evt = (ell / r) * math.log1p(abs(i) * r / vs)
-                    i_evt = 0.0
                 elif abs(i_inf) > i_break:
                     i_tgt = i_break if i_inf > 0.0 else -i_break
                     t_evt = (ell / r) * math.log((i - i_inf) / (i_tgt - i_inf))
@@ -210,8 +198,7 @@ def _advance(i, w, rotate, p):
         # The earliest regime change in (tau_lo, tau_hi] is the first zero of
         # g(τ) = min(sgn ω(τ), sgn(i₀) i(τ) if coasting); g(lo) > 0 ≥ g(hi). Illinois
         # (regula falsi with halving) converges superlinearly; hi always keeps g ≤ 0.
-        lo = tau_lo
-        hi = tau_hi
+        lo, hi = tau_lo, tau_hi
         g_lo = _event_g(seg, lo, sgn, coast, i_sign0)
         g_hi = _event_g(seg, hi, sgn, coast, i_sign0)
         side = 0
@@ -239,8 +226,7 @@ def _advance(i, w, rotate, p):
             w1 = 0.0
         if coast and i1 * i_sign0 <= 0.0:
             i1 = 0.0
-        i = i1
-        w = w1
+        i, w = i1, w1
     return i, w, angle
 
 
