@@ -71,23 +71,17 @@ def roll_out(
             if np.all(ended > 0):
                 return ended
     if terminal is not None:
-        surface = wheels.params.surface.name
         raise RuntimeError(
-            f"a wheel on {surface!r} did not reach the terminal condition within "
-            f"max_steps={max_steps}"
+            f"a wheel on {wheels.params.surface.name!r} did not reach the terminal condition "
+            f"within max_steps={max_steps}"
         )
     return ended
 
 
 def stopping_steps(wheels: WheelBatch, start: WheelState, max_steps: int = 10_000) -> IntArray:
     """Per wheel: the steps k ≥ 1 to the first zero reading with STOP held from ``start``."""
-    return roll_out(
-        wheels,
-        start,
-        hold(STOP, wheels.batch_size),
-        max_steps=max_steps,
-        terminal=lambda ticks: ticks == 0,
-    )
+    stop = hold(STOP, wheels.batch_size)
+    return roll_out(wheels, start, stop, max_steps=max_steps, terminal=lambda ticks: ticks == 0)
 
 
 @dataclass
