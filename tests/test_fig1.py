@@ -16,7 +16,7 @@ from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
 from experiments.fig1 import tables
-from experiments.fig1.run import Fig1Settings, main, plotted_state_truth
+from experiments.fig1.run import Fig1Settings, main
 from experiments.report import markdown
 from horde.logs import read_log
 from horde.logs.replay import ReplaySettings, replay
@@ -60,7 +60,8 @@ def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> No
         TaskQLearning(epsilon=0.0), [Phase("wood", 1000)], batch_size=2, seed=0,
         demon=DemonSettings(alpha=0.05, eta=0.0, lam=1.0),
     )  # fmt: skip
-    truth, visits, histogram = plotted_state_truth(rec, "wood", 500, 1000, settings)
+    truth, visits, steps = settings.visit_truth(rec, rec.state, FIG1_STATE, "wood", 500, 1000)
+    histogram = set(steps.astype(int).tolist())
     full = empirical_stopping_steps("wood", n_seeds=1).mean
     readings = []
     for t in range(500, 1000):

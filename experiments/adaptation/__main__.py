@@ -1,8 +1,4 @@
-"""``python -m experiments.adaptation``: select α, run the study, write data/adaptation/."""
-
-from experiments.adaptation.run import main
-from experiments.adaptation.settings import AdaptationSettings
-from experiments.common.cli import cli
+from experiments.adaptation.run import console
 
 if __name__ == "__main__":
-    main(cli(AdaptationSettings, "experiments.adaptation"))
+    console()

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
+import tyro
 
 from experiments import plotting
-from experiments.common.cli import cli
 from experiments.paths import DATA_DIR, FIGURES_DIR
 
 __all__ = ["LABELS", "PlotSettings", "main"]
@@ -84,4 +84,4 @@ def main(settings: PlotSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(cli(PlotSettings, "experiments.adaptation.plot"))
+    main(tyro.cli(PlotSettings, prog="python -m experiments.adaptation.plot"))

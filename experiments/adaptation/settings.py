@@ -1,4 +1,4 @@
-"""The adaptation study's settings: one flat frozen dataclass behind the tyro CLI."""
+"""The adaptation study's settings."""
 
 from __future__ import annotations
 
@@ -19,60 +19,51 @@ from horde.robot.behaviours import TaskQLearning
 
 __all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings"]
 
+#: the baseline's name: GQ(λ), the learner of Fig. 1
 BASELINE = "gq"
-"""the baseline's name: GQ(λ), the learner of Fig. 1"""
+#: every learner the study knows (:data:`experiments.adaptation.panel.LEARNERS`)
 LEARNER_NAMES = ("gq", "true_online", "autostep", "autostep_capped")
-"""every learner the study knows (:data:`experiments.adaptation.panel.LEARNERS`)"""
 
 
 @dataclass(frozen=True)
 class AdaptationSettings:
-    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α.
-
-    Every learner learns from the same robots' streams, with Fig. 1's η and λ; a robot not
-    converged by the end of a phase is censored there.
-    """
+    """Fig. 1's setup (wood, then suspended, from θ = 0) for each learner at its best α, all
+    on the same robots' streams; a robot not converged by a phase's end is censored there."""
 
     seed: int = 0
     """seed of the reported run (split into the robots' wheel, behaviour and action streams)"""
     n_seeds: int = 30
     """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
     selection_seed_offset: int = 1000
-    """the α of each learner is chosen on the run of seed + this offset (never the reported
-    seed: the choice must not see the data it is judged on)"""
+    """α is chosen on the run of seed + this offset (never on the reported seed)"""
     selection_robots: int = 10
     """robots in the α-selection run"""
     learners: tuple[str, ...] = LEARNER_NAMES
     """the learners compared; the first must be the baseline, ``gq``"""
     alphas: tuple[float, ...] = (0.001, 0.0025, 0.005, 0.01, 0.02, 0.05)
-    """the α grid every learner chooses from (for Autostep, the initial step size α₀); 0.005
-    is Fig. 1's α"""
+    """the α grid every learner chooses from (Autostep: the initial α₀); Fig. 1's is 0.005"""
     eligible_share: float = 0.8
-    """an α is eligible if the learner converges from scratch (on wood) on at least this
-    share of the selection run's robots: Fig. 1 changes the surface once the demon knows wood"""
+    """an α is eligible if it converges from scratch on this share of the selection robots"""
     eta: float = 0.0
-    """GQ(λ) η; with λ = 1 the gradient-correction term γ(1 − λ)(wᵀe)φ̄ vanishes, so η is moot"""
+    """GQ(λ) η (moot at λ = 1)"""
     lam: float = 1.0
-    """GQ(λ) λ = 1: a Monte-Carlo average, no bootstrapping through aliased states"""
+    """GQ(λ) λ = 1: a Monte-Carlo average"""
     epsilon: float = BEHAVIOUR_EPSILON
-    """the behaviour's exploration ε (Fig. 1's): the planned action has probability 1 − ε/2"""
+    """the task behaviour's exploration ε (Fig. 1's)"""
     behaviour_step_size: float = 0.5
     """the task Q-learner's step size"""
     wood_steps: int = 30_000
-    """control steps on wood from θ = 0 (convergence "from scratch"), before the robot is
-    suspended"""
+    """control steps on wood from θ = 0 ("from scratch"), before the robot is suspended"""
     suspended_steps: int = 30_000
     """control steps suspended (convergence "after the change")"""
     band: float = 0.05
-    """relative error band of convergence: a robot has converged at the first step from which
-    its error stays within it to the end of the phase"""
+    """relative error band: converged from the first step whose error stays in it to the end"""
     min_hold_steps: int = 1_000
     """a convergence must hold for at least this many steps before the phase ends"""
     curve_every: int = 100
     """keep the error curves every this many steps"""
     swing_periods: int = 20
-    """task periods at each phase's end over which the prediction's within-period swing is
-    averaged"""
+    """task periods at each phase's end over which the within-period swing is averaged"""
     out_dir: Path = DATA_DIR / "adaptation"
     """where the data files are written"""
 
@@ -104,7 +95,6 @@ class AdaptationSettings:
         return self.seed + self.selection_seed_offset
 
     def demon(self) -> DemonSettings:
-        """η and λ for the stream; each member of the panel brings its own α."""
         return DemonSettings(eta=self.eta, lam=self.lam)
 
     def wheel(self) -> WheelSettings:

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import tyro
 from matplotlib.axes import Axes
 
 from experiments import plotting
-from experiments.common.cli import cli
 from experiments.paths import DATA_DIR, FIGURES_DIR
 
 __all__ = ["PlotSettings", "main"]
@@ -58,4 +58,4 @@ def main(settings: PlotSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(cli(PlotSettings, "experiments.fig1.plot"))
+    main(tyro.cli(PlotSettings, prog="python -m experiments.fig1.plot"))

@@ -13,10 +13,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import tyro
 from matplotlib.axes import Axes
 
 from experiments import plotting
-from experiments.common.cli import cli
 from horde.provenance import REPO_ROOT
 
 __all__ = ["PlotSettings", "main"]
@@ -66,4 +66,4 @@ def main(settings: PlotSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(cli(PlotSettings, "experiments.fig1_full_speed.plot"))
+    main(tyro.cli(PlotSettings, prog="python -m experiments.fig1_full_speed.plot"))

@@ -1,26 +1,8 @@
-"""A behaviour whose coasts start from many speeds: the task's square wave with random bursts.
+"""The stopping curve's behaviour: the task's square wave with random ROTATE bursts from rest.
 
-Under STOP the wheel coasts down from whatever speed it has, through every lower speed, and a
-coast is deterministic given its start, so the speeds a behaviour shows the demon are set by
-the speeds its coasts start from. The seed's task behaviour starts nearly every coast from
-steady full speed, and the other start speeds (after an exploratory ROTATE from rest, in about
-a quarter of the periods) are seen a quarter as often. :class:`RandomBursts` follows the
-desired mode m_t like the task behaviour, but in the STOP half, whenever the reading is 0
-(level 0, the stop the demon predicts), it takes a ROTATE burst of random length
-L ~ U{1, …, ``max_burst_steps``} and then coasts again until the reading is 0. L steps of ROTATE
-from rest reach the spin-up's L-th speed, so the coasts start from each of those speeds about
-equally often, and each STOP half still starts with the coast from full speed.
-
-Every coast runs to the zero reading, even past the end of the STOP half, so every visit of it
-has a complete Monte-Carlo return (λ = 1) and ρ = π(STOP)/b(STOP) = 1/(1 − ε/2) ≈ 1 at each of
-its steps. A coast cut by the ROTATE half (ρ = 0 there) would make GQ(λ) bootstrap from
-Q(·, ROTATE half, ·, STOP), which only exploratory STOPs teach: in our probes that biased the
-long coast suspended 8-17% low. Bursts that cut a coast part-way would start coasts from yet
-more speeds, but each cut bootstraps in the same way.
-
-b(·|s_t) is exact given the behaviour's own state (the burst steps each robot has left, drawn
-from its random stream as GradientBandit draws its arm): the planned action has probability
-1 − ε/2, the other ε/2.
+Coasts under STOP are deterministic given their start, so the speeds a behaviour shows the demon
+are set by where its coasts start. Every coast runs to the zero reading (even past the end of
+the STOP half), so every visit has a complete λ = 1 return and ρ = 1/(1 − ε/2) along it.
 """
 
 from __future__ import annotations
@@ -35,23 +17,16 @@ __all__ = ["RandomBursts"]
 
 
 class RandomBursts(Behaviour):
-    """ROTATE in the ROTATE half; in the STOP half, STOP until level 0, then a random burst.
-
-    Per robot: in the ROTATE half the planned action is ROTATE; in the STOP half it is STOP,
-    except that at level 0 (a zero reading) with no burst under way a burst of
-    L ~ U{1, …, ``max_burst_steps``} ROTATE steps starts (L drawn then, independently). The
-    desired mode turning to STOP ends any burst; a coast under way when it turns to ROTATE
-    goes on (STOP) until level 0, and only then does the robot ROTATE. The planned action has
-    probability 1 − ε/2.
-    """
+    """ROTATE in the ROTATE half; in the STOP half STOP, but at level 0 with no burst under
+    way a burst of L ~ U{1, …, ``max_burst_steps``} ROTATE steps (L drawn then). The STOP half
+    turning on ends a burst; a coast under way when the ROTATE half begins goes on to level 0.
+    The planned action has probability 1 − ε/2 (exact: the behaviour's state is its own)."""
 
     def __init__(self, max_burst_steps: int, epsilon: float) -> None:
         super().__init__(epsilon)
-        if (
-            isinstance(max_burst_steps, bool)
-            or not isinstance(max_burst_steps, int | np.integer)
-            or max_burst_steps < 1
-        ):
+        if isinstance(max_burst_steps, bool) or not isinstance(max_burst_steps, int | np.integer):
+            raise ValueError(f"max_burst_steps must be a positive int; got {max_burst_steps!r}")
+        if max_burst_steps < 1:
             raise ValueError(f"max_burst_steps must be a positive int; got {max_burst_steps!r}")
         self.max_burst_steps = int(max_burst_steps)
         self.name = f"random_bursts_{self.max_burst_steps}"
@@ -62,10 +37,8 @@ class RandomBursts(Behaviour):
     def reset(self, batch_size: int, rng: np.random.Generator) -> None:
         super().reset(batch_size, rng)
         self._rng = rng
-        self.remaining = np.zeros(self.batch_size, np.int64)
-        """ROTATE steps left in each robot's burst (0: none under way)"""
-        self.finishing = np.zeros(self.batch_size, bool)
-        """whether each robot is finishing, in the ROTATE half, a coast of the STOP half"""
+        self.remaining = np.zeros(self.batch_size, np.int64)  # ROTATE steps left in a burst
+        self.finishing = np.zeros(self.batch_size, bool)  # finishing a STOP-half coast
 
     def _check(self, state: IntArray) -> IntArray:
         state = np.asarray(state)

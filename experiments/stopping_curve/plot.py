@@ -17,9 +17,9 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import tyro
 
 from experiments import plotting
-from experiments.common.cli import cli
 from horde.provenance import REPO_ROOT
 from horde.robot.wheel import SURFACES
 
@@ -76,4 +76,4 @@ def main(settings: PlotSettings) -> None:
 
 
 if __name__ == "__main__":
-    main(cli(PlotSettings, "experiments.stopping_curve.plot"))
+    main(tyro.cli(PlotSettings, prog="python -m experiments.stopping_curve.plot"))
