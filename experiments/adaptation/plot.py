@@ -1,13 +1,6 @@
-"""Draw figures/adaptation.{pdf,png} from data/adaptation/ only.
-
-    python -m experiments.adaptation.plot [--help]
-
-Top: each learner's median relative error of Q((level 7, STOP), STOP) against the truth at the
-visits, over the robots, with the 95 % distribution-free interval of the median as a band;
-from scratch on wood (left) and after the robot is suspended (right), with the 5 % band.
-Bottom: the share of robots outside the band, which is what a convergence (enter the band and
-stay) is sensitive to.
-"""
+"""figures/adaptation.{pdf,png} from data/adaptation alone (``python -m
+experiments.adaptation.plot``): each learner's median relative error (95% band of the median)
+from scratch and after the change, and below, the share of robots outside the band."""
 
 from __future__ import annotations
 
@@ -20,8 +13,6 @@ import tyro
 
 from experiments import plotting
 from experiments.paths import DATA_DIR, FIGURES_DIR
-
-__all__ = ["LABELS", "PlotSettings", "main"]
 
 LABELS = {
     "gq": "GQ(λ)",

@@ -17,8 +17,6 @@ import tyro
 from experiments.adaptation.run import main as run_study
 from experiments.adaptation.settings import AdaptationSettings
 
-__all__ = ["CheckSettings", "main"]
-
 
 @dataclass(frozen=True)
 class CheckSettings:

@@ -17,8 +17,6 @@ from experiments.common.settings import (
 from experiments.paths import DATA_DIR
 from horde.robot.behaviours import TaskQLearning
 
-__all__ = ["BASELINE", "LEARNER_NAMES", "AdaptationSettings"]
-
 #: the baseline's name: GQ(λ), the learner of Fig. 1
 BASELINE = "gq"
 #: every learner the study knows (:data:`experiments.adaptation.panel.LEARNERS`)

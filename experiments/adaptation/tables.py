@@ -9,8 +9,6 @@ import pandas as pd
 
 from experiments.adaptation.plot import LABELS
 
-__all__ = ["learners", "selection"]
-
 
 def _mean_steps(phase: dict[str, Any]) -> str:
     """A phase's mean convergence steps over the converged seeds, with its 95% CI if it has one."""

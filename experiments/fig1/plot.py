@@ -1,13 +1,6 @@
-"""Draw Fig. 1 from its data files only: ``data/fig1/predictions.csv`` and ``results.json``.
-
-    python -m experiments.fig1.plot [--help]
-
-The predicted stopping time from full wheel speed, Q((level 7, STOP), STOP), against time: the
-mean over the robots with a 95% band (the Student-t interval, mean ± t_{0.975, n−1} standard
-errors), wood then suspended, the surface change marked, and as reference lines each surface's
-empirical times: at the visits the prediction stands for (dashed) and from steady full speed
-(dotted).
-"""
+"""Fig. 1 from data/fig1 alone (``python -m experiments.fig1.plot [--help]``): the predicted
+steps to stop from (level 7, STOP), mean over the robots with a 95% t-band, against each
+surface's empirical times at the visits (dashed) and from steady full speed (dotted)."""
 
 from __future__ import annotations
 
@@ -20,8 +13,6 @@ from matplotlib.axes import Axes
 
 from experiments import plotting
 from experiments.paths import DATA_DIR, FIGURES_DIR
-
-__all__ = ["PlotSettings", "main"]
 
 
 @dataclass(frozen=True)

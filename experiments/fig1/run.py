@@ -55,8 +55,7 @@ class Fig1Base:
     n_seeds: int = 30
     """robots run at once, each its own seed stream (≥ 2: every interval is over the robots)"""
     alpha: float = 0.005
-    """GQ(λ) step size α: small, because online accumulating traces bias the estimate of an
-    aliased state visited n times in a row by about −α n²/2 steps"""
+    """GQ(λ) step size α (small: accumulating traces bias an aliased state by about −α n²/2)"""
     eta: float = 0.0
     """GQ(λ) η (moot at λ = 1: the gradient correction γ(1 − λ)(wᵀe)φ̄ vanishes)"""
     lam: float = 1.0
@@ -114,26 +113,14 @@ class Fig1Base:
 
     def stream(self, phases: list[Phase], **hooks: Any) -> StreamRecord:
         """These settings' robots through ``phases``, every step recorded."""
-        return record_stream(
-            self.behaviour(),
-            phases,
-            batch_size=self.n_seeds,
-            seed=self.seed,
-            demon=self.demon(),
-            wheel=self.wheel(),
-            task=self.task(),
-            **hooks,
-        )
+        return record_stream(self.behaviour(), phases, self.n_seeds, self.seed, self.demon(),
+                             self.wheel(), self.task(), **hooks)  # fmt: skip
 
     def full_speed_steps(self, surface: str) -> float:
         """The simulator's steps to stop from the steady ROTATE speed (no learning)."""
-        return empirical_stopping_steps(
-            surface,
-            n_seeds=self.n_seeds,
-            noise=self.encoder_noise,
-            control_period=self.wheel().control_period_s,
-            seed=self.seed,
-        ).mean
+        period = self.wheel().control_period_s
+        return empirical_stopping_steps(surface, n_seeds=self.n_seeds, noise=self.encoder_noise,
+                                        control_period=period, seed=self.seed).mean  # fmt: skip
 
     def visit_truth(
         self, rec: StreamRecord, states: np.ndarray, state: int, surface: str, start: int, end: int
@@ -146,14 +133,11 @@ class Fig1Base:
         batch_size = rec.action.shape[1]
         if t_idx.shape[0] == 0:
             return np.full(batch_size, np.nan), np.zeros(batch_size, dtype=np.int64), np.zeros(0)
+        start = WheelState(*(f[t_idx, robot] for f in rec.before(window)))
         measured = empirical_stopping_steps(
-            surface,
-            WheelState(*(f[t_idx, robot] for f in rec.before(window))),
-            n_seeds=t_idx.shape[0],
-            noise=self.encoder_noise,
-            control_period=self.wheel().control_period_s,
-            seed=self.seed,
-        )
+            surface, start, n_seeds=t_idx.shape[0], noise=self.encoder_noise,
+            control_period=self.wheel().control_period_s, seed=self.seed,
+        )  # fmt: skip
         steps = np.asarray(measured.counts, dtype=np.float64)
         return (*visit_means(steps, robot, batch_size), steps)
 

@@ -9,8 +9,6 @@ import pandas as pd
 
 from horde.robot.wheel import SURFACES
 
-__all__ = ["ablation", "predicted", "settings", "surfaces", "visits", "yes"]
-
 
 def predicted(r: dict[str, Any]) -> str:
     """The prediction with its 95% t-interval: "5.97 ± 0.00"."""

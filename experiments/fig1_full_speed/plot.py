@@ -1,12 +1,7 @@
-"""Draw the full-speed Fig. 1 from data files only (``data/fig1_full_speed``, and Fig. 1's).
-
-    python -m experiments.fig1_full_speed.plot [--help]
-
-The predicted time to stop from full speed, Q((level 7, STOP, a_{t−1} = ROTATE), STOP), against
-time: the mean over the robots with a 95% band (Student-t), wood then suspended, against each
-surface's time from steady full speed (dotted). For contrast, the converged seed-state Fig. 1
-prediction of (level 7, STOP) from ``data/fig1/results.json`` (grey dashes), which is below it.
-"""
+"""The full-speed Fig. 1 from data files alone (``python -m experiments.fig1_full_speed.plot``):
+Q((level 7, STOP, after ROTATE), STOP), mean over the robots with a 95% t-band, against the time
+from steady full speed (dotted) and, if data/fig1 is there, Fig. 1's converged seed-state
+prediction (grey dashes)."""
 
 from __future__ import annotations
 
@@ -18,8 +13,6 @@ from matplotlib.axes import Axes
 
 from experiments import plotting
 from horde.provenance import REPO_ROOT
-
-__all__ = ["PlotSettings", "main"]
 
 
 @dataclass(frozen=True)

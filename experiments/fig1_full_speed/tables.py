@@ -9,8 +9,6 @@ import pandas as pd
 from experiments.fig1.tables import predicted, yes
 from horde.robot.wheel import SURFACES
 
-__all__ = ["surfaces", "top_level"]
-
 
 def surfaces(results: dict[str, Any]) -> pd.DataFrame:
     """The full-speed state's converged prediction against the time from steady full speed."""

@@ -13,8 +13,6 @@ from horde._types import FloatArray, IntArray
 from horde.robot.behaviours import Behaviour
 from horde.robot.encoding import ROTATE, STOP, state_level, state_mode
 
-__all__ = ["RandomBursts"]
-
 
 class RandomBursts(Behaviour):
     """ROTATE in the ROTATE half; in the STOP half STOP, but at level 0 with no burst under

@@ -1,12 +1,6 @@
-"""Draw the stopping-time curves from ``data/stopping_curve`` only.
-
-    python -m experiments.stopping_curve.plot [--help]
-
-T(v) for each surface on one axis: the demon's converged prediction at the visited speeds
-(line, mean over the robots with a 95% Student-t band) and the simulator's truth from the
-restored visits (dots), in control steps (left) and seconds (right). Points with fewer than
-``min_visits`` visits are not judged: hollow dots (simulator) and crosses (demon), off the line.
-"""
+"""T(v) from data/stopping_curve alone (``python -m experiments.stopping_curve.plot``): the
+demon's prediction (line, 95% t-band over the robots) and the simulator's truth (dots) per
+surface; points with fewer than ``min_visits`` visits are hollow dots and crosses."""
 
 from __future__ import annotations
 
@@ -22,8 +16,6 @@ import tyro
 from experiments import plotting
 from horde.provenance import REPO_ROOT
 from horde.robot.wheel import SURFACES
-
-__all__ = ["PlotSettings", "main"]
 
 
 @dataclass(frozen=True)

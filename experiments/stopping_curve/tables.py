@@ -9,8 +9,6 @@ import pandas as pd
 from experiments.fig1.tables import predicted
 from horde.robot.wheel import SURFACES
 
-__all__ = ["points", "summary"]
-
 
 def summary(results: dict[str, Any]) -> pd.DataFrame:
     """Per surface: grid points, the judged ones and how many agree, and the speeds covered."""
