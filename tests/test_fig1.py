@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 
 import numpy as np
@@ -190,3 +191,12 @@ def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
     pdf = tmp_path / "fig.pdf"
     fig1_plot.main(fig1_plot.PlotSettings(data_dir=settings.out_dir, output=pdf))
     assert pdf.stat().st_size > 0 and pdf.with_suffix(".png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("module", ["fig1", "fig1_full_speed", "stopping_curve", "adaptation"])
+def test_each_console_parses_its_own_command_line(module: str, capsys) -> None:
+    console = importlib.import_module(f"experiments.{module}.run").console
+    with pytest.raises(SystemExit) as stop:
+        console(["--help"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: python -m experiments.{module} ")

@@ -1,12 +1,11 @@
-"""``python -m experiments.adaptation.rerun_check``: the issue's robustness bar.
-
-Reruns the study (α selection included) on another seed with 10 robots, into a scratch folder,
-prints the best new learner's speed-up after the change against GQ(λ) and exits with status 1
-if it is below 3 (issue 11: "a rerun on any other seed with 10 robots keeps a ratio ≥ 3").
-"""
+"""``python -m experiments.adaptation.rerun_check``: the issue's robustness bar (issue 11: "a
+rerun on any other seed with 10 robots keeps a ratio ≥ 3"). Reruns the whole study, α selection
+included, into a scratch folder; exits with status 1 if the best new learner's speed-up after
+the change against GQ(λ) is below ``min_speedup``."""
 
 from __future__ import annotations
 
+import json
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -31,20 +30,14 @@ class CheckSettings:
 
 
 def main(check: CheckSettings) -> int:
-    import json
-
     with tempfile.TemporaryDirectory() as tmp:
         settings = AdaptationSettings(seed=check.seed, n_seeds=check.n_seeds, out_dir=Path(tmp))
-        path = run_study(settings)
-        results = json.loads(path.read_text())["adaptation"]
-    best = results["best_new_learner"]
+        results = json.loads(run_study(settings).read_text())["adaptation"]
     speedup = results["best_speedup_after_change"] or 0.0
     ok = speedup >= check.min_speedup
-    print(
-        f"adaptation rerun (seed {check.seed}, {check.n_seeds} robots): best new learner "
-        f"{best}, speed-up after the change {speedup:.2f} "
-        f"({'>=' if ok else '<'} {check.min_speedup:g}): {'pass' if ok else 'FAIL'}"
-    )
+    print(f"adaptation rerun (seed {check.seed}, {check.n_seeds} robots): best new learner "
+          f"{results['best_new_learner']}, speed-up after the change {speedup:.2f} "
+          f"({'>=' if ok else '<'} {check.min_speedup:g}): {'pass' if ok else 'FAIL'}")  # fmt: skip
     return 0 if ok else 1
 
 

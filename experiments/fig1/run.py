@@ -133,9 +133,9 @@ class Fig1Base:
         batch_size = rec.action.shape[1]
         if t_idx.shape[0] == 0:
             return np.full(batch_size, np.nan), np.zeros(batch_size, dtype=np.int64), np.zeros(0)
-        start = WheelState(*(f[t_idx, robot] for f in rec.before(window)))
+        wheel = WheelState(*(f[t_idx, robot] for f in rec.before(window)))
         measured = empirical_stopping_steps(
-            surface, start, n_seeds=t_idx.shape[0], noise=self.encoder_noise,
+            surface, wheel, n_seeds=t_idx.shape[0], noise=self.encoder_noise,
             control_period=self.wheel().control_period_s, seed=self.seed,
         )  # fmt: skip
         steps = np.asarray(measured.counts, dtype=np.float64)

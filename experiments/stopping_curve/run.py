@@ -260,8 +260,8 @@ def surface_curve(surface: str, settings: StoppingCurveSettings) -> dict[str, An
         point, per_robot = _point(surface, here, demons.learner.theta, settings, rng)
         points.append({**point, "bin_low_rad_s": round(float(edges[b]), 4),
                        "bin_high_rad_s": round(float(edges[b + 1]), 4)})  # fmt: skip
-        robots += [{"bin": b, "robot": int(r), "predicted_steps": float(v)}
-                   for r, v in per_robot.items()]  # fmt: skip
+        pairs = zip(per_robot.index.to_numpy(), per_robot.to_numpy(), strict=True)
+        robots += [{"bin": b, "robot": int(r), "predicted_steps": float(v)} for r, v in pairs]
     judged = [p for p in points if p["visits"] >= settings.min_visits]
     good = [p for p in judged if abs(p["relative_error"]) <= settings.agreement]
     summary = {
