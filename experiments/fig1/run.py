@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -262,7 +262,9 @@ def _finite_or_none(x: float) -> float | None:
     return None if math.isnan(x) else round(float(x), 4)
 
 
-def _figure_files(rec: StreamRecord, settings: Fig1Settings) -> tuple[dict[str, Any], Any]:
+def _figure_files(
+    rec: StreamRecord, settings: Fig1Settings
+) -> tuple[dict[str, pd.DataFrame], dict[str, Any], Callable[[Path], Path]]:
     """predictions.csv, values.csv and robot 0's files (its log, written last), and the log
     measured as the replay command measures one: per surface, the log's own stopping times
     of the plotted state over the stretch's second half beside the stream's prediction over
@@ -307,7 +309,7 @@ def _figure_files(rec: StreamRecord, settings: Fig1Settings) -> tuple[dict[str, 
             "log_segment_start_steps": _finite_or_none(measured.segment_start_mean),
             "log_segment_starts": measured.segment_start_n,
         }
-    return {"frames": frames, "log_side": log_side}, write_robot0_log
+    return frames, log_side, write_robot0_log
 
 
 def _model(settings: Fig1Settings) -> dict[str, Any]:
@@ -329,7 +331,7 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
     """Run Fig. 1 (wood then suspended, every other surface alone, the ablation); write data/."""
     rec = settings.stream(settings.phases())
     results = [phase_result(rec, *span, settings) for span in phase_spans(settings.phases())]
-    files, write_robot0_log = _figure_files(rec, settings)
+    frames, log_side, write_robot0_log = _figure_files(rec, settings)
     del rec
     for surface in progress(OTHER_SURFACES, desc="fig1 surfaces alone", unit="run"):
         steps = settings.other_surface_steps
@@ -355,17 +357,13 @@ def main(settings: Fig1Settings) -> dict[str, Any]:
         "n_surfaces": len(SURFACES),
         "surfaces_within_agreement": sum(bool(fig1[s]["agrees"]) for s in SURFACES),
         "all_converged": all(summary["converged"] for summary, _ in results),
-        "replay": files["log_side"],
+        "replay": log_side,
         "ablation": ablation,
     }
-    frames = {
-        **files["frames"],
-        "truths.csv": pd.concat([f for _, f in results], ignore_index=True),
-    }
-    frames = {k: frames[k] for k in ("predictions.csv", "values.csv", "truths.csv",
-                                     "values_robot0.csv.gz")}  # fmt: skip
+    frames["truths.csv"] = pd.concat([f for _, f in results], ignore_index=True)
+    order = ("predictions.csv", "values.csv", "truths.csv", "values_robot0.csv.gz")
     paths = write_run_outputs(
-        settings, "fig1", fig1, frames, seed=settings.seed,
+        settings, "fig1", fig1, {k: frames[k] for k in order}, seed=settings.seed,
         float_formats={"values_robot0.csv.gz": VALUES_FORMAT},
         other_files={"log_robot0.csv.gz": write_robot0_log}, n_robots=settings.n_seeds,
     )  # fmt: skip
