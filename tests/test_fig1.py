@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 
 import numpy as np
@@ -16,7 +17,7 @@ from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
 from experiments.common.stream import record_stream
 from experiments.fig1 import tables
-from experiments.fig1.run import Fig1Settings, main, plotted_state_truth
+from experiments.fig1.run import Fig1Settings, main
 from experiments.report import markdown
 from horde.logs import read_log
 from horde.logs.replay import ReplaySettings, replay
@@ -60,7 +61,8 @@ def test_visits_of_the_aliased_state_are_measured_from_their_own_physics() -> No
         TaskQLearning(epsilon=0.0), [Phase("wood", 1000)], batch_size=2, seed=0,
         demon=DemonSettings(alpha=0.05, eta=0.0, lam=1.0),
     )  # fmt: skip
-    truth, visits, histogram = plotted_state_truth(rec, "wood", 500, 1000, settings)
+    truth, visits, steps = settings.visit_truth(rec, rec.state, FIG1_STATE, "wood", 500, 1000)
+    histogram = set(steps.astype(int).tolist())
     full = empirical_stopping_steps("wood", n_seeds=1).mean
     readings = []
     for t in range(500, 1000):
@@ -189,3 +191,12 @@ def test_table_and_figure_come_from_the_data(short_run, tmp_path) -> None:
     pdf = tmp_path / "fig.pdf"
     fig1_plot.main(fig1_plot.PlotSettings(data_dir=settings.out_dir, output=pdf))
     assert pdf.stat().st_size > 0 and pdf.with_suffix(".png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("module", ["fig1", "fig1_full_speed", "stopping_curve", "adaptation"])
+def test_each_console_parses_its_own_command_line(module: str, capsys) -> None:
+    console = importlib.import_module(f"experiments.{module}.run").console
+    with pytest.raises(SystemExit) as stop:
+        console(["--help"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: python -m experiments.{module} ")
