@@ -16,8 +16,7 @@ from experiments.adaptation.analysis import learner_results, select_alphas
 from experiments.adaptation.panel import LEARNERS, LearnerPanel, panel_factory
 from experiments.adaptation.run import main as run_study
 from experiments.adaptation.settings import AdaptationSettings
-from experiments.common.settings import Phase
-from experiments.common.stream import run_stream
+from experiments.common.stream import Phase, run_stream
 from experiments.paths import REPO_ROOT
 
 TINY = AdaptationSettings(

@@ -13,9 +13,8 @@ from scipy import stats
 
 import experiments.fig1.plot as fig1_plot
 from experiments.common.convergence import converged_at
-from experiments.common.settings import DemonSettings, Phase
 from experiments.common.stats import t_half_width
-from experiments.common.stream import record_stream
+from experiments.common.stream import DemonSettings, Phase, record_stream
 from experiments.fig1 import tables
 from experiments.fig1.run import Fig1Settings, main
 from experiments.report import markdown

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from experiments.common.convergence import converged_at
-from experiments.common.settings import Phase
-from experiments.common.stream import StreamObserver, StreamStep, run_stream
+from experiments.common.stream import Phase, StreamObserver, StreamStep, run_stream
 from experiments.fig1_full_speed.run import (
     FULL_SPEED_STATE,
     PreviousActionFeatures,

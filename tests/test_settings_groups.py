@@ -147,6 +147,15 @@ def _prerequisites(target: str) -> set[str]:
     raise AssertionError(f"make has no rule for {target}")
 
 
+# The experiments that run code of Fig. 1's run module (its settings base, its phase spans).
+RUNS_FIG1_CODE = {"fig1_full_speed", "adaptation"}
+
+
+@pytest.mark.parametrize("name", sorted(RUNS_FIG1_CODE))
+def test_an_experiment_reruns_when_the_fig1_code_it_runs_changes(name: str) -> None:
+    assert "experiments/fig1/run.py" in _prerequisites(f"data/{name}/results.json")
+
+
 @pytest.mark.parametrize("name", sorted(SETTINGS))
 def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     run = _prerequisites(f"data/{name}/results.json")
@@ -155,7 +164,10 @@ def test_a_change_to_a_plot_or_a_table_reruns_no_experiment(name: str) -> None:
     drawing = {p for p in run if p.endswith(("/plot.py", "/tables.py", "plotting.py"))}
     assert not {p for p in drawing if not p.startswith("horde/")}  # the library's own may be
     others = {p for p in run if p.startswith("experiments/") and p.count("/") == 2}
-    assert all(p.startswith((f"experiments/{name}/", "experiments/common/")) for p in others)
+    shared = ("experiments/fig1/run.py",) if name in RUNS_FIG1_CODE else ()
+    assert all(
+        p.startswith((f"experiments/{name}/", "experiments/common/", *shared)) for p in others
+    )
     drawn = _prerequisites(f"data/{name}/figures.done")
     assert {f"data/{name}/results.json", f"experiments/{name}/plot.py",
             "experiments/plotting.py"} <= drawn  # fmt: skip

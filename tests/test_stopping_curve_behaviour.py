@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.common.settings import Phase
-from experiments.common.stream import record_stream
+from experiments.common.stream import Phase, record_stream
 from experiments.stopping_curve.behaviour import RandomBursts
 from horde.robot.encoding import ROTATE, STOP, seed_state
 

@@ -17,9 +17,8 @@ from experiments.adaptation.panel import LearnerPanel, Member, panel_factory
 from experiments.adaptation.settings import AdaptationSettings
 from experiments.common.convergence import convergence_step, relative_error, stop_truths
 from experiments.common.files import write_run_outputs
-from experiments.common.settings import settings_record
 from experiments.common.stats import median_ci
-from experiments.common.stream import StreamObserver, StreamStep, record_stream
+from experiments.common.stream import StreamObserver, StreamStep, record_stream, settings_record
 from experiments.fig1.run import phase_spans
 from horde.robot.encoding import FIG1_STATE, N_SEED_STATES, STOP
 from horde.robot.truth import visit_means

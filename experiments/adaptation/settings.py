@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.common.settings import (
+from experiments.common.stream import (
     BEHAVIOUR_EPSILON,
     DemonSettings,
     Phase,

@@ -16,19 +16,20 @@ import tyro
 
 from experiments.common.convergence import converged_at
 from experiments.common.files import predictions_frame, sampled_steps, write_run_outputs
-from experiments.common.settings import (
+from experiments.common.simulated_log import record_to_log
+from experiments.common.stats import t_half_width, t_quantile
+from experiments.common.stream import (
     BEHAVIOUR_EPSILON,
     DemonSettings,
     Phase,
+    StreamRecord,
     TaskSettings,
     WheelSettings,
     check_in,
     check_positive_int,
+    record_stream,
     settings_record,
 )
-from experiments.common.simulated_log import record_to_log
-from experiments.common.stats import t_half_width, t_quantile
-from experiments.common.stream import StreamRecord, record_stream
 from experiments.paths import DATA_DIR
 from horde.logs import empirical_stopping_times, write_log
 from horde.progress import progress

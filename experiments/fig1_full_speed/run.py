@@ -23,9 +23,8 @@ from numpy.typing import NDArray
 
 from experiments.common.convergence import converged_at
 from experiments.common.files import predictions_frame, write_run_outputs
-from experiments.common.settings import DemonSettings, Phase, settings_record
 from experiments.common.stats import t_half_width
-from experiments.common.stream import StreamRecord
+from experiments.common.stream import DemonSettings, Phase, StreamRecord, settings_record
 from experiments.fig1.run import (
     AGREEMENT,
     OTHER_SURFACES,

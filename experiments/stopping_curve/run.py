@@ -20,18 +20,20 @@ import tyro
 from numpy.typing import NDArray
 
 from experiments.common.files import write_run_outputs
-from experiments.common.settings import (
+from experiments.common.stats import t_half_width
+from experiments.common.stream import (
     BEHAVIOUR_EPSILON,
     DemonSettings,
     Phase,
+    StreamObserver,
+    StreamStep,
     TaskSettings,
     WheelSettings,
     check_in,
     check_positive_int,
+    run_stream,
     settings_record,
 )
-from experiments.common.stats import t_half_width
-from experiments.common.stream import StreamObserver, StreamStep, run_stream
 from experiments.paths import REPO_ROOT
 from experiments.stopping_curve.behaviour import RandomBursts
 from horde.progress import progress
