@@ -277,10 +277,26 @@ def test_convergence_criterion_by_hand(log_path, tmp_path) -> None:
 
 
 def test_suggested_alpha_rule() -> None:
-    assert suggested_alpha(0.005, 10, 3) == pytest.approx(1 - 0.05 ** (1 / 10), abs=1e-6)
+    assert suggested_alpha(0.005, 10, 3) == 0.2589  # 1 − 0.05^(1/10) = 0.258866, rounded up
     assert suggested_alpha(0.005, 10, 100) == pytest.approx(0.01)  # capped at 1/L
+    assert suggested_alpha(0.0001, 10, 3000) == 0.0003333  # 1/3000, rounded down
     assert suggested_alpha(0.5, 10, 1) is None  # (1 − α)^n ≈ 0.001 ≤ 0.05: long enough
     assert suggested_alpha(0.005, 0, 0) is None
+    assert suggested_alpha(0.01, 10, 300) is None  # the cap 1/300 is below α: no α helps
+
+
+def test_the_suggested_alpha_is_never_the_one_used_and_meets_its_criterion() -> None:
+    # n = 191: 1 − 0.05^(1/191) = 0.0155621; rounded down to 0.015562 it was suggested after
+    # --alpha 0.015562 itself, whose (1 − α)^191 = 0.0500010 > 0.05
+    suggestion = suggested_alpha(0.015562, 191, 10)
+    assert suggestion is not None and suggestion != 0.015562
+    assert (1 - suggestion) ** 191 <= 0.05
+    for n in range(1, 3000, 7):
+        for alpha in (1e-4, 0.003, 0.015562, 0.2):
+            s = suggested_alpha(alpha, n, 1)
+            if s is not None:
+                assert s > alpha and (1 - s) ** n <= 0.05, (alpha, n, s)
+                assert suggested_alpha(s, n, 1) is None  # following it ends the advice
 
 
 def test_plot_draws_the_trace_it_writes(log_path, tmp_path) -> None:

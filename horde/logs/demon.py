@@ -97,6 +97,32 @@ class ReplayResult:
     probability_source: str
 
 
+def behaviour_probabilities(
+    log: RobotLog, states: ArrayLike, probabilities: ProbabilitySource = "auto"
+) -> tuple[FloatArray, str]:
+    """b(a_t|s_t) of every row, and the source it came from (``auto`` resolved: ``log`` if
+    every row has one, else ``estimate_given_previous``); see :func:`learn_stopping_demon`."""
+    if probabilities not in PROBABILITY_SOURCES:
+        raise ValueError(
+            f"probabilities must be one of {PROBABILITY_SOURCES}; got {probabilities!r}"
+        )
+    source = probabilities
+    if source == "auto":
+        source = "log" if log.has_probabilities else "estimate_given_previous"
+    if source == "log":
+        if not log.has_probabilities:
+            i = int(np.flatnonzero(np.isnan(log.behaviour_probability))[0])
+            raise ValueError(
+                f"probabilities='log' needs behaviour_probability on every row; row {i} has none "
+                "(use probabilities='estimate_given_previous')"
+            )
+        return np.asarray(log.behaviour_probability, dtype=np.float64), source
+    b = estimate_behaviour_probabilities(
+        states, log.action, given_previous_action=source == "estimate_given_previous"
+    )
+    return b, source
+
+
 def learn_stopping_demon(
     log: RobotLog,
     alpha: float,
@@ -111,29 +137,13 @@ def learn_stopping_demon(
 
     ``probabilities`` is where b(a_t|s_t) comes from: ``log`` (the column, on every row),
     ``estimate`` (:func:`estimate_behaviour_probabilities`), ``estimate_given_previous`` (split
-    by the previous action) or ``auto`` (``log`` if every row has one, else ``estimate``).
+    by the previous action) or ``auto`` (``log`` if every row has one, else
+    ``estimate_given_previous``: a robot's behaviour mostly holds its command, and plain counts
+    then give a huge ρ where STOP begins).
     ``edges``, ``stopped_below``: the velocity levels (:func:`velocity_levels`).
     """
-    if probabilities not in PROBABILITY_SOURCES:
-        raise ValueError(
-            f"probabilities must be one of {PROBABILITY_SOURCES}; got {probabilities!r}"
-        )
     states = seed_states(log, edges, stopped_below)
-    source = probabilities
-    if source == "auto":
-        source = "log" if log.has_probabilities else "estimate"
-    if source == "log":
-        if not log.has_probabilities:
-            i = int(np.flatnonzero(np.isnan(log.behaviour_probability))[0])
-            raise ValueError(
-                f"probabilities='log' needs behaviour_probability on every row; row {i} has none "
-                "(use probabilities='estimate')"
-            )
-        b = np.asarray(log.behaviour_probability, dtype=np.float64)
-    else:
-        b = estimate_behaviour_probabilities(
-            states, log.action, given_previous_action=source == "estimate_given_previous"
-        )
+    b, source = behaviour_probabilities(log, states, probabilities)
     demon = StoppingDemons(1, alpha, eta, lam)
     n = len(log) - 1
     stop_values = np.empty((n, N_SEED_STATES))

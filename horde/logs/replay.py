@@ -9,12 +9,16 @@ SHA-256) to ``--output``. *Converged*: with W = min(``window``, half the stretch
 predictions over the last W steps and the W before differ by < ``tolerance`` × max(|last
 mean|, 1 step) and the n STOP visits to the state leave its starting value a weight (1 − α)ⁿ
 ≤ 5 %; *undetermined* when no STOP visit updates it in those 2W steps. When (1 − α)ⁿ > 5 % it
-suggests α = min(1 − 0.05^(1/n), 1/L), capped because at λ = 1 the state's trace grows to about
-L, its longest STOP run, and α · L ≥ 1 overshoots. Fewer than ``min_visits`` visits draw a
-warning. A Q(s, STOP) non-finite or beyond the log's length T in steps (no stop in it can take
-longer) is a divergence: exit status 3. A malformed input, or ``--plot`` without matplotlib
-(``pip install 'horde[plot]'``), is one line on stderr naming file, line and column, and exit
-status 1; status 2 is a usage error. Nothing is written on an error.
+suggests α = min(1 − 0.05^(1/n), 1/L) (:func:`horde.logs.advice.suggested_alpha`), capped
+because at λ = 1 the state's trace grows to about L, its longest STOP run, and α · L ≥ 1
+overshoots. Fewer than ``min_visits`` visits draw a warning. A Q(s, STOP) non-finite or beyond
+the log's length T in steps (no stop in it can take longer) is a divergence: exit status 3,
+with its likely cause and fix (:func:`horde.logs.advice.divergence_advice`). Without b(a|s) on
+every row, b is estimated from the log's counts of (state, previous action, action), as a note
+on stderr says. The velocity levels (:mod:`horde.logs.levels`) are printed in the log's unit
+with their steps. A malformed input, or ``--plot`` without matplotlib (``pip install
+'horde[plot]'``), is one line on stderr naming file, line and column, and exit status 1;
+status 2 is a usage error. Nothing is written on an error.
 """
 
 from __future__ import annotations
@@ -32,29 +36,50 @@ import numpy as np
 import pandas as pd
 
 from horde import provenance
+from horde.logs.advice import (
+    INITIAL_WEIGHT,
+    DivergedError,
+    check_divergence,
+    divergence_advice,
+    suggested_alpha,
+)
 from horde.logs.demon import (
     PROBABILITY_SOURCES,
     ProbabilitySource,
-    ReplayResult,
+    behaviour_probabilities,
     empirical_stopping_times,
     learn_stopping_demon,
+    seed_states,
     stopping_steps,
 )
 from horde.logs.format import RobotLog, read_log
+from horde.logs.levels import (
+    check_edges,
+    level_counts,
+    level_edges,
+    level_line,
+    level_warnings,
+    parse_edges,
+)
+from horde.logs.plot import draw_trace, new_figure
 from horde.robot.encoding import N_SEED_STATES
-from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
+from horde.robot.wheel import STOP
 
-__all__ = ["DivergedError", "ReplaySettings", "main", "parse_args", "replay", "run", "stretches"]
+__all__ = [
+    "DivergedError",
+    "ReplaySettings",
+    "check_divergence",
+    "main",
+    "parse_args",
+    "replay",
+    "run",
+    "stretches",
+    "suggested_alpha",
+]
 
 PROG = "python -m horde.logs.replay"
 EXIT_INPUT = 1  # a malformed log, a missing file, a bad setting
 EXIT_DIVERGED = 3
-INITIAL_WEIGHT = 0.05
-"""the weight (1 − α)ⁿ of the initial guess at which the α rule aims"""
-
-
-class DivergedError(ValueError):
-    """The demon's prediction became non-finite or exceeded the log's length in steps."""
 
 
 def _finite(x: object) -> bool:
@@ -67,6 +92,7 @@ RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
     "eta": (lambda x: _finite(x) and x >= 0, "a finite number >= 0"),
     "lam": (lambda x: _finite(x) and 0 <= x <= 1, "in [0, 1]"),
     "velocity_scale": (lambda x: _finite(x) and x > 0, "finite and > 0"),
+    "level_edges": (check_edges, "None or 6 finite positive increasing speeds"),
     "level": (lambda x: isinstance(x, int) and 0 <= x <= 7, "an int in 0..7"),
     "mode": (lambda x: x in (0, 1), "0 (STOP) or 1 (ROTATE)"),
     "window": (lambda x: isinstance(x, int) and x >= 1, "a positive int"),
@@ -87,6 +113,7 @@ stopping times beside it."""
     lam: float = 1.0
     probabilities: ProbabilitySource = "auto"
     velocity_scale: float = 1.0
+    level_edges: tuple[float, ...] | None = None
     stopped_below: float = 0.0
     level: int = 7
     mode: int = 0
@@ -100,6 +127,13 @@ stopping times beside it."""
         for name, (ok, rule) in RULES.items():
             if not ok(getattr(self, name)):
                 raise ValueError(f"{name} must be {rule}; got {getattr(self, name)!r}")
+        if self.level_edges is not None and self.velocity_scale != 1.0:
+            raise ValueError("give level_edges (in the log's unit) or velocity_scale, not both")
+
+    @property
+    def edges(self) -> np.ndarray:
+        """The level edges in the log's unit (:func:`horde.logs.levels.level_edges`)."""
+        return level_edges(self.velocity_scale, self.level_edges)
 
     @property
     def state(self) -> int:
@@ -116,9 +150,15 @@ HELP = {
     "probabilities": "where b(a|s) comes from: log = the log's column; estimate = the log's "
     "counts of (s, a); estimate_given_previous = counts of (s, previous action, a), for "
     "behaviours that hold a command; auto = log if every row has one, else estimate",
-    "velocity_scale": "encoder counts per second per unit of the log's velocity column",
+    "velocity_scale": "encoder counts per second per unit of the log's velocity column: the "
+    "level edges are 1000, 2000, ..., 6000 counts/s divided by it",
+    "level_edges": "the 6 level edges E1,...,E6 in the log's own unit, instead of "
+    "--velocity-scale: level k in 1..6 is |velocity| from E(k-1) (or above --stopped-below) "
+    "to below Ek, level 7 at or above E6",
     "stopped_below": "|velocity| at or below this (in the log's unit) reads as standing still",
-    "level": "the velocity level of the state reported (7: full speed)",
+    "level": "the velocity level of the state reported: 0 = standing still, 1..6 between "
+    "the level edges, 7 = at or above the top edge (6000 counts/s by default: the wheel at "
+    "full speed)",
     "mode": "the desired mode of the state reported (0: STOP, 1: ROTATE)",
     "window": "steps at the end of each stretch over which the prediction is averaged and its "
     "change measured (at most half the stretch)",
@@ -146,7 +186,9 @@ def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySet
     parser.add_argument("log", type=Path, help=HELP["log"])
     for f in dataclasses.fields(ReplaySettings)[1:]:
         kind: dict[str, Any] = {"type": type(f.default), "choices": CHOICES.get(f.name)}
-        if isinstance(f.default, bool):
+        if f.name == "level_edges":
+            kind = {"type": parse_edges, "metavar": "E1,...,E6"}
+        elif isinstance(f.default, bool):
             kind = {"action": argparse.BooleanOptionalAction}
         flag = "--" + f.name.replace("_", "-")
         parser.add_argument(flag, default=f.default, help=HELP[f.name], **kind)
@@ -169,27 +211,6 @@ def _rounded(x: float) -> float | None:
     return None if math.isnan(x) else round(float(x), 4)
 
 
-def check_divergence(result: ReplayResult, n_rows: int) -> None:
-    """Raise :class:`DivergedError` if any Q(s, STOP) is non-finite or exceeds ``n_rows``."""
-    values = result.stop_values
-    bad = ~np.isfinite(values) | (np.abs(values) > n_rows)
-    if bad.any():
-        t, s = (int(i[0]) for i in np.nonzero(bad))
-        raise DivergedError(
-            f"the demon diverged: Q(state {s}, STOP) = {float(values[t, s]):.6g} after update "
-            f"{t} (non-finite, or beyond the log's {n_rows} steps, which no stop in it can "
-            "take); try a smaller --alpha (e.g. a tenth)"
-        )
-
-
-def suggested_alpha(alpha: float, visits: int, longest_run: int) -> float | None:
-    """min(1 − w^(1/n), 1/L) when (1 − α)ⁿ > w = :data:`INITIAL_WEIGHT`, else None: n the STOP
-    visits to the state, L the longest run of consecutive STOP steps in it."""
-    if visits < 1 or (1.0 - alpha) ** visits <= INITIAL_WEIGHT:
-        return None
-    return round(min(1.0 - INITIAL_WEIGHT ** (1.0 / visits), 1.0 / max(longest_run, 1)), 6)
-
-
 def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
     """Learn the demon from ``log`` and measure its stopping times: the summary (raises
     :class:`DivergedError`)."""
@@ -198,7 +219,7 @@ def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
 
 def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd.DataFrame]:
     """The summary of :func:`replay` and the per-step trace behind ``--plot``."""
-    edges = LEVEL_EDGES_COUNTS_PER_S / settings.velocity_scale
+    edges = settings.edges
     try:
         result = learn_stopping_demon(
             log,
@@ -210,10 +231,12 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
             stopped_below=settings.stopped_below,
         )
     except FloatingPointError as error:  # GQ(λ) refuses to go on once θ is non-finite
-        raise DivergedError(
-            f"the demon diverged: {error}; try a smaller --alpha (e.g. a tenth)"
-        ) from None
-    check_divergence(result, len(log))
+        states = seed_states(log, edges, settings.stopped_below)
+        b, source = behaviour_probabilities(log, states, settings.probabilities)
+        advice = divergence_advice(log.action, b, source, settings.alpha)
+        raise DivergedError(f"the demon diverged: {error}; {advice}") from None
+    b, source = result.behaviour_probability, result.probability_source
+    check_divergence(result, len(log), divergence_advice(log.action, b, source, settings.alpha))
     prediction = result.stop_values[:, settings.state]
     step_s = float(np.median(np.diff(log.time_s)))
     visit = (result.states == settings.state) & (np.asarray(log.action) == STOP)
@@ -224,6 +247,10 @@ def _replay(log: RobotLog, settings: ReplaySettings) -> tuple[dict[str, Any], pd
         "probability_source": result.probability_source,
         "rows": len(log),
         "step_s": round(step_s, 6),
+        "levels": {
+            "edges": [float(e) for e in edges],
+            "steps": level_counts(log, edges, settings.stopped_below),
+        },
         "stretches": [
             _stretch_summary(log, part, prediction, visit, edges, step_s, settings)
             for part in parts
@@ -322,12 +349,13 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
     lines = [
         f"{settings.log.name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
         f"{s['level']}, mode {s['mode']}; b(a|s) from {summary['probability_source']}",
+        level_line(summary["levels"]["edges"], summary["levels"]["steps"], settings.stopped_below),
         f"{'surface':<12}{'predicted steps':>22}{'measured steps':>22}{'visits':>8}"
         f"{'censored':>9}  converged",
     ]
-    warnings = []
+    warnings: list[str] = []
     for p in summary["stretches"]:
-        name, n, change = p["surface"], p["stop_visits"], p["relative_change"]
+        name, change = p["surface"], p["relative_change"]
         if p["converged"] is None:
             verdict = f"undetermined ({p['undetermined']})"
             warnings.append(f"{name}: convergence undetermined: {p['undetermined']}")
@@ -338,23 +366,7 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
             f"{name:<12}{steps(p['predicted_steps']):>22}{steps(p['empirical_steps']):>22}"
             f"{p['empirical_visits']:>8}{p['censored_visits']:>9}  {verdict}"
         )
-        if p["converged"] is False:
-            warnings.append(
-                f"{name}: not converged: the last two windows' mean predictions differ by "
-                f"{100 * change:.2g}% (criterion < {tol:.2g}%) and the stretch's starting value "
-                f"still weighs (1 − α)^n = {p['initial_weight']:.2g} (criterion ≤ {w0:g})"
-            )
-        if p["too_few_visits"]:
-            warnings.append(
-                f"{name}: only {n} STOP step(s) in the reported state (fewer than --min-visits "
-                f"{settings.min_visits}): the prediction rests on few samples"
-            )
-        if p["suggested_alpha"] is not None:
-            warnings.append(
-                f"{name}: short log for this α: after n = {n} visits the initial guess still "
-                f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
-                f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
-            )
+        warnings += _stretch_warnings(p, settings)
     lines.append(
         "steps are the log's control steps; seconds are at its median step. Measured: the "
         "log's own STOP segments in the last half of each stretch. Converged: the last two "
@@ -364,50 +376,35 @@ def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list
     return "\n".join(lines), warnings
 
 
-def new_figure() -> Any:
-    """An empty matplotlib figure (imported only here); without it, an ImportError naming the
-    plot extra."""
-    try:
-        from matplotlib.figure import Figure
-    except ImportError:
-        raise ImportError(
-            "--plot draws with matplotlib, which is not installed: pip install 'horde[plot]'"
-        ) from None
-    return Figure(figsize=(7.5, 4.3), layout="constrained")
-
-
-def draw_trace(fig: Any, trace_path: Path, summary: dict[str, Any], png: Path) -> Path:
-    """Draw the trace CSV at ``trace_path`` and the summary's measured means of each stretch on
-    ``fig``, and save it as ``png``, atomically."""
-    trace = pd.read_csv(trace_path)
-    time_s, step_s = trace["time_s"], summary["step_s"]
-    ax = fig.add_subplot()
-    measured = trace.dropna(subset=["measured_steps"])
-    label = "measured in the log (each STOP step)"
-    x, y = measured["time_s"], measured["measured_steps"]
-    ax.scatter(x, y, s=6, color="tab:gray", alpha=0.5, label=label, zorder=1)
-    label = "demon's prediction"
-    ax.plot(time_s, trace["predicted_steps"], color="tab:blue", lw=1.6, zorder=3, label=label)
-    mean_style = {"color": "tab:orange", "lw": 2.0, "ls": (0, (4, 2)), "zorder": 4}
-    name_style = {"xycoords": ("data", "axes fraction"), "textcoords": "offset points"}
-    for i, p in enumerate(summary["stretches"]):
-        start, end = p["rows"]
-        if p["empirical_steps"] is not None:
-            label = "measured mean (last half of each stretch)" if i == 0 else "_nolegend_"
-            half, last = time_s.iloc[start + (end - start) // 2], time_s.iloc[end - 1]
-            ax.hlines(p["empirical_steps"], half, last, label=label, **mean_style)
-        if start > 0:
-            ax.axvline(time_s.iloc[start], color="black", lw=0.8, ls="--")
-        at = (time_s.iloc[start], 1.0)
-        ax.annotate(p["surface"], at, xytext=(4, -4), va="top", **name_style)
-    s = summary["state"]
-    ax.set_xlabel("time in the log [s]")
-    ax.set_ylabel(f"steps to stop from level {s['level']}, mode {s['mode']} [steps]")
-    seconds = ax.secondary_yaxis("right", functions=(lambda k: k * step_s, lambda t: t / step_s))
-    seconds.set_ylabel(f"seconds to stop (at {step_s:.3g} s per step)")
-    ax.set_ylim(bottom=min(0.0, float(trace["predicted_steps"].min())))
-    fig.legend(loc="outside lower center", ncols=3, fontsize="small", frameon=False)
-    return provenance.atomic_write(png, lambda tmp: fig.savefig(tmp, format="png", dpi=150))
+def _stretch_warnings(p: dict[str, Any], settings: ReplaySettings) -> list[str]:
+    """The warnings (one line each) about one stretch's summary ``p``."""
+    name, n, change = p["surface"], p["stop_visits"], p["relative_change"]
+    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
+    warnings = []
+    if p["converged"] is False:
+        warnings.append(
+            f"{name}: not converged: the last two windows' mean predictions differ by "
+            f"{100 * change:.2g}% (criterion < {tol:.2g}%) and the stretch's starting value "
+            f"still weighs (1 − α)^n = {p['initial_weight']:.2g} (criterion ≤ {w0:g})"
+        )
+    if p["too_few_visits"]:
+        warnings.append(
+            f"{name}: only {n} STOP step(s) in the reported state (fewer than --min-visits "
+            f"{settings.min_visits}): the prediction rests on few samples"
+        )
+    if p["suggested_alpha"] is not None:
+        warnings.append(
+            f"{name}: short log for this α: after n = {n} visits the initial guess still "
+            f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
+            f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
+        )
+    elif n >= 1 and (1.0 - settings.alpha) ** n > w0:
+        warnings.append(
+            f"{name}: short log for this α: after n = {n} visits the initial guess still "
+            f"weighs (1 − α)^n > {w0:g}, and no larger α ≤ 1/L = 1/{p['longest_stop_run']} "
+            "(L the longest STOP run) can lower it: the stretch needs more STOP visits"
+        )
+    return warnings
 
 
 def run(settings: ReplaySettings) -> dict[str, Any]:
@@ -417,8 +414,17 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     nothing."""
     fig = new_figure() if settings.plot else None  # before the work: a missing extra fails fast
     log = read_log(settings.log)
+    if settings.probabilities == "auto" and not log.has_probabilities:
+        print(
+            "note: the log has no behaviour_probability on every row: b(a|s) is estimated from "
+            "its counts of (state, previous action, action) (--probabilities "
+            "estimate_given_previous)",
+            file=sys.stderr,
+        )
     summary, trace = _replay(log, settings)
     table, warnings = report(summary, settings)
+    level, mode = settings.level, settings.mode
+    warnings[:0] = level_warnings(log, settings.edges, level, mode, settings.velocity_scale)
     name = settings.log.name.removesuffix(".gz").removesuffix(".csv")
     output = Path.cwd() / Path(str(settings.output).replace("{log}", name))
     record = {

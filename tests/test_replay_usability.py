@@ -1,0 +1,150 @@
+"""The replay on the logs a user brings (issue 21): a divergence names its cause and the option
+that fixes it, a log without probabilities gets estimated ones by default and is told so, the
+velocity levels are printed in the log's unit with a hint when they cannot be right."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from horde.logs import RobotLog, write_log
+from horde.logs.replay import EXIT_DIVERGED, DivergedError, ReplaySettings, main, replay
+
+
+def holding_log(cycles: int = 20, scale: float = 1.0, seed: int = 0) -> RobotLog:
+    """A near-deterministic behaviour, as a real robot's: ROTATE held for 40–49 steps (speeding
+    up to 7000 counts/s), then STOP held for 60–69 (slowing by 7000/60 per step); no
+    probabilities, no desired mode. Velocities are divided by ``scale`` (e.g. counts per
+    radian: a log in rad/s)."""
+    rng = np.random.default_rng(seed)
+    velocity, action = [], []
+    for _ in range(cycles):
+        speed = 0.0
+        for _ in range(40 + int(rng.integers(0, 10))):
+            velocity.append(speed)
+            action.append(1)
+            speed = min(7000.0, speed + 7000.0 / 8)
+        for _ in range(60 + int(rng.integers(0, 10))):
+            velocity.append(speed)
+            action.append(0)
+            speed = max(0.0, speed - 7000.0 / 60)
+    n = len(velocity)
+    return RobotLog(
+        np.arange(n, dtype=np.float64) * 0.02,
+        np.array([v / scale for v in velocity], dtype=np.float64),
+        np.array(action, np.int64),
+        np.full(n, np.nan),
+        surface=("floor",) * n,
+    )
+
+
+@pytest.fixture(scope="module")
+def hold_path(tmp_path_factory) -> Path:
+    return write_log(tmp_path_factory.mktemp("usability") / "hold.csv", holding_log())
+
+
+def test_a_divergence_names_the_behaviour_and_the_option_that_fixes_it(hold_path) -> None:
+    log = holding_log()
+    settings = ReplaySettings(log=hold_path, probabilities="estimate")
+    with pytest.raises(DivergedError) as error:
+        replay(log, settings)
+    message = str(error.value)
+    assert "likely cause: a near-deterministic behaviour" in message
+    repeated = np.mean(log.action[1:] == log.action[:-1])
+    assert f"{repeated:.0%} of the steps repeat the previous action" in message
+    assert "ρ = π/b is up to " in message
+    assert "--probabilities estimate_given_previous" in message
+    assert "try a smaller --alpha (e.g. 0.0005)" in message  # a tenth of the α used
+    # the fix it names works: the same log replays without diverging
+    fixed = ReplaySettings(log=hold_path, probabilities="estimate_given_previous")
+    assert replay(log, fixed)["probability_source"] == "estimate_given_previous"
+
+
+def test_a_divergence_with_the_fix_in_place_advises_a_smaller_alpha_only(hold_path) -> None:
+    settings = ReplaySettings(log=hold_path, probabilities="estimate_given_previous", alpha=5.0)
+    with pytest.raises(DivergedError) as error:
+        replay(holding_log(), settings)
+    message = str(error.value)
+    assert "--probabilities" not in message and "try a smaller --alpha (e.g. 0.5)" in message
+
+
+def test_a_log_without_probabilities_gets_estimated_ones_by_default_and_says_so(
+    hold_path, tmp_path, capsys
+) -> None:
+    out = tmp_path / "hold.json"
+    assert main([str(hold_path), "--output", str(out)]) == 0  # with "estimate": exit 3
+    err = capsys.readouterr().err
+    notes = [line for line in err.splitlines() if line.startswith("note:")]
+    assert len(notes) == 1 and "--probabilities estimate_given_previous" in notes[0], err
+    assert json.loads(out.read_text())["probability_source"] == "estimate_given_previous"
+    assert main([str(hold_path), "--probabilities", "estimate", "--output", str(out)]) == (
+        EXIT_DIVERGED
+    )
+    assert "estimate_given_previous" in capsys.readouterr().err
+
+
+def test_the_levels_are_printed_in_the_logs_unit_with_their_steps(
+    hold_path, tmp_path, capsys
+) -> None:
+    out = tmp_path / "hold.json"
+    assert main([str(hold_path), "--velocity-scale", "2", "--output", str(out)]) == 0
+    printed = capsys.readouterr().out
+    levels = json.loads(out.read_text())["levels"]
+    assert levels["edges"] == [500.0, 1000.0, 1500.0, 2000.0, 2500.0, 3000.0]  # counts/s ÷ 2
+    speed = np.abs(holding_log().velocity)
+    assert levels["steps"][0] == int((speed == 0).sum())
+    assert levels["steps"][7] == int((speed >= 3000).sum()) and sum(levels["steps"]) == len(speed)
+    line = next(line for line in printed.splitlines() if line.startswith("levels"))
+    assert f"0: ≤ 0 ({levels['steps'][0]})" in line
+    assert f"2: 500–1000 ({levels['steps'][2]})" in line
+    assert f"7: ≥ 3000 ({levels['steps'][7]})" in line
+
+
+def test_a_rad_per_s_log_without_velocity_scale_gets_a_hint(tmp_path, capsys) -> None:
+    path = write_log(tmp_path / "rad.csv", holding_log(scale=200.0))  # at most 35 rad/s
+    assert main([str(path), "--output", str(tmp_path / "rad.json")]) == 0
+    err = capsys.readouterr().err
+    hints = [line for line in err.splitlines() if "--velocity-scale" in line]
+    assert len(hints) == 1 and "the fastest reading, |velocity| = 35" in hints[0], err
+    assert "below the top level's edge 6000" in hints[0]
+    assert main([str(path), "--velocity-scale", "200", "--output", str(tmp_path / "r.json")]) == 0
+    assert "--velocity-scale" not in capsys.readouterr().err
+
+
+def test_level_edges_can_be_set_in_the_logs_unit(tmp_path, capsys) -> None:
+    path = write_log(tmp_path / "rad.csv", holding_log(scale=200.0))
+    edges = "5,10,15,20,25,30"
+    out = tmp_path / "rad.json"
+    assert main([str(path), "--level-edges", edges, "--output", str(out)]) == 0
+    written = json.loads(out.read_text())
+    assert written["levels"]["edges"] == [5.0, 10.0, 15.0, 20.0, 25.0, 30.0]
+    assert "--velocity-scale" not in capsys.readouterr().err
+    scaled = tmp_path / "scaled.json"
+    assert main([str(path), "--velocity-scale", "200", "--output", str(scaled)]) == 0
+    assert json.loads(scaled.read_text())["stretches"] == written["stretches"]
+    for bad in ("1,2,3", "6,5,4,3,2,1", "a,b,c,d,e,f"):
+        with pytest.raises(SystemExit) as exit_info:
+            main([str(path), "--level-edges", bad])
+        assert exit_info.value.code == 2
+        assert "6 comma-separated positive increasing speeds" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="not both"):
+        ReplaySettings(log=path, level_edges=(5, 10, 15, 20, 25, 30), velocity_scale=200.0)
+
+
+def test_mode_1_on_a_log_without_desired_mode_is_warned_about(hold_path, tmp_path, capsys) -> None:
+    assert main([str(hold_path), "--mode", "1", "--output", str(tmp_path / "m.json")]) == 0
+    err = capsys.readouterr().err
+    assert "--mode 1, but the log has no desired_mode column" in err
+    assert main([str(hold_path), "--output", str(tmp_path / "m.json")]) == 0
+    assert "desired_mode" not in capsys.readouterr().err
+
+
+def test_help_says_what_level_7_means(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "7 = at or above the top edge (6000 counts/s by default" in text
+    assert "--level-edges E1,...,E6" in text
