@@ -4,6 +4,7 @@ velocity levels are printed in the log's unit with a hint when they cannot be ri
 
 from __future__ import annotations
 
+import gzip
 import json
 from pathlib import Path
 
@@ -11,7 +12,14 @@ import numpy as np
 import pytest
 
 from horde.logs import RobotLog, write_log
-from horde.logs.replay import EXIT_DIVERGED, DivergedError, ReplaySettings, main, replay
+from horde.logs.replay import (
+    EXIT_DIVERGED,
+    EXIT_INPUT,
+    DivergedError,
+    ReplaySettings,
+    main,
+    replay,
+)
 
 
 def holding_log(cycles: int = 20, scale: float = 1.0, seed: int = 0) -> RobotLog:
@@ -148,3 +156,53 @@ def test_help_says_what_level_7_means(capsys) -> None:
     text = " ".join(capsys.readouterr().out.split())
     assert "7 = at or above the top edge (6000 counts/s by default" in text
     assert "--level-edges E1,...,E6" in text
+
+
+def _critterbot_text(log: RobotLog, wheel: int) -> str:
+    """``log`` as a Critterbot log's text: one placeholder row, then one step per row (10 ms),
+    the log's velocity / 400 as MotorSpeed``wheel``, the others' columns zero."""
+    names = ["LocalTime", "PowerSource"]
+    names += [f"MotorCommand{w}" for w in range(3)] + [f"MotorSpeed{w}" for w in range(3)]
+    rows = [" ".join(["1000"] + ["-1.0"] * (len(names) - 1))]
+    for t in range(len(log)):
+        command = [20.0 * log.action[t] if w == wheel else 0.0 for w in range(3)]
+        speed = [log.velocity[t] / 400.0 if w == wheel else 0.0 for w in range(3)]
+        values = [repr(float(x)) for x in command + speed]
+        rows.append(" ".join([str(1010 + 10 * t), "1.0", *values]))
+    return " ".join(names) + "\n" + "\n".join(rows) + "\n"
+
+
+def test_a_critterbot_log_replays_through_the_critterbot_reader(tmp_path, capsys) -> None:
+    from experiments.critterbot import convert
+    from horde.logs import read_critterbot_log
+
+    path = tmp_path / "robot.crtrlog.gz"
+    path.write_bytes(gzip.compress(_critterbot_text(holding_log(cycles=8), 2).encode()))
+    out = tmp_path / "{log}.json"
+    assert main([str(path), "--wheel", "2", "--output", str(out)]) == 0, capsys.readouterr().err
+    written = json.loads((tmp_path / "robot-wheel2.json").read_text())
+    expected = convert(read_critterbot_log(path), 2, 400.0)  # what the experiment replays
+    summary = replay(expected, ReplaySettings(log=path, wheel=2))
+    assert written["stretches"] == summary["stretches"] and written["rows"] == len(expected)
+    assert written["stretches"][0]["empirical_visits"] > 0
+    assert main([str(path), "--wheel", "0", "--output", str(out)]) == 0  # wheel 0 never moves
+    assert (
+        json.loads((tmp_path / "robot-wheel0.json").read_text())["levels"]["steps"][1:] == [0] * 7
+    )
+
+
+@pytest.mark.parametrize(
+    ("separator", "hint"),
+    [
+        (";", "the header looks semicolon-separated: this format separates fields by commas"),
+        ("\t", "the header looks tab-separated: this format separates fields by commas"),
+        (" ", "this looks like a Critterbot log: name it .crtrlog or .crtrlog.gz"),
+    ],
+)
+def test_a_header_with_another_separator_gets_a_hint(separator, hint, tmp_path, capsys) -> None:
+    names = ["LocalTime", "PowerSource"] if separator == " " else ["time_s", "velocity", "action"]
+    path = tmp_path / "log.csv"
+    path.write_text(separator.join(names) + "\n" + separator.join(["1"] * len(names)) + "\n")
+    assert main([str(path), "--output", str(tmp_path / "o.json")]) == EXIT_INPUT
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and hint in err[0], err

@@ -16,6 +16,7 @@ import pandas as pd
 
 from horde.logs.format import (
     LogFormatError,
+    RobotLog,
     TextTable,
     check_column_names,
     check_field_count,
@@ -23,9 +24,45 @@ from horde.logs.format import (
     read_lines,
 )
 
-__all__ = ["REQUIRED_COLUMNS", "read_critterbot_log"]
+__all__ = [
+    "COUNTS_PER_S_PER_UNIT",
+    "REQUIRED_COLUMNS",
+    "critterbot_wheel_log",
+    "is_critterbot_log",
+    "read_critterbot_log",
+]
 
 REQUIRED_COLUMNS = ("LocalTime", "PowerSource")
+COUNTS_PER_S_PER_UNIT = 400.0
+"""encoder counts per second per unit of MotorSpeedN (assumed: about 4 clicks per 10 ms)"""
+
+
+def is_critterbot_log(path: Path | str) -> bool:
+    """True if ``path`` is named as a Critterbot log: ``.crtrlog`` or ``.crtrlog.gz``."""
+    return Path(path).name.removesuffix(".gz").endswith(".crtrlog")
+
+
+def critterbot_wheel_log(
+    frame: pd.DataFrame, wheel: int, counts_per_s_per_unit: float = COUNTS_PER_S_PER_UNIT
+) -> RobotLog:
+    """One wheel (0, 1 or 2) of a Critterbot log read by :func:`read_critterbot_log` as a robot
+    log: ``time_s`` from ``LocalTime``, ``velocity`` = MotorSpeedN × ``counts_per_s_per_unit``
+    (counts/s), ``action`` ROTATE iff MotorCommandN ≠ 0, no probabilities or desired mode, one
+    surface ``floor`` (what ``python -m experiments.critterbot`` replays)."""
+    needed = [f"MotorCommand{wheel}", f"MotorSpeed{wheel}"]
+    if missing := [c for c in needed if c not in frame.columns]:
+        source = frame.attrs.get("source", "the Critterbot log")
+        raise ValueError(f"{source} lacks column(s) {missing} (wheel {wheel})")
+    local = frame["LocalTime"].to_numpy(dtype=np.float64)
+    n = len(frame)
+    return RobotLog(
+        time_s=(local - local[0]) / 1000.0,
+        velocity=frame[f"MotorSpeed{wheel}"].to_numpy(dtype=np.float64) * counts_per_s_per_unit,
+        action=(frame[f"MotorCommand{wheel}"].to_numpy() != 0).astype(np.int64),
+        behaviour_probability=np.full(n, np.nan),
+        surface=("floor",) * n,
+        metadata={"source": f"{frame.attrs.get('source', '')}, wheel {wheel}"},
+    )
 
 
 def read_critterbot_log(path: Path | str) -> pd.DataFrame:

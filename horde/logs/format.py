@@ -287,8 +287,9 @@ def read_log(path: Path | str) -> RobotLog:
     check_column_names(path, first, header)
     if missing := [c for c in REQUIRED_COLUMNS if c not in header]:
         allowed = f"required: {REQUIRED_COLUMNS}, optional: {OPTIONAL_COLUMNS}"
-        problem = f"the header lacks the required column(s) {missing}; it names {header}; {allowed}"
-        raise LogFormatError(path, first, problem)
+        names = repr(header) if len(header) <= 8 else f"{header[:8]}... ({len(header)} columns)"
+        problem = f"the header lacks the required column(s) {missing}; it names {names}; {allowed}"
+        raise LogFormatError(path, first, problem + header_hint(header))
     table = TextTable(path, header, rows=[], lines=[])
     for line, fields in records:
         check_field_count(path, line, fields, header, f"the header (line {first})")
@@ -318,6 +319,24 @@ def read_log(path: Path | str) -> RobotLog:
         return RobotLog(behaviour_probability=prob, surface=surface, metadata=metadata, **columns)
     except BadValue as bad:
         raise table.error(bad.row, bad.column, bad.problem) from None
+
+
+SEPARATORS = {";": "semicolon", "\t": "tab"}
+
+
+def header_hint(header: list[str]) -> str:
+    """A hint for a header without the required columns: one that looks separated by another
+    character than the comma, or a Critterbot log's (:mod:`horde.logs.critterbot`)."""
+    text = ",".join(header)
+    if "LocalTime" in text and "PowerSource" in text:
+        return (
+            "; this looks like a Critterbot log: name it .crtrlog or .crtrlog.gz and it is read "
+            "through horde.logs.critterbot (with --wheel N)"
+        )
+    for separator, name in SEPARATORS.items():
+        if len(header) == 1 and separator in text:
+            return f"; the header looks {name}-separated: this format separates fields by commas"
+    return ""
 
 
 def _csv_records(path: Path, lines: list[str], first: int) -> Iterator[tuple[int, list[str]]]:

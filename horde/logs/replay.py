@@ -43,6 +43,7 @@ from horde.logs.advice import (
     divergence_advice,
     suggested_alpha,
 )
+from horde.logs.critterbot import critterbot_wheel_log, is_critterbot_log, read_critterbot_log
 from horde.logs.demon import (
     PROBABILITY_SOURCES,
     ProbabilitySource,
@@ -57,11 +58,11 @@ from horde.logs.levels import (
     check_edges,
     level_counts,
     level_edges,
-    level_line,
     level_warnings,
     parse_edges,
 )
 from horde.logs.plot import draw_trace, new_figure
+from horde.logs.table import report
 from horde.robot.encoding import N_SEED_STATES
 from horde.robot.wheel import STOP
 
@@ -94,6 +95,7 @@ RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
     "velocity_scale": (lambda x: _finite(x) and x > 0, "finite and > 0"),
     "level_edges": (check_edges, "None or 6 finite positive increasing speeds"),
     "level": (lambda x: isinstance(x, int) and 0 <= x <= 7, "an int in 0..7"),
+    "wheel": (lambda x: x in (0, 1, 2), "0, 1 or 2"),
     "mode": (lambda x: x in (0, 1), "0 (STOP) or 1 (ROTATE)"),
     "window": (lambda x: isinstance(x, int) and x >= 1, "a positive int"),
     "tolerance": (lambda x: _finite(x) and x > 0, "finite and > 0"),
@@ -114,6 +116,7 @@ stopping times beside it."""
     probabilities: ProbabilitySource = "auto"
     velocity_scale: float = 1.0
     level_edges: tuple[float, ...] | None = None
+    wheel: int = 0
     stopped_below: float = 0.0
     level: int = 7
     mode: int = 0
@@ -156,6 +159,9 @@ HELP = {
     "--velocity-scale: level k in 1..6 is |velocity| from E(k-1) (or above --stopped-below) "
     "to below Ek, level 7 at or above E6",
     "stopped_below": "|velocity| at or below this (in the log's unit) reads as standing still",
+    "wheel": "the wheel replayed from a Critterbot log (.crtrlog or .crtrlog.gz, read by "
+    "horde.logs.critterbot: velocity = MotorSpeed x 400 counts/s, ROTATE iff MotorCommand is "
+    "not 0); other logs have one wheel",
     "level": "the velocity level of the state reported: 0 = standing still, 1..6 between "
     "the level edges, 7 = at or above the top edge (6000 counts/s by default: the wheel at "
     "full speed)",
@@ -165,14 +171,20 @@ HELP = {
     "tolerance": "converged when the last two windows' mean predictions differ by less than "
     "this fraction",
     "min_visits": "warn when a stretch has fewer STOP steps than this in the reported state",
-    "output": "the JSON summary to write; {log} stands for the log's name without .csv/.gz; a "
+    "output": "the JSON summary to write; {log} stands for the log's name without .csv/.gz "
+    "(a Critterbot log's: with -wheelN); a "
     "relative path is under the current directory",
     "plot": "also draw the prediction over time against the log's measured stopping times: a "
     "PNG beside the JSON, drawn from a CSV of the trace written there too (needs matplotlib: "
     "pip install 'horde[plot]')",
 }
 """the help of each setting's option"""
-CHOICES = {"probabilities": PROBABILITY_SOURCES, "level": range(8), "mode": range(2)}
+CHOICES = {
+    "probabilities": PROBABILITY_SOURCES,
+    "level": range(8),
+    "mode": range(2),
+    "wheel": range(3),
+}
 
 
 def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySettings:
@@ -338,73 +350,12 @@ def _stretch_summary(
     return out
 
 
-def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list[str]]:
-    """The printed table and the warnings (each one line) of a summary."""
-    s, step_s = summary["state"], summary["step_s"]
-    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
-
-    def steps(k: float | None) -> str:
-        return "–" if k is None else f"{k:.2f} ({k * step_s:.3g} s)"
-
-    lines = [
-        f"{settings.log.name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
-        f"{s['level']}, mode {s['mode']}; b(a|s) from {summary['probability_source']}",
-        level_line(summary["levels"]["edges"], summary["levels"]["steps"], settings.stopped_below),
-        f"{'surface':<12}{'predicted steps':>22}{'measured steps':>22}{'visits':>8}"
-        f"{'censored':>9}  converged",
-    ]
-    warnings: list[str] = []
-    for p in summary["stretches"]:
-        name, change = p["surface"], p["relative_change"]
-        if p["converged"] is None:
-            verdict = f"undetermined ({p['undetermined']})"
-            warnings.append(f"{name}: convergence undetermined: {p['undetermined']}")
-        else:
-            verdict = "yes" if p["converged"] else "NO"
-            verdict += f" ({100 * change:.2g}% change over the last {p['window_steps']})"
-        lines.append(
-            f"{name:<12}{steps(p['predicted_steps']):>22}{steps(p['empirical_steps']):>22}"
-            f"{p['empirical_visits']:>8}{p['censored_visits']:>9}  {verdict}"
-        )
-        warnings += _stretch_warnings(p, settings)
-    lines.append(
-        "steps are the log's control steps; seconds are at its median step. Measured: the "
-        "log's own STOP segments in the last half of each stretch. Converged: the last two "
-        f"windows' mean predictions differ by < {tol:.2g}% and the stretch's starting value "
-        f"weighs (1 − α)^n ≤ {w0:g} after its n visits."
-    )
-    return "\n".join(lines), warnings
-
-
-def _stretch_warnings(p: dict[str, Any], settings: ReplaySettings) -> list[str]:
-    """The warnings (one line each) about one stretch's summary ``p``."""
-    name, n, change = p["surface"], p["stop_visits"], p["relative_change"]
-    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
-    warnings = []
-    if p["converged"] is False:
-        warnings.append(
-            f"{name}: not converged: the last two windows' mean predictions differ by "
-            f"{100 * change:.2g}% (criterion < {tol:.2g}%) and the stretch's starting value "
-            f"still weighs (1 − α)^n = {p['initial_weight']:.2g} (criterion ≤ {w0:g})"
-        )
-    if p["too_few_visits"]:
-        warnings.append(
-            f"{name}: only {n} STOP step(s) in the reported state (fewer than --min-visits "
-            f"{settings.min_visits}): the prediction rests on few samples"
-        )
-    if p["suggested_alpha"] is not None:
-        warnings.append(
-            f"{name}: short log for this α: after n = {n} visits the initial guess still "
-            f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
-            f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
-        )
-    elif n >= 1 and (1.0 - settings.alpha) ** n > w0:
-        warnings.append(
-            f"{name}: short log for this α: after n = {n} visits the initial guess still "
-            f"weighs (1 − α)^n > {w0:g}, and no larger α ≤ 1/L = 1/{p['longest_stop_run']} "
-            "(L the longest STOP run) can lower it: the stretch needs more STOP visits"
-        )
-    return warnings
+def read_replay_log(path: Path, wheel: int = 0) -> RobotLog:
+    """The log at ``path``: a Critterbot log's ``wheel`` (by its name, .crtrlog[.gz]:
+    :func:`horde.logs.critterbot.critterbot_wheel_log`), else :func:`read_log`."""
+    if is_critterbot_log(path):
+        return critterbot_wheel_log(read_critterbot_log(path), wheel)
+    return read_log(path)
 
 
 def run(settings: ReplaySettings) -> dict[str, Any]:
@@ -413,7 +364,7 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     :class:`DivergedError`, or an ImportError for ``--plot`` without matplotlib, and then writes
     nothing."""
     fig = new_figure() if settings.plot else None  # before the work: a missing extra fails fast
-    log = read_log(settings.log)
+    log = read_replay_log(settings.log, settings.wheel)
     if settings.probabilities == "auto" and not log.has_probabilities:
         print(
             "note: the log has no behaviour_probability on every row: b(a|s) is estimated from "
@@ -425,7 +376,9 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     table, warnings = report(summary, settings)
     level, mode = settings.level, settings.mode
     warnings[:0] = level_warnings(log, settings.edges, level, mode, settings.velocity_scale)
-    name = settings.log.name.removesuffix(".gz").removesuffix(".csv")
+    name = settings.log.name.removesuffix(".gz").removesuffix(".csv").removesuffix(".crtrlog")
+    if is_critterbot_log(settings.log):
+        name += f"-wheel{settings.wheel}"
     output = Path.cwd() / Path(str(settings.output).replace("{log}", name))
     record = {
         **summary,

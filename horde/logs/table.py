@@ -1,0 +1,82 @@
+"""The replay's printed table and warnings (:mod:`horde.logs.replay`), from its summary."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from horde.logs.advice import INITIAL_WEIGHT
+from horde.logs.levels import level_line
+
+if TYPE_CHECKING:
+    from horde.logs.replay import ReplaySettings
+
+__all__ = ["report"]
+
+
+def report(summary: dict[str, Any], settings: ReplaySettings) -> tuple[str, list[str]]:
+    """The printed table and the warnings (each one line) of a summary."""
+    s, step_s = summary["state"], summary["step_s"]
+    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
+
+    def steps(k: float | None) -> str:
+        return "–" if k is None else f"{k:.2f} ({k * step_s:.3g} s)"
+
+    lines = [
+        f"{settings.log.name}: {summary['rows']} steps of {step_s:.4g} s (median); state: level "
+        f"{s['level']}, mode {s['mode']}; b(a|s) from {summary['probability_source']}",
+        level_line(summary["levels"]["edges"], summary["levels"]["steps"], settings.stopped_below),
+        f"{'surface':<12}{'predicted steps':>22}{'measured steps':>22}{'visits':>8}"
+        f"{'censored':>9}  converged",
+    ]
+    warnings: list[str] = []
+    for p in summary["stretches"]:
+        name, change = p["surface"], p["relative_change"]
+        if p["converged"] is None:
+            verdict = f"undetermined ({p['undetermined']})"
+            warnings.append(f"{name}: convergence undetermined: {p['undetermined']}")
+        else:
+            verdict = "yes" if p["converged"] else "NO"
+            verdict += f" ({100 * change:.2g}% change over the last {p['window_steps']})"
+        lines.append(
+            f"{name:<12}{steps(p['predicted_steps']):>22}{steps(p['empirical_steps']):>22}"
+            f"{p['empirical_visits']:>8}{p['censored_visits']:>9}  {verdict}"
+        )
+        warnings += _stretch_warnings(p, settings)
+    lines.append(
+        "steps are the log's control steps; seconds are at its median step. Measured: the "
+        "log's own STOP segments in the last half of each stretch. Converged: the last two "
+        f"windows' mean predictions differ by < {tol:.2g}% and the stretch's starting value "
+        f"weighs (1 − α)^n ≤ {w0:g} after its n visits."
+    )
+    return "\n".join(lines), warnings
+
+
+def _stretch_warnings(p: dict[str, Any], settings: ReplaySettings) -> list[str]:
+    """The warnings (one line each) about one stretch's summary ``p``."""
+    name, n, change = p["surface"], p["stop_visits"], p["relative_change"]
+    tol, w0 = 100 * settings.tolerance, INITIAL_WEIGHT
+    warnings = []
+    if p["converged"] is False:
+        warnings.append(
+            f"{name}: not converged: the last two windows' mean predictions differ by "
+            f"{100 * change:.2g}% (criterion < {tol:.2g}%) and the stretch's starting value "
+            f"still weighs (1 − α)^n = {p['initial_weight']:.2g} (criterion ≤ {w0:g})"
+        )
+    if p["too_few_visits"]:
+        warnings.append(
+            f"{name}: only {n} STOP step(s) in the reported state (fewer than --min-visits "
+            f"{settings.min_visits}): the prediction rests on few samples"
+        )
+    if p["suggested_alpha"] is not None:
+        warnings.append(
+            f"{name}: short log for this α: after n = {n} visits the initial guess still "
+            f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
+            f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
+        )
+    elif n >= 1 and (1.0 - settings.alpha) ** n > w0:
+        warnings.append(
+            f"{name}: short log for this α: after n = {n} visits the initial guess still "
+            f"weighs (1 − α)^n > {w0:g}, and no larger α ≤ 1/L = 1/{p['longest_stop_run']} "
+            "(L the longest STOP run) can lower it: the stretch needs more STOP visits"
+        )
+    return warnings
