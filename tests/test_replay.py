@@ -385,10 +385,10 @@ def test_the_summary_holds_the_last_windows_mean_and_every_states_numbers(log_pa
 
 def test_a_failed_write_leaves_no_partial_outputs(log_path, tmp_path, capsys) -> None:
     out = tmp_path / "summary.json"
-    out.mkdir()  # the JSON cannot replace a directory: the last write fails
+    (out / "sim.json").mkdir(parents=True)  # an existing folder holds <log>.json: here a folder
     assert main([str(log_path), "--alpha", "0.05", "--plot", "--output", str(out)]) == EXIT_INPUT
     assert len(capsys.readouterr().err.splitlines()) == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.json"]  # no trace, no PNG
+    assert sorted(p.name for p in out.iterdir()) == ["sim.json"]  # no trace, no PNG
 
 
 def test_the_final_prediction_is_the_value_after_the_last_update() -> None:

@@ -6,12 +6,15 @@ from __future__ import annotations
 
 import gzip
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from horde.logs import RobotLog, write_log
+from horde.logs import RobotLog, read_log, write_log
 from horde.logs.replay import (
     EXIT_DIVERGED,
     EXIT_INPUT,
@@ -19,6 +22,7 @@ from horde.logs.replay import (
     ReplaySettings,
     main,
     replay,
+    stretches,
 )
 
 
@@ -206,3 +210,52 @@ def test_a_header_with_another_separator_gets_a_hint(separator, hint, tmp_path, 
     assert main([str(path), "--output", str(tmp_path / "o.json")]) == EXIT_INPUT
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and hint in err[0], err
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_output_to_a_folder_writes_the_logs_json_in_it(existing, hold_path, tmp_path) -> None:
+    folder = tmp_path / "results"
+    if existing:
+        folder.mkdir()
+    text = str(folder) if existing else str(folder) + "/"
+    assert main([str(hold_path), "--output", text]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["hold.json"]
+
+
+@pytest.mark.parametrize("what", ["--help", "a replay"])
+def test_output_into_a_closed_pipe_ends_without_a_traceback(what, hold_path, tmp_path) -> None:
+    args = ["--help"] if what == "--help" else [str(hold_path), "--output", str(tmp_path)]
+    read, write = os.pipe()
+    os.close(read)  # as `| head` does once it has its lines, here before any
+    done = subprocess.run(
+        [sys.executable, "-m", "horde.logs.replay", *args],
+        stdout=write,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    os.close(write)
+    assert "Traceback" not in done.stderr and "Broken pipe" not in done.stderr, done.stderr
+    assert "Exception ignored" not in done.stderr, done.stderr
+
+
+def test_help_has_no_doc_markup(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    for markup in ("``", ":mod:", ":func:", ":class:", "issue"):
+        assert markup not in text, markup
+
+
+def test_blank_surfaces_and_comma_space_separators(tmp_path) -> None:
+    rows = ["time_s, velocity, action, surface"]
+    rows += [f"{0.1 * t:.1f}, {7000 if t % 4 else 0}, {t % 2}, wood" for t in range(6)]
+    rows += [f"{0.1 * t:.1f}, {7000 if t % 4 else 0}, {t % 2}, " for t in range(6, 10)]
+    path = tmp_path / "spaces.csv"
+    path.write_text("\n".join(rows) + "\n")
+    log = read_log(path)
+    assert log.surface == ("wood",) * 6 + ("",) * 4
+    assert stretches(log) == [("wood", 0, 6), ("(no surface)", 6, 10)]
+    no_labels = RobotLog(log.time_s, log.velocity, log.action, log.behaviour_probability)
+    assert stretches(no_labels) == [("log", 0, 10)]

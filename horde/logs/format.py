@@ -314,7 +314,9 @@ def read_log(path: Path | str) -> RobotLog:
         known = [i for i, v in enumerate(table.texts("behaviour_probability")) if v.strip()]
         what = "a probability in (0, 1] or empty"
         prob[known] = table.numbers("behaviour_probability", what, known)
-    surface = tuple(table.texts("surface")) if "surface" in table.header else None
+    surface = None  # the labels without the spaces of a ", " separator
+    if "surface" in table.header:
+        surface = tuple(label.strip() for label in table.texts("surface"))
     try:
         return RobotLog(behaviour_probability=prob, surface=surface, metadata=metadata, **columns)
     except BadValue as bad:

@@ -24,8 +24,10 @@ status 2 is a usage error. Nothing is written on an error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -200,6 +202,8 @@ def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySet
         kind: dict[str, Any] = {"type": type(f.default), "choices": CHOICES.get(f.name)}
         if f.name == "level_edges":
             kind = {"type": parse_edges, "metavar": "E1,...,E6"}
+        elif f.name == "output":
+            kind = {"type": output_path}
         elif isinstance(f.default, bool):
             kind = {"action": argparse.BooleanOptionalAction}
         flag = "--" + f.name.replace("_", "-")
@@ -207,14 +211,21 @@ def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySet
     return ReplaySettings(**vars(parser.parse_args(argv)))
 
 
+def output_path(text: str) -> Path:
+    """``--output``: a path ending in a separator (``DIR/``) is the folder of ``{log}.json``."""
+    path = Path(text)
+    return path / "{log}.json" if text.endswith(("/", os.sep)) else path
+
+
 def stretches(log: RobotLog) -> list[tuple[str, int, int]]:
-    """(surface, first row, end row) of each run of rows with one surface label."""
-    labels = log.surface if log.surface is not None else ("",) * len(log)
+    """(surface, first row, end row) of each run of rows with one surface label: ``log`` for
+    the whole of a log without surfaces, ``(no surface)`` for a run of blank labels."""
+    labels = log.surface if log.surface is not None else ("log",) * len(log)
     out: list[tuple[str, int, int]] = []
     start = 0
     for i in range(1, len(log) + 1):
         if i == len(log) or labels[i] != labels[start]:
-            out.append((labels[start] or "log", start, i))
+            out.append((labels[start].strip() or "(no surface)", start, i))
             start = i
     return out
 
@@ -380,6 +391,8 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     if is_critterbot_log(settings.log):
         name += f"-wheel{settings.wheel}"
     output = Path.cwd() / Path(str(settings.output).replace("{log}", name))
+    if output.is_dir():  # an existing folder holds the JSON
+        output = output / f"{name}.json"
     record = {
         **summary,
         "log": {"path": str(settings.log), "sha256": provenance.file_sha256(settings.log)},
@@ -415,6 +428,11 @@ def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:
     """The command line: parse ``argv``, :func:`run`, and turn a bad input into one line."""
     try:
         run(parse_args(argv, prog))
+        sys.stdout.flush()  # a closed pipe fails here, not at exit
+    except BrokenPipeError:  # the reader of stdout left (--help | head): stop without a word
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_INPUT
     except DivergedError as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         return EXIT_DIVERGED
