@@ -2,7 +2,7 @@
 (:mod:`~horde.logs.critterbot`), the time-to-stop demon learnt from a log
 (:mod:`~horde.logs.demon`) and ``python -m horde.logs.replay LOG`` over them."""
 
-from horde.logs.critterbot import read_critterbot_log
+from horde.logs.critterbot import critterbot_wheel_log, read_critterbot_log
 from horde.logs.demon import (
     ReplayResult,
     StoppingTimes,
@@ -19,6 +19,7 @@ __all__ = [
     "ReplayResult",
     "RobotLog",
     "StoppingTimes",
+    "critterbot_wheel_log",
     "empirical_stopping_times",
     "estimate_behaviour_probabilities",
     "learn_stopping_demon",
