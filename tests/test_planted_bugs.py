@@ -116,7 +116,7 @@ def _spy_on_sparse_lam0(monkeypatch: pytest.MonkeyPatch) -> list[int]:
 def test_the_sparse_lam0_norms_are_those_of_the_weight_change(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Catches: horde/learners/_gq_kernels.py, ``gq_step_sparse_lam0``,
+    """Catches: horde/learners/_gq_sparse.py, ``gq_step_sparse_lam0``,
     ``norms_out[1, d] = np.sqrt(n2)`` → ``norms_out[1, d] = n2`` (the square root of ‖Δθ‖_2
     dropped), and ``adth = abs(dth)`` → ``adth = dth`` (‖Δθ‖_1 and ‖Δθ‖_∞ of signed entries).
 
@@ -174,7 +174,7 @@ def test_a_non_finite_w_alone_is_caught(learner_class: str, backend: str, kind: 
       ``flag += (tn - tn) + (wn - wn)`` → ``flag += tn - tn``;
     * horde/learners/_autostep_kernels.py, ``autostep_step``:
       ``flag += (tn - tn) + (wn - wn) + (aj - aj)`` → ``flag += (tn - tn) + (aj - aj)``;
-    * horde/learners/base.py, ``_numpy_outcome`` (both learners' numpy backend):
+    * horde/learners/base.py, ``LinearLearnerBase.update`` (both learners' numpy backend):
       ``finite = np.isfinite(self._theta).all(axis=1) & np.isfinite(self._state[_W]).all(axis=1)``
       → ``finite = np.isfinite(self._theta).all(axis=1)``.
 

@@ -320,3 +320,12 @@ def test_the_first_checkpoint_is_saved_before_memory_at_start_is_read(
     soak.main(soak_settings(RESUMABLE, out_dir=tmp_path, table=tmp_path / "soak.md"))
     first_rss = events.index("rss")
     assert "save" in events[:first_rss]
+
+
+def test_the_soak_horde_shares_one_trace_per_policy_and_gamma() -> None:
+    """The soak's horde takes the grouped kernel (Horde(share_traces=True)): one trace per
+    (π, γ, λ) group, far fewer than one per demon."""
+    learner = soak_run._HordeRun(soak.SoakSettings()).horde.learner
+    groups = learner.trace_groups
+    assert groups is not None
+    assert 1 < len(np.unique(groups)) < learner.n_demons / 10

@@ -279,7 +279,12 @@ def run(settings: ManyQuestionsSettings) -> dict[str, Any]:
         columns.append(cols)
         alpha = settings.alpha_total / features.n_active
         mine = [questions[d] for d in cols]
-        hordes.append(Horde(features, mine, alpha=alpha, eta=settings.eta, lam=settings.lam))
+        # share_traces: one trace per (π, γ, λ) group, the grouped kernel (the same bits)
+        hordes.append(
+            Horde(
+                features, mine, alpha=alpha, eta=settings.eta, lam=settings.lam, share_traces=True
+            )
+        )
         n_features["task_clock" if clock else "speed_only"] = {
             "n_features": features.n_features,
             "n_active": features.n_active,

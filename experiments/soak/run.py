@@ -104,6 +104,7 @@ class _HordeRun(_SoakRun):
         self.horde = Horde(
             OneHotStateAction((8, 2), 2), horde_questions(settings.horde_questions),
             alpha=demon.alpha, eta=demon.eta, lam=demon.lam,
+            share_traces=True,  # one trace per (π, γ, λ): the grouped kernel, the same bits
         )  # fmt: skip
         self.answer_bounds = answer_bounds(settings.horde_questions)
         self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
