@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from pathlib import Path
+from typing import Any, Protocol
 
 from horde.logs.advice import INITIAL_WEIGHT
 from horde.logs.levels import level_line
 
-if TYPE_CHECKING:
-    from horde.logs.replay import ReplaySettings
+
+class ReplaySettings(Protocol):
+    """What the table reads of :class:`horde.logs.replay.ReplaySettings` (a protocol, so that
+    this module, below the replay, does not import it)."""
+
+    @property
+    def log(self) -> Path: ...
+    @property
+    def alpha(self) -> float: ...
+    @property
+    def tolerance(self) -> float: ...
+    @property
+    def stopped_below(self) -> float: ...
+    @property
+    def min_visits(self) -> int: ...
+
 
 __all__ = ["report"]
 
