@@ -236,7 +236,7 @@ def test_submitit_local_executor_gives_the_same_result(tmp_path: Path) -> None:
     pytest.importorskip("submitit")
     settings = cs.StudySettings(
         run=dataclasses.replace(SHORT, wood_steps=60, suspended_steps=60, min_hold_steps=5),
-        behaviours=("square_wave_task", "alternate_1", "curiosity_q"),
+        behaviours=("alternate_1", "curiosity_q"),  # three jobs: each is a new process
         noise_behaviours=(),
         distractor_behaviours=(),
     )

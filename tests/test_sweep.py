@@ -114,7 +114,9 @@ def test_atomic_writes_get_ordinary_file_permissions(tmp_path: Path) -> None:
 
 
 # --- kill -9 in the middle of a real sweep ---------------------------------------------------
-KILL_BEHAVIOURS = ["square_wave_task", "random", "alternate_1", "alternate_5", "alternate_25"]
+# three behaviours give five run files (two alternations are also selection runs), enough for a
+# kill between the first and the last; short phases keep the three sweeps under a minute
+KILL_BEHAVIOURS = ["square_wave_task", "alternate_1", "alternate_5"]
 
 
 def _curiosity_command(out_dir: Path) -> list[str]:
@@ -126,7 +128,7 @@ def _curiosity_command(out_dir: Path) -> list[str]:
         "--out-dir", str(out_dir),
         "--executor", "local", "--max-workers", "2",
         "--run.batch-size", "2",
-        "--run.wood-steps", "4000", "--run.suspended-steps", "4000",
+        "--run.wood-steps", "2000", "--run.suspended-steps", "2000",
         "--run.min-hold-steps", "100", "--run.curve-every", "500",
     ]  # fmt: skip
 
