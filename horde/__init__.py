@@ -11,6 +11,7 @@ from typing import Any
 from horde.features import FeatureFunction, OneHotStateAction
 from horde.horde import Horde, HordeStep
 from horde.learners.autostep import AutostepGQLambda
+from horde.learners.bounded import RetraceGQ, TreeBackupGQ
 from horde.learners.gq import GQLambda
 from horde.learners.true_online import TrueOnlineGQLambda
 from horde.questions import (

@@ -89,8 +89,11 @@ def _shared_traces(
     λ), in order of first appearance) and ``lazy``."""
     if share is not True:
         raise TypeError(f"share_traces must be True or False; got {share!r}")
-    if learner is not GQLambda:
-        raise ValueError(f"share_traces needs the GQLambda learner; got {learner!r}")
+    if not (isinstance(learner, type) and issubclass(learner, GQLambda)):
+        raise ValueError(
+            "share_traces needs the GQLambda learner or a subclass (TreeBackupGQ, RetraceGQ);"
+            f" got {learner!r}"
+        )
     lams = np.broadcast_to(np.asarray(lam, dtype=np.float64), (len(questions),))
     labels: dict[Hashable, int] = {}
     groups = []
@@ -135,8 +138,9 @@ class Horde:
         norm: the curiosity reward's norm: 1, 2 or ``numpy.inf`` (or ``"inf"``).
         backend: the learner's backend (see :class:`~horde.learners.gq.GQLambda`).
         learner: a class or factory called as ``learner(D, n, alpha=, eta=, lam=, backend=)``
-            with GQLambda's contract (e.g. ``TrueOnlineGQLambda``).
-        share_traces: True (GQLambda only) gives the learner one trace group per (target
+            with GQLambda's contract (e.g. ``TrueOnlineGQLambda``); a learner whose
+            ``needs_target_probability`` is true (``TreeBackupGQ``) also gets ``pi=π(a_t|s_t)``.
+        share_traces: True (GQLambda or a subclass) gives the learner one trace group per (target
             policy, continuation, λ), whose traces are equal, and ``lazy=True`` when every
             η = 0 on numba: the fast paths of :mod:`horde.learners.gq`. They equal the default
             plain step to rounding only, so committed runs keep the default False.
@@ -271,11 +275,12 @@ class Horde:
         groups = self._group_of_demon
         if self._constant_pi is not None:
             pi_tp1 = self._constant_pi
-            rho = self._rho_numerator[action] / b
+            pi_a = self._rho_numerator[action]  # π(a_t|s_t) per demon
         else:
             pi_t = self._policy_probabilities(observation, "current")
             pi_tp1 = self._policy_probabilities(next_observation, "next")
-            rho = pi_t[groups, action] / b
+            pi_a = pi_t[groups, action]
+        rho = pi_a / b
         r, z, gamma = (s.values(observation, action, next_observation) for s in self._signals)
         phi_all_t = self._phi_of_all_actions(observation, "observation")
         phi_all_tp1 = self._phi_of_all_actions(next_observation, "next_observation")
@@ -302,7 +307,10 @@ class Horde:
             phi_t = phi_all_t[action]
             bars = pi_tp1 @ phi_all_tp1  # (G, n)
             phi_bar = bars[0] if len(self._policies) == 1 else bars[groups]
-        delta = self.learner.update(phi_t, rho, r, z, gamma, phi_bar)
+        if getattr(self.learner, "needs_target_probability", False):
+            delta = self.learner.update(phi_t, rho, r, z, gamma, phi_bar, pi=pi_a)
+        else:
+            delta = self.learner.update(phi_t, rho, r, z, gamma, phi_bar)
         curiosity = float(self.learner.last_theta_change_norm(self.norm).sum())
         return HordeStep(delta, rho, r, z, gamma, curiosity)
 

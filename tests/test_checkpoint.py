@@ -402,7 +402,8 @@ def test_only_a_known_learner_class_is_checkpointed(tmp_path: Path) -> None:
     with pytest.raises(
         TypeError,
         match=r"checkpoints hold a Horde or a learner of the classes \['AutostepGQLambda', "
-        r"'GQLambda', 'TrueOnlineGQLambda'\]; got tests\.test_checkpoint\..*Other",
+        r"'GQLambda', 'RetraceGQ', 'TreeBackupGQ', 'TrueOnlineGQLambda'\]; got "
+        r"tests\.test_checkpoint\..*Other",
     ):
         checkpoint.save(other, tmp_path / "o.npz")
     assert not (tmp_path / "o.npz").exists()
