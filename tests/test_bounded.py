@@ -1,10 +1,15 @@
 """GTB(λ) (TreeBackupGQ) and gradient Retrace(λ) (RetraceGQ): numba = numpy, a hand-computed
 table, the limiting cases (η = 0: GQ(λ) with κ/λ for ρ, bit for bit; λ = 0: GQ(0)), the state
-as data and checkpoints, the transactional divergence check, the argument errors, and Horde
-passing π(a_t|s_t)."""
+as data and checkpoints, the transactional divergence check, the argument errors, Horde
+passing π(a_t|s_t), and the same bits on another CPU."""
 
 from __future__ import annotations
 
+import json
+import os
+import platform
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +22,7 @@ from horde.horde import Horde
 from horde.learners import GQLambda, RetraceGQ, TreeBackupGQ
 from horde.learners.bounded import _BoundedTraceGQ
 from horde.questions import ConstantPolicy, DeterministicPolicy, discounted_return_question
+from tests.test_cpu_independence import FOREIGN_CPU, ROOT
 from tests.test_learners_common import KINDS, features
 
 LEARNERS = [TreeBackupGQ, RetraceGQ]
@@ -282,3 +288,40 @@ def test_horde_passes_pi_and_shares_traces(cls: type, eta: float) -> None:
             np.testing.assert_allclose(shared.step(obs, a, b, nxt).delta, step.delta, atol=1e-10)
     np.testing.assert_allclose(direct.theta, plain.theta, rtol=1e-12, atol=1e-12)
     assert np.abs(plain.theta).max() > 0.1
+
+
+_FINGERPRINT = """
+import hashlib, json
+import numpy as np
+from horde.learners import RetraceGQ, TreeBackupGQ
+from tests.test_bounded import _stream
+out = {}
+for cls in (TreeBackupGQ, RetraceGQ):
+    for kind in ("dense2", "sparse1"):
+        learner = cls(4, 9, 0.05, 0.7, [0.0, 0.5, 0.9, 1.0])
+        digest = hashlib.sha256()
+        for args in _stream(3, 30, 4, 9, kind, kind):
+            digest.update(learner.update(*args[:6], pi=args[6]).tobytes())
+            digest.update(learner.last_theta_change_norm(2).tobytes())
+        for name in ("theta", "w", "e", "pending"):
+            digest.update(np.ascontiguousarray(getattr(learner, name)).tobytes())
+        out[f"{cls.__name__}-{kind}"] = digest.hexdigest()
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 switches")
+def test_the_bounded_kernel_gives_the_same_bits_on_another_cpu() -> None:
+    """As tests/test_cpu_independence.py, for the bounded kernel (η > 0, dense and sparse)."""
+
+    def run(extra_env: dict[str, str]) -> dict[str, str]:
+        env = {k: v for k, v in os.environ.items() if k not in FOREIGN_CPU}
+        env |= extra_env | {"PYTHONPATH": str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")}
+        done = subprocess.run(
+            [sys.executable, "-c", _FINGERPRINT], cwd=ROOT, env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        return dict(json.loads(done.stdout.strip().splitlines()[-1]))
+
+    here, there = run({}), run(FOREIGN_CPU)
+    assert len(here) == 4 and here == there
