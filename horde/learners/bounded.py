@@ -4,7 +4,8 @@ GQ(λ)'s trace e_t = φ_t + γ_t λ ρ_t e_{t−1} multiplies ρ_t = π(a_t|s_t)
 every step; under a nearly deterministic behaviour ρ_t reaches 100 or more and the trace's
 variance grows without bound (issue 19). These learners cut each step's trace by κ_t ≤ λ
 instead (Touati, Bacon, Precup & Vincent 2018, "Convergent Tree Backup and Retrace with
-Function Approximation", ICML, Algorithm 1, the gradient form; with their λκ written κ_t):
+Function Approximation", ICML: the gradient form they derive from a convex-concave
+saddle point, with their λκ written κ_t):
 
 - :class:`TreeBackupGQ`, GTB(λ) (tree backup, Precup, Sutton & Singh 2000):
   κ_t = λ π(a_t|s_t);
