@@ -66,7 +66,7 @@ def summarise(bench: dict[str, Any]) -> dict[str, Any]:
     """The machine and one row per benchmark case, from pytest-benchmark's JSON."""
     machine = bench["machine_info"]
     caches = machine.get("caches", [])
-    gq, wheel, lam0_rows = [], [], []
+    gq, wheel, lam0_rows, bounded_rows = [], [], [], []
     transaction: dict[str, Any] = {}
     nexting: dict[str, Any] = {}
     for case in bench["benchmarks"]:
@@ -82,6 +82,8 @@ def summarise(bench: dict[str, Any]) -> dict[str, Any]:
             }
         elif case["name"].startswith("test_bench_lam0"):
             lam0_rows.append(dict(extra))
+        elif case["name"].startswith("test_bench_bounded"):
+            bounded_rows.append(dict(extra))
         elif case["name"].startswith("test_bench_nexting"):
             nexting = _nexting_summary(extra)
         elif case["name"].startswith("test_bench_wheel"):
@@ -115,6 +117,11 @@ def summarise(bench: dict[str, Any]) -> dict[str, Any]:
             # a microsecond call's timing noise is a few %: "slower" means by more than 5 %
             "never_slower": _yes(all(r["ratio"] >= 0.95 for r in lam0_rows)),
             "min_ratio": min((r["ratio"] for r in lam0_rows), default=float("nan")),
+        },
+        "bounded": {
+            "rows": sorted(bounded_rows, key=lambda r: (r["learner"], r["eta"])),
+            # issue 19's target: each bounded learner at least 2/3 of GQ(λ)'s speed
+            "meet_two_thirds": _yes(all(r["speed_vs_gq"] >= 2 / 3 for r in bounded_rows)),
         },
         "wheel": sorted(wheel, key=lambda r: (r["batch_size"], r["half_period"], r["noise"])),
     }
@@ -189,6 +196,20 @@ def nexting(summary: dict[str, Any]) -> pd.DataFrame:
             **_bound(r),
         }
         for name, r in summary["nexting"]["rows"].items()
+    )
+
+
+def bounded(summary: dict[str, Any]) -> pd.DataFrame:
+    """The bounded-trace learners against GQ(λ) in the same configuration, at nexting's size."""
+    return pd.DataFrame(
+        {
+            "learner": f"`{r['learner']}`",
+            "η": f"{r['eta']:g}",
+            "µs/step": f"{r['us_per_step']:.0f}",
+            "GQ(λ) µs/step": f"{r['gq_us_per_step']:.0f}",
+            "speed / GQ(λ)'s": f"{r['speed_vs_gq']:.2f}",
+        }
+        for r in summary["bounded"]["rows"]
     )
 
 
