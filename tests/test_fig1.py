@@ -224,7 +224,9 @@ def test_a_short_run_writes_tidy_data_metadata_and_results(short_run) -> None:
     log_path = out / "log_robot0.csv.gz"  # the log, replayed, gives the stream's own demon
     replayed = replay(
         read_log(log_path),
-        ReplaySettings(log=log_path, alpha=results["settings"]["alpha"], window=300),
+        ReplaySettings(  # the stream's GQ(λ): its trace carries ρ = π/b
+            log=log_path, alpha=results["settings"]["alpha"], window=300, trace="importance"
+        ),
     )
     for part in replayed["stretches"]:
         r = results["replay"][part["surface"]]

@@ -117,7 +117,8 @@ def test_help_lists_values_one_default_and_python_m(capsys) -> None:
     assert "usage: python -m horde.logs.replay" in text
     assert "{auto,log,estimate,estimate_given_previous}" in text
     assert "{0,1,2,3,4,5,6,7}" in text and "{0,1}" in text
-    options = text[text.index("--alpha ALPHA  ") :]  # the options' help, after the usage
+    assert "{retrace,importance}" in text
+    options = text[text.index("--alpha {auto,ALPHA}  ") :]  # the options' help, after usage
     assert "--plot, --no-plot" in options and "horde[plot]" in options
     output_help = options[options.index("--output") : options.index("--plot")]
     assert output_help.count("default") == 1, output_help
@@ -130,7 +131,7 @@ def test_bad_settings(tmp_path) -> None:
         ReplaySettings(log=tmp_path / "x.csv", velocity_scale=0.0)
     with pytest.raises(ValueError, match=r"level must be an int in 0\.\.7"):
         ReplaySettings(log=tmp_path / "x.csv", level=8)
-    with pytest.raises(ValueError, match="alpha must be > 0"):
+    with pytest.raises(ValueError, match="alpha must be 'auto' or > 0"):
         ReplaySettings(log=tmp_path / "x.csv", alpha=0.0)
 
 
@@ -263,7 +264,7 @@ def test_unconverged_and_short_logs_are_warned_about(log_path, tmp_path, capsys)
 def test_convergence_criterion_by_hand(log_path, tmp_path) -> None:
     settings = ReplaySettings(log=log_path, alpha=0.05, window=100, output=tmp_path / "s.json")
     summary = replay(read_log(log_path), settings)
-    result = learn_stopping_demon(read_log(log_path), 0.05, 0.0, 1.0)
+    result = learn_stopping_demon(read_log(log_path), 0.05, 0.0, 1.0, trace="retrace")
     for part in summary["stretches"]:
         end = part["rows"][1]
         last = min(end, len(result.stop_values))
@@ -307,7 +308,7 @@ def test_plot_draws_the_trace_it_writes(log_path, tmp_path) -> None:
     trace = pd.read_csv(trace_path)
     log = read_log(log_path)
     assert len(trace) == len(log)
-    result = learn_stopping_demon(log, 0.05, 0.0, 1.0)
+    result = learn_stopping_demon(log, 0.05, 0.0, 1.0, trace="retrace")  # the replay's default
     np.testing.assert_allclose(trace["predicted_steps"][:-1], result.stop_values[:, 14])
     k = stopping_steps(log)
     visits = trace["measured_steps"].notna().to_numpy()
@@ -363,13 +364,13 @@ def test_a_prediction_beyond_the_logs_length_stops_the_replay() -> None:
     # finite but beyond any stop a 4-step log can show
     log = RobotLog(np.arange(4.0), np.full(4, 5000.0), np.zeros(4, np.int64), np.full(4, 0.01))
     with pytest.raises(DivergedError, match=r"Q\(state 12, STOP\) = 51 after update 1"):
-        replay(log, ReplaySettings(log=Path("never-stops.csv"), alpha=0.5))
+        replay(log, ReplaySettings(log=Path("never-stops.csv"), alpha=0.5, trace="importance"))
 
 
 def test_the_summary_holds_the_last_windows_mean_and_every_states_numbers(log_path) -> None:
     log = read_log(log_path)
     summary = replay(log, ReplaySettings(log=log_path, alpha=0.05, window=100))
-    result = learn_stopping_demon(log, 0.05, 0.0, 1.0)
+    result = learn_stopping_demon(log, 0.05, 0.0, 1.0, trace="retrace")
     q = result.stop_values[:, 14]
     for part in summary["stretches"]:
         last = min(part["rows"][1], len(q))
@@ -397,7 +398,7 @@ def test_the_final_prediction_is_the_value_after_the_last_update() -> None:
     velocity = np.array([8000.0, 8000.0, 0.0])
     log = RobotLog(np.arange(3.0), velocity, np.zeros(3, np.int64), np.ones(3))
     settings = ReplaySettings(log=Path("two-stops.csv"), alpha=0.5, lam=0.0, window=1)
-    summary, make_trace = _replay(log, settings)
+    summary, make_trace, _ = _replay(log, settings)
     trace = make_trace()
     assert summary["states"][14]["final_prediction"] == 0.75
     assert summary["stretches"][0]["predicted_steps"] == 0.75  # the mean of the last 1 step

@@ -62,7 +62,10 @@ def hold_path(tmp_path_factory) -> Path:
 
 def test_a_divergence_names_the_behaviour_and_the_option_that_fixes_it(hold_path) -> None:
     log = holding_log()
-    settings = ReplaySettings(log=hold_path, probabilities="estimate")
+    # the importance trace at the Fig. 1 step size: ρ = π/b multiplies it over a STOP run
+    settings = ReplaySettings(
+        log=hold_path, probabilities="estimate", trace="importance", alpha=0.005
+    )
     with pytest.raises(DivergedError) as error:
         replay(log, settings)
     message = str(error.value)
@@ -73,12 +76,16 @@ def test_a_divergence_names_the_behaviour_and_the_option_that_fixes_it(hold_path
     assert "--probabilities estimate_given_previous" in message
     assert "try a smaller --alpha (e.g. 0.0005)" in message  # a tenth of the α used
     # the fix it names works: the same log replays without diverging
-    fixed = ReplaySettings(log=hold_path, probabilities="estimate_given_previous")
+    fixed = ReplaySettings(
+        log=hold_path, probabilities="estimate_given_previous", trace="importance", alpha=0.005
+    )
     assert replay(log, fixed)["probability_source"] == "estimate_given_previous"
 
 
 def test_a_divergence_with_the_fix_in_place_advises_a_smaller_alpha_only(hold_path) -> None:
-    settings = ReplaySettings(log=hold_path, probabilities="estimate_given_previous", alpha=5.0)
+    settings = ReplaySettings(
+        log=hold_path, probabilities="estimate_given_previous", alpha=5.0, trace="importance"
+    )
     with pytest.raises(DivergedError) as error:
         replay(holding_log(), settings)
     message = str(error.value)
@@ -92,11 +99,17 @@ def test_a_log_without_probabilities_gets_estimated_ones_by_default_and_says_so(
     assert main([str(hold_path), "--output", str(out)]) == 0  # with "estimate": exit 3
     err = capsys.readouterr().err
     notes = [line for line in err.splitlines() if line.startswith("note:")]
-    assert len(notes) == 1 and "--probabilities estimate_given_previous" in notes[0], err
+    assert len(notes) == 2 and "--probabilities estimate_given_previous" in notes[0], err
+    assert "the learning does not need it (--trace retrace)" in notes[0]
+    assert notes[1].startswith("note: --alpha auto: α = 0.005 ")
     assert json.loads(out.read_text())["probability_source"] == "estimate_given_previous"
-    assert main([str(hold_path), "--probabilities", "estimate", "--output", str(out)]) == (
-        EXIT_DIVERGED
-    )
+    # retrace's trace does not use b: plain counts are harmless; the importance trace diverges
+    assert main([str(hold_path), "--probabilities", "estimate", "--output", str(out)]) == 0
+    capsys.readouterr()
+    importance = ["--trace", "importance", "--alpha", "0.005"]
+    assert main(
+        [str(hold_path), "--probabilities", "estimate", *importance, "--output", str(out)]
+    ) == (EXIT_DIVERGED)
     assert "estimate_given_previous" in capsys.readouterr().err
 
 

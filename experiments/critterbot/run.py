@@ -77,7 +77,7 @@ class CritterbotSettings:
 
     def replay_settings(self, path: Path, alpha: float) -> ReplaySettings:
         return ReplaySettings(
-            log=path, alpha=alpha, eta=self.eta, lam=self.lam,
+            log=path, alpha=alpha, eta=self.eta, lam=self.lam, trace="importance",
             probabilities="estimate_given_previous", window=self.window,
         )  # fmt: skip
 

@@ -143,7 +143,9 @@ def agreement(
     criterion that fails, in this order: a measured time to compare with (at least one stop),
     a prediction inside what the log can produce (every prediction of the last window in
     [0, ``longest``], the longest stop measured in the log), then |p − m| ≤ ``tolerance`` × m
-    (the replay's ``--agreement``)."""
+    (the replay's ``--agreement``), this last one followed by what may explain it: a
+    prediction not converged, or too few STOP visits (``out``'s ``converged`` and
+    ``too_few_visits``)."""
     predicted, measured = out["predicted_steps"], out["empirical_steps"]
     difference = None
     if predicted is not None and measured is not None and measured > 0:
@@ -166,6 +168,10 @@ def agreement(
             f"{100 * difference:+.3g}% from the measured time "
             f"(agreement: within {100 * tolerance:.3g}%)"
         )
+        if out.get("converged") is False:  # the likely why, when the warnings name it
+            reason += "; the prediction has not converged"
+        if out.get("too_few_visits"):
+            reason += f"; only {out['stop_visits']} STOP steps in the state"
     return {
         "relative_difference": difference,
         "agrees": reason is None,

@@ -29,6 +29,8 @@ from horde.robot.wheel import LEVEL_EDGES_COUNTS_PER_S, STOP
 
 ProbabilitySource = Literal["auto", "log", "estimate", "estimate_given_previous"]
 PROBABILITY_SOURCES: tuple[str, ...] = get_args(ProbabilitySource)
+TraceKind = Literal["retrace", "importance"]
+TRACES: tuple[str, ...] = get_args(TraceKind)
 EDGES = LEVEL_EDGES_COUNTS_PER_S
 
 
@@ -88,8 +90,9 @@ def estimate_behaviour_probabilities(
 class ReplayResult:
     """What the demon learnt from a log of T rows: s_t (T,); after each of the T − 1 updates,
     Q(s, STOP) of the ``recorded_states`` (T − 1, len(recorded_states); by default all 16), δ_t,
-    ρ_t = π(a_t|s_t) / b(a_t|s_t) and the b(a_t|s_t) used (T − 1,); and where b came from
-    (``log``, its own column, or an estimate). When only some states are recorded, the state
+    ρ_t = π(a_t|s_t) / b(a_t|s_t) and the b(a_t|s_t) of the log (T − 1,); and where b came from
+    (``log``, its own column, or an estimate); ``trace``, the κ_t the trace decayed by
+    (:func:`learn_stopping_demon`). When only some states are recorded, the state
     of the largest |Q(s, STOP)| after each update and that Q (T − 1,) stand for all 16 in
     :func:`horde.logs.advice.check_divergence`, and ``final_stop_values`` (16,) holds every
     state's Q(s, STOP) after the last update."""
@@ -104,6 +107,7 @@ class ReplayResult:
     extreme_state: IntArray | None = None
     extreme_value: FloatArray | None = None
     final_stop_values: FloatArray | None = None
+    trace: str = "importance"
 
 
 def behaviour_probabilities(
@@ -142,6 +146,7 @@ def learn_stopping_demon(
     edges: ArrayLike = EDGES,
     stopped_below: float = 0.0,
     record: Sequence[int] | None = None,
+    trace: TraceKind = "importance",
 ) -> ReplayResult:
     """Run the seed's time-to-stop demon (GQ(λ) with α, η, λ; θ = 0 at first) over ``log``.
 
@@ -153,9 +158,19 @@ def learn_stopping_demon(
     ``edges``, ``stopped_below``: the velocity levels (:func:`velocity_levels`). ``record``:
     the states whose Q(s, STOP) is kept after every update (default all 16; one keeps a long
     log's result small).
+
+    ``trace``: what the trace e_t = φ_t + γ_t λ κ_t e_{t−1} decays by. ``importance``:
+    κ_t = ρ_t = π(a_t|s_t)/b(a_t|s_t) (GQ(λ), Maei & Sutton 2010). ``retrace``:
+    κ_t = min(1, ρ_t) (Retrace, Munos et al. 2016), which for π = STOP deterministic is
+    1{a_t = STOP} whatever b is: GQ(λ) fed min(1, ρ_t) in place of ρ_t (at η = 0, or λ = 1
+    where the gradient correction vanishes, this is Retrace's GQ exactly), i.e. b = 1 on STOP
+    steps. b then matters only to ``importance``.
     """
+    if trace not in TRACES:
+        raise ValueError(f"trace must be one of {TRACES}; got {trace!r}")
     states = seed_states(log, edges, stopped_below)
     b, source = behaviour_probabilities(log, states, probabilities)
+    b_learnt = b if trace == "importance" else np.ones_like(b)  # min(1, 1/b) = 1 = π/1
     demon = StoppingDemons(1, alpha, eta, lam)
     n = len(log) - 1
     action = np.asarray(log.action, dtype=np.int64)
@@ -172,7 +187,7 @@ def learn_stopping_demon(
     for t in range(0, n, chunk):
         now, after = slice(t, min(t + chunk, n)), slice(t + 1, min(t + chunk, n) + 1)
         d, values = demon.update_sequence(
-            states[now], action[now], b[now], reading[after], states[after]
+            states[now], action[now], b_learnt[now], reading[after], states[after]
         )
         delta[now], stop_values[now] = d[:, 0], values[:, 0, list(recorded)]
         extreme_state[now] = np.argmax(np.abs(values[:, 0]), axis=1)  # the first NaN, if any
@@ -182,7 +197,7 @@ def learn_stopping_demon(
     rho = (action[:n] == STOP) / b[:n]
     return ReplayResult(
         states, stop_values, delta, rho, b[:n].copy(), source, recorded,
-        extreme_state, extreme_value, values[-1, 0].copy(),
+        extreme_state, extreme_value, values[-1, 0].copy(), trace,
     )  # fmt: skip
 
 

@@ -1,6 +1,13 @@
 r"""Replay a robot's log through the seed's time-to-stop demon, and say how far to trust it.
 
-    python -m horde.logs.replay LOG.csv [--alpha 0.005 --lam 1.0 --plot ...]   (or: horde-replay)
+    python -m horde.logs.replay LOG.csv [--alpha auto --lam 1.0 --trace retrace --plot ...]
+    (or: horde-replay)
+
+The demon is GQ(λ) whose trace decays by λ κ_t: by default (``--trace retrace``) Retrace's
+κ_t = min(1, ρ_t) = 1{a_t = STOP} (the target π = STOP is deterministic), so b(a|s) is not
+needed; ``--trace importance`` is κ_t = ρ_t = π/b (GQ(λ) as in the seed). ``--alpha auto``
+(the default) is min(0.005, 1/E), E the log's largest trace, so that no update overshoots
+(:mod:`horde.logs.stepsize`); the α used and E are printed and written to the JSON.
 
 For each stretch of the log (:mod:`horde.logs.format`) on one surface, prints the demon's
 prediction beside the stopping times measured from the log's own STOP segments, in steps and
@@ -13,15 +20,16 @@ predictions over the last W steps and the W before differ by < ``tolerance`` × 
 mean|, 1 step) and the n STOP visits to the state leave its starting value a weight (1 − α)ⁿ
 ≤ 5 %; *undetermined* when no STOP visit updates it in those 2W steps. When (1 − α)ⁿ > 5 % it
 suggests α = min(1 − 0.05^(1/n), 1/L) (:func:`horde.logs.advice.suggested_alpha`), capped
-because at λ = 1 the state's trace grows to about L, its longest STOP run, and α · L ≥ 1
-overshoots. Fewer than ``min_visits`` visits draw a warning. A Q(s, STOP) non-finite or beyond
-the log's length T in steps (no stop in it can take longer) is a divergence: exit status 3,
-with its likely cause and fix (:func:`horde.logs.advice.divergence_advice`). Without b(a|s) on
-every row, b is estimated from the log's counts of (state, previous action, action), as a note
-on stderr says. The velocity levels (:mod:`horde.logs.levels`) are printed in the log's unit
-with their steps. A malformed input, or ``--plot`` without matplotlib (``pip install
-'horde[plot]'``), is one line on stderr naming file, line and column, and exit status 1;
-status 2 is a usage error. Nothing is written on an error.
+because at λ = 1 the trace grows to L, the larger of the state's longest STOP run and the
+log's largest trace E, and α · L > 1 overshoots. Fewer than ``min_visits`` visits draw a
+warning. A Q(s, STOP) non-finite or beyond the log's length T in steps (no stop in it can take
+longer) is a divergence: exit status 3, with its likely cause and fix
+(:func:`horde.logs.stepsize.divergence_cause`). Without b(a|s) on every row, b is estimated
+from the log's counts of (state, previous action, action), as a note on stderr says (only
+``--trace importance`` learns with it). The velocity levels (:mod:`horde.logs.levels`) are
+printed in the log's unit with their steps. A malformed input, or ``--plot`` without
+matplotlib (``pip install 'horde[plot]'``), is one line on stderr naming file, line and
+column, and exit status 1; status 2 is a usage error. Nothing is written on an error.
 """
 
 from __future__ import annotations
@@ -46,19 +54,21 @@ from horde.logs.advice import (
     DivergedError,
     agreement,
     check_divergence,
-    divergence_advice,
     suggested_alpha,
 )
 from horde.logs.critterbot import critterbot_wheel_log, is_critterbot_log, read_critterbot_log
 from horde.logs.demon import (
     PROBABILITY_SOURCES,
+    TRACES,
     ProbabilitySource,
     StopSteps,
+    TraceKind,
     behaviour_probabilities,
     learn_stopping_demon,
     seed_states,
 )
 from horde.logs.format import RobotLog, read_log
+from horde.logs.help import HELP
 from horde.logs.levels import (
     check_edges,
     level_counts,
@@ -67,6 +77,7 @@ from horde.logs.levels import (
     parse_edges,
 )
 from horde.logs.plot import draw_trace, new_figure
+from horde.logs.stepsize import divergence_cause, resolve_alpha
 from horde.logs.table import report
 from horde.robot.encoding import N_SEED_STATES
 from horde.robot.wheel import STOP
@@ -94,7 +105,8 @@ def _finite(x: object) -> bool:
 
 RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
     "probabilities": (lambda x: x in PROBABILITY_SOURCES, f"one of {PROBABILITY_SOURCES}"),
-    "alpha": (lambda x: _finite(x) and x > 0, "> 0 and finite"),
+    "alpha": (lambda x: x == "auto" or (_finite(x) and x > 0), "'auto' or > 0 and finite"),
+    "trace": (lambda x: x in TRACES, f"one of {TRACES}"),
     "eta": (lambda x: _finite(x) and x >= 0, "a finite number >= 0"),
     "lam": (lambda x: _finite(x) and 0 <= x <= 1, "in [0, 1]"),
     "velocity_scale": (lambda x: _finite(x) and x > 0, "finite and > 0"),
@@ -116,9 +128,10 @@ class ReplaySettings:
 stopping times beside it."""
 
     log: Path
-    alpha: float = 0.005
+    alpha: float | str = "auto"
     eta: float = 0.0
     lam: float = 1.0
+    trace: TraceKind = "retrace"
     probabilities: ProbabilitySource = "auto"
     velocity_scale: float = 1.0
     level_edges: tuple[float, ...] | None = None
@@ -151,46 +164,9 @@ stopping times beside it."""
         return 2 * self.level + self.mode
 
 
-HELP = {
-    "log": "the log: a CSV or CSV.gz file in the format of horde.logs.format",
-    "alpha": "GQ(λ) step size α (the Fig. 1 default)",
-    "eta": "GQ(λ) ratio η of w's step size to α (irrelevant at λ = 1)",
-    "lam": "GQ(λ) trace decay λ (1: a Monte-Carlo average, no bootstrapping through aliased "
-    "states)",
-    "probabilities": "where b(a|s) comes from: log = the log's column; estimate = the log's "
-    "counts of (s, a); estimate_given_previous = counts of (s, previous action, a), for "
-    "behaviours that hold a command; auto = log if every row has one, else estimate",
-    "velocity_scale": "encoder counts per second per unit of the log's velocity column: the "
-    "level edges are 1000, 2000, ..., 6000 counts/s divided by it",
-    "level_edges": "the 6 level edges E1,...,E6 in the log's own unit, instead of "
-    "--velocity-scale: level k in 1..6 is |velocity| from E(k-1) (or above --stopped-below) "
-    "to below Ek, level 7 at or above E6",
-    "stopped_below": "|velocity| at or below this (in the log's unit) reads as standing still",
-    "wheel": "the wheel replayed from a Critterbot log (.crtrlog or .crtrlog.gz, read by "
-    "horde.logs.critterbot: velocity = MotorSpeed x 400 counts/s, ROTATE iff MotorCommand is "
-    "not 0); other logs have one wheel",
-    "level": "the velocity level of the state reported: 0 = standing still, 1..6 between "
-    "the level edges, 7 = at or above the top edge (6000 counts/s by default: the wheel at "
-    "full speed)",
-    "mode": "the desired mode of the state reported (0: STOP, 1: ROTATE)",
-    "window": "steps at the end of each stretch over which the prediction is averaged and its "
-    "change measured (at most half the stretch)",
-    "tolerance": "converged when the last two windows' mean predictions differ by less than "
-    "this fraction",
-    "agreement": "a stretch agrees when its prediction is within this fraction of the stopping "
-    "time measured in its last half (|predicted − measured| ≤ agreement × measured), and the "
-    "prediction stays inside what the log can produce",
-    "min_visits": "warn when a stretch has fewer STOP steps than this in the reported state",
-    "output": "the JSON summary to write; {log} stands for the log's name without .csv/.gz "
-    "(a Critterbot log's: with -wheelN); a "
-    "relative path is under the current directory",
-    "plot": "also draw the prediction over time against the log's measured stopping times: a "
-    "PNG beside the JSON, drawn from a CSV of the trace written there too (needs matplotlib: "
-    "pip install 'horde[plot]')",
-}
-"""the help of each setting's option"""
 CHOICES = {
     "probabilities": PROBABILITY_SOURCES,
+    "trace": TRACES,
     "level": range(8),
     "mode": range(2),
     "wheel": range(3),
@@ -208,7 +184,9 @@ def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySet
     parser.add_argument("log", type=Path, help=HELP["log"])
     for f in dataclasses.fields(ReplaySettings)[1:]:
         kind: dict[str, Any] = {"type": type(f.default), "choices": CHOICES.get(f.name)}
-        if f.name == "level_edges":
+        if f.name == "alpha":
+            kind = {"type": alpha_arg, "metavar": "{auto,ALPHA}"}
+        elif f.name == "level_edges":
             kind = {"type": parse_edges, "metavar": "E1,...,E6"}
         elif f.name == "output":
             kind = {"type": output_path}
@@ -217,6 +195,16 @@ def parse_args(argv: Sequence[str] | None = None, prog: str = PROG) -> ReplaySet
         flag = "--" + f.name.replace("_", "-")
         parser.add_argument(flag, default=f.default, help=HELP[f.name], **kind)
     return ReplaySettings(**vars(parser.parse_args(argv)))
+
+
+def alpha_arg(text: str) -> float | str:
+    """``--alpha``: ``auto`` or a number."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'auto' or a number; got {text!r}") from None
 
 
 def output_path(text: str) -> Path:
@@ -252,28 +240,30 @@ def replay(log: RobotLog, settings: ReplaySettings) -> dict[str, Any]:
 
 def _replay(
     log: RobotLog, settings: ReplaySettings
-) -> tuple[dict[str, Any], Callable[[], pd.DataFrame]]:
-    """The summary of :func:`replay` and a function that builds the per-step trace behind
-    ``--plot``."""
-    edges = settings.edges
+) -> tuple[dict[str, Any], Callable[[], pd.DataFrame], ReplaySettings]:
+    """The summary of :func:`replay`, a function that builds the per-step trace behind
+    ``--plot``, and the settings with ``alpha`` resolved (:func:`resolve_alpha`)."""
+    settings, alpha_info = resolve_alpha(log, settings)
+    edges, alpha = settings.edges, float(settings.alpha)
     try:
         result = learn_stopping_demon(
             log,
-            settings.alpha,
+            alpha,
             settings.eta,
             settings.lam,
             probabilities=settings.probabilities,
             edges=edges,
             stopped_below=settings.stopped_below,
             record=[settings.state],  # a long log's result stays small
+            trace=settings.trace,
         )
     except FloatingPointError as error:  # GQ(λ) refuses to go on once θ is non-finite
         states = seed_states(log, edges, settings.stopped_below)
         b, source = behaviour_probabilities(log, states, settings.probabilities)
-        advice = divergence_advice(log.action, b, source, settings.alpha)
+        advice = divergence_cause(log, b, source, alpha_info)
         raise DivergedError(f"the demon diverged: {error}; {advice}") from None
     b, source = result.behaviour_probability, result.probability_source
-    check_divergence(result, len(log), divergence_advice(log.action, b, source, settings.alpha))
+    check_divergence(result, len(log), divergence_cause(log, b, source, alpha_info))
     prediction = result.stop_values[:, 0]
     final = result.final_stop_values
     assert final is not None
@@ -282,10 +272,12 @@ def _replay(
     stops = StopSteps.of(log, edges, settings.stopped_below)
     whole, k = stops.times(), stops.k
     longest = float(np.nanmax(k)) if np.isfinite(k).any() else None  # the log's longest stop
-    parts = stretches(log)
+    parts, bound = stretches(log), alpha_info["largest_trace"]
     summary = {
         "state": {"level": settings.level, "mode": settings.mode, "index": settings.state},
         "probability_source": result.probability_source,
+        "trace": settings.trace,
+        "alpha": alpha_info,
         "rows": len(log),
         "step_s": round(step_s, 6),
         "levels": {
@@ -293,8 +285,8 @@ def _replay(
             "steps": level_counts(log, edges, settings.stopped_below),
         },
         "stretches": [
-            _stretch_summary(log, part, prediction, visit, stops, step_s, longest, settings)
-            for part in parts
+            _stretch_summary(log, p, prediction, visit, stops, step_s, longest, settings, bound)
+            for p in parts
         ],
         "states": [  # the demon's final answer: its values after the last update
             {
@@ -320,7 +312,7 @@ def _replay(
             }
         )
 
-    return summary, trace
+    return summary, trace, settings
 
 
 def _stretch_summary(
@@ -332,11 +324,14 @@ def _stretch_summary(
     step_s: float,
     longest: float | None,
     settings: ReplaySettings,
+    largest_trace: float = 0.0,
 ) -> dict[str, Any]:
     """The prediction at the end of one surface's rows ``start:end`` (its mean over the last W
     rows, the window the convergence test measures), the stopping times measured in their last
     half, and the trust criteria (see the module docstring); ``longest`` is the longest stop
-    measured anywhere in the log (None: none)."""
+    measured anywhere in the log (None: none); a suggested α is capped at 1/L, L the larger of
+    the stretch's longest STOP run and the log's ``largest_trace`` (so that α · trace ≤ 1,
+    :mod:`horde.logs.stepsize`)."""
     surface, start, end = part
     last = min(end, len(prediction))  # the last row has no update
     w = min(settings.window, (last - start) // 2)
@@ -347,7 +342,8 @@ def _stretch_summary(
     edge = np.flatnonzero(np.diff(np.concatenate([[0], visit[start:end], [0]]).astype(np.int8)))
     run = int((edge[1::2] - edge[::2]).max()) if edge.size else 0  # the longest STOP run
     n = int(visit[start:last].sum())
-    weight = (1.0 - settings.alpha) ** n if settings.alpha < 1 else 0.0
+    alpha = float(settings.alpha)
+    weight = (1.0 - alpha) ** n if alpha < 1 else 0.0
     out = {
         "surface": surface,
         "rows": [start, end],
@@ -363,7 +359,8 @@ def _stretch_summary(
         "stop_visits": visits,
         "too_few_visits": visits < settings.min_visits,
         "longest_stop_run": run,
-        "suggested_alpha": suggested_alpha(settings.alpha, visits, run),
+        "alpha_cap_length": (cap := max(run, math.ceil(largest_trace))),
+        "suggested_alpha": suggested_alpha(alpha, visits, cap),
         "converged": None,
         "window_steps": max(w, 0),
         "relative_change": None,
@@ -400,14 +397,26 @@ def run(settings: ReplaySettings) -> dict[str, Any]:
     fig = new_figure() if settings.plot else None  # before the work: a missing extra fails fast
     log = read_replay_log(settings.log, settings.wheel)
     if settings.probabilities == "auto" and not log.has_probabilities:
+        used = (
+            "the learning uses it (--trace importance)"
+            if settings.trace == "importance"
+            else "the learning does not need it (--trace retrace)"
+        )
         print(
             "note: the log has no behaviour_probability on every row: b(a|s) is estimated from "
             "its counts of (state, previous action, action) (--probabilities "
-            "estimate_given_previous)",
+            f"estimate_given_previous); {used}",
             file=sys.stderr,
         )
-    summary, trace = _replay(log, settings)
-    table, warnings = report(summary, settings)
+    summary, trace, resolved = _replay(log, settings)
+    a = summary["alpha"]
+    if a["given"] == "auto":
+        print(
+            f"note: --alpha auto: α = {a['value']:g} (the largest trace over a STOP run is "
+            f"{a['largest_trace']:g}; α times it: {a['alpha_times_largest_trace']:g} ≤ 1)",
+            file=sys.stderr,
+        )
+    table, warnings = report(summary, resolved)
     level, mode = settings.level, settings.mode
     warnings[:0] = level_warnings(log, settings.edges, level, mode, settings.velocity_scale)
     name = settings.log.name.removesuffix(".gz").removesuffix(".csv").removesuffix(".crtrlog")

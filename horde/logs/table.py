@@ -18,7 +18,7 @@ class ReplaySettings(Protocol):
     @property
     def log(self) -> Path: ...
     @property
-    def alpha(self) -> float: ...
+    def alpha(self) -> float | str: ...
     @property
     def tolerance(self) -> float: ...
     @property
@@ -110,15 +110,23 @@ def _stretch_warnings(p: dict[str, Any], settings: ReplaySettings) -> list[str]:
         warnings.append(
             f"{name}: short log for this α: after n = {n} visits the initial guess still "
             f"weighs (1 − α)^n > {w0:g}; suggested --alpha {p['suggested_alpha']:g} = "
-            f"min(1 − {w0:g}^(1/n), 1/L), L = {p['longest_stop_run']} the longest STOP run"
+            f"min(1 − {w0:g}^(1/n), 1/L), L = {_cap(p)}"
         )
-    elif n >= 1 and (1.0 - settings.alpha) ** n > w0:
+    elif n >= 1 and (1.0 - float(settings.alpha)) ** n > w0:
         warnings.append(
             f"{name}: short log for this α: after n = {n} visits the initial guess still "
-            f"weighs (1 − α)^n > {w0:g}, and no larger α ≤ 1/L = 1/{p['longest_stop_run']} "
-            "(L the longest STOP run) can lower it: the stretch needs more STOP visits"
+            f"weighs (1 − α)^n > {w0:g}, and no larger α ≤ 1/L, L = {_cap(p)}, can lower "
+            "it: the stretch needs more STOP visits"
         )
     return warnings
+
+
+def _cap(p: dict[str, Any]) -> str:
+    """What the suggested α's cap 1/L was made from."""
+    run, cap = p["longest_stop_run"], p.get("alpha_cap_length", p["longest_stop_run"])
+    if cap == run:
+        return f"{run} the longest STOP run"
+    return f"{cap} the log's largest trace (above the longest STOP run, {run})"
 
 
 def _per_surface(stretches: list[dict[str, Any]], steps: Any) -> list[str]:
