@@ -13,9 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from horde.logs import read_log
+from horde.logs import RobotLog, read_log
 from horde.logs.demon import learn_stopping_demon
-from horde.logs.replay import EXIT_DIVERGED, main
+from horde.logs.replay import EXIT_DIVERGED, ReplaySettings, main, replay
 from horde.logs.stepsize import auto_alpha, largest_trace
 from horde.provenance import REPO_ROOT
 
@@ -114,3 +114,14 @@ def test_largest_trace_by_hand() -> None:
         largest_trace(s, a, one, gamma, 1.5)
     with pytest.raises(ValueError, match="one shape"):
         largest_trace(s, a[:3], one, gamma, 1.0)
+
+
+def test_auto_alpha_refuses_an_importance_trace_beyond_any_float() -> None:
+    # 400 STOP steps at full speed with b = 0.01: ρ = 100 compounds to 100^400 = inf
+    n = 401
+    velocity = np.append(np.full(n - 1, 8000.0), 0.0)
+    log = RobotLog(np.arange(float(n)), velocity, np.zeros(n, np.int64), np.full(n, 0.01))
+    with pytest.raises(ValueError, match="no α keeps α times it ≤ 1; use --trace retrace"):
+        replay(log, ReplaySettings(log=Path("x.csv"), trace="importance"))
+    summary = replay(log, ReplaySettings(log=Path("x.csv")))  # retrace: κ = 1, E = 400
+    assert summary["alpha"]["largest_trace"] == 400.0 and summary["alpha"]["value"] == 0.0025

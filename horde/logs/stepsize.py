@@ -27,6 +27,8 @@ step and every feature.
 from __future__ import annotations
 
 import dataclasses
+import math
+import sys
 from typing import Any
 
 import numba as nb
@@ -114,6 +116,14 @@ def resolve_alpha(log: RobotLog, settings: Any) -> tuple[Any, dict[str, Any]]:
     n = max(len(log) - 1, 0)  # the updates: rows 0 .. T - 2
     bound = largest_trace(states[:n], action[:n], kappa[:n], gamma[:n], settings.lam)
     given = settings.alpha
+    if not math.isfinite(bound):  # ρ > 1 compounded over a long STOP run
+        if given == "auto":
+            raise ValueError(
+                "alpha 'auto': the importance trace (λ·ρ per step) grows beyond any float over "
+                "a STOP run, so no α keeps α times it ≤ 1; use --trace retrace (b not needed) or "
+                "--probabilities estimate_given_previous"
+            )
+        bound = sys.float_info.max
     if given == "auto":
         settings = dataclasses.replace(settings, alpha=auto_alpha(bound))
     alpha = float(settings.alpha)
