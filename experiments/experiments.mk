@@ -31,7 +31,7 @@ $(ROOT)/data/critterbot/results.json: $(ROOT)/data/raw/critterbot/wandering-2010
 # fig1_full_speed runs code of Fig. 1's (its Fig1Base settings, its phase spans).
 $(ROOT)/data/fig1_full_speed/results.json: $(ROOT)/experiments/fig1/run.py
 
-.PHONY: $(EXPERIMENTS) adaptation-rerun-check adaptation_study many_questions_study
+.PHONY: $(EXPERIMENTS) adaptation-rerun-check adaptation-hunt adaptation_study many_questions_study
 $(PLOTTED): %: $(ROOT)/data/%/figures.done
 critterbot: $(ROOT)/data/critterbot/results.json
 fig1:  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
@@ -45,6 +45,9 @@ critterbot:  ## the time-to-stop demon replayed on each wheel of the real Critte
 
 adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed, 10 robots
 	cd $(ROOT) && $(PY) -m experiments.adaptation.rerun_check
+
+adaptation-hunt: $(STAMP)  ## autostep_tuned on 200 robots of hunt seeds 2000, 2001 (about 5 minutes)
+	cd $(ROOT) && $(PY) -m experiments.adaptation.hunt
 
 # The experiments are independent single-core runs that each write only their own data/<name>/
 # and figures, so they run side by side, one per core (FIGURE_JOBS=1 runs them one at a time).

@@ -101,10 +101,13 @@ def test_settings_reject_bad_input() -> None:
     assert TINY.selection_seeds == [1000] and replace(TINY, seed=1).selection_seeds == [1001]
     with pytest.raises(ValueError, match="learner must be"):
         TINY.grid("td")
-    # every learner has the same α grid; autostep_tuned's holds the published autostep's
+    # every learner has the same α grid; autostep_tuned's holds the published autostep's, with
+    # ρ truncated in its traces at ρ_max = 1 (issue 19)
     grids = {n: TINY.grid(n) for n in TINY.learners}
     assert all(sorted({m.alpha for m in g}) == sorted(TINY.alphas) for g in grids.values())
-    assert set(grids["autostep"]) < set(grids["autostep_tuned"])
+    assert {replace(m, rho_max=1.0) for m in grids["autostep"]} < set(grids["autostep_tuned"])
+    assert all(m.rho_max is None for m in grids["autostep"])
+    assert all(m.rho_max == 1.0 for m in grids["autostep_tuned"])
     assert len(grids["autostep_tuned"]) == 2 * 2 * 2  # μ × ceiling × α₀
 
 
@@ -168,10 +171,10 @@ def test_selection_tunes_autostep_over_mu_and_ceiling_and_keeps_the_published_on
     settings = replace(
         TINY, learners=("gq", "autostep", "autostep_tuned"), suspended_steps=1000, wood_steps=1000
     )
-    fast = Member("autostep", 0.02, 0.1, 0.05)
+    fast = Member("autostep", 0.02, 0.1, 0.05, 1.0)
     rows = [_rows("gq", a, p, [500, 500], 0.01) for a in TINY.alphas
             for p in ("after_change", "from_scratch")]  # fmt: skip
-    for m in settings.grid("autostep_tuned"):
+    for m in [*settings.grid("autostep_tuned"), *settings.grid("autostep")]:
         steps = [100, 100] if m == fast else [300, 400 if m.alpha == 0.1 else 300]
         rows += [_rows("autostep", m.alpha, p, steps, 0.01, m)
                  for p in ("after_change", "from_scratch")]  # fmt: skip

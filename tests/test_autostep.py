@@ -125,3 +125,48 @@ def test_state_and_reset() -> None:
     np.testing.assert_array_equal(learner.step_size, [[0.1] * 3, [0.2] * 3])
     with pytest.raises(ValueError, match="read-only"):
         learner.step_size[0, 0] = 1.0
+
+
+# --- 5. the truncation of ρ in the traces (issue 19) -------------------------------------------
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rho_max_is_the_ratio_truncated_in_the_traces(backend: str) -> None:
+    """ρ_max = 1 on ratios in {0, 1, 200} is exactly the untruncated learner fed min(ρ, 1)."""
+    rng = np.random.default_rng(5)
+    d, n = 2, 4
+    truncated = AutostepGQLambda(d, n, 0.05, 0.5, 0.9, mu=0.1, rho_max=1.0, backend=backend)
+    fed = AutostepGQLambda(d, n, 0.05, 0.5, 0.9, mu=0.1, backend=backend)
+    for phi, _, r, z, gamma, phi_bar in common.random_stream(rng, 60, d, n):
+        rho = rng.choice([0.0, 1.0, 200.0], size=d)
+        np.testing.assert_array_equal(
+            truncated.update(phi, rho, r, z, gamma, phi_bar),
+            fed.update(phi, np.minimum(rho, 1.0), r, z, gamma, phi_bar),
+        )
+    for name in ("theta", "w", "e", "e_bar", "e_w", "step_size", "h", "v"):
+        np.testing.assert_array_equal(getattr(truncated, name), getattr(fed, name), err_msg=name)
+    assert truncated.rho_max[0] == 1.0 and fed.rho_max[0] == np.finfo(np.float64).max
+
+
+def _jolt(rho_max: float, backend: str) -> tuple[AutostepGQLambda, float, float]:
+    """The adaptation study's blow-up in three features: state 0 (φ̄ = φ, γ = 1, a time
+    cumulant) for 5 steps, then state 1 with ρ = 200 (a STOP in ROTATE mode) and next state 2.
+    Returns the learner, state 0's Δθ at the last step and that step's δ."""
+    learner = AutostepGQLambda(1, 3, 0.05, 0.0, 1.0, mu=0.0, rho_max=rho_max, backend=backend)
+    eye = np.eye(3)
+    for _ in range(5):
+        learner.update(eye[0], 1.0, 1.0, 0.0, 1.0, eye[0])
+    before = learner.theta[0, 0]
+    delta = learner.update(eye[1], 200.0, 1.0, 0.0, 1.0, eye[2])[0]
+    return learner, learner.theta[0, 0] - before, delta
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_large_ratio_jolts_an_inactive_feature_unless_truncated(backend: str) -> None:
+    """u_0 = ē_0 (φ_0 − γ φ̄_0) = 0 at the jolt (state 0 is neither here nor next), so M = 1
+    cannot see that ē_0 goes from 5 to 1000 and θ_0 moves by about 45 δ; with ρ_max = 1 ē_0
+    stays 5 and θ_0 moves by less than δ."""
+    free, free_move, free_delta = _jolt(math.inf, backend)
+    capped, capped_move, capped_delta = _jolt(1.0, backend)
+    assert free.e_bar[0, 0] == 1000.0 and capped.e_bar[0, 0] == 5.0
+    assert free_delta == capped_delta == 1.0  # the same past: θ_1 = θ_2 = 0
+    assert abs(free_move) > 40.0 * abs(free_delta)
+    assert 0.0 < abs(capped_move) < abs(capped_delta)

@@ -181,7 +181,8 @@ def _no_extra_arguments(rng: np.random.Generator, d: int) -> dict:
 
 def _autostep_fused_arguments(rng: np.random.Generator, d: int) -> dict:
     cap = np.array([0.02, np.inf, 0.05])  # binds for some demons (d = 3)
-    return dict(mu=rng.random(d) * 0.2, tau=100.0, alpha_max=cap)
+    rho_cap = np.array([1.0, np.inf, 0.5])  # ρ ∈ [0, 2) here: binds for some demons
+    return dict(mu=rng.random(d) * 0.2, tau=100.0, alpha_max=cap, rho_max=rho_cap)
 
 
 _GQ_HYPER = dict(eta=st.floats(0.0, 2.0), lam=st.floats(0.0, 1.0))
@@ -271,6 +272,9 @@ AUTOSTEP = LearnerSpec(
         (dict(alpha_max=np.nan), ValueError, "alpha_max"),
         (dict(alpha_max=-np.inf), ValueError, "alpha_max"),
         (dict(alpha_max="none"), TypeError, "alpha_max"),
+        (dict(rho_max=0.0), ValueError, "rho_max"),
+        (dict(rho_max=np.nan), ValueError, "rho_max"),
+        (dict(rho_max="none"), TypeError, "rho_max"),
     ),
     reset_extra=dict(mu=0.5),
     converge_extra=dict(mu=0.01),

@@ -92,15 +92,18 @@ def member_key(m: Member) -> str:
     """A member's row label in the tables, e.g. ``autostep α=0.005 μ=0.1 α_max=0.05``."""
     if m.kind != "autostep":
         return f"{m.kind} α={m.alpha:g}"
-    return f"autostep α={m.alpha:g} μ={m.mu:g} α_max={m.alpha_max:g}"
+    truncated = "" if m.rho_max is None or m.rho_max == math.inf else f" ρ_max={m.rho_max:g}"
+    return f"autostep α={m.alpha:g} μ={m.mu:g} α_max={m.alpha_max:g}{truncated}"
 
 
 def member_record(m: Member) -> dict[str, Any]:
-    """A member's settings as JSON: α (α₀), and μ and α_max (None: no ceiling) for Autostep."""
+    """A member's settings as JSON: α (α₀), and μ, α_max and ρ_max (None: none) for
+    Autostep."""
     out: dict[str, Any] = {"alpha": m.alpha}
     if m.kind == "autostep":
-        ceiling = m.alpha_max
-        out |= {"mu": m.mu, "alpha_max": None if ceiling == math.inf else ceiling}
+        ceiling, rho_max = m.alpha_max, m.rho_max
+        out |= {"mu": m.mu, "alpha_max": None if ceiling == math.inf else ceiling,
+                "rho_max": None if rho_max is None or rho_max == math.inf else rho_max}  # fmt: skip
     return out
 
 
@@ -159,6 +162,7 @@ def learner_results(report: pd.DataFrame, settings: AdaptationSettings) -> dict[
             "alpha": alpha,
             "mu": float(first["mu"]) if is_autostep else None,
             "alpha_max": _finite(float(first["alpha_max"])) if is_autostep else None,
+            "rho_max": _finite(float(first["rho_max"])) if is_autostep else None,
             "convergence_after_change_steps_mean": after["convergence_steps_mean"],
             "convergence_after_change_ci95": after["convergence_steps_ci95"],
             "n_converged": after["n_converged"],

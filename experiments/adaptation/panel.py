@@ -34,12 +34,14 @@ LEARNERS: dict[str, Callable[..., Learner]] = {
 @dataclass(frozen=True)
 class Member:
     """One learner of a panel: its class (a key of :data:`LEARNERS`), α (Autostep: α₀) and,
-    for Autostep only, μ and the ceiling α_max on every step size (``inf``: none)."""
+    for Autostep only, μ, the ceiling α_max on every step size (``inf``: none) and the
+    truncation ρ_max of ρ in its traces (None or ``inf``: none)."""
 
     kind: str
     alpha: float
     mu: float | None = None
     alpha_max: float | None = None
+    rho_max: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in LEARNERS:
@@ -56,12 +58,19 @@ class Member:
             raise ValueError(
                 f"autostep needs mu >= 0 and alpha_max > 0; got {self.mu!r}, {self.alpha_max!r}"
             )
+        if self.rho_max is not None and not (autostep and self.rho_max > 0):
+            raise ValueError(
+                f"rho_max is set for autostep only, > 0; got kind={self.kind!r}, "
+                f"rho_max={self.rho_max!r}"
+            )
 
     def extra(self) -> dict[str, float]:
         """The class's keyword arguments beyond (α, η, λ)."""
         if self.kind != "autostep":
             return {}
-        return {"mu": float(self.mu), "alpha_max": float(self.alpha_max)}  # type: ignore[arg-type]
+        rho_max = float("inf") if self.rho_max is None else float(self.rho_max)
+        return {"mu": float(self.mu), "alpha_max": float(self.alpha_max),  # type: ignore[arg-type]
+                "rho_max": rho_max}  # fmt: skip
 
 
 class LearnerPanel:

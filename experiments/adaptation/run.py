@@ -19,7 +19,12 @@ from experiments.adaptation.analysis import (
     select_settings,
 )
 from experiments.adaptation.panel import LearnerPanel, Member, panel_factory
-from experiments.adaptation.settings import PUBLISHED_MU, PUBLISHED_TAU, AdaptationSettings
+from experiments.adaptation.settings import (
+    PUBLISHED_MU,
+    PUBLISHED_TAU,
+    TUNED_RHO_MAX,
+    AdaptationSettings,
+)
 from experiments.common.convergence import convergence_step, relative_error, stop_truths
 from experiments.common.files import command_line, write_run_outputs
 from experiments.common.selection import selection_record
@@ -103,6 +108,7 @@ def run_panel(
                 member=member_key(member),
                 mu=np.nan if member.mu is None else member.mu,
                 alpha_max=np.nan if member.alpha_max is None else member.alpha_max,
+                rho_max=np.nan if member.rho_max is None else member.rho_max,
                 **_exits(settings, err, live_cut[start:stop], q)))  # fmt: skip
             curves.append(_curve_rows(settings, name, member.alpha, label, err))
     return pd.concat(rows, ignore_index=True), pd.concat(curves, ignore_index=True)
@@ -224,6 +230,8 @@ FIXED = {
     "autostep.tau": f"{PUBLISHED_TAU:g}, {_MAHMOOD}",
     "autostep.alpha_max": "none (the published Autostep has no ceiling)",
     "autostep_tuned.tau": f"{PUBLISHED_TAU:g}, {_MAHMOOD}",
+    "autostep_tuned.rho_max": f"{TUNED_RHO_MAX:g}, Retrace's truncation c = λ min(1, ρ) (Munos"
+    ", Stepleton, Harutyunyan & Bellemare 2016; issue 19)",
     "lam": "1, Fig. 1's demon (seed paper)",
     "eta": "0, moot at λ = 1",
     "band": "0.05, the issue's (issue 11) convergence band",

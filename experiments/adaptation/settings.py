@@ -29,6 +29,10 @@ LEARNER_NAMES = ("gq", "true_online", "autostep", "autostep_tuned")
 #: τ = 10⁴" recommended for every problem) and no ceiling on the step sizes
 PUBLISHED_MU = 0.01
 PUBLISHED_TAU = 1e4
+#: ``autostep_tuned``'s truncation of ρ in its traces, c = γλ min(ρ, 1): Retrace's (Munos et
+#: al. 2016), tree backup's for this deterministic target; without it a ρ = 200 step jolts
+#: the trace of a state not active then, where Autostep's normaliser cannot see it (issue 19)
+TUNED_RHO_MAX = 1.0
 
 
 @dataclass(frozen=True)
@@ -131,7 +135,7 @@ class AdaptationSettings:
         if learner == "autostep":
             return [Member("autostep", a, PUBLISHED_MU, math.inf) for a in self.alphas]
         if learner == "autostep_tuned":
-            return [Member("autostep", a, mu, math.inf if c is None else c)
+            return [Member("autostep", a, mu, math.inf if c is None else c, TUNED_RHO_MAX)
                     for mu in self.autostep_mus for c in self.autostep_ceilings
                     for a in self.alphas]  # fmt: skip
         raise ValueError(f"learner must be one of {LEARNER_NAMES}; got {learner!r}")

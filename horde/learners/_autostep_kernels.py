@@ -19,13 +19,15 @@ from horde.learners._true_online_kernels import _begin, _demon_rows, _dots, _end
 def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, norms_out, delta_out):
     """One Autostep true online GQ(λ) step for all demons, in place; returns as
     true_online_step. state: (9, D, n), rows θ, w, e, ē, e^w, Δθ, α (step sizes), h, v.
-    params: (10, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max."""
+    params: (11, D), rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max, ρ_max
+    (ρ is truncated at ρ_max in the traces)."""
     step_size, h_all, v_all = state[6], state[7], state[8]  # α, h, v
     n_demons, n = state.shape[1], state.shape[2]
     f_phi, f_pbar = _begin(phi, phi_idx, pbar, pbar_idx, mode, scratch)
     # ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t: the transition, rows 0 to 4 in both kernels
     rho, r, z, g_tp1, gamma_t = params[0], params[1], params[2], params[3], params[4]
     eta_all, lam, mu_all, inv_tau, alpha_max = params[5], params[6], params[7], params[8], params[9]
+    rho_max = params[10]
     bad = -1
     for d in range(n_demons):
         x, xb, th, wd, ed, ebd, ewd, dth = _demon_rows(state, f_phi, f_pbar, d)
@@ -33,7 +35,7 @@ def autostep_step(state, phi, phi_idx, pbar, pbar_idx, mode, scratch, params, no
         hd = h_all[d]
         vd = v_all[d]
         lam_d = lam[d]
-        c = gamma_t[d] * lam_d * rho[d]
+        c = gamma_t[d] * lam_d * min(rho[d], rho_max[d])
         g = g_tp1[d]
         # Pass 1: the dot products (ē_t formed but not stored).
         th_phi, th_pbar, dth_phi, e_phi, ew_phi, w_phi, w_ebar = _dots(

@@ -12,7 +12,7 @@ Each call to :meth:`AutostepGQLambda.update` does, for every demon and every fea
 .. code-block:: text
 
     δ_t      = r_{t+1} + (1 − γ_{t+1}) z_{t+1} + γ_{t+1} θ_tᵀ φ̄_{t+1} − θ_tᵀ φ_t
-    c_t      = γ_t λ ρ_t
+    c_t      = γ_t λ min(ρ_t, ρ_max)                              ρ_max = ∞: GQ(λ)'s trace
     ē_t      = φ_t + c_t ē_{t−1}                                 accumulating trace
     u_i      = ē_{t,i} (φ_{t,i} − γ_{t+1} φ̄_{t+1,i})             Autostep's x_i²
     g_i      = δ_t ē_{t,i} h_i                                   Autostep's δ x_i h_i
@@ -36,6 +36,20 @@ as in TIDBD (Kearney, Veeriah, Travnik, Pilarski & Sutton, 2019). μ = 0 gives t
 method with fixed α as long as M = 1. A known weakness: a feature with φ_{t,i} = φ̄_{t+1,i}
 and γ = 1 has u_i = 0, so M does not bound its α_i; in the time-to-stop trials (issue 11)
 μ ≥ 0.07 let some demons diverge. The ceiling ``alpha_max`` (ours; default ∞) made that rarer.
+
+A second weakness, and the one the adaptation study met (issue 19: seed 2001, robot 77 of
+100): M and the decay of h see only the features active at t and t + 1, but the trace of an
+inactive feature i is multiplied by ρ_t too. A STOP taken by an ε = 0.01 behaviour in ROTATE
+mode has ρ_t = 200, so ē_i of the state left a few steps earlier jumps from 5 to 1010 while
+u_i = 0 (φ_{t,i} = φ̄_{t+1,i} = 0): M = 1, and the next δs move θ_i by about 200 α_i δ each
+(there a prediction of 19.7 fell to 10.1 in one step, 20.3 being the truth). Autostep had by
+then annealed α_i to 0.0015, so the error was still 26 % 6000 steps later. No step-size rule
+that looks at the current features can see it: it is the importance ratio's variance in the
+trace. ``rho_max`` truncates the ratio in the trace, c_t = γ_t λ min(ρ_t, ρ_max), as Retrace
+(Munos, Stepleton, Harutyunyan & Bellemare 2016, c = λ min(1, ρ)) and, for a deterministic
+target policy, where min(1, ρ) = π(a_t|s_t), tree backup (Precup, Sutton & Singh 2000) do; δ_t
+already bootstraps from π's expected next features φ̄, so for tabular features the fixed point
+is still Q^π, and with ρ_max = 1 ē_i grows by at most 1 a step.
 
 Symbols: ``step_size`` the paper's α_i, ``alpha`` α_0 (their α_i(0)), ``mu`` μ, ``tau`` τ,
 ``h``, ``v`` their h_i, v_i, ``theta`` θ (their w); the rest as :mod:`horde.learners.true_online`.
@@ -70,17 +84,20 @@ class AutostepGQLambda(LinearLearnerBase):
       mu: μ ≥ 0, Autostep's meta step size (0: fixed step sizes); scalar or (D,).
       tau: τ > 0, the time scale of v's decay; scalar or (D,).
       alpha_max: a ceiling on every step size, > 0 (``inf``: none); scalar or (D,).
+      rho_max: the truncation of ρ in the traces, > 0 (``inf``: none, GQ(λ)'s traces;
+        1: Retrace's); scalar or (D,).
       backend: ``"numba"`` (fused, default) or ``"numpy"`` (the plain reference).
 
     Attributes:
       theta, w, e, e_bar, e_w, theta_change: as :class:`~horde.learners.TrueOnlineGQLambda`'s.
       step_size: (D, n), the α_i used by the last update (read-only).
       h, v: (D, n), Autostep's h_i and v_i (read-only).
-      alpha, eta, lam, mu, tau, alpha_max: (D,) arrays, read-only.
+      alpha, eta, lam, mu, tau, alpha_max, rho_max: (D,) arrays, read-only.
       steps: number of updates since construction or :meth:`reset`.
 
     Checkpoints: as :class:`~horde.learners.TrueOnlineGQLambda`'s; the state also holds
-    ``step_size``, ``h`` and ``v``, and the settings ``mu``, ``tau`` and ``alpha_max``.
+    ``step_size``, ``h`` and ``v``, and the settings ``mu``, ``tau``, ``alpha_max`` and
+    ``rho_max``.
     """
 
     _kernel = staticmethod(autostep_step)
@@ -98,24 +115,20 @@ class AutostepGQLambda(LinearLearnerBase):
         tau: ArrayLike = 1e4,
         alpha_max: ArrayLike = float("inf"),
         backend: str = "numba",
+        rho_max: ArrayLike = float("inf"),
     ) -> None:
-        # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max
-        self._allocate(n_demons, n_features, backend, 9, 10)
+        # parameter rows ρ_t, r_{t+1}, z_{t+1}, γ_{t+1}, γ_t, η, λ, μ, 1/τ, α_max, ρ_max
+        self._allocate(n_demons, n_features, backend, 9, 11)
         d = self.n_demons
         self._alpha0 = per_demon("alpha", alpha, d, 0.0, INF, True)
         self._eta = per_demon("eta", eta, d, 0.0, INF, False)
         lam_ = per_demon("lam", lam, d, 0.0, 1.0, False)
         mu_ = per_demon("mu", mu, d, 0.0, INF, False)
         self._tau = per_demon("tau", tau, d, 0.0, INF, True)
-        ceiling: ArrayLike = alpha_max  # ∞ means none; the kernel takes the largest float
-        if isinstance(alpha_max, float | int | np.ndarray | list) and not isinstance(
-            alpha_max, bool
-        ):
-            arr = np.asarray(alpha_max)
-            if arr.dtype.kind in "iuf":
-                ceiling = np.where(np.isposinf(arr), np.finfo(np.float64).max, arr)
-        self._alpha_max = per_demon("alpha_max", ceiling, d, 0.0, INF, True)
+        self._alpha_max = per_demon("alpha_max", _finite_ceiling(alpha_max), d, 0.0, INF, True)
+        self._rho_max = per_demon("rho_max", _finite_ceiling(rho_max), d, 0.0, INF, True)
         self._params[5], self._params[9] = self._eta, self._alpha_max
+        self._params[10] = self._rho_max
         self._params[6], self._params[7], self._params[8] = lam_, mu_, 1.0 / self._tau
         self.reset()
 
@@ -132,6 +145,12 @@ class AutostepGQLambda(LinearLearnerBase):
         "The ceiling on every step size per demon, shape (D,), read-only (the largest float"
         " when there is none).",
     )
+    rho_max = ArrayField(
+        "_rho_max",
+        None,
+        "The truncation of ρ in the traces per demon, shape (D,), read-only (the largest float"
+        " when there is none).",
+    )
     e = state_row(2, "e, shape (D, n): the dutch trace of θ (A_t inside).", settable=False)
     e_bar = state_row(3, "ē, shape (D, n): the accumulating trace.", settable=False)
     e_w = state_row(4, "e^w, shape (D, n): the dutch trace of w.", settable=False)
@@ -141,12 +160,13 @@ class AutostepGQLambda(LinearLearnerBase):
 
     def settings(self) -> dict[str, object]:
         """The constructor's arguments, as plain values and (D,) float64 copies (``alpha``
-        is α_0; ``alpha_max`` the largest float where there is no ceiling)."""
+        is α_0; ``alpha_max`` and ``rho_max`` the largest float where there is none)."""
         return {
             **super().settings(),
             "mu": np.array(self.mu),
             "tau": np.array(self.tau),
             "alpha_max": np.array(self.alpha_max),
+            "rho_max": np.array(self.rho_max),
         }
 
     def _check_state(self, arrays: Mapping[str, NDArray[np.float64]]) -> None:
@@ -163,7 +183,8 @@ class AutostepGQLambda(LinearLearnerBase):
 
     def _step_numpy(self, x: NDArray, xb: NDArray, delta: NDArray) -> tuple[NDArray, NDArray]:
         """The reference step: the module docstring's equations as numpy expressions."""
-        rho_t, r_tp1, z_tp1, gamma_tp1, gamma_t, eta, lam, mu, inv_tau, alpha_max = self._params
+        (rho_t, r_tp1, z_tp1, gamma_tp1, gamma_t, eta, lam, mu, inv_tau, alpha_max,
+         rho_max) = self._params  # fmt: skip
         theta, w, e, e_bar, e_w, d_theta, alpha, h, v = self._state
         col = np.newaxis
         x2 = np.broadcast_to(x, theta.shape)
@@ -171,7 +192,7 @@ class AutostepGQLambda(LinearLearnerBase):
         delta[:] = (
             r_tp1 + (1.0 - gamma_tp1) * z_tp1 + gamma_tp1 * rowdot(theta, xb) - rowdot(theta, x)
         )
-        c = gamma_t * lam * rho_t
+        c = gamma_t * lam * np.minimum(rho_t, rho_max)
         e_bar_t = x2 + c[:, col] * e_bar
         u = e_bar_t * (x2 - gamma_tp1[:, col] * xb2)
         grad = delta[:, col] * e_bar_t * h
@@ -197,3 +218,13 @@ class AutostepGQLambda(LinearLearnerBase):
         e[...], e_bar[...], e_w[...], d_theta[...] = e_t, e_bar_t, e_w_t, step
         v[...], alpha[...] = v_new, alpha_t
         return step, alpha_t
+
+
+def _finite_ceiling(value: ArrayLike) -> ArrayLike:
+    """A ceiling with ∞ (none) as the largest float, which the kernel takes; anything that is
+    not a number is passed on for :func:`per_demon` to refuse, naming the argument."""
+    if isinstance(value, float | int | np.ndarray | list) and not isinstance(value, bool):
+        arr = np.asarray(value)
+        if arr.dtype.kind in "iuf":
+            return np.where(np.isposinf(arr), np.finfo(np.float64).max, arr)
+    return value
