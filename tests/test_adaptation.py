@@ -360,17 +360,20 @@ def test_claim_answer(committed: dict[str, Any]) -> None:
     lo, hi = b["speedup_after_change_ci95"]
     assert lo <= b["speedup_after_change"] <= hi
     assert committed["best_speedup_after_change_ci95"] == [lo, hi]
-    # "Answer: no" ⇔ the issue's bar (a 5× restricted-mean speed-up, 80 % converged, the error)
+    # "Answer: yes" ⇔ the issue's bar (a 5× restricted-mean speed-up, 80 % converged, the error)
     assert committed["meets_bar"] is all(committed["checks"].values())
     # "The restricted mean speed-ups at the shorter horizons (the table) are smaller."
     means = {n: L[n]["after_change"]["restricted_means"] for n in ("gq", best)}
     horizons = list(means["gq"])
     ratios = [means["gq"][h] / means[best][h] for h in horizons]
     assert ratios == sorted(ratios) and ratios[-1] == pytest.approx(b["speedup_after_change"])
-    # "the ratio is below it (5×), and its interval reaches 5 / stays below 5" (conditional);
-    # "Autostep at its published settings … is slower than GQ(λ)" etc. are conditional on the
-    # intervals too; the verdict words follow the interval, so check the one the data give
-    assert b["speedup_after_change"] < 5 and committed["meets_bar"] is False
+    # "the ratio is above it (5×), but its interval starts below 5" / "below it …" (conditional
+    # on the data; since issue 19's truncated traces the point estimate passes 5× and the bar's
+    # checks hold, but the interval does not exclude less); "Autostep at its published settings
+    # … is slower than GQ(λ)" etc. are conditional on the intervals too; the verdict words
+    # follow the interval, so check the one the data give
+    assert b["speedup_after_change"] >= 5 and committed["meets_bar"] is True
+    assert lo < 5 and committed["speedup_ci_above_5"] is False
     published = L["autostep"]["speedup_after_change_ci95"]
     assert published[1] < 1  # slower: the published μ does not help here
     assert L["true_online"]["speedup_after_change_ci95"][0] > 1
