@@ -15,7 +15,7 @@ export PYTHONPATH := $(ROOT)$(if $(PYTHONPATH),:$(PYTHONPATH))
 export HORDE_RUNS_DIR := $(ROOT)/data
 export HORDE_FIGURES_DIR := $(ROOT)/figures
 
-.PHONY: help venv test lint typecheck pytest figures data paper bench clean
+.PHONY: help venv test test-slow lint typecheck pytest figures data paper bench clean
 
 help:  ## list the targets
 	@grep -hE '^[a-z0-9_-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
@@ -36,8 +36,11 @@ lint: $(STAMP)  ## ruff lint and format check
 typecheck: $(STAMP)  ## mypy over horde/ and experiments/
 	cd $(ROOT) && $(VENV)/bin/mypy
 
-pytest: $(STAMP)  ## the test suite alone
-	cd $(ROOT) && $(PY) -m pytest -q
+pytest: $(STAMP)  ## the test suite alone (without the tests marked slow: make test-slow)
+	cd $(ROOT) && $(PY) -m pytest -q -m "not slow"
+
+test-slow: $(STAMP)  ## the tests marked slow (minutes each; CI runs them after make test)
+	cd $(ROOT) && $(PY) -m pytest -q -m slow
 
 test: lint typecheck pytest  ## everything CI checks: ruff, mypy, pytest
 

@@ -25,3 +25,7 @@ def pytest_configure(config: pytest.Config) -> None:
         "markers", "subprocess: runs an experiment's CLI in a subprocess (seconds, not minutes)"
     )
     config.addinivalue_line("markers", "fuzz: hypothesis fuzzing of the public API")
+    config.addinivalue_line(
+        "markers",
+        "slow: minutes of CPU; `make test` leaves them out, `make test-slow` (run by CI) runs them",
+    )

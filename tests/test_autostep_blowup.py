@@ -7,7 +7,8 @@ without the truncation of ρ in the traces its prediction falls from 19.7 to 10.
 left, where Autostep's normaliser cannot see it; see :mod:`horde.learners.autostep`), and it
 ends the suspended phase 26 % below the truth of 20.3; with ρ_max = 1 it ends within the 5 %
 band. Both run on the very same stream, so the test fails if the fix is undone. It runs the
-whole study setup for 100 robots (a minute or two on one core).
+whole study setup for 100 robots (minutes of CPU: marked slow, so `make test` leaves it out and
+CI runs it with `make test-slow`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ def final_errors() -> dict[str, float]:
     return dict(zip(mine["learner"], mine["final_error"].astype(float), strict=True))
 
 
+@pytest.mark.slow
 def test_the_robot_that_blew_up_ends_within_the_band_with_the_truncated_trace(
     final_errors: dict[str, float],
 ) -> None:
@@ -43,6 +45,7 @@ def test_the_robot_that_blew_up_ends_within_the_band_with_the_truncated_trace(
     assert final_errors["truncated"] <= AdaptationSettings().band
 
 
+@pytest.mark.slow
 def test_the_same_robot_without_the_truncation_still_blows_up(
     final_errors: dict[str, float],
 ) -> None:

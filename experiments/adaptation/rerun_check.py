@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -77,7 +77,9 @@ def main(check: CheckSettings) -> int:
         results = json.loads(run_study(settings).read_text())["adaptation"]
     record = outcome(check, results)
     seeds = [check.seed, *settings.selection_seeds]
-    metadata = run_metadata(settings, seeds, check=check)
+    # the study ran in a temporary folder, removed: its path would make the record differ
+    # from one rerun to the next, so the record names it by what it was
+    metadata = run_metadata(replace(settings, out_dir=Path("temporary")), seeds, check=check)
     atomic_write_json(check.output, {"rerun_check": record, "metadata": metadata})
     ok, speedup = record["passes"], record["best_speedup_after_change"]
     print(f"adaptation rerun (seed {check.seed}, {check.n_seeds} robots): best new learner "
