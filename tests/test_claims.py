@@ -295,13 +295,14 @@ def test_fig1_settings_are_chosen_by_the_recorded_rule_on_an_unreported_seed(
 
 
 # --- the report's summary (paper/report.md.j2, "What we found, in short") ---------------------
-def test_summary_adaptation_is_faster_but_not_5x(results: dict[str, Any]) -> None:
+def test_summary_adaptation_is_faster_and_says_whether_5x_is_established(results: dict[str, Any]) -> None:
     a = results["adaptation"]
     low = a["best_speedup_after_change_ci95"][0]
     assert a["best_new_learner"] == "autostep_tuned"  # "Autostep with μ and its ceiling tuned"
-    # "faster, but not 5×": the interval starts above 1 and below 5 (since issue 19's truncated
-    # traces the point estimate is above 5, so 5× is not established rather than ruled out)
-    assert 1 < low < 5 and not a["speedup_ci_above_5"]
+    # "faster": the interval starts above 1; the heading's "5×" clause follows the estimate and
+    # whether the interval clears 5 (the template's three cases)
+    assert 1 < low
+    assert a["speedup_ci_above_5"] is (low >= 5)
     tuned, gq = (a["learners"][k]["after_change"]["km_median_steps"]["median"]
                  for k in ("autostep_tuned", "gq"))  # fmt: skip
     assert tuned < gq
