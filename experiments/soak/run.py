@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 from typing import Any
 
@@ -14,11 +15,12 @@ from experiments.common.files import command_line
 from experiments.paths import REPO_ROOT
 from experiments.report import markdown, render
 from experiments.soak.monitor import Monitor
-from experiments.soak.settings import RESULTS_NAME, SoakSettings
+from experiments.soak.settings import RESULTS_NAME, LearnerName, SoakSettings
 from horde._state import rng_state, saved_int, set_rng_state
 from horde.checkpoint import load_state, remove_checkpoint, restore_parts, save_state
 from horde.features import OneHotStateAction
 from horde.horde import Horde
+from horde.learners import GQLambda, RetraceGQ, TreeBackupGQ
 from horde.progress import progress
 from horde.provenance import atomic_write, atomic_write_json, machine_facts, run_metadata
 from horde.questions import (
@@ -30,6 +32,7 @@ from horde.questions import (
 )
 from horde.robot.behaviours import TaskQLearning, sample_actions
 from horde.robot.stopping import StoppingDemons
+from horde.robot.truth import empirical_stopping_steps
 from horde.robot.wheel import N_LEVELS, ROTATE, STOP, WheelBatch, desired_mode
 
 TEMPLATE = REPO_ROOT / "paper" / "soak.md.j2"
@@ -37,6 +40,35 @@ TEMPLATE = REPO_ROOT / "paper" / "soak.md.j2"
 _PERIOD = 100
 MODES = [int(m) for m in desired_mode(np.arange(_PERIOD))]
 RUNS = ("fig1_stream", "horde")
+#: how far past its bound a demon's |θ| may end (issue 19: "past twice their bound")
+BOUND_FACTOR = 2.0
+PAST_KEY = "demons_beyond_twice_answer_bound"
+
+
+class _StopTreeBackup(TreeBackupGQ):
+    """GTB(λ) for the time-to-stop demon, whose target π = STOP is deterministic: π(a_t|s_t) =
+    1{a_t = STOP} = 1{ρ_t > 0} (ρ_t = 1{a_t = STOP} / b(a_t|s_t)), so ``pi`` comes from ρ_t
+    (:class:`~horde.robot.stopping.StoppingDemons` passes only ρ_t)."""
+
+    def update(
+        self, phi: Any, rho: Any, r: Any, z: Any, gamma: Any, phi_bar: Any, *, pi: Any = None
+    ) -> np.ndarray:
+        if pi is None:
+            pi = (np.asarray(rho, dtype=np.float64) > 0).astype(np.float64)
+        return super().update(phi, rho, r, z, gamma, phi_bar, pi=pi)
+
+
+def learner_class(name: LearnerName, *, stream: bool = False) -> type[GQLambda]:
+    """The learner ``name`` (:data:`~experiments.soak.settings.LEARNERS`); ``stream``: the one
+    for the time-to-stop demon (tree backup with π from ρ)."""
+    classes: dict[str, type[GQLambda]] = {
+        "gq": GQLambda,
+        "retrace": RetraceGQ,
+        "tree_backup": _StopTreeBackup if stream else TreeBackupGQ,
+    }
+    if name not in classes:
+        raise ValueError(f"learner must be one of {tuple(classes)}; got {name!r}")
+    return classes[name]
 
 
 class _SoakRun:
@@ -69,7 +101,10 @@ class _Fig1Stream(_SoakRun):
     def __init__(self, settings: SoakSettings) -> None:
         super().__init__(settings.seed, settings.epsilon, settings.behaviour_step_size)
         demon = settings.stream_demon
-        self.demons = StoppingDemons(1, demon.alpha, demon.eta, demon.lam)
+        self.demons = StoppingDemons(
+            1, demon.alpha, demon.eta, demon.lam,
+            learner=learner_class(settings.learner, stream=True),
+        )  # fmt: skip
         self.parts["demons"] = self.demons
         self._rows = np.zeros(1, np.int64)
 
@@ -90,7 +125,23 @@ class _Fig1Stream(_SoakRun):
         return self.demons.learner.theta
 
     def extra(self) -> dict[str, Any]:
-        return {"prediction_level7_stop": float(self.demons.stop_values()[0, 2 * 7 + STOP])}
+        return {
+            "prediction_level7_stop": float(self.demons.stop_values()[0, 2 * 7 + STOP]),
+            "largest_true_answer": largest_stream_answer(),
+        }
+
+
+def largest_stream_answer(n_rollouts: int = 100) -> float:
+    """The largest true answer of the time-to-stop demon on either surface: from the steady
+    ROTATE speed, the most steps over ``n_rollouts`` encoder phases until a zero reading with
+    STOP held (:func:`~horde.robot.truth.empirical_stopping_steps`), plus one: Q(s, ROTATE) =
+    1 + E[steps to stop after one more ROTATE], and no wheel state spins faster than steady."""
+    longest = 0
+    for surface in ("wood", "suspended"):
+        noise = WheelBatch(surface, 1, rng=np.random.default_rng(0)).params.encoder_noise
+        counts = empirical_stopping_steps(surface, n_seeds=n_rollouts, noise=noise).counts
+        longest = max(longest, *counts)
+    return float(1 + longest)
 
 
 class _HordeRun(_SoakRun):
@@ -101,10 +152,13 @@ class _HordeRun(_SoakRun):
     def __init__(self, settings: SoakSettings) -> None:
         super().__init__(settings.seed + 1, settings.horde_epsilon, settings.behaviour_step_size)
         demon = settings.horde_demon
+        learner = learner_class(settings.learner)
         self.horde = Horde(
             OneHotStateAction((8, 2), 2), horde_questions(settings.horde_questions),
-            alpha=demon.alpha, eta=demon.eta, lam=demon.lam,
-            share_traces=True,  # one trace per (π, γ, λ): the grouped kernel, the same bits
+            alpha=demon.alpha, eta=demon.eta, lam=demon.lam, learner=learner,
+            # one trace per (π, γ, λ): the grouped kernel, the same bits; the bounded learners
+            # have no grouped kernel with a gradient correction (η > 0)
+            share_traces=learner is GQLambda or demon.eta == 0,
         )  # fmt: skip
         self.answer_bounds = answer_bounds(settings.horde_questions)
         self.parts["horde_learner"] = self.horde.learner  # a Horde's only state
@@ -128,16 +182,40 @@ class _HordeRun(_SoakRun):
         return self.horde.theta
 
     def extra(self) -> dict[str, Any]:
-        """The demon with the largest |θ| at the end, and the bound on its true answer."""
+        """The demon with the largest |θ| at the end, the bound on its true answer, and the
+        demons that end past twice their bound (:func:`demons_past_bound`)."""
         largest = np.abs(self.horde.theta).max(axis=1)
         i = int(largest.argmax())
+        past = demons_past_bound(self.horde.theta, self.answer_bounds)
+        bounds = np.asarray(self.answer_bounds)
+        positive = bounds > 0
         return {
             "largest_theta_demon": self.horde.questions[i].name,
             "largest_theta_demon_answer_bound": self.answer_bounds[i],
-            "demons_beyond_twice_answer_bound": int(
-                (largest > 2.0 * np.asarray(self.answer_bounds)).sum()
+            "demons_beyond_twice_answer_bound": int(past.sum()),
+            "demons_beyond_twice_answer_bound_names": [
+                self.horde.questions[d].name for d in np.flatnonzero(past)
+            ],
+            # over the demons with a bound > 0 (a 0 bound is past it at any θ ≠ 0, counted above)
+            "max_abs_theta_over_bound": round(
+                float((largest[positive] / bounds[positive]).max()), 6
             ),
         }
+
+
+def demons_past_bound(
+    theta: np.ndarray, bounds: list[float] | np.ndarray, factor: float = BOUND_FACTOR
+) -> np.ndarray:
+    """(D,) bool: whether demon d's largest |θ_d,i| exceeds ``factor`` × ``bounds[d]``.
+
+    With one-hot features each θ_d,i is demon d's answer for one (state, action), so no exact
+    θ exceeds the bound (:func:`answer_bounds`); ``theta`` is (D, n)."""
+    theta, bounds = np.asarray(theta), np.asarray(bounds, dtype=np.float64)
+    if theta.ndim != 2 or bounds.shape != (theta.shape[0],):
+        raise ValueError(
+            f"theta must be (D, n) and bounds (D,); got shapes {theta.shape} and {bounds.shape}"
+        )
+    return np.abs(theta).max(axis=1) > factor * bounds
 
 
 def checkpoint_path(settings: SoakSettings, name: str) -> Path:
@@ -153,7 +231,7 @@ def _soak(run: _Fig1Stream | _HordeRun, settings: SoakSettings, total: int) -> d
     monitor = Monitor(settings.memory, run.theta)
     parts = {**run.parts, "monitor": monitor}
     path, kind = checkpoint_path(settings, run.name), f"soak {run.name}"
-    skip = ("out_dir", "table", "checkpoint_every")
+    skip = ("out_dir", "table", "checkpoint_every", "beside")
     identity = {k: v for k, v in dataclasses.asdict(settings).items() if k not in skip}
     saved = load_state(path, kind, identity)
     first = 0
@@ -250,6 +328,15 @@ def format_kb(n_bytes: float | None) -> str:
     return "n/a" if n_bytes is None else f"{n_bytes / 1e3:+.0f}"
 
 
+#: how the table names each learner
+LEARNER_LABELS = {"gq": "GQ(λ)", "retrace": "gradient Retrace", "tree_backup": "GTB(λ)"}
+
+
+def learner_of(results: dict[str, Any]) -> str:
+    """The learner a results file ran (``gq`` for files written before the setting)."""
+    return str(results["settings"].get("learner", "gq"))
+
+
 def runs(results: dict[str, Any]) -> pd.DataFrame:
     """One row per run: its length, speed, memory and whether it stayed finite and flat."""
     labels = {
@@ -258,6 +345,7 @@ def runs(results: dict[str, Any]) -> pd.DataFrame:
     }
     return pd.DataFrame(
         {
+            "learner": LEARNER_LABELS[learner_of(results)],
             "run": label,
             "steps": f"{r['steps']:,}",
             "wall time [s]": f"{r['wall_time_s']:.0f}",
@@ -275,15 +363,62 @@ def runs(results: dict[str, Any]) -> pd.DataFrame:
     )
 
 
+def beside_results(results: dict[str, Any]) -> dict[str, Any] | None:
+    """The results file ``results`` names in ``settings.beside`` (repo-relative), if it exists
+    and ran another learner; else None."""
+    name = results["settings"].get("beside")
+    path = None if name is None else REPO_ROOT / name
+    if path is None or not path.exists():
+        return None
+    other: dict[str, Any] = json.loads(path.read_text())
+    return None if learner_of(other) == learner_of(results) else other
+
+
+def knowledge(files: list[dict[str, Any]], largest_answer: float) -> pd.DataFrame:
+    """One row per learner: the horde's demons past twice their bound and its largest
+    |θ| / bound; the stream's largest sampled |θ| against twice its largest true answer
+    (``largest_answer``, the same wheel for every learner)."""
+    rows = []
+    for r in files:
+        horde, stream = r["horde"], r["fig1_stream"]
+        over = horde.get("max_abs_theta_over_bound")
+        sampled = stream["max_abs_theta_sampled"]
+        rows.append({
+            "learner": LEARNER_LABELS[learner_of(r)],
+            "stream, horde steps": f"{stream['steps']:,}, {horde['steps']:,}",
+            f"horde demons past {BOUND_FACTOR:g}× bound": f"{horde[PAST_KEY]}"
+            f" of {r['settings']['horde_questions']}",
+            "horde max abs θ / bound": "n/a" if over is None else f"{over:.3g}",
+            "stream largest sampled abs θ": f"{sampled:.4g}",
+            f"stream: within {BOUND_FACTOR:g}× largest answer ({BOUND_FACTOR * largest_answer:g})":
+            "yes" if sampled <= BOUND_FACTOR * largest_answer else "NO",
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
 def render_table(results: dict[str, Any]) -> str:
-    """``paper/soak.md`` from the results file's content (template ``paper/soak.md.j2``)."""
+    """``paper/soak.md`` from the results file's content and the file it names in
+    ``settings.beside`` (template ``paper/soak.md.j2``)."""
     s = results["settings"]
+    other = beside_results(results)
+    files = [results] if other is None else [other, results]
+    largest_answer = results["fig1_stream"].get("largest_true_answer")
     # the runs that were stopped and resumed, with their number of processes
     resumed = {
         k: len(results[k]["segments"]) for k in RUNS if len(results[k].get("segments", ())) > 1
     }
     extra = {
-        "runs": markdown(runs(results)),
+        "runs": markdown(pd.concat([runs(r) for r in files], ignore_index=True)),
+        "knowledge": None if largest_answer is None else markdown(knowledge(files, largest_answer)),
+        "learner": LEARNER_LABELS[learner_of(results)],
+        "beside": None
+        if other is None
+        else {
+            "learner": LEARNER_LABELS[learner_of(other)],
+            "file": s["beside"],
+            "commit": other["metadata"]["git_commit"],
+        },
+        "bound_factor": BOUND_FACTOR,
         "memory": s.get("memory", s),  # results written before memory had its own group
         "full": SoakSettings(),
         "resumed": resumed,

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from experiments.common.stream import BEHAVIOUR_EPSILON, DemonSettings, check_positive_int
-from experiments.paths import REPO_ROOT, RUNS_DIR
+from experiments.paths import DATA_DIR, REPO_ROOT, RUNS_DIR
 
 #: The results file (not ``results.json``: the report merges those, and the soak is no result).
 RESULTS_NAME = "soak_results.json"
+#: GQ(λ)'s own full soak, shown beside a bounded learner's (:attr:`SoakSettings.beside`).
+GQ_RESULTS = DATA_DIR / "soak" / "soak_results_gq.json"
+#: The learners the soak can run: GQ(λ) (ρ_t in its trace), gradient Retrace (κ_t = λ min(1,
+#: ρ_t)) and gradient tree backup (κ_t = λ π(a_t|s_t)); see :mod:`horde.learners.bounded`.
+LearnerName = Literal["gq", "retrace", "tree_backup"]
+LEARNERS: tuple[LearnerName, ...] = ("gq", "retrace", "tree_backup")
 
 
 @dataclass(frozen=True)
@@ -37,6 +44,9 @@ class SoakSettings:
 
     seed: int = 0
     """seed of both runs' wheel noise, behaviour and action draws"""
+    learner: LearnerName = "retrace"
+    """both runs' learner (the stream's time-to-stop demon and every horde demon), with the α,
+    η, λ below: gq (GQ(λ)), retrace (gradient Retrace) or tree_backup (GTB(λ))"""
     stream_steps: int = 10_000_000
     """control steps of the Fig. 1 stream (half on wood, then half suspended)"""
     stream_demon: DemonSettings = field(default_factory=DemonSettings)
@@ -64,8 +74,13 @@ class SoakSettings:
     """where soak_results.json goes"""
     table: Path = REPO_ROOT / "paper" / "soak.md"
     """where the markdown table goes"""
+    beside: Path | None = GQ_RESULTS
+    """another soak's results file, shown beside this one's in the table (default GQ(λ)'s own
+    full soak); none: only this one's"""
 
     def __post_init__(self) -> None:
+        if self.learner not in LEARNERS:
+            raise ValueError(f"learner must be one of {LEARNERS}; got {self.learner!r}")
         for name in ("stream_steps", "horde_steps", "horde_questions"):
             check_positive_int(name, getattr(self, name))
         every, sample_every = self.checkpoint_every, self.memory.sample_every
