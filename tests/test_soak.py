@@ -6,6 +6,7 @@ import dataclasses
 import json
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import pytest
 from experiments import soak
 from experiments.soak import monitor as soak_monitor
 from experiments.soak import run as soak_run
+from horde.learners import GQLambda, RetraceGQ, TreeBackupGQ
 from horde.provenance import REPO_ROOT
 
 SMALL = dict(
@@ -43,6 +45,7 @@ def test_a_small_soak_runs_finite_and_writes_its_table(tmp_path: Path) -> None:
     on_disk = json.loads((tmp_path / soak.RESULTS_NAME).read_text())
     assert (tmp_path / "soak.md").read_text() == soak.render_table(on_disk)
     assert on_disk["settings"]["stream_steps"] == 3000
+    assert on_disk["settings"]["learner"] == "retrace"  # recorded, as every setting
 
 
 def test_memory_growth_after_warm_up_fails_the_soak(
@@ -322,10 +325,83 @@ def test_the_first_checkpoint_is_saved_before_memory_at_start_is_read(
     assert "save" in events[:first_rss]
 
 
-def test_the_soak_horde_shares_one_trace_per_policy_and_gamma() -> None:
-    """The soak's horde takes the grouped kernel (Horde(share_traces=True)): one trace per
-    (π, γ, λ) group, far fewer than one per demon."""
-    learner = soak_run._HordeRun(soak.SoakSettings()).horde.learner
+def test_the_gq_soak_horde_shares_one_trace_per_policy_and_gamma() -> None:
+    """GQ(λ)'s soak horde takes the grouped kernel (Horde(share_traces=True)): one trace per
+    (π, γ, λ) group, far fewer than one per demon; a bounded learner with η > 0 has none."""
+    learner = soak_run._HordeRun(soak.SoakSettings(learner="gq")).horde.learner
     groups = learner.trace_groups
     assert groups is not None
     assert 1 < len(np.unique(groups)) < learner.n_demons / 10
+    assert soak_run._HordeRun(soak.SoakSettings()).horde.learner.trace_groups is None
+
+
+@pytest.mark.parametrize(
+    ("name", "cls"),
+    [("gq", GQLambda), ("retrace", RetraceGQ), ("tree_backup", TreeBackupGQ)],
+)
+def test_the_learner_setting_reaches_both_runs_learners(name: str, cls: type) -> None:
+    settings = soak_settings(SMALL | {"learner": name})
+    stream = soak_run._Fig1Stream(settings).demons.learner
+    horde = soak_run._HordeRun(settings).horde.learner
+    for learner in (stream, horde):
+        assert isinstance(learner, cls)
+        # GQLambda's subclasses are the bounded ones: "gq" must give GQ(λ) itself
+        assert (type(learner) is GQLambda) == (name == "gq")
+        assert learner.eta.tolist() == [0.0 if learner is stream else 0.1] * learner.n_demons
+    with pytest.raises(ValueError, match="learner must be one of"):
+        soak.SoakSettings(learner="td")  # type: ignore[arg-type]
+
+
+def _stream_theta(learner: str, steps: int = 3000) -> np.ndarray:
+    run = soak_run._Fig1Stream(soak_settings(SMALL | {"learner": learner}))
+    uniforms = run.action_rng.random((steps, 1))
+    for t in range(steps):
+        run.step(t, uniforms[t])
+    return run.theta().copy()
+
+
+def test_the_stream_learners_differ_as_their_traces_do() -> None:
+    """π = STOP is deterministic, so Retrace's κ = λ min(1, ρ) and tree backup's κ = λ π(a|s)
+    are both λ 1{a = STOP}: the same θ, bit for bit (tree backup's π comes from ρ); GQ(λ)'s
+    trace carries ρ = 1/b, and its θ differs."""
+    retrace = _stream_theta("retrace")
+    np.testing.assert_array_equal(_stream_theta("tree_backup"), retrace)
+    assert np.abs(_stream_theta("gq") - retrace).max() > 1e-3
+
+
+def test_demons_past_twice_their_bound_are_counted_on_a_planted_horde() -> None:
+    bounds = [1.0, 2.0, 0.0, 5.0, 3.0]
+    theta = np.array(
+        [
+            [0.5, 2.0],  # exactly twice its bound: not past it
+            [4.1, 0.0],  # past
+            [0.0, 0.1],  # a 0 bound: past at any θ ≠ 0
+            [1.0, -11.0],  # past, by a negative entry
+            [-6.0, 5.9],  # exactly twice, negative: not past
+        ]
+    )
+    assert soak_run.demons_past_bound(theta, bounds).tolist() == [False, True, True, True, False]
+    with pytest.raises(ValueError, match="bounds"):
+        soak_run.demons_past_bound(theta, bounds[:3])
+    # the horde run reports them: count, names and the largest |θ| / bound (over bounds > 0)
+    run = soak_run._HordeRun(soak_settings(SMALL | {"horde_questions": 5}))
+    run.answer_bounds = bounds
+    run.horde = SimpleNamespace(theta=theta, questions=run.horde.questions)  # type: ignore[assignment]
+    extra = run.extra()
+    names = [q.name for q in run.horde.questions]
+    assert extra["demons_beyond_twice_answer_bound"] == 3
+    assert extra["demons_beyond_twice_answer_bound_names"] == [names[1], names[2], names[3]]
+    assert extra["max_abs_theta_over_bound"] == pytest.approx(11.0 / 5.0)
+    assert extra["largest_theta_demon"] == names[3]
+
+
+def test_gq_beside_the_soak_ran_the_same_settings_but_the_learner() -> None:
+    """The page sets GQ(λ)'s own soak beside the bounded learner's: a fair comparison needs
+    the same α, η, λ, ε, seed and questions (a short soak may differ in its run lengths)."""
+    results = json.loads((REPO_ROOT / "data" / "soak" / soak.RESULTS_NAME).read_text())
+    gq = soak_run.beside_results(results)
+    assert gq is not None and soak_run.learner_of(gq) == "gq" != soak_run.learner_of(results)
+    differs = soak_run.differing_settings(gq, results)
+    assert "learner" in differs
+    assert set(differs) <= {"learner", "stream_steps", "horde_steps"}
+    assert soak_run.differing_settings(results, results) == []

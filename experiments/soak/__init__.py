@@ -10,6 +10,12 @@ resident memory (``VmRSS``), sampled every ``memory.sample_every`` steps, must g
 ``memory.max_growth_bytes`` from its value after ``memory.warmup_steps``. Results go to
 ``data/soak/soak_results.json`` and ``paper/soak.md``.
 
+Both runs learn with ``learner`` (issue 19): ``retrace`` (gradient Retrace, the default),
+``tree_backup`` (GTB(λ)) or ``gq`` (GQ(λ)), see :mod:`horde.learners.bounded`. The table sets
+``beside`` (GQ(λ)'s own soak, ``data/soak/soak_results_gq.json``) next to this run, and gives
+for each the horde's demons whose |θ| ends past twice their bound (max |cumulant| / (1 − γ))
+and the stream's largest sampled |θ| against twice its largest true answer.
+
 Every ``checkpoint_every`` steps a run saves its state to ``soak_checkpoint_<run>.npz``
 (:mod:`horde.checkpoint`); a rerun of the same settings after a kill resumes from it and writes
 the results an uninterrupted soak would, but for what is measured of the machine

@@ -374,6 +374,15 @@ def beside_results(results: dict[str, Any]) -> dict[str, Any] | None:
     return None if learner_of(other) == learner_of(results) else other
 
 
+def differing_settings(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    """The settings two results files ran with differently (not where they wrote, nor how
+    often they saved; a file from before a setting had its default)."""
+    defaults = {"learner": "gq", "beside": None}
+    skip = ("out_dir", "table", "checkpoint_every", "beside")
+    sa, sb = (defaults | r["settings"] for r in (a, b))
+    return [k for k in sorted(sa.keys() | sb.keys()) if k not in skip and sa.get(k) != sb.get(k)]
+
+
 def knowledge(files: list[dict[str, Any]], largest_answer: float) -> pd.DataFrame:
     """One row per learner: the horde's demons past twice their bound and its largest
     |θ| / bound; the stream's largest sampled |θ| against twice its largest true answer
@@ -417,6 +426,7 @@ def render_table(results: dict[str, Any]) -> str:
             "learner": LEARNER_LABELS[learner_of(other)],
             "file": s["beside"],
             "commit": other["metadata"]["git_commit"],
+            "differs_in": differing_settings(other, results),
         },
         "bound_factor": BOUND_FACTOR,
         "memory": s.get("memory", s),  # results written before memory had its own group
