@@ -379,7 +379,9 @@ def differing_settings(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     often they saved; a file from before a setting had its default)."""
     defaults = {"learner": "gq", "beside": None}
     skip = ("out_dir", "table", "checkpoint_every", "beside")
-    sa, sb = (defaults | r["settings"] for r in (a, b))
+    # files written before memory had its own group hold its fields flat
+    sa, sb = (defaults | r["settings"] | r["settings"].get("memory", {}) for r in (a, b))
+    sa.pop("memory", None), sb.pop("memory", None)
     return [k for k in sorted(sa.keys() | sb.keys()) if k not in skip and sa.get(k) != sb.get(k)]
 
 
