@@ -295,7 +295,7 @@ def test_fig1_settings_are_chosen_by_the_recorded_rule_on_an_unreported_seed(
 
 
 # --- the report's summary (paper/report.md.j2, "What we found, in short") ---------------------
-def test_summary_adaptation_is_faster_and_says_whether_5x_is_established(results: dict[str, Any]) -> None:
+def test_summary_adaptation_is_faster_and_says_if_5x_holds(results: dict[str, Any]) -> None:
     a = results["adaptation"]
     low = a["best_speedup_after_change_ci95"][0]
     assert a["best_new_learner"] == "autostep_tuned"  # "Autostep with μ and its ceiling tuned"
