@@ -99,6 +99,11 @@ class IntrinsicReward:
             raise ValueError(f"{name} must be {sign} {low:g}; got minimum {x.min()!r}")
         return x
 
+    def update(self, value: Any) -> Array:
+        """The (B,) reward for one step's per-demon quantities ``value`` (B, D), or (B, D, n)
+        for :class:`StepSizeChange` (each subclass says which quantity it reads)."""
+        raise NotImplementedError(f"{type(self).__name__} does not define update")
+
     def settings(self) -> dict[str, Any]:
         """The constructor's arguments, JSON values."""
         return {"n_robots": self.n_robots, "n_demons": self.n_demons}
@@ -117,9 +122,13 @@ class IntrinsicReward:
                 f"state must have the keys {sorted(expected)}; got {sorted(map(str, state))}"
             )
         steps = state["n_steps"]
-        if not isinstance(steps, np.ndarray) or steps.shape != () or steps.dtype != np.int64:
-            raise ValueError(f"state['n_steps'] must be a 0-d int64 array; got {describe(steps)}")
-        if int(steps) < 0:
+        if isinstance(steps, np.ndarray) and steps.shape == () and steps.dtype == np.int64:
+            steps = int(steps)  # as get_state gives it; a checkpoint file gives a plain int
+        if isinstance(steps, bool) or not isinstance(steps, int):
+            raise ValueError(
+                f"state['n_steps'] must be an int or a 0-d int64 array; got {describe(steps)}"
+            )
+        if steps < 0:
             raise ValueError(f"state['n_steps'] must be >= 0; got {int(steps)}")
         staged = {key: getattr(self, key).copy() for key in self._state_arrays}
         for key, target in staged.items():
@@ -129,7 +138,7 @@ class IntrinsicReward:
         self._check_state(staged)
         for key, target in staged.items():
             setattr(self, key, target)
-        self.n_steps = int(steps)
+        self.n_steps = steps
 
     def _check_state(self, staged: dict[str, Array]) -> None:
         """Extra constraints on a restored state (none by default)."""
@@ -221,8 +230,9 @@ class UnexpectedDemonError(IntrinsicReward):
     Modayil & Sutton (2014, "Surprise and curiosity for big data robotics", AAAI workshop):
     UDE = |δ̄ / (√var[δ] + ε)|, δ̄ a short exponential average and var[δ] over a long window;
     the variance is West's (1979) exponentially weighted one (Finch 2009). For i.i.d. zero-mean
-    noise of any size δ̄ has variance β/(2 − β) var δ, so UDE stays about √(β/(2 − β)) per
-    demon (0.23 at β = 0.1): it is bounded for an unlearnable noisy target and large for a
+    noise of any size δ̄ has variance β/(2 − β) var δ, so UDE's root mean square stays about
+    √(β/(2 − β)) per demon (0.23 at β = 0.1; its mean, for Gaussian δ, √(2/π) times that:
+    0.18): it is bounded for an unlearnable noisy target and large for a
     bias that the noise does not explain. Unverified against Linke et al.'s exact windows.
 
     Args:

@@ -28,6 +28,7 @@ from experiments.common.stream import (
     record_stream,
     run_stream,
 )
+from experiments.curiosity.rewards import IntrospectiveCuriosity, IntrospectiveDemon
 from experiments.curiosity.run import Distractors
 from experiments.stopping_curve.behaviour import RandomBursts
 from horde.learners.gq import GQLambda
@@ -83,6 +84,11 @@ CASES = {
         lambda: CuriosityQLearning(weight=0.5, curiosity_scale=0.1),
         {"sources": True, "guard": 2.0, "wheel": NOISY},
     ),
+    # an introspective reward: its statistics, its Autostep distractors and their generator
+    "introspective+distractors": (
+        lambda: CuriosityQLearning(weight=0.5, curiosity_scale=1.0),
+        {"introspective": "unexpected_demon_error"},
+    ),
 }
 
 
@@ -91,6 +97,11 @@ def _stream(case: str, observers: list[StreamObserver], **kwargs: Any) -> dict[s
     make_behaviour, extra = CASES[case]
     sources = [Distractors(2, DEMON)] if extra.get("sources") else []
     guard = DivergenceGuard(extra["guard"]) if "guard" in extra else None
+    if "introspective" in extra:
+        kwargs["learner"] = IntrospectiveDemon().learner
+        kwargs["curiosity_reward"] = IntrospectiveCuriosity(
+            extra["introspective"], 2, IntrospectiveDemon(), DEMON.eta
+        )
     rec = record_stream(
         make_behaviour(),
         PHASES,

@@ -198,6 +198,17 @@ class CuriositySource(Protocol):
     def step(self, step: StreamStep) -> FloatArray: ...
 
 
+class CuriosityReward(Protocol):
+    """What replaces the demon's own r_c = ‖Δθ‖ (the seed's Eq. 1): ``start`` before step 0
+    with the batch, the demon's feature count and its own random stream, then ``step`` reads
+    each step after the demon's update (``step.delta`` set, ``step.curiosity`` not yet) and
+    returns each robot's r_c, (B,); the :class:`CuriositySource` shares are added to it."""
+
+    def start(self, batch_size: int, n_features: int, rng: np.random.Generator) -> None: ...
+
+    def step(self, step: StreamStep) -> FloatArray: ...
+
+
 class DivergenceGuard:
     """A demon whose |θ| exceeds ``bound`` has diverged: its learner rows are reset to 0 (so the
     batch's arithmetic stays finite) and ``diverged_at[b]`` keeps the first such step (−1)."""
@@ -274,15 +285,17 @@ def run_stream(
     divergence: DivergenceGuard | None = None,
     observers: Sequence[StreamObserver] = (),
     checkpoint: StreamCheckpoint | None = None,
+    curiosity_reward: CuriosityReward | None = None,
 ) -> StoppingDemons:
-    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons."""
+    """Run B robots through ``phases`` (e.g. wood, then suspended); returns the demons. r_c is
+    the demon's ‖Δθ‖ (Eq. 1) unless ``curiosity_reward`` gives it, plus every source's share."""
     if not phases:
         raise ValueError("phases must hold at least one Phase; got none")
     total = sum(p.steps for p in phases)
     steps = np.arange(total + 1)
     modes = np.asarray(desired_mode(steps, task.rotate_steps, task.stop_steps), np.int64)
     parts = _start(behaviour, phases[0].surface, batch_size, seed, demon, wheel, features,
-                   learner, curiosity_sources, divergence, modes[0])  # fmt: skip
+                   learner, curiosity_sources, divergence, modes[0], curiosity_reward)  # fmt: skip
     robots, demons, at = parts["wheel"], parts["demons"], parts["stream"]
     for i, observer in enumerate(observers):
         observer.on_start(total, batch_size, features.n_states)
@@ -290,7 +303,8 @@ def run_stream(
     if checkpoint is not None:
         settings = stream_settings(seed, batch_size, phases, demon=demon, wheel=wheel, task=task,
             behaviour=behaviour, features=features, learner=learner, observers=observers,
-            curiosity_sources=curiosity_sources, divergence=divergence)  # fmt: skip
+            curiosity_sources=curiosity_sources, divergence=divergence,
+            curiosity_reward=curiosity_reward)  # fmt: skip
         checkpoint.resume(settings, parts)
     rows, resumed_at, phase_end = np.arange(batch_size), at.t, 0
     for index, phase in enumerate(phases):
@@ -321,7 +335,7 @@ def run_stream(
                 task_reward=(action == modes[t]).astype(np.float64),
                 delta=np.zeros(0), curiosity=np.zeros(0), demons=demons,
             )  # fmt: skip
-            _learn(step, curiosity_sources, divergence)
+            _learn(step, curiosity_sources, divergence, curiosity_reward)
             behaviour.observe(at.state, action, step.task_reward, step.curiosity,
                               step.next_state, t)  # fmt: skip
             for observer in observers:
@@ -339,11 +353,15 @@ def _learn(
     step: StreamStep,
     curiosity_sources: Sequence[CuriositySource],
     divergence: DivergenceGuard | None,
+    curiosity_reward: CuriosityReward | None = None,
 ) -> None:
     """The demon's update, r_c (with every extra source's) and the divergence check of a step."""
     step.delta = step.demons.update(step.demon_state, step.action, step.behaviour_probability,
                                     step.reading, step.next_demon_state)  # fmt: skip
-    curiosity = step.demons.curiosity()
+    if curiosity_reward is None:
+        curiosity = step.demons.curiosity()
+    else:
+        curiosity = curiosity_reward.step(step)
     for source in curiosity_sources:
         curiosity = curiosity + source.step(step)
     step.curiosity = curiosity
@@ -363,6 +381,7 @@ def _start(
     curiosity_sources: Sequence[CuriositySource],
     divergence: DivergenceGuard | None,
     mode: IntArray,
+    curiosity_reward: CuriosityReward | None = None,
 ) -> dict[str, Any]:
     """The wheels, the loop's position, the demons and each hook, started (each with its own
     random stream), by the names of their checkpoint parts."""
@@ -380,6 +399,10 @@ def _start(
     if divergence is not None:
         divergence.start(batch_size)
         parts["divergence"] = divergence
+    if curiosity_reward is not None:  # its stream is spawned after the others, which it leaves
+        child = np.random.SeedSequence(seed).spawn(4 + len(curiosity_sources))[-1]
+        curiosity_reward.start(batch_size, demons.n_features, np.random.default_rng(child))
+        parts["curiosity_reward"] = curiosity_reward
     return parts | {"demons": demons}
 
 

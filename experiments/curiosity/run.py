@@ -25,6 +25,7 @@ from experiments.common.stream import (
     record_stream,
 )
 from experiments.curiosity.analysis import finite_or_none, study, summarise
+from experiments.curiosity.rewards import IntrospectiveCuriosity
 from experiments.curiosity.settings import (
     PHASES,
     SELECTION_PREFIX,
@@ -175,7 +176,17 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     wheel = dataclasses.replace(settings.wheel, encoder_noise=noise)
     guard = DivergenceGuard(settings.divergence_bound)
     per_robot = settings.n_distractors if settings.condition == "distractors" else 0
-    sources = [Distractors(per_robot, settings.demon)] if per_robot else []
+    introspective: dict[str, Any] = {}
+    if settings.reward == "eq1_fixed":  # the seed's Eq. 1 from the fixed-α demon, as ever
+        sources = [Distractors(per_robot, settings.demon)] if per_robot else []
+    else:  # Autostep demons, the distractors among them, and the reward over them all
+        sources = []
+        introspective = {
+            "learner": settings.introspective.learner,
+            "curiosity_reward": IntrospectiveCuriosity(
+                settings.reward, per_robot, settings.introspective, settings.demon.eta
+            ),
+        }
     rec = record_stream(
         behaviour,
         settings.phases,
@@ -186,6 +197,7 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
         settings.task,
         curiosity_sources=sources,
         divergence=guard,
+        **introspective,
     )
     truth_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(5)[4])
     out: dict[str, Any] = {"behaviour": settings.behaviour, "condition": settings.condition}

@@ -18,6 +18,7 @@ from experiments.common.stream import (
     check_in,
     check_positive_int,
 )
+from experiments.curiosity.rewards import REWARDS, IntrospectiveDemon, RewardName
 from experiments.paths import RUNS_DIR
 from horde.robot.behaviours import (
     Alternation,
@@ -118,6 +119,11 @@ class RunSettings:
     """noise-predicting demons per robot in the "distractors" condition"""
     divergence_bound: float = 1e6
     """|θ| above this is divergence (stopping times are tens of steps)"""
+    reward: RewardName = "eq1_fixed"
+    """the curiosity reward: eq1_fixed, the seed's Eq. 1 from the fixed-α demon; or one from
+    introspective (Autostep) demons (experiments/curiosity/rewards.py)"""
+    introspective: IntrospectiveDemon = field(default_factory=IntrospectiveDemon)
+    """the Autostep settings of the introspective demons (unused by eq1_fixed)"""
 
     def __post_init__(self) -> None:
         check_in("band", self.band, "(0, 1)")
@@ -136,10 +142,18 @@ class RunSettings:
         if not 0 <= self.encoder_noise < 1:
             raise ValueError(f"encoder_noise must be in [0, 1); got {self.encoder_noise!r}")
         check_in("divergence_bound", self.divergence_bound, "> 0")
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {list(REWARDS)}; got {self.reward!r}")
 
     @property
     def r_c_scale(self) -> float:
-        return float(self.demon.alpha) if self.curiosity_scale is None else self.curiosity_scale
+        """What r_c is divided by: ``curiosity_scale``, or by default the step size behind ‖Δθ‖
+        (the demon's α for eq1_fixed, α₀ for eq1_autostep) and 1 for every other reward."""
+        if self.curiosity_scale is not None:
+            return self.curiosity_scale
+        if self.reward == "eq1_fixed":
+            return float(self.demon.alpha)
+        return self.introspective.alpha0 if self.reward == "eq1_autostep" else 1.0
 
     @property
     def phases(self) -> list[Phase]:

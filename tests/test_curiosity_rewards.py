@@ -1,0 +1,78 @@
+"""experiments.curiosity.rewards: r_c from introspective (Autostep) demons (issue 22)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pytest
+
+import experiments.curiosity.run as runs
+import experiments.curiosity.settings as cs
+from experiments.common.stream import DemonSettings, Phase, StreamRecord, record_stream
+from experiments.curiosity.rewards import REWARDS, IntrospectiveCuriosity, IntrospectiveDemon
+from horde.robot.behaviours import CuriosityQLearning
+
+SHORT = cs.RunSettings(batch_size=3, wood_steps=150, suspended_steps=150, min_hold_steps=20,
+                       behaviour="curiosity_q")  # fmt: skip
+PHASES = [Phase("wood", 150), Phase("suspended", 100)]
+DEMON = DemonSettings()
+
+
+def _record(**kwargs: Any) -> StreamRecord:
+    behaviour = CuriosityQLearning(weight=1.0, curiosity_scale=IntrospectiveDemon().alpha0)
+    return record_stream(behaviour, PHASES, 3, 5, DEMON, **kwargs)
+
+
+def test_eq1_from_autostep_demons_alone_is_the_streams_own_eq1_of_them() -> None:
+    """Without distractors, eq1_autostep is Σ over one demon of ‖Δθ‖₂: exactly what the stream
+    computes itself from an Autostep demon. The curiosity learner acts on r_c, so any
+    difference in r_c would show in the actions."""
+    demon = IntrospectiveDemon()
+    own = _record(learner=demon.learner)
+    eq1 = IntrospectiveCuriosity("eq1_autostep", 0, demon, 0.0)
+    given = _record(learner=demon.learner, curiosity_reward=eq1)
+    for field in dataclasses.fields(own):
+        np.testing.assert_array_equal(getattr(given, field.name), getattr(own, field.name),
+                                      err_msg=field.name)  # fmt: skip
+
+
+@pytest.mark.parametrize("reward", [r for r in REWARDS if r != "eq1_fixed"])
+def test_every_reward_drives_a_run_and_the_distractors_enter_it(reward: str) -> None:
+    clean = runs.run(dataclasses.replace(SHORT, reward=reward), 3)
+    fooled = runs.run(dataclasses.replace(SHORT, reward=reward, condition="distractors"), 3)
+    for result in (clean, fooled):
+        assert result["diverged_at"] == [-1, -1, -1]
+        for phase in cs.PHASES:
+            assert all(np.isfinite(e) for e in result[phase]["all_states"]["mean_error"])
+    assert clean != fooled  # the distractors' columns change r_c, so the behaviour
+    assert clean != runs.run(SHORT, 3)  # and the reward is not the fixed-α demon's Eq. 1
+
+
+def test_the_distractors_are_columns_of_the_reward() -> None:
+    reward = IntrospectiveCuriosity("bayesian_surprise", 4, IntrospectiveDemon(), 0.0)
+    reward.start(3, 32, np.random.default_rng(0))
+    state = reward.get_state()
+    assert state["reward/mean"].shape == (3, 5)  # 1 time-to-stop demon + 4 distractors
+    assert reward._distractors is not None and reward._distractors.theta.shape == (12, 32)
+
+
+def test_bad_rewards_and_settings_are_named() -> None:
+    with pytest.raises(ValueError, match="reward must be one of"):
+        cs.RunSettings(reward="novelty")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="eq1_fixed is the stream's own r_c"):
+        IntrospectiveCuriosity("eq1_fixed", 0, IntrospectiveDemon(), 0.0)
+    with pytest.raises(ValueError, match="n_distractors must be >= 0"):
+        IntrospectiveCuriosity("eq1_autostep", -1, IntrospectiveDemon(), 0.0)
+    with pytest.raises(ValueError, match="mu must be"):
+        IntrospectiveDemon(mu=-0.1)
+
+
+def test_the_default_scale_follows_the_step_size_behind_the_reward() -> None:
+    assert SHORT.r_c_scale == DEMON.alpha  # eq1_fixed: the fixed demon's α
+    assert dataclasses.replace(SHORT, reward="eq1_autostep").r_c_scale == 0.02  # α₀
+    assert dataclasses.replace(SHORT, reward="unexpected_demon_error").r_c_scale == 1.0
+    assert (
+        dataclasses.replace(SHORT, reward="error_reduction", curiosity_scale=0.5).r_c_scale == 0.5
+    )
