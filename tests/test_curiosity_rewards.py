@@ -25,17 +25,18 @@ def _record(**kwargs: Any) -> StreamRecord:
     return record_stream(behaviour, PHASES, 3, 5, DEMON, **kwargs)
 
 
-def test_eq1_from_autostep_demons_alone_is_the_streams_own_eq1_of_them() -> None:
-    """Without distractors, eq1_autostep is Σ over one demon of ‖Δθ‖₂: exactly what the stream
-    computes itself from an Autostep demon. The curiosity learner acts on r_c, so any
-    difference in r_c would show in the actions."""
+def test_eq1_from_the_introspective_twin_is_eq1_of_an_autostep_demon_and_judges_none() -> None:
+    """Without distractors, eq1_autostep is ‖Δθ‖₂ of the Autostep twin: exactly the r_c of a
+    stream whose own demon is Autostep, so the robots act alike step for step (a curiosity
+    learner acts on r_c, so any difference in r_c would show in the actions). The judged demon
+    stays the fixed-α one: its values are those of the fixed-α demon under these actions."""
     demon = IntrospectiveDemon()
     own = _record(learner=demon.learner)
-    eq1 = IntrospectiveCuriosity("eq1_autostep", 0, demon, 0.0)
-    given = _record(learner=demon.learner, curiosity_reward=eq1)
-    for field in dataclasses.fields(own):
-        np.testing.assert_array_equal(getattr(given, field.name), getattr(own, field.name),
-                                      err_msg=field.name)  # fmt: skip
+    twin = _record(curiosity_reward=IntrospectiveCuriosity("eq1_autostep", 0, demon, 0.0))
+    for name in ("action", "behaviour_probability", "level", "ticks", "rho"):
+        np.testing.assert_array_equal(getattr(twin, name), getattr(own, name), err_msg=name)
+    assert not np.array_equal(twin.stop_values, own.stop_values)  # judged: fixed α, not Autostep
+    assert np.abs(twin.stop_values).max() > 0
 
 
 @pytest.mark.parametrize("reward", [r for r in REWARDS if r != "eq1_fixed"])

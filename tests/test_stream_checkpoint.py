@@ -98,7 +98,6 @@ def _stream(case: str, observers: list[StreamObserver], **kwargs: Any) -> dict[s
     sources = [Distractors(2, DEMON)] if extra.get("sources") else []
     guard = DivergenceGuard(extra["guard"]) if "guard" in extra else None
     if "introspective" in extra:
-        kwargs["learner"] = IntrospectiveDemon().learner
         kwargs["curiosity_reward"] = IntrospectiveCuriosity(
             extra["introspective"], 2, IntrospectiveDemon(), DEMON.eta
         )

@@ -4,10 +4,13 @@ demons that predict pure noise.
 
 ``"eq1_fixed"`` is today's study: the seed's Eq. 1 from the fixed-α GQ(λ) demon, computed by
 the stream itself (and the distractors' share by :class:`~experiments.curiosity.run.Distractors`);
-no object here is used for it. Every other reward uses *introspective* demons (Linke et al.
-2020): Autostep GQ(λ) (:class:`~horde.learners.AutostepGQLambda`), whose step sizes fall once a
-prediction is learned, for the time-to-stop demon and for every distractor alike, and one of
-:mod:`horde.intrinsic`'s rewards over the columns D = 1 + n_distractors:
+no object here is used for it. Every other reward comes from *introspective* demons (Linke et
+al. 2020): Autostep GQ(λ) (:class:`~horde.learners.AutostepGQLambda`), whose step sizes fall
+once a prediction is learned. An introspective twin of the time-to-stop demon learns the same
+question from the same steps beside it, and every distractor is introspective too; one of
+:mod:`horde.intrinsic`'s rewards is computed over their columns D = 1 + n_distractors. The
+demon that is judged (whose convergence the study measures) stays the fixed-α GQ(λ) demon of
+every other behaviour, so a reward changes only what the robot does, never what is judged:
 
 ==========================  ===========================================  ======================
 reward                      r_c of robot b (Σ over its D demons)         :mod:`horde.intrinsic`
@@ -43,7 +46,8 @@ from horde.intrinsic import (
     WeightChange,
 )
 from horde.learners import AutostepGQLambda
-from horde.robot.encoding import STOP, state_action_index, stop_rho
+from horde.robot.encoding import N_ACTIONS, STOP, state_action_index, stop_rho
+from horde.robot.stopping import StoppingDemons
 from horde.sparse import SparseFeatures
 
 __all__ = ["REWARDS", "IntrospectiveCuriosity", "IntrospectiveDemon", "RewardName"]
@@ -109,12 +113,18 @@ def _intrinsic(reward: str, n_robots: int, n_demons: int, n_features: int) -> In
 
 
 class IntrospectiveCuriosity:
-    """A :class:`~experiments.common.stream.CuriosityReward`: r_c from the Autostep time-to-stop
-    demon and ``n_distractors`` Autostep distractors per robot (``demon`` their settings; λ =
-    0 and η the demon's for the distractors, whose γ is 0), by ``reward``."""
+    """A :class:`~experiments.common.stream.CuriosityReward`: r_c by ``reward`` from an Autostep
+    twin of the time-to-stop demon (η = ``eta`` and λ = ``lam``, the judged demon's) and
+    ``n_distractors`` Autostep distractors per robot (η = ``eta``, λ = 0: their γ is 0), all at
+    the settings ``demon``."""
 
     def __init__(
-        self, reward: str, n_distractors: int, demon: IntrospectiveDemon, eta: float
+        self,
+        reward: str,
+        n_distractors: int,
+        demon: IntrospectiveDemon,
+        eta: float,
+        lam: float = 1.0,
     ) -> None:
         if reward not in REWARDS or reward == "eq1_fixed":
             _intrinsic(reward, 1, 1, 1)  # raises the ValueError that names the choices
@@ -126,7 +136,9 @@ class IntrospectiveCuriosity:
         self.n_distractors = n_distractors
         self.demon = demon
         self.eta = eta
+        self.lam = lam
         self._intrinsic: IntrinsicReward | None = None
+        self._twin: StoppingDemons | None = None
         self._distractors: AutostepGQLambda | None = None
         self._rng = np.random.default_rng(0)
 
@@ -134,16 +146,21 @@ class IntrospectiveCuriosity:
         k, d = self.n_distractors, self.demon
         self._batch, self._n_features, self._rng = batch_size, n_features, rng
         self._intrinsic = _intrinsic(self.reward, batch_size, 1 + k, n_features)
+        n_states = n_features // N_ACTIONS
+        self._twin = StoppingDemons(
+            batch_size, d.alpha0, self.eta, self.lam, n_states=n_states, learner=d.learner
+        )
         if k:
             self._distractors = d.learner(batch_size * k, n_features, None, self.eta, 0.0)
             self._zeros = np.zeros(batch_size * k)
 
     def step(self, step: StreamStep) -> NDArray[np.float64]:
-        """This step's r_c, (B,): the time-to-stop demon's update is done (``step.delta``);
-        the distractors learn here, then the reward reads every demon's column."""
-        assert self._intrinsic is not None, "start was not called"
-        demon = step.demons.learner
-        columns = [self._column(demon, step.delta, 1)]
+        """This step's r_c, (B,): the twin and the distractors learn from the step, then the
+        reward reads each one's column."""
+        assert self._intrinsic is not None and self._twin is not None, "start was not called"
+        delta = self._twin.update(step.demon_state, step.action, step.behaviour_probability,
+                                  step.reading, step.next_demon_state)  # fmt: skip
+        columns = [self._column(self._twin.learner, delta, 1)]
         if self._distractors is not None:
             columns.append(self._column(self._distractors, self._learn_noise(step),
                                         self.n_distractors))  # fmt: skip
@@ -174,17 +191,24 @@ class IntrospectiveCuriosity:
             return np.asarray(learner.step_size).reshape(b, k, self._n_features)
         return np.asarray(delta, dtype=np.float64).reshape(b, k)
 
+    def _twin_learner(self) -> AutostepGQLambda:
+        assert self._twin is not None and isinstance(self._twin.learner, AutostepGQLambda)
+        return self._twin.learner
+
     def get_state(self) -> dict[str, Any]:
-        """The reward's statistics, the distractors' learner and the noise, for a checkpoint."""
-        assert self._intrinsic is not None, "start was not called"
+        """The reward's statistics, the twin's and the distractors' learners and the noise,
+        for a checkpoint."""
+        assert self._intrinsic is not None and self._twin is not None, "start was not called"
         state = {"rng": rng_state(self._rng), **prefixed("reward", self._intrinsic.get_state())}
+        state |= prefixed("twin", self._twin_learner().get_state())
         if self._distractors is not None:
             state |= prefixed("distractors", self._distractors.get_state())
         return state
 
     def set_state(self, state: dict[str, Any]) -> None:
-        assert self._intrinsic is not None, "start was not called"
+        assert self._intrinsic is not None and self._twin is not None, "start was not called"
         set_rng_state(self._rng, state.get("rng"), "rng")
         self._intrinsic.set_state(part_of("reward", state))
+        self._twin_learner().set_state(part_of("twin", state))
         if self._distractors is not None:
             self._distractors.set_state(part_of("distractors", state))

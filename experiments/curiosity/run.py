@@ -176,17 +176,14 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
     wheel = dataclasses.replace(settings.wheel, encoder_noise=noise)
     guard = DivergenceGuard(settings.divergence_bound)
     per_robot = settings.n_distractors if settings.condition == "distractors" else 0
-    introspective: dict[str, Any] = {}
+    reward: IntrospectiveCuriosity | None = None
     if settings.reward == "eq1_fixed":  # the seed's Eq. 1 from the fixed-α demon, as ever
         sources = [Distractors(per_robot, settings.demon)] if per_robot else []
-    else:  # Autostep demons, the distractors among them, and the reward over them all
+    else:  # an Autostep twin of the demon, Autostep distractors, the reward over them all
         sources = []
-        introspective = {
-            "learner": settings.introspective.learner,
-            "curiosity_reward": IntrospectiveCuriosity(
-                settings.reward, per_robot, settings.introspective, settings.demon.eta
-            ),
-        }
+        d = settings.demon
+        reward = IntrospectiveCuriosity(settings.reward, per_robot, settings.introspective,
+                                        d.eta, d.lam)  # fmt: skip
     rec = record_stream(
         behaviour,
         settings.phases,
@@ -197,7 +194,7 @@ def run(settings: RunSettings, seed: int) -> dict[str, Any]:
         settings.task,
         curiosity_sources=sources,
         divergence=guard,
-        **introspective,
+        curiosity_reward=reward,
     )
     truth_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(5)[4])
     out: dict[str, Any] = {"behaviour": settings.behaviour, "condition": settings.condition}
