@@ -61,8 +61,8 @@ bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and 
 # Only what `make figures` regenerates. Never data/raw/ (the real robot log, an input) and
 # never replay outputs (horde-replay/, data/replay/): those are users' own results.
 # Each experiment target <name> writes data/<name>/ (experiments/experiments.mk), but the
-# long studies' data (curiosity, adaptation, many questions), which make <name>_study makes
-# (make figures only draws from it).
+# long studies' data (curiosity and experiments.mk's LONG_STUDIES), which make <name>_study
+# makes (make figures only draws from it).
 STUDIES := curiosity $(LONG_STUDIES)
 GENERATED := $(addprefix $(ROOT)/data/,$(filter-out $(STUDIES),$(FIGURE_TARGETS))) \
   $(ROOT)/data/results.json $(addprefix $(ROOT)/data/,$(addsuffix /figures.done,$(STUDIES)))
