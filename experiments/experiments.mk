@@ -2,7 +2,8 @@
 # for every run and one for every figure. Adding an experiment NAME (a package experiments/NAME/
 # with `python -m experiments.NAME` writing data/NAME/results.json last, and, if it draws,
 # `python -m experiments.NAME.plot` drawing its figures from that data) is one word below.
-EXPERIMENTS := fig1 adaptation many_questions fig1_full_speed stopping_curve nexting critterbot curiosity
+EXPERIMENTS := fig1 adaptation many_questions fig1_full_speed stopping_curve nexting critterbot curiosity \
+  curiosity_introspective
 # The experiments whose data are drawn by experiments/NAME/plot.py.
 PLOTTED := $(filter-out critterbot,$(EXPERIMENTS))
 FIGURE_TARGETS := $(EXPERIMENTS)
@@ -36,6 +37,7 @@ fig1:  ## Fig. 1 data (data/fig1/) and figure (figures/fig1_stopping_time.*)
 fig1_full_speed:  ## Fig. 1 from full speed's figure from data/fig1_full_speed/ (make fig1_full_speed_study reruns it)
 stopping_curve:  ## the stopping-time curves' figure from data/stopping_curve/ (make stopping_curve_study reruns it)
 curiosity:  ## the curiosity study's figures from data/curiosity/ (make curiosity_study reruns it)
+curiosity_introspective:  ## introspective curiosity's figure from data/curiosity_introspective/ (make curiosity_introspective_study reruns it)
 adaptation:  ## the adaptation study's figures from data/adaptation/ (make adaptation_study reruns it)
 many_questions:  ## many questions' figures from data/many_questions/ (make many_questions_study reruns it)
 nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
@@ -75,6 +77,22 @@ curiosity_study: $(CURIOSITY_RUNS_STAMP)  ## rerun the curiosity study (minutes)
 	cd $(ROOT) && $(PY) -m experiments.curiosity
 	cd $(ROOT) && $(PY) -m experiments.curiosity.plot
 	touch $(ROOT)/data/curiosity/figures.done
+
+# Curiosity from introspective learners (issue 22: every alternation and every reward × behaviour
+# × scale factor on 10 selection robots, then every reward × behaviour × setting on 30 reported
+# robots, about 40 minutes on 2 cores) is a long study that CI does not rerun, as the soak: `make
+# figures` draws its figure from the committed data/curiosity_introspective/ (which `make clean`
+# keeps, run files and all), and `make curiosity_introspective_study` reruns it from scratch. Its
+# metadata records the commit it ran at.
+$(ROOT)/data/curiosity_introspective/results.json:
+	@test -f $@ || { echo "$@ is missing: make curiosity_introspective_study reruns it"; exit 1; }
+
+.PHONY: curiosity_introspective_study
+curiosity_introspective_study: $(STAMP)  ## rerun introspective curiosity from scratch (about 40 minutes on 2 cores), then its figure
+	rm -rf $(ROOT)/data/curiosity_introspective/runs
+	cd $(ROOT) && $(PY) -m experiments.curiosity_introspective
+	cd $(ROOT) && $(PY) -m experiments.curiosity_introspective.plot
+	touch $(ROOT)/data/curiosity_introspective/figures.done
 
 # The adaptation study, many questions, Fig. 1 from full speed and the stopping-time curves are
 # long studies too (minutes of CPU each: each chooses its settings on selection seeds first):

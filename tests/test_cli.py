@@ -21,6 +21,8 @@ COMMANDS = [
     "experiments.stopping_curve.plot",
     "experiments.curiosity",
     "experiments.curiosity.plot",
+    "experiments.curiosity_introspective",
+    "experiments.curiosity_introspective.plot",
     "experiments.nexting",
     "experiments.nexting.plot",
     "experiments.critterbot",

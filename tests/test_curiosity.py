@@ -72,6 +72,8 @@ def test_convergence_stats_count_censored_robots_and_do_not_average_them() -> No
     none = convergence_stats([None, None], horizon=5)
     assert none["convergence_steps_mean"] is None and none["convergence_steps_ci95"] is None
     assert stats.logrank([None, None], [None], 5)["p_value"] is None
+    # every event at one step: scipy's variance is 0 and its statistic NaN; no test, no NaN
+    assert stats.logrank([7, 7], [7], 5) == {"statistic": None, "p_value": None}
     fast, slow = [1, 2, 3, 4, 5, 6] * 3, [None] * 18
     assert stats.logrank(fast, slow, 100)["p_value"] < 1e-3
 

@@ -13,6 +13,7 @@ import experiments.curiosity.settings as cs
 from experiments.common.stream import DemonSettings, Phase, StreamRecord, record_stream
 from experiments.curiosity.rewards import REWARDS, IntrospectiveCuriosity, IntrospectiveDemon
 from horde.robot.behaviours import CuriosityQLearning
+from horde.robot.encoding import state_action_index
 
 SHORT = cs.RunSettings(batch_size=3, wood_steps=150, suspended_steps=150, min_hold_steps=20,
                        behaviour="curiosity_q")  # fmt: skip
@@ -77,3 +78,23 @@ def test_the_default_scale_follows_the_step_size_behind_the_reward() -> None:
     assert (
         dataclasses.replace(SHORT, reward="error_reduction", curiosity_scale=0.5).r_c_scale == 0.5
     )
+
+
+def test_each_robots_distractors_learn_from_that_robots_steps_only() -> None:
+    """Distractor k of robot b is row b·K + k of the distractors' learner, and it learns only
+    from robot b's steps (an action value learns at the action taken; γ = 0 leaves no trace):
+    its nonzero weights sit at robot b's own visited (state, action) features. Robots mixed up
+    (tiled rather than repeated) fail."""
+    k = 2
+    reward = IntrospectiveCuriosity("error_reduction", k, IntrospectiveDemon(), 0.0)
+    rec = _record(curiosity_reward=reward)
+    theta = reward._distractors.theta if reward._distractors is not None else None
+    assert theta is not None and theta.shape[0] == 3 * k
+    visited = [
+        set(state_action_index(rec.state[:, b], rec.action[:, b]).tolist()) for b in range(3)
+    ]
+    assert len({frozenset(v) for v in visited}) > 1  # the robots differ, so a mix-up shows
+    for b in range(3):
+        for row in range(b * k, (b + 1) * k):
+            learnt = set(np.flatnonzero(theta[row]).tolist())
+            assert learnt and learnt <= visited[b], (b, row)

@@ -212,3 +212,19 @@ def test_predictions_frame_keeps_every_robot_at_the_sampled_steps_and_the_last()
     assert frame["surface"].tolist() == ["wood", "wood"] + ["suspended"] * 4
     assert frame["robot"].tolist() == [0, 1, 0, 1, 0, 1]
     assert frame["predicted_steps"].tolist() == [0.0, 1.0, 8.0, 9.0, 10.0, 11.0]
+
+
+def test_introspective_curiosity_is_drawn_from_its_committed_data_and_left_out_of_ci() -> None:
+    # about 40 minutes on two cores: like the soak, its own target reruns it and CI does not
+    assert _prerequisites("data/curiosity_introspective/results.json") == set()
+    mk = (REPO_ROOT / "experiments" / "experiments.mk").read_text()
+    assert "\ncuriosity_introspective_study: " in mk
+    drawn = _prerequisites("data/curiosity_introspective/figures.done")
+    assert {"data/curiosity_introspective/results.json",
+            "experiments/curiosity_introspective/plot.py"} <= drawn  # fmt: skip
+    long_studies = subprocess.run(
+        ["make", "-s", "--no-print-directory", "-C", str(REPO_ROOT), "print-long-studies"],
+        capture_output=True, text=True, check=True,
+    ).stdout.split()  # fmt: skip
+    assert "curiosity_introspective" not in long_studies
+    assert "make curiosity_introspective_study" in (REPO_ROOT / "README.md").read_text()

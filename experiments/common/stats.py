@@ -66,7 +66,9 @@ def holm(p_values: dict[str, float | None]) -> dict[str, float | None]:
 
 
 def logrank(a: Sequence[int | None], b: Sequence[int | None], horizon: int) -> dict[str, Any]:
-    """Log-rank test of two samples of convergence times; None is censored at ``horizon``."""
+    """Log-rank test of two samples of convergence times; None is censored at ``horizon``.
+    No test (None, None) when every time is censored, or when the statistic's variance is 0
+    (every event at one time, where scipy divides by zero)."""
     if all(s is None for s in (*a, *b)):
         return {"statistic": None, "p_value": None}
     samples = [
@@ -76,7 +78,11 @@ def logrank(a: Sequence[int | None], b: Sequence[int | None], horizon: int) -> d
         )
         for x in (a, b)
     ]
-    res = stats.logrank(*samples)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = stats.logrank(*samples)
+    if not (math.isfinite(res.statistic) and math.isfinite(res.pvalue)):
+        return {"statistic": None, "p_value": None}
     return {"statistic": float(res.statistic), "p_value": float(res.pvalue)}
 
 

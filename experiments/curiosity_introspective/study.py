@@ -100,8 +100,9 @@ class StudySettings:
     rewards: tuple[RewardName, ...] = get_args(RewardName)
     """the curiosity rewards compared (eq1_fixed, the seed's Eq. 1 of the fixed-α demon, is
     the baseline)"""
-    behaviours: tuple[BehaviourName, ...] = ("curiosity_q", "curiosity_bandit")
-    """the behaviours that turn a reward into actions"""
+    behaviours: tuple[BehaviourName, ...] = ("curiosity_q", "curiosity_bandit", "blend_25")
+    """the behaviours that turn a reward into actions (blend_25: a quarter curiosity, three
+    quarters task reward)"""
     alternations: tuple[BehaviourName, ...] = (
         "alternate_1", "alternate_2", "alternate_5", "alternate_10", "alternate_25",
         "alternate_50",
@@ -324,7 +325,8 @@ def analyse(
     behaviours: tuple[str, ...],
 ) -> Record:  # fmt: skip
     """The reported part of ``curiosity_introspective``: the baselines, every cell with its
-    tests and their Holm family, the verdicts, and the moonshot's answer."""
+    tests and their Holm family, the verdicts (and how many cells of each setting and phase
+    reached each verdict against the best alternation), and the moonshot's answer."""
     square = reported["square_wave_task"]
     baselines: Record = {}
     for phase in PHASES:
@@ -369,9 +371,23 @@ def analyse(
                     role.removeprefix("vs_"): _direction(t) for role, t in cell["tests"].items()
                 }
                 cell["meets_moonshot_bar"] = _meets(cell)
+    counts: Record = {
+        setting: {
+            phase: {
+                verdict: sum(
+                    by_setting[setting][phase]["verdict"]["best_alternation"] == verdict
+                    for by_setting in cells.values()
+                )
+                for verdict in ("faster", "no_difference", "slower", "untested")
+            }
+            for phase in PHASES
+        }
+        for setting in SETTINGS
+    }
     return {
         "baselines": baselines,
         "cells": cells,
+        "verdict_counts": counts,
         "holm": {"family_size": sum(p is not None for p in family.values()), "raw": family,
                  "adjusted": adjusted},
         "moonshot": moonshot(cells, rewards, behaviours),
