@@ -98,3 +98,21 @@ def test_each_robots_distractors_learn_from_that_robots_steps_only() -> None:
         for row in range(b * k, (b + 1) * k):
             learnt = set(np.flatnonzero(theta[row]).tolist())
             assert learnt and learnt <= visited[b], (b, row)
+
+
+def test_the_pure_curiosity_q_learner_ignores_the_scale_of_r_c() -> None:
+    """Its Q starts at 0 and r_c is its only reward, so dividing r_c by any c > 0 divides every
+    Q-value by c and leaves every greedy action as it was: the introspective study's three
+    scale factors give curiosity_q the same run (its selection then keeps the factor 1, the
+    tie rule's). The blend, which adds the task reward, does depend on the scale."""
+    out = {}
+    for behaviour in ("curiosity_q", "blend_25"):
+        for scale in (0.25, 4.0):
+            s = dataclasses.replace(SHORT, behaviour=behaviour, reward="error_reduction",
+                                    curiosity_scale=scale)  # fmt: skip
+            out[behaviour, scale] = runs.run(s, 3)
+    for phase in cs.PHASES:
+        q = [out["curiosity_q", c][phase]["stop_fraction"] for c in (0.25, 4.0)]
+        assert q[0] == q[1]
+        blend = [out["blend_25", c][phase]["stop_fraction"] for c in (0.25, 4.0)]
+        assert blend[0] != blend[1]
