@@ -10,13 +10,13 @@ from typing import Any
 
 import pytest
 
+from experiments.curiosity.analysis import select_alternations
 from experiments.curiosity_introspective import plot, tables
 from experiments.curiosity_introspective.study import (
     MOONSHOT,
     SETTINGS,
     StudySettings,
     analyse,
-    choose_alternations,
     choose_scales,
     main,
 )
@@ -103,19 +103,24 @@ def test_the_specs_run_every_cell_once_at_its_chosen_scale() -> None:
 
 
 def test_the_alternation_with_the_smallest_restricted_mean_is_chosen_per_phase() -> None:
-    runs = {
-        "alternate_5": record([100, 200, None], [900, None, None]),
-        "alternate_25": record([400, 500, 600], [300, 300, 300]),
-    }
-    chosen, scores = choose_alternations(runs)
+    # the curiosity study's rule, which the study calls on its selection runs
+    def alternations(**runs: dict[str, Any]) -> list[dict[str, Any]]:
+        return [{**r, "behaviour": name} for name, r in runs.items()]
+
+    chosen, scores = select_alternations(alternations(
+        alternate_5=record([100, 200, None], [900, None, None]),
+        alternate_25=record([400, 500, 600], [300, 300, 300]),
+    ))  # fmt: skip
     # from scratch: (100 + 200 + 1000)/3 = 433 against 500; after: 300 against 967
     assert chosen == {"from_scratch": "alternate_5", "after_change": "alternate_25"}
     assert scores["from_scratch"]["alternate_5"]["restricted_mean_steps"] == pytest.approx(1300 / 3)
     # a tie goes to the smaller mean error, then to the shorter period
-    tied = {"alternate_5": record([100], [100], 0.2), "alternate_25": record([100], [100], 0.1)}
-    assert choose_alternations(tied)[0]["after_change"] == "alternate_25"
-    same = {"alternate_25": record([100], [100]), "alternate_5": record([100], [100])}
-    assert choose_alternations(same)[0]["from_scratch"] == "alternate_5"
+    tied = alternations(
+        alternate_5=record([100], [100], 0.2), alternate_25=record([100], [100], 0.1)
+    )
+    assert select_alternations(tied)[0]["after_change"] == "alternate_25"
+    same = alternations(alternate_25=record([100], [100]), alternate_5=record([100], [100]))
+    assert select_alternations(same)[0]["from_scratch"] == "alternate_5"
 
 
 def test_the_scale_with_the_smallest_sum_over_phases_is_chosen_ties_nearest_one() -> None:
@@ -173,6 +178,47 @@ def test_cells_hold_ratios_paired_tests_holm_and_verdicts() -> None:
     counts = out["verdict_counts"]["single_demon"]["from_scratch"]
     assert counts == {"faster": 1, "no_difference": 0, "slower": 1, "untested": 0}
     assert out["verdict_counts"]["distractors"]["after_change"]["slower"] == 2
+
+
+def test_each_introspective_reward_is_tested_against_the_fixed_eq1_in_a_family_of_its_own() -> None:
+    n = 30
+    reported = _reported({
+        "eq1_fixed.curiosity_q": ([None] * n, [500] * n),
+        # from scratch: converges on all 30 robots where Eq. 1 converges on none; with
+        # distractors Eq. 1 is first on every robot
+        "error_reduction.curiosity_q": ([300] * n, [600] * n),
+        "step_size_change.curiosity_q": ([None] * n, [None] * n),  # never: no test
+    })  # fmt: skip
+    rewards = ("eq1_fixed", "error_reduction", "step_size_change")
+    out = analyse(reported, ALTS, rewards, ("curiosity_q",))
+    family = out["versus_eq1_fixed"]
+    # 2 rewards × 2 settings × 2 phases, Eq. 1 itself left out
+    assert len(family["tests"]) == 8
+    single = family["tests"]["error_reduction.curiosity_q.single_demon.from_scratch"]
+    assert (single["wins_a"], single["wins_b"]) == (30, 0) and single["verdict"] == "faster"
+    distractors = family["tests"]["error_reduction.curiosity_q.distractors.after_change"]
+    assert (distractors["wins_a"], distractors["wins_b"]) == (0, 30)
+    assert distractors["verdict"] == "slower"
+    never = family["tests"]["step_size_change.curiosity_q.single_demon.after_change"]
+    assert never["p_value"] is None and never["verdict"] == "untested"
+    # with distractors step_size_change loses on every robot to Eq. 1's 500
+    lost = family["tests"]["step_size_change.curiosity_q.distractors.from_scratch"]
+    assert lost["verdict"] == "slower"
+    # Holm over this family alone: 6 tests (the 2 untested are left out), and the comparison
+    # with the alternation keeps its own family
+    assert family["family_size"] == 6
+    raw = {k: t["p_value"] for k, t in family["tests"].items()}
+    assert single["p_holm"] == pytest.approx(min(1.0, 6 * raw[min(
+        (k for k in raw if raw[k] is not None), key=lambda k: raw[k])]))  # fmt: skip
+    assert len(out["holm"]["raw"]) == 3 * 2 * 2 * 2
+    assert family["verdict_counts"]["single_demon"]["from_scratch"] == {
+        "faster": 1, "no_difference": 0, "slower": 0, "untested": 1
+    }  # fmt: skip
+    assert family["verdict_counts"]["distractors"]["after_change"]["slower"] == 2
+    assert analyse(reported, ALTS, rewards[1:], ("curiosity_q",))["versus_eq1_fixed"] is None
+    frame = tables.versus_eq1_fixed({"curiosity_introspective": out})
+    assert len(frame) == 2 and frame.iloc[0, 2].startswith("30–0 faster (p_Holm")
+    assert frame.iloc[1, 3] == "0–0 untested"
 
 
 def test_the_moonshot_needs_both_settings_and_a_fixed_eq1_that_misses() -> None:
@@ -240,9 +286,14 @@ def test_a_tiny_study_writes_what_the_issue_asks_and_draws_it(tiny: Path) -> Non
     meta = json.loads((tiny / "metadata.json").read_text())
     assert meta["git_commit"] and len(meta["runs"]) == 2 + 4 + 2 + 4
     results = {"curiosity_introspective": study}
-    for frame in (tables.cells(results), tables.baselines(results), tables.selection(results)):
-        assert markdown(frame)
+    frames = [tables.cells(results), tables.baselines(results), tables.selection(results),
+              tables.versus_eq1_fixed(results), tables.bandit_arms(results)]  # fmt: skip
+    assert all(markdown(frame) for frame in frames)
     assert len(tables.cells(results)) == 4
+    # the bandit's arms: one row per reward × setting × phase, its percentages summing to 100
+    arms = tables.bandit_arms(results)
+    assert len(arms) == 2 * 2 * 2
+    assert all(abs(sum(float(x) for x in row[3:]) - 100) <= 3 for row in arms.to_numpy())
     paths = plot.main(plot.PlotSettings(data_dir=tiny, output=tiny / "fig.pdf"))
     assert all(p.stat().st_size > 0 for p in paths)
 

@@ -24,6 +24,7 @@ import numpy as np
 from experiments.common.files import command_line
 from experiments.common.selection import selection_record, selection_seeds
 from experiments.common.stats import holm, km_median, logrank, paired_sign_test, restricted_means
+from experiments.curiosity.analysis import select_alternations
 from experiments.curiosity.rewards import REWARDS, RewardName
 from experiments.curiosity.run import run
 from experiments.curiosity.settings import (
@@ -44,7 +45,6 @@ __all__ = [
     "SETTINGS",
     "StudySettings",
     "analyse",
-    "choose_alternations",
     "choose_scales",
     "console",
     "main",
@@ -224,28 +224,6 @@ def _mean_error(r: Record, phase: str) -> float:
     return float(np.mean(r[phase]["fig1_state"]["mean_error"]))
 
 
-def choose_alternations(runs: dict[str, Record]) -> tuple[dict[str, str], Record]:
-    """Each phase's alternation by :data:`ALTERNATION_CRITERION` from ``{name: result}`` of the
-    selection's alternation runs; returns ``{phase: name}`` and the scores."""
-    if not runs:
-        raise ValueError("choose_alternations needs at least one alternation run; got none")
-    chosen, scores = {}, {}
-    for phase in PHASES:
-        score = {
-            name: {"restricted_mean_steps": _restricted_mean(r, phase),
-                   "mean_error_mean": _mean_error(r, phase)}
-            for name, r in runs.items()
-        }  # fmt: skip
-        period = {name: int(name.removeprefix("alternate_")) for name in runs}
-        ranks = [
-            (score[n]["restricted_mean_steps"], score[n]["mean_error_mean"], period[n], n)
-            for n in runs
-        ]
-        chosen[phase] = min(ranks)[-1]
-        scores[phase] = score
-    return chosen, scores
-
-
 def choose_scales(runs: dict[float, Record]) -> tuple[float, Record]:
     """A reward × behaviour's scale factor by :data:`SCALE_CRITERION` from ``{factor: result}``
     of its selection runs; returns the factor and the scores."""
@@ -391,7 +369,58 @@ def analyse(
         "holm": {"family_size": sum(p is not None for p in family.values()), "raw": family,
                  "adjusted": adjusted},
         "moonshot": moonshot(cells, rewards, behaviours),
+        "versus_eq1_fixed": versus_eq1_fixed(reported, rewards, behaviours),
     }  # fmt: skip
+
+
+def versus_eq1_fixed(
+    reported: dict[str, Record], rewards: tuple[str, ...], behaviours: tuple[str, ...]
+) -> Record | None:
+    """Does introspection help? Each introspective reward against the seed's Eq. 1 from the
+    fixed-α demon (``eq1_fixed``) under the same behaviour, in the same setting and phase, on
+    the same robots: a paired sign test (log-rank beside), Holm over this family alone (a
+    question apart from the comparison with the alternation, whose family it leaves as it
+    is), its verdict ("faster": the introspective reward converges first on significantly more
+    robots), and how many tests of each setting and phase reached each verdict. None when
+    ``eq1_fixed`` was not run."""
+    if "eq1_fixed" not in rewards:
+        return None
+    tests: Record = {}
+    for r in rewards:
+        if r == "eq1_fixed":
+            continue
+        for b in behaviours:
+            for setting in SETTINGS:
+                mine, fixed = reported[f"{r}.{b}.{setting}"], reported[f"eq1_fixed.{b}.{setting}"]
+                for phase in PHASES:
+                    steps, theirs = _steps(mine, phase), _steps(fixed, phase)
+                    tests[f"{r}.{b}.{setting}.{phase}"] = {
+                        **paired_sign_test(steps, theirs),
+                        "logrank_p": logrank(steps, theirs, _horizon(mine, phase))["p_value"],
+                    }
+    adjusted = holm({key: t["p_value"] for key, t in tests.items()})
+    for key, test in tests.items():
+        test["p_holm"] = adjusted[key]
+        test["verdict"] = _direction(test)
+    counts = {
+        setting: {
+            phase: {
+                verdict: sum(
+                    t["verdict"] == verdict
+                    for key, t in tests.items()
+                    if key.endswith(f".{setting}.{phase}")
+                )
+                for verdict in ("faster", "no_difference", "slower", "untested")
+            }
+            for phase in PHASES
+        }
+        for setting in SETTINGS
+    }
+    return {
+        "tests": tests,
+        "family_size": sum(t["p_value"] is not None for t in tests.values()),
+        "verdict_counts": counts,
+    }
 
 
 def moonshot(cells: Record, rewards: tuple[str, ...], behaviours: tuple[str, ...]) -> Record:
@@ -442,8 +471,9 @@ def main(settings: StudySettings) -> Path:
     specs = settings.selection_specs()
     paths = sweep(specs, "selection")
     selected = dict(zip((s.name for s in specs), load_results(paths), strict=True))
-    alternations, alt_scores = choose_alternations(
-        {a: selected[f"select.{a}"] for a in settings.alternations}
+    # the curiosity study's own rule (its SELECTION_CRITERION, ALTERNATION_CRITERION here)
+    alternations, alt_scores = select_alternations(
+        [selected[f"select.{a}"] for a in settings.alternations]
     )
     scales, scale_scores = {}, {}
     for r in settings.rewards:

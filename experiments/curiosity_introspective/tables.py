@@ -10,7 +10,7 @@ import pandas as pd
 from experiments.curiosity.tables import km_words
 from experiments.curiosity_introspective.plot import BEHAVIOUR_WORDS, REWARD_WORDS
 
-__all__ = ["baselines", "cells", "ratio_words", "selection"]
+__all__ = ["bandit_arms", "baselines", "cells", "ratio_words", "selection", "versus_eq1_fixed"]
 
 Record = dict[str, Any]
 PHASES = ("from_scratch", "after_change")
@@ -86,4 +86,52 @@ def selection(results: Record) -> pd.DataFrame:
         rows.append(row)
     columns = ["reward", "behaviour", *[f"score at ×{f}" for f in factors]]
     columns += ["chosen factor", "r_c divided by"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def versus_eq1_fixed(results: Record) -> pd.DataFrame:
+    """Each introspective reward × behaviour against the seed's fixed-α Eq. 1 under the same
+    behaviour: per setting and phase, the robots on which it converged first and on which Eq. 1
+    did (a censored robot loses; ties left out), and the paired sign test's verdict after Holm
+    over this family."""
+    family = results["curiosity_introspective"]["versus_eq1_fixed"]
+    columns = ["reward", "behaviour"]
+    slots = [(s, p) for s in SETTING_WORDS for p in PHASES]
+    columns += [f"{SETTING_WORDS[s]}, {p.replace('_', ' ')}" for s, p in slots]
+    rows: dict[str, list[str]] = {}
+    for key, test in family["tests"].items():
+        reward, behaviour, setting, phase = key.split(".")
+        row = rows.setdefault(
+            f"{reward}.{behaviour}",
+            [REWARD_WORDS.get(reward, reward), BEHAVIOUR_WORDS.get(behaviour, behaviour)]
+            + [""] * len(slots),
+        )
+        words = f"{test['wins_a']}–{test['wins_b']} {test['verdict']}"
+        if test["p_holm"] is not None:
+            words += f" (p_Holm {_p(test['p_holm'])})"
+        row[2 + slots.index((setting, phase))] = words
+    return pd.DataFrame(list(rows.values()), columns=columns)
+
+
+def bandit_arms(results: Record) -> pd.DataFrame:
+    """What the gradient bandit came to prefer: per reward, setting and phase, the probability
+    of each arm at the phase's end (softmax of its preferences, mean over the robots), in
+    percent."""
+    study = results["curiosity_introspective"]
+    rows, arms = [], None
+    for key, by_setting in study["cells"].items():
+        reward, behaviour = key.split(".")
+        if behaviour != "curiosity_bandit":
+            continue
+        for setting, by_phase in by_setting.items():
+            for phase in PHASES:
+                shares = by_phase[phase].get("bandit_arm_probabilities")
+                if shares is None:
+                    continue
+                arms = arms or list(shares)
+                rows.append(
+                    [REWARD_WORDS.get(reward, reward), SETTING_WORDS[setting],
+                     phase.replace("_", " ")] + [f"{100 * shares[a]:.0f}" for a in arms]
+                )  # fmt: skip
+    columns = ["reward", "setting", "phase", *[f"`{a}` %" for a in arms or []]]
     return pd.DataFrame(rows, columns=columns)
