@@ -222,34 +222,12 @@ class _BoundedTraceGQ(GQLambda):
         new_e = e_t.astype(self.dtype)
         limit = self.divergence_limit
         ok = (np.abs(delta) <= limit) & (np.abs(w_e) <= limit) & (np.abs(p_new) <= limit)
-        for new in (new_theta, new_w, new_e):
-            ok &= (np.abs(new) <= limit).all(axis=1)
-        if not ok.all():
-            self._guard[gk.STATUS] = np.where(ok, 0.0, gk.DIVERGED)
-            if self.on_divergence == "raise":
-                return int(np.flatnonzero(~ok)[0])
-        bad = ~ok
-        keep = ok[:, col]
-        theta[...] = np.where(keep, new_theta, 0.0)
-        w[...] = np.where(keep, new_w, 0.0)
-        if grouped:  # a group's trace restarts only when the trace itself diverged
-            trace_ok = (np.abs(new_e) <= limit).all(axis=1)
-            leaders = self._leaders
-            self._traces[0] = np.where(trace_ok[leaders, col], new_e[leaders], 0.0)
-            bad_gamma = ~trace_ok
-        else:
-            e[...] = np.where(keep, new_e, 0.0)
-            bad_gamma = bad
-        self._pending[:] = np.where(ok, p_new, 0.0)
-        self._pending_live = bool(self._pending.any())
-        d_theta = np.where(keep, d_theta, 0.0)
-        self._norms[0] = np.abs(d_theta).sum(axis=1)
-        self._norms[1] = np.sqrt((d_theta * d_theta).sum(axis=1))
-        self._norms[2] = np.abs(d_theta).max(axis=1)
-        self._gamma_t[:] = np.where(bad_gamma, 0.0, gamma_tp1)
-        self._sums_known = False
-        delta[bad] = np.nan
-        return int(np.flatnonzero(bad)[0]) if bad.any() else -1
+        first_bad = self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)
+        if ok.all() or self.on_divergence != "raise":  # committed (``ok`` now holds every check)
+            self._pending[:] = np.where(ok, p_new, 0.0)
+            self._pending_live = bool(self._pending.any())
+            self._sums_known = False
+        return first_bad
 
     def reset(self) -> None:
         """GQLambda's reset, and p = 0."""

@@ -411,8 +411,20 @@ class GQLambda(GQState):
         new_w = w + (alpha * eta)[:, col] * (delta[:, col] * e_t - w_phi[:, col] * x)
         new_theta = theta + d_theta
         new_e = e_t.astype(self.dtype)
+        ok = (np.abs(delta) <= self.divergence_limit) & (np.abs(w_e) <= self.divergence_limit)
+        return self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)
+
+    def _commit_numpy(
+        self, ok: NDArray, new_theta: NDArray, new_w: NDArray, new_e: NDArray,
+        d_theta: NDArray, gamma_tp1: NDArray, delta: NDArray,
+    ) -> int:  # fmt: skip
+        """The reference step's transactional end, shared with the bounded-trace learners:
+        a demon whose δ, wᵀe (``ok`` so far) or new θ, w or e is beyond the divergence limit
+        raises (nothing changed) or is reset; the others take their new θ, w and e, the
+        norms of Δθ and γ_{t+1}. Returns the first bad demon or −1."""
+        theta, w, e = self._theta, self._w, self._e
+        grouped, col = self._groups is not None, np.newaxis
         limit = self.divergence_limit
-        ok = (np.abs(delta) <= limit) & (np.abs(w_e) <= limit)
         for new in (new_theta, new_w, new_e):
             ok &= (np.abs(new) <= limit).all(axis=1)
         if not ok.all():
