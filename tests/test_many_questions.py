@@ -172,6 +172,12 @@ def test_an_interval_over_seeds_is_the_mean_and_the_student_t_interval() -> None
     assert interval([0.4, None]) == {"by_seed": [0.4, None], "mean": None, "ci95": None}  # ∞
     with pytest.raises(ValueError, match="at least one"):
         interval([])
+    # a share's interval stays inside [0, 1]: a family of one question is 0 or 1 on each seed
+    coin = [1.0, 0.0, 0.0, 1.0, 1.0]
+    assert interval(coin)["ci95"][0] < 0 and interval(coin)["ci95"][1] > 1
+    assert interval(coin, share=True)["ci95"] == [0.0, 1.0]
+    tight = interval([0.3, 0.4, 0.5], share=True)
+    assert tight["ci95"] == interval([0.3, 0.4, 0.5])["ci95"]  # inside: unchanged
 
 
 def test_across_seeds_gathers_each_seeds_figures_in_the_seeds_order() -> None:

@@ -22,7 +22,8 @@ phase's end (None when more than half never are).
 
 Over the reported seeds (:func:`across_seeds`), each its own stream scored against its own
 truths, each figure f is given per seed, with the mean f̄ and the 95% Student-t interval
-f̄ ± t_{0.975, n−1} · s / √n, s the seeds' standard deviation (ddof = 1).
+f̄ ± t_{0.975, n−1} · s / √n, s the seeds' standard deviation (ddof = 1); a share's interval is
+clipped to [0, 1].
 """
 
 from __future__ import annotations
@@ -271,15 +272,20 @@ def summarise(
     }
 
 
-def interval(values: Sequence[float | None]) -> dict[str, Any]:
+def interval(values: Sequence[float | None], share: bool = False) -> dict[str, Any]:
     """One figure over the seeds: each seed's value, their mean and 95% t-interval
-    (``mean_ci``), rounded to ``DECIMALS``; mean and interval None when a value is None (∞)."""
+    (``mean_ci``), rounded to ``DECIMALS``; mean and interval None when a value is None (∞).
+    A ``share`` (a fraction of questions) has its interval clipped to [0, 1], the values a
+    share can take: with few seeds, or a family of one question whose share is 0 or 1, the
+    t-interval reaches past them."""
     if not values:
         raise ValueError("interval needs at least one seed's value; got none")
     if any(v is None for v in values):
         mean, ci = None, None
     else:
         mean, ci = mean_ci([float(v) for v in values if v is not None])
+        if share and ci is not None:
+            ci = [min(max(c, 0.0), 1.0) for c in ci]
     return {
         "by_seed": list(values),
         "mean": None if mean is None else round(mean, DECIMALS),
@@ -292,7 +298,7 @@ ACROSS_SEEDS_CRITERION = (
     "against its own truth rollouts: a question is within 10% (5%) when its NRMSE, the RMSE of "
     "its answers over the truth's standard deviation over the phase's visits, is at most 0.1 "
     "(0.05) in the last window (window_steps) of the phase; mean and 95% Student-t interval "
-    "over the seeds, mean +- t_{0.975, n-1} s / sqrt(n)"
+    "over the seeds, mean +- t_{0.975, n-1} s / sqrt(n), a share's clipped to [0, 1]"
 )
 
 
@@ -310,14 +316,20 @@ def across_seeds(summaries: Sequence[dict[str, Any]], seeds: Sequence[int]) -> d
     ten = "fraction_within_10pct"
 
     def family(name: str, phase: str) -> dict[str, Any]:
-        return interval([s["families"][name]["by_phase"][phase][ten] for s in summaries])
+        return interval(
+            [s["families"][name]["by_phase"][phase][ten] for s in summaries], share=True
+        )
+
+    def share(key: str) -> bool:
+        return key.startswith("fraction_")
 
     return {
         "seeds": [int(s) for s in seeds],
         "criterion": ACROSS_SEEDS_CRITERION,
         "by_phase": {
-            p: {k: interval([s["by_phase"][p][k] for s in summaries]) for k in keys} for p in phases
+            p: {k: interval([s["by_phase"][p][k] for s in summaries], share(k)) for k in keys}
+            for p in phases
         },
-        "worse_phase": {k: interval([s[k] for s in summaries]) for k in keys},
+        "worse_phase": {k: interval([s[k] for s in summaries], share(k)) for k in keys},
         "families": {f: {p: family(f, p) for p in phases} for f in summaries[0]["families"]},
     }
