@@ -3,7 +3,7 @@
 # with `python -m experiments.NAME` writing data/NAME/results.json last, and, if it draws,
 # `python -m experiments.NAME.plot` drawing its figures from that data) is one word below.
 EXPERIMENTS := fig1 adaptation many_questions fig1_full_speed stopping_curve nexting critterbot curiosity \
-  curiosity_introspective
+  curiosity_introspective aliasing
 # The experiments whose data are drawn by experiments/NAME/plot.py.
 PLOTTED := $(filter-out critterbot,$(EXPERIMENTS))
 FIGURE_TARGETS := $(EXPERIMENTS)
@@ -29,6 +29,8 @@ $(ROOT)/data/%/figures.done: $(ROOT)/data/%/results.json $(ROOT)/experiments/%/p
 
 # The exceptions, as extra prerequisites: the Critterbot replay reads the vendored log.
 $(ROOT)/data/critterbot/results.json: $(ROOT)/data/raw/critterbot/wandering-2010-10-05.crtrlog.gz
+# The aliasing study runs the soak's Fig. 1 stream.
+$(ROOT)/data/aliasing/results.json: $(wildcard $(ROOT)/experiments/soak/*.py)
 
 .PHONY: $(EXPERIMENTS) adaptation-rerun-check adaptation-hunt $(LONG_STUDIES:%=%_study)
 $(PLOTTED): %: $(ROOT)/data/%/figures.done
@@ -42,6 +44,7 @@ adaptation:  ## the adaptation study's figures from data/adaptation/ (make adapt
 many_questions:  ## many questions' figures from data/many_questions/ (make many_questions_study reruns it)
 nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
 critterbot:  ## the time-to-stop demon replayed on each wheel of the real Critterbot log
+aliasing:  ## why a bounded-trace demon drifts on the seed's 16 states (data/aliasing/, figures/aliasing.*)
 
 adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed, 10 robots
 	cd $(ROOT) && $(PY) -m experiments.adaptation.rerun_check

@@ -30,6 +30,8 @@ COMMANDS = [
     "experiments.many_questions.plot",
     "experiments.report",
     "experiments.soak",
+    "experiments.aliasing",
+    "experiments.aliasing.plot",
 ]
 
 

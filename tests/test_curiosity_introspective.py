@@ -215,6 +215,11 @@ def test_each_introspective_reward_is_tested_against_the_fixed_eq1_in_a_family_o
         "faster": 1, "no_difference": 0, "slower": 0, "untested": 1
     }  # fmt: skip
     assert family["verdict_counts"]["distractors"]["after_change"]["slower"] == 2
+    verdicts = [t["verdict"] for t in family["tests"].values()]
+    assert family["verdict_totals"] == {
+        v: verdicts.count(v) for v in ("faster", "no_difference", "slower", "untested")
+    }
+    assert sum(family["verdict_totals"].values()) == len(family["tests"])
     assert analyse(reported, ALTS, rewards[1:], ("curiosity_q",))["versus_eq1_fixed"] is None
     frame = tables.versus_eq1_fixed({"curiosity_introspective": out})
     assert len(frame) == 2 and frame.iloc[0, 2].startswith("30–0 faster (p_Holm")

@@ -249,6 +249,10 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return None if a is None or b is None else a / b
 
 
+#: a test's verdicts (:func:`_direction`)
+VERDICTS = ("faster", "no_difference", "slower", "untested")
+
+
 def _direction(test: Record) -> str:
     """A paired test after Holm: "faster" (significantly more robots won), "slower",
     "no_difference", or "untested" (every robot tied)."""
@@ -349,23 +353,16 @@ def analyse(
                     role.removeprefix("vs_"): _direction(t) for role, t in cell["tests"].items()
                 }
                 cell["meets_moonshot_bar"] = _meets(cell)
-    counts: Record = {
-        setting: {
-            phase: {
-                verdict: sum(
-                    by_setting[setting][phase]["verdict"]["best_alternation"] == verdict
-                    for by_setting in cells.values()
-                )
-                for verdict in ("faster", "no_difference", "slower", "untested")
-            }
-            for phase in PHASES
-        }
-        for setting in SETTINGS
+    against_alternation = {
+        f"{key}.{setting}.{phase}": cell["verdict"]["best_alternation"]
+        for key, by_setting in cells.items()
+        for setting, by_phase in by_setting.items()
+        for phase, cell in by_phase.items()
     }
     return {
         "baselines": baselines,
         "cells": cells,
-        "verdict_counts": counts,
+        "verdict_counts": _verdict_counts(against_alternation),
         "holm": {"family_size": sum(p is not None for p in family.values()), "raw": family,
                  "adjusted": adjusted},
         "moonshot": moonshot(cells, rewards, behaviours),
@@ -402,24 +399,31 @@ def versus_eq1_fixed(
     for key, test in tests.items():
         test["p_holm"] = adjusted[key]
         test["verdict"] = _direction(test)
-    counts = {
+    verdicts = {key: t["verdict"] for key, t in tests.items()}
+    return {
+        "tests": tests,
+        "family_size": sum(t["p_value"] is not None for t in tests.values()),
+        "verdict_counts": _verdict_counts(verdicts),
+        "verdict_totals": {v: sum(x == v for x in verdicts.values()) for v in VERDICTS},
+    }
+
+
+def _verdict_counts(verdicts: dict[str, str]) -> Record:
+    """How many of ``verdicts`` (keyed ``….{setting}.{phase}``) reached each verdict, by
+    setting and phase."""
+    return {
         setting: {
             phase: {
                 verdict: sum(
-                    t["verdict"] == verdict
-                    for key, t in tests.items()
+                    v == verdict
+                    for key, v in verdicts.items()
                     if key.endswith(f".{setting}.{phase}")
                 )
-                for verdict in ("faster", "no_difference", "slower", "untested")
+                for verdict in VERDICTS
             }
             for phase in PHASES
         }
         for setting in SETTINGS
-    }
-    return {
-        "tests": tests,
-        "family_size": sum(t["p_value"] is not None for t in tests.values()),
-        "verdict_counts": counts,
     }
 
 

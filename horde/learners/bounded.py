@@ -222,8 +222,8 @@ class _BoundedTraceGQ(GQLambda):
         new_e = e_t.astype(self.dtype)
         limit = self.divergence_limit
         ok = (np.abs(delta) <= limit) & (np.abs(w_e) <= limit) & (np.abs(p_new) <= limit)
-        first_bad = self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)
-        if ok.all() or self.on_divergence != "raise":  # committed (``ok`` now holds every check)
+        first_bad, ok = self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)
+        if ok.all() or self.on_divergence != "raise":  # committed (``ok`` holds every check)
             self._pending[:] = np.where(ok, p_new, 0.0)
             self._pending_live = bool(self._pending.any())
             self._sums_known = False

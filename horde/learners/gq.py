@@ -412,25 +412,26 @@ class GQLambda(GQState):
         new_theta = theta + d_theta
         new_e = e_t.astype(self.dtype)
         ok = (np.abs(delta) <= self.divergence_limit) & (np.abs(w_e) <= self.divergence_limit)
-        return self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)
+        return self._commit_numpy(ok, new_theta, new_w, new_e, d_theta, gamma_tp1, delta)[0]
 
     def _commit_numpy(
         self, ok: NDArray, new_theta: NDArray, new_w: NDArray, new_e: NDArray,
         d_theta: NDArray, gamma_tp1: NDArray, delta: NDArray,
-    ) -> int:  # fmt: skip
+    ) -> tuple[int, NDArray]:  # fmt: skip
         """The reference step's transactional end, shared with the bounded-trace learners:
-        a demon whose δ, wᵀe (``ok`` so far) or new θ, w or e is beyond the divergence limit
-        raises (nothing changed) or is reset; the others take their new θ, w and e, the
-        norms of Δθ and γ_{t+1}. Returns the first bad demon or −1."""
+        a demon whose δ, wᵀe (``ok`` so far, left as it is) or new θ, w or e is beyond the
+        divergence limit raises (nothing changed) or is reset; the others take their new θ, w
+        and e, the norms of Δθ and γ_{t+1}. Returns the first bad demon (or −1) and every
+        demon's verdict over all the checks."""
         theta, w, e = self._theta, self._w, self._e
         grouped, col = self._groups is not None, np.newaxis
         limit = self.divergence_limit
         for new in (new_theta, new_w, new_e):
-            ok &= (np.abs(new) <= limit).all(axis=1)
+            ok = ok & (np.abs(new) <= limit).all(axis=1)
         if not ok.all():
             self._guard[gk.STATUS] = np.where(ok, 0.0, gk.DIVERGED)
             if self.on_divergence == "raise":
-                return int(np.flatnonzero(~ok)[0])
+                return int(np.flatnonzero(~ok)[0]), ok
         bad = ~ok
         keep = ok[:, col]
         theta[...] = np.where(keep, new_theta, 0.0)
@@ -449,7 +450,7 @@ class GQLambda(GQState):
         self._norms[2] = np.abs(d_theta).max(axis=1)
         self._gamma_t[:] = np.where(bad_gamma, 0.0, gamma_tp1)
         delta[bad] = np.nan
-        return int(np.flatnonzero(bad)[0]) if bad.any() else -1
+        return (int(np.flatnonzero(bad)[0]) if bad.any() else -1), ok
 
     def predict(self, phi: Features) -> NDArray[np.float64]:
         """θᵀφ per demon, shape (D,); phi is (n,), (D, n) or SparseFeatures."""
