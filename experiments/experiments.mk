@@ -29,8 +29,6 @@ $(ROOT)/data/%/figures.done: $(ROOT)/data/%/results.json $(ROOT)/experiments/%/p
 
 # The exceptions, as extra prerequisites: the Critterbot replay reads the vendored log.
 $(ROOT)/data/critterbot/results.json: $(ROOT)/data/raw/critterbot/wandering-2010-10-05.crtrlog.gz
-# The aliasing study runs the soak's Fig. 1 stream.
-$(ROOT)/data/aliasing/results.json: $(wildcard $(ROOT)/experiments/soak/*.py)
 
 .PHONY: $(EXPERIMENTS) adaptation-rerun-check adaptation-hunt $(LONG_STUDIES:%=%_study)
 $(PLOTTED): %: $(ROOT)/data/%/figures.done
@@ -44,7 +42,7 @@ adaptation:  ## the adaptation study's figures from data/adaptation/ (make adapt
 many_questions:  ## many questions' figures from data/many_questions/ (make many_questions_study reruns it)
 nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
 critterbot:  ## the time-to-stop demon replayed on each wheel of the real Critterbot log
-aliasing:  ## why a bounded-trace demon drifts on the seed's 16 states (data/aliasing/, figures/aliasing.*)
+aliasing:  ## why a bounded-trace demon drifts on the seed's 16 states: its figure from data/aliasing/ (make aliasing_study reruns it)
 
 adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed, 10 robots
 	cd $(ROOT) && $(PY) -m experiments.adaptation.rerun_check
@@ -97,20 +95,21 @@ curiosity_introspective_study: $(STAMP)  ## rerun introspective curiosity from s
 	cd $(ROOT) && $(PY) -m experiments.curiosity_introspective.plot
 	touch $(ROOT)/data/curiosity_introspective/figures.done
 
-# The adaptation study, many questions, Fig. 1 from full speed and the stopping-time curves are
-# long studies too (minutes of CPU each: each chooses its settings on selection seeds first):
+# The adaptation study, many questions, Fig. 1 from full speed, the stopping-time curves and the
+# aliasing study are long studies too (minutes of CPU each: most choose their settings on
+# selection seeds first; the aliasing study runs 2·10⁶ steps of the soak's stream):
 # `make figures` draws their figures from the committed data/<name>/ (which `make clean` keeps),
 # `make <name>_study` reruns one, and CI reruns them all from scratch and checks that they
 # reproduce the committed data byte for byte. Keeping them out of `make figures` keeps it well
 # inside its 10-minute budget on two cores, even on a machine 1.6 times slower than ours.
-LONG_STUDIES := adaptation many_questions fig1_full_speed stopping_curve
+LONG_STUDIES := adaptation many_questions fig1_full_speed stopping_curve aliasing
 $(LONG_STUDIES:%=$(ROOT)/data/%/results.json):
 	@test -f $@ || { echo "$@ is missing: make $(notdir $(@D))_study reruns the study"; exit 1; }
 
 .PHONY: long_studies print-long-studies
 print-long-studies:  # for .ci/run: the long studies' names
 	@echo $(LONG_STUDIES)
-long_studies: $(LONG_STUDIES:%=%_study)  ## rerun adaptation_study, many_questions_study, fig1_full_speed_study and stopping_curve_study (minutes each; make -j2 runs two at once)
+long_studies: $(LONG_STUDIES:%=%_study)  ## rerun adaptation_study, many_questions_study, fig1_full_speed_study, stopping_curve_study and aliasing_study (minutes each; make -j2 runs two at once)
 
 $(LONG_STUDIES:%=%_study): %_study: $(STAMP)  ## rerun the study (minutes), then its figures
 	cd $(ROOT) && $(PY) -m experiments.$*

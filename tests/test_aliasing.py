@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from experiments.aliasing.run import (
+    DEMON_STATES,
     FOCUS_STATE,
     AliasingSettings,
     cut_trace_fixed_point,
@@ -63,6 +64,8 @@ def test_bad_inputs_say_what_was_wrong() -> None:
         cut_trace_fixed_point([S], [STOP], [S], [False], lam=1.5)
     with pytest.raises(ValueError, match="min_stop_visits"):
         cut_trace_fixed_point([S], [STOP], [S], [False], lam=1.0, min_stop_visits=0)
+    with pytest.raises(ValueError, match=r"states must be in \[0, 8\)"):
+        cut_trace_fixed_point([S], [STOP], [S], [False], lam=1.0, n_states=8)
     with pytest.raises(ValueError, match="steps_per_surface"):
         AliasingSettings(steps_per_surface=0)
     with pytest.raises(ValueError, match="epsilon"):
@@ -75,6 +78,9 @@ def test_a_tiny_study_writes_its_data(tmp_path) -> None:  # type: ignore[no-unty
     saved = json.loads((tmp_path / "results.json").read_text())["aliasing"]
     assert saved["wood"]["steps"] == saved["suspended"]["steps"] == 3000
     assert saved == json.loads(json.dumps(out))
+    for surface in ("wood", "suspended"):
+        fixed = {k: saved[surface][k]["fixed_point_stop_values"] for k in DEMON_STATES}
+        assert len(fixed["level_states"]) == 8 and len(fixed["seed_states"]) == 16
     trajectory = pd.read_csv(tmp_path / "trajectory.csv")
     assert list(trajectory["step"]) == [1000 * k for k in range(1, 7)]
     assert json.loads((tmp_path / "metadata.json").read_text())["seed"] == 0
@@ -89,11 +95,18 @@ def test_the_committed_study_holds_together() -> None:
         assert len(here) == r["focus_stops"]
         assert int((here["next_state"] == FOCUS_STATE).sum()) == r["focus_stop_stays"]
         assert r["p_stay"] == round(r["focus_stop_stays"] / r["focus_stops"], 4)
-        assert r["fixed_point_over_truth"] == pytest.approx(
-            r["fixed_point_focus"] / r["true_steps_focus_mean"], rel=1e-3
-        )
+        for states in DEMON_STATES:
+            d = r[states]
+            assert d["fixed_point_over_truth"] == pytest.approx(
+                d["fixed_point_focus"] / r["true_steps_focus_mean"], rel=1e-3
+            )
+            finite = [abs(v) for v in d["fixed_point_stop_values"] if v is not None]
+            assert d["fixed_point_largest"] == max(finite)
     assert study["twice_largest_true_answer"] == 2 * study["largest_true_answer"]
-    assert study["fixed_point_beyond_twice_largest_answer"] == [
-        s for s in ("wood", "suspended")
-        if study[s]["fixed_point_focus"] > study["twice_largest_true_answer"]
-    ]  # fmt: skip
+    assert study["fixed_point_beyond_twice_largest_answer"] == {
+        states: [
+            s for s in ("wood", "suspended")
+            if study[s][states]["fixed_point_largest"] > study["twice_largest_true_answer"]
+        ]
+        for states in DEMON_STATES
+    }  # fmt: skip

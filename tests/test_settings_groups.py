@@ -153,7 +153,7 @@ def _prerequisites(target: str) -> set[str]:
 
 
 # long studies: make figures only draws them; make <name>_study reruns them (experiments.mk)
-STUDIES = {"adaptation", "fig1_full_speed", "stopping_curve"}
+STUDIES = {"adaptation", "fig1_full_speed", "stopping_curve", "aliasing"}
 
 
 @pytest.mark.parametrize("name", sorted(STUDIES))

@@ -22,6 +22,11 @@ at every such STOP and holds STOP until the reading is 0. After that STOP the be
 ROTATEs again, κ = 0 cuts the trace, and the demon bootstraps from Q(s_{t+1}, STOP), where
 s_{t+1} is nearly always (level 7, ROTATE mode) again: the state cannot tell one STOP from
 a run of them, so the fixed point counts ≈ 1 / (1 − P(stay)) steps.
+
+A second demon learns beside the seed's from the same stream, over the velocity level alone
+(8 states; the wheel's physics does not depend on the desired mode). Its level 7 is also
+visited by the STOP mode's runs of STOPs, which the behaviour follows to the end, so its
+fixed point there is close to a Monte-Carlo mean.
 """
 
 from __future__ import annotations
@@ -42,10 +47,11 @@ from experiments.common.stream import (
     settings_record,
 )
 from experiments.paths import RUNS_DIR
-from experiments.soak.run import MODES, _Fig1Stream, largest_stream_answer
+from experiments.soak.run import MODES, _Fig1Stream, largest_stream_answer, learner_class
 from experiments.soak.settings import MemoryCheckSettings, SoakSettings
 from horde.progress import progress
 from horde.robot.encoding import N_SEED_STATES, ROTATE, STOP
+from horde.robot.stopping import StoppingDemons
 from horde.robot.truth import stopping_steps
 from horde.robot.wheel import N_LEVELS, WheelBatch, WheelState
 
@@ -55,6 +61,9 @@ FOCUS_LEVEL, FOCUS_MODE = N_LEVELS - 1, ROTATE
 FOCUS_STATE = 2 * FOCUS_LEVEL + FOCUS_MODE
 #: the state Fig. 1 plots (full speed, desired mode STOP), for comparison
 FIG1_STATE = 2 * FOCUS_LEVEL + STOP
+#: the two demons' states: the seed's 16 (level, desired mode), and the velocity level alone
+#: (the wheel's physics does not depend on the desired mode)
+DEMON_STATES = ("seed_states", "level_states")
 
 
 @dataclass(frozen=True)
@@ -112,10 +121,16 @@ class Transitions:
 def record_stream(
     settings: AliasingSettings,
 ) -> tuple[dict[str, Transitions], dict[str, Any], list[dict[str, Any]]]:
-    """Run the soak's Fig. 1 stream; each surface's transitions, the demon's learned Q(s, STOP)
-    at each surface's end, and its learned Q at the focus and Fig. 1 states every
-    ``record_every`` steps."""
+    """Run the soak's Fig. 1 stream, with a second demon beside the seed's that sees only the
+    velocity level (:data:`DEMON_STATES`); each surface's transitions, both demons' learned
+    Q(s, STOP) at each surface's end, and their learned Q at the focus (and Fig. 1) state
+    every ``record_every`` steps."""
     run = _Fig1Stream(settings.soak())
+    demon = settings.demon
+    levels = StoppingDemons(
+        1, demon.alpha, demon.eta, demon.lam, n_states=N_LEVELS,
+        learner=learner_class(settings.learner, stream=True),
+    )  # fmt: skip
     learn = run.demons.update
     recorded: dict[str, Transitions] = {s: Transitions() for s in SURFACES}
     here = recorded[SURFACES[0]]
@@ -125,6 +140,7 @@ def record_stream(
         here.actions.append(int(action[0]))
         here.next_states.append(int(next_state[0]))
         here.continues.append(bool(ticks[0] != 0))
+        levels.update(state // 2, action, b, ticks, next_state // 2)
         return learn(state, action, b, ticks, next_state)
 
     run.demons.update = update  # type: ignore[method-assign,assignment]
@@ -150,39 +166,46 @@ def record_stream(
                         "step": t0 + k + 1, "surface": surface,
                         "learned_focus": float(values[FOCUS_STATE]),
                         "learned_fig1_state": float(values[FIG1_STATE]),
+                        "level_learned_focus": float(levels.stop_values()[0, FOCUS_LEVEL]),
                     })  # fmt: skip
         t = end
-        learned[surface] = [float(v) for v in run.demons.stop_values()[0]]
+        learned[surface] = {
+            "seed_states": [float(v) for v in run.demons.stop_values()[0]],
+            "level_states": [float(v) for v in levels.stop_values()[0]],
+        }
     return recorded, learned, trajectory
 
 
 def cut_trace_fixed_point(
     states: Any, actions: Any, next_states: Any, continues: Any, lam: float,
-    min_stop_visits: int = 1,
+    min_stop_visits: int = 1, n_states: int = N_SEED_STATES,
 ) -> list[Fraction | None]:  # fmt: skip
-    """θ*'s STOP block, Q*(s, STOP) per seed state, solving A θ* = b (module docstring)
-    exactly for r = 1, π = STOP and κ_t = λ 1{a_t = STOP}; None for a state visited with STOP
-    fewer than ``min_stop_visits`` times, whose θ is held at 0 as if never visited.
+    """θ*'s STOP block, Q*(s, STOP) per state of ``n_states``, solving A θ* = b (module
+    docstring) exactly for r = 1, π = STOP and κ_t = λ 1{a_t = STOP}; None for a state visited
+    with STOP fewer than ``min_stop_visits`` times, whose θ is held at 0 as if never visited.
 
-    The features are the seed's one-hot (s, a). The STOP block is closed: a STOP feature's
-    trace lives only through a run of STOPs (a ROTATE has κ = 0), and its δ bootstraps from
-    STOP features alone, so its rows of A hold STOP columns only. A state seen once with a
-    STOP that stayed in it reads Q = 1 + Q, with no finite solution: ``min_stop_visits``
-    leaves such rare states out. A singular A is a ValueError."""
+    The features are one-hot (s, a) (the seed's 16 states by default). The STOP block is
+    closed: a STOP feature's trace lives only through a run of STOPs (a ROTATE has κ = 0), and
+    its δ bootstraps from STOP features alone, so its rows of A hold STOP columns only. A
+    state seen once with a STOP that stayed in it reads Q = 1 + Q, with no finite solution:
+    ``min_stop_visits`` leaves such rare states out. A singular A is a ValueError."""
     n = len(states)
     if not (len(actions) == len(next_states) == len(continues) == n) or n == 0:
         raise ValueError("states, actions, next_states and continues must be equally long, > 0")
     if not 0 <= lam <= 1:
         raise ValueError(f"lam must be in [0, 1]; got {lam!r}")
     check_positive_int("min_stop_visits", min_stop_visits)
+    check_positive_int("n_states", n_states)
     kappa = Fraction(lam)
     trace: dict[int, Fraction] = {}
     a_matrix: dict[tuple[int, int], Fraction] = {}
     b_vector: dict[int, Fraction] = {}
-    visits = [0] * N_SEED_STATES
+    visits = [0] * n_states
     gamma_t = False
     for s, a, s_next, gamma_next in zip(states, actions, next_states, continues, strict=True):
         s, s_next = int(s), int(s_next)
+        if not (0 <= s < n_states and 0 <= s_next < n_states):
+            raise ValueError(f"states must be in [0, {n_states}); got {s} and next {s_next}")
         if a != STOP:  # κ_t = 0: no STOP feature's trace survives a ROTATE
             trace, gamma_t = {}, bool(gamma_next)
             continue
@@ -195,13 +218,13 @@ def cut_trace_fixed_point(
                 a_matrix[j, s_next] = a_matrix.get((j, s_next), Fraction(0)) - v
             b_vector[j] = b_vector.get(j, Fraction(0)) + v
         gamma_t = bool(gamma_next)
-    kept = [s for s in range(N_SEED_STATES) if visits[s] >= min_stop_visits]
+    kept = [s for s in range(n_states) if visits[s] >= min_stop_visits]
     theta = _solve_exact(
         [[a_matrix.get((j, i), Fraction(0)) for i in kept] for j in kept],
         [b_vector[j] for j in kept],
     )
     by_state = dict(zip(kept, theta, strict=True))
-    return [by_state.get(s) for s in range(N_SEED_STATES)]
+    return [by_state.get(s) for s in range(n_states)]
 
 
 def _solve_exact(matrix: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction]:
@@ -240,39 +263,62 @@ def _round(x: Fraction | float | None) -> float | None:
     return None if x is None else round(float(x), 4)
 
 
+def _fixed_point_summary(
+    fixed: list[Fraction | None], learned: list[float], focus: int, truth: list[int]
+) -> dict[str, Any]:
+    at_focus = fixed[focus]
+    finite = [abs(float(v)) for v in fixed if v is not None]
+    return {
+        "fixed_point_focus": _round(at_focus),
+        "fixed_point_stop_values": [_round(v) for v in fixed],
+        "fixed_point_largest": _round(max(finite)) if finite else None,
+        "learned_focus": _round(learned[focus]),
+        "learned_largest": _round(max(abs(v) for v in learned)),
+        "fixed_point_over_truth": (
+            _round(float(at_focus) / float(np.mean(truth)))
+            if truth and at_focus is not None
+            else None
+        ),
+    }
+
+
 def surface_result(
-    surface: str, transitions: Transitions, learned: list[float], settings: AliasingSettings,
-    seed: int,
+    surface: str, transitions: Transitions, learned: dict[str, list[float]],
+    settings: AliasingSettings, seed: int,
 ) -> dict[str, Any]:  # fmt: skip
-    """One surface: how often a STOP in the focus state stays there, the fixed point, the
-    truth at the same visits, and what the demon had learned."""
+    """One surface: how often a STOP in the focus state stays there, the truth at those
+    STOPs, and each demon's fixed point against what it had learned."""
     states = np.asarray(transitions.states)
     actions = np.asarray(transitions.actions)
     next_states = np.asarray(transitions.next_states)
     focus_stop = (states == FOCUS_STATE) & (actions == STOP)
     stays = int(((next_states == FOCUS_STATE) & focus_stop).sum())
-    fixed = cut_trace_fixed_point(
+    lam, least = settings.demon.lam, settings.min_stop_visits
+    seed_fixed = cut_trace_fixed_point(
         transitions.states, transitions.actions, transitions.next_states, transitions.continues,
-        settings.demon.lam, settings.min_stop_visits,
+        lam, least,
+    )  # fmt: skip
+    level_fixed = cut_trace_fixed_point(
+        [s // 2 for s in transitions.states], transitions.actions,
+        [s // 2 for s in transitions.next_states], transitions.continues, lam, least,
+        n_states=N_LEVELS,
     )  # fmt: skip
     truth = true_steps(surface, transitions.focus_stop_wheels, seed)
-    focus = fixed[FOCUS_STATE]
     n_stop = int(focus_stop.sum())
+    seed_states = _fixed_point_summary(seed_fixed, learned["seed_states"], FOCUS_STATE, truth)
+    seed_states["fixed_point_fig1_state"] = _round(seed_fixed[FIG1_STATE])
+    seed_states["learned_fig1_state"] = _round(learned["seed_states"][FIG1_STATE])
     return {
         "steps": len(states),
         "focus_visits": int((states == FOCUS_STATE).sum()),
         "focus_stops": n_stop,
         "focus_stop_stays": stays,
         "p_stay": _round(stays / n_stop) if n_stop else None,
-        "fixed_point_focus": _round(fixed[FOCUS_STATE]),
-        "fixed_point_fig1_state": _round(fixed[FIG1_STATE]),
-        "fixed_point_stop_values": [_round(v) for v in fixed],
         "true_steps_focus_mean": _round(float(np.mean(truth))) if truth else None,
         "true_steps_focus_max": max(truth) if truth else None,
-        "learned_focus": _round(learned[FOCUS_STATE]),
-        "learned_fig1_state": _round(learned[FIG1_STATE]),
-        "fixed_point_over_truth": (
-            _round(float(focus) / float(np.mean(truth))) if truth and focus is not None else None
+        "seed_states": seed_states,
+        "level_states": _fixed_point_summary(
+            level_fixed, learned["level_states"], FOCUS_LEVEL, truth
         ),
     }
 
@@ -290,9 +336,12 @@ def main(settings: AliasingSettings) -> dict[str, Any]:
     out |= {
         "largest_true_answer": largest,
         "twice_largest_true_answer": 2 * largest,
-        "fixed_point_beyond_twice_largest_answer": [
-            s for s in SURFACES if (out[s]["fixed_point_focus"] or 0) > 2 * largest
-        ],
+        "fixed_point_beyond_twice_largest_answer": {
+            states: [
+                s for s in SURFACES if (out[s][states]["fixed_point_largest"] or 0) > 2 * largest
+            ]
+            for states in DEMON_STATES
+        },
         "settings": settings_record(settings),
     }
     rows = [
@@ -308,8 +357,11 @@ def main(settings: AliasingSettings) -> dict[str, Any]:
     write_run_outputs(settings, "aliasing", out, tables, seed=settings.seed)
     for surface in SURFACES:
         r = out[surface]
-        print(f"{surface:<10} P(stay) {r['p_stay']}: fixed point {r['fixed_point_focus']} steps, "
-              f"truth {r['true_steps_focus_mean']}, learned {r['learned_focus']}")  # fmt: skip
+        for states in DEMON_STATES:
+            d = r[states]
+            print(f"{surface:<10} {states:<12} P(stay) {r['p_stay']}: fixed point "
+                  f"{d['fixed_point_focus']} steps (largest {d['fixed_point_largest']}), truth "
+                  f"{r['true_steps_focus_mean']}, learned {d['learned_focus']}")  # fmt: skip
     return out
 
 
