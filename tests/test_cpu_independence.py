@@ -53,3 +53,28 @@ def test_every_kernel_gives_the_same_bits_on_another_cpu() -> None:
     there = _fingerprint_in_a_process(FOREIGN_CPU)
     differ = sorted(name for name in here if here[name] != there.get(name))
     assert not differ, f"these outputs depend on the CPU: {differ}"
+
+
+def _digest_in_a_process(code: str, extra_env: dict[str, str]) -> str:
+    env = {k: v for k, v in os.environ.items() if k not in FOREIGN_CPU}
+    env.update(extra_env)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip().splitlines()[-1]
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 switches")
+def test_many_questions_discounted_truths_give_the_same_bits_on_another_cpu() -> None:
+    # numpy's γ ** arange(K) and a BLAS product of the weights with the signal gave other
+    # last digits on an AMD and an Intel machine (many questions' truths, issue 18)
+    code = (
+        "import hashlib, numpy as np\n"
+        "from experiments.many_questions.truths import discounted_sum\n"
+        "x = np.random.default_rng(3).normal(size=(300, 40))\n"
+        "out = b''.join(discounted_sum(g, x).tobytes() for g in (0.0, 0.5, 0.9, 0.95, 0.99))\n"
+        "print(hashlib.sha256(out).hexdigest())\n"
+    )
+    assert _digest_in_a_process(code, {}) == _digest_in_a_process(code, FOREIGN_CPU)

@@ -441,3 +441,15 @@ def test_the_reports_claims_over_the_reported_streams_hold_in_the_data() -> None
     words = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
     readme = (REPO_ROOT / "README.md").read_text()
     assert f"on each of {words[n]} streams (reported seeds 0–{n - 1})" in readme
+
+
+def test_the_discounted_sum_is_the_discounted_return_in_a_fixed_order() -> None:
+    from experiments.many_questions.truths import discounted_sum
+
+    x = np.random.default_rng(5).normal(size=(50, 3))
+    for gamma in (0.0, 0.5, 0.95):
+        expected = (gamma ** np.arange(50))[:, None] * x
+        np.testing.assert_allclose(discounted_sum(gamma, x), expected.sum(axis=0), rtol=1e-12)
+    np.testing.assert_array_equal(discounted_sum(0.0, x), x[0])
+    with pytest.raises(ValueError, match=r"signal must be \(K, n\)"):
+        discounted_sum(0.5, x[:, 0])

@@ -13,7 +13,7 @@ RESULTS = REPO_ROOT / "data" / "results.json"
 # the experiments whose results carry the record (each is added as its selection lands)
 EXPERIMENTS: tuple[str, ...] = (
     "fig1", "fig1_full_speed", "stopping_curve", "critterbot", "nexting", "adaptation",
-    "many_questions", "curiosity_study", "curiosity_introspective",
+    "many_questions", "curiosity_study", "curiosity_introspective", "aliasing",
 )  # fmt: skip
 
 

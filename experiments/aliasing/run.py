@@ -40,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.common.files import command_line, write_run_outputs
+from experiments.common.selection import selection_record
 from experiments.common.stream import (
     BEHAVIOUR_EPSILON,
     DemonSettings,
@@ -56,6 +57,14 @@ from horde.robot.truth import stopping_steps
 from horde.robot.wheel import N_LEVELS, WheelBatch, WheelState
 
 SURFACES = ("wood", "suspended")
+#: every setting, and why it is not tuned (the results' selection record)
+FIXED = {
+    "demon": "Fig. 1's alpha, eta and lambda (experiments.common.stream.DemonSettings)",
+    "epsilon": "Fig. 1's behaviour epsilon, as in the soak",
+    "learner": "the soak's default, gradient Retrace (tree backup has the same fixed point)",
+    "steps_per_surface": "thousands of exploratory STOPs at full speed on each surface",
+    "min_stop_visits": "20, fixed before the run: rarer states have no stable equation",
+}
 #: the state whose STOP the soak's drift comes from: full speed, desired mode ROTATE
 FOCUS_LEVEL, FOCUS_MODE = N_LEVELS - 1, ROTATE
 FOCUS_STATE = 2 * FOCUS_LEVEL + FOCUS_MODE
@@ -343,6 +352,15 @@ def main(settings: AliasingSettings) -> dict[str, Any]:
             for states in DEMON_STATES
         },
         "settings": settings_record(settings),
+        "selection": selection_record(
+            [],
+            {},
+            "nothing is tuned: every setting is Fig. 1's or the soak's, or fixed below",
+            {},
+            fixed=FIXED,
+            reported_seeds=[settings.seed],
+        ),
+        "reported_seeds": [settings.seed],
     }
     rows = [
         {"surface": surface, "state": s, "action": a, "next_state": n, "continues": int(c)}

@@ -131,9 +131,20 @@ def _returns(
                 signals[key] = trajectory.array("current")
             else:
                 signals[key] = (trajectory.array("levels") >= spec.level).astype(np.float64)
-        weights = spec.gamma ** np.arange(steps, dtype=np.float64)
-        out[d] = weights @ signals[key]
+        out[d] = discounted_sum(spec.gamma, signals[key])
     return out
+
+
+def discounted_sum(gamma: float, signal: FloatArray) -> FloatArray:
+    """Σ_k γ^k x_k per column of (K, n) ``signal``, the same bits on every CPU: γ^k by repeated
+    multiplication and the sum row by row, in order (numpy's ``**`` and a BLAS product pick
+    their SIMD kernel, and so their rounding, by the CPU)."""
+    x = np.asarray(signal, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"signal must be (K, n); got shape {x.shape}")
+    weights = np.ones(x.shape[0])
+    np.cumprod(np.full(x.shape[0] - 1, float(gamma)), out=weights[1:])
+    return np.asarray((weights[:, np.newaxis] * x).sum(axis=0), dtype=np.float64)
 
 
 def ground_truths(
