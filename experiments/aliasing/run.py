@@ -51,7 +51,7 @@ from experiments.paths import RUNS_DIR
 from experiments.soak.run import MODES, _Fig1Stream, largest_stream_answer, learner_class
 from experiments.soak.settings import MemoryCheckSettings, SoakSettings
 from horde.progress import progress
-from horde.robot.encoding import N_SEED_STATES, ROTATE, STOP
+from horde.robot.encoding import N_SEED_STATES, ROTATE, STOP, state_level
 from horde.robot.stopping import StoppingDemons
 from horde.robot.truth import stopping_steps
 from horde.robot.wheel import N_LEVELS, WheelBatch, WheelState
@@ -149,7 +149,7 @@ def record_stream(
         here.actions.append(int(action[0]))
         here.next_states.append(int(next_state[0]))
         here.continues.append(bool(ticks[0] != 0))
-        levels.update(state // 2, action, b, ticks, next_state // 2)
+        levels.update(state_level(state), action, b, ticks, state_level(next_state))
         return learn(state, action, b, ticks, next_state)
 
     run.demons.update = update  # type: ignore[method-assign,assignment]
@@ -168,7 +168,7 @@ def record_stream(
                 before = run.wheel.state if focus else None
                 run.step(t0 + k, uniform)
                 if before is not None and here.actions[-1] == STOP:
-                    here.focus_stop_wheels.append(WheelState(*(x.copy() for x in before)))
+                    here.focus_stop_wheels.append(before)  # already a copy
                 if (t0 + k + 1) % settings.record_every == 0:
                     values = run.demons.stop_values()[0]
                     trajectory.append({
@@ -308,9 +308,8 @@ def surface_result(
         lam, least,
     )  # fmt: skip
     level_fixed = cut_trace_fixed_point(
-        [s // 2 for s in transitions.states], transitions.actions,
-        [s // 2 for s in transitions.next_states], transitions.continues, lam, least,
-        n_states=N_LEVELS,
+        state_level(states), actions, state_level(next_states), transitions.continues, lam,
+        least, n_states=N_LEVELS,
     )  # fmt: skip
     truth = true_steps(surface, transitions.focus_stop_wheels, seed)
     n_stop = int(focus_stop.sum())

@@ -136,15 +136,14 @@ def _returns(
 
 
 def discounted_sum(gamma: float, signal: FloatArray) -> FloatArray:
-    """Σ_k γ^k x_k per column of (K, n) ``signal``, the same bits on every CPU: γ^k by repeated
-    multiplication and the sum row by row, in order (numpy's ``**`` and a BLAS product pick
+    """Σ_k γ^k x_k per column of (K, n) ``signal``, the same bits on every CPU: the library's
+    :func:`~horde.robot.truth.discounted_returns` with γ_k ≡ γ takes γ^k by repeated
+    multiplication and sums row by row, in order (numpy's ``**`` and a BLAS product pick
     their SIMD kernel, and so their rounding, by the CPU)."""
     x = np.asarray(signal, dtype=np.float64)
     if x.ndim != 2:
         raise ValueError(f"signal must be (K, n); got shape {x.shape}")
-    weights = np.ones(x.shape[0])
-    np.cumprod(np.full(x.shape[0] - 1, float(gamma)), out=weights[1:])
-    return np.asarray((weights[:, np.newaxis] * x).sum(axis=0), dtype=np.float64)
+    return discounted_returns(x, np.full_like(x, float(gamma)))
 
 
 def ground_truths(
