@@ -11,7 +11,7 @@ per reported seed, each scored against its own truths (:mod:`.analysis`).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -32,6 +32,7 @@ from experiments.many_questions.questions import (
 from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.many_questions.truths import Visits, ground_truths, task_behaviour
 from horde.horde import Horde
+from horde.learners.gq import GQLambda
 from horde.provenance import atomic_write, atomic_write_json, run_metadata
 from horde.questions import Policy
 from horde.robot.behaviours import TaskQLearning
@@ -83,6 +84,17 @@ class HordeObserver(StreamObserver):
             q_rotate[cols] = horde.predict(observation, ROTATE)
         return np.asarray(pi[:, STOP] * q_stop + pi[:, ROTATE] * q_rotate, dtype=np.float64)
 
+    def step_hordes(
+        self,
+        observation: WheelObservation,
+        action: int,
+        b: float,
+        next_observation: WheelObservation,
+    ) -> None:
+        """Every horde learns from the transition (s_t, a_t, s_{t+1}), a_t taken with b."""
+        for horde in self.hordes:
+            horde.step(observation, action, b, next_observation)
+
     def on_step(self, step: StreamStep) -> None:
         mode = int(step.mode[0])
         self._clock = self._clock + 1 if mode == self._mode else 0
@@ -93,9 +105,7 @@ class HordeObserver(StreamObserver):
         )  # fmt: skip
         start = time.perf_counter()
         if self._pending is not None:
-            last, action, b = self._pending
-            for horde in self.hordes:
-                horde.step(last, action, b, observation)
+            self.step_hordes(*self._pending, observation)
         self.learn_seconds += time.perf_counter() - start
         if step.t % self.truth_every == 0:
             v, i = self.visits, self._n
@@ -117,10 +127,14 @@ class HordeObserver(StreamObserver):
 
 @dataclass(frozen=True)
 class Learner:
-    """One candidate setting of every demon's GQ(λ): α · (active features) and λ."""
+    """One candidate setting of every demon's learner: α · (active features) and λ; the
+    learner class (GQ(λ) unless told: any of Horde's ``learner``) and its η (the settings' η
+    unless told)."""
 
     alpha_total: float
     lam: float
+    learner: Callable[..., Any] = GQLambda
+    eta: float | None = None
 
 
 @dataclass
@@ -139,9 +153,11 @@ def learn(
     seed: int,
     phases: Sequence[Phase],
     learners: Sequence[Learner],
+    observer_class: Callable[..., HordeObserver] = HordeObserver,
 ) -> Learned:
     """One stream (master ``seed``) with a horde per candidate in ``learners``, all learning
-    from the same transitions (the behaviour does not depend on them)."""
+    from the same transitions (the behaviour does not depend on them), stepped by an
+    ``observer_class`` (hordes 2k and 2k + 1 are candidate k's)."""
     started = time.perf_counter()
     questions, specs = build_questions(settings)
     task = settings.task
@@ -159,11 +175,16 @@ def learn(
             columns.append(cols + k * len(specs))
             alpha = learner.alpha_total / features.n_active
             mine = [questions[d] for d in cols]
-            # share_traces: one trace per (π, γ, λ) group, the grouped kernel (the same bits)
+            eta = settings.eta if learner.eta is None else learner.eta
+            # share_traces: one trace per (π, γ, λ) group, the grouped kernel (the same bits);
+            # the bounded-trace learners share traces at η = 0 only, other classes never
+            kind = learner.learner
+            share = isinstance(kind, type) and issubclass(kind, GQLambda)
+            share = share and (eta == 0.0 or kind is GQLambda)
             hordes.append(
                 Horde(
-                    features, mine, alpha=alpha, eta=settings.eta, lam=learner.lam,
-                    share_traces=True,
+                    features, mine, alpha=alpha, eta=eta, lam=learner.lam, learner=kind,
+                    share_traces=share,
                 )
             )  # fmt: skip
             n_features["task_clock" if clock else "speed_only"] = {
@@ -172,7 +193,7 @@ def learn(
             }
     behaviour = task_behaviour(settings)
     policies = [q.policy for q in questions] * len(learners)
-    observer = HordeObserver(hordes, columns, behaviour, settings.truth_every, policies)
+    observer = observer_class(hordes, columns, behaviour, settings.truth_every, policies)
     run_stream(
         behaviour, phases, 1, seed, DemonSettings(), settings.wheel, task, observers=[observer],
     )  # fmt: skip

@@ -1,0 +1,1 @@
+"""Knowledge maintained under the robot's real behaviour (issue 19): see :mod:`.study`."""

@@ -1,0 +1,404 @@
+r"""Knowledge maintained under the robot's real behaviour (issue 19): the many-questions horde
+(``python -m experiments.behaviour_regimes [--help]``) at behaviour ε from 0.2 down to 0.002.
+
+A target policy that is deterministic and a behaviour that explores with ε give the ratio
+ρ_t = π(a_t|s_t) / b(a_t|s_t) up to 2/ε: 10 at ε = 0.2, 1000 at ε = 0.002 (the real Critterbot
+log repeats its last action 99.8% of the time). For every ε and every learner of
+:data:`LEARNERS` (GQ(λ) without and with its gradient correction η, true online GQ(λ), and the
+bounded-trace GTB(λ) and gradient Retrace of :mod:`horde.learners.bounded`, whose trace
+e_t = φ_t + γ_t κ_t e_{t−1} is cut by κ_t = λπ(a_t|s_t) or λ min(1, ρ_t) ≤ λ), one stream per
+seed feeds a horde of every question of :mod:`experiments.many_questions` (wood, then
+suspended), and each answer V^π(s) = Σ_a π(a|s) Q(s, a) is scored against that stream's own
+truth rollouts exactly as many questions scores it (its
+:func:`~experiments.many_questions.analysis.summarise`).
+
+Each (learner, ε)'s α is chosen on a selection seed that is never reported (:func:`choose`).
+Every run is one file of ``runs/`` (:mod:`horde.sweep`): a stopped study resumes.
+
+``max_abs_theta_over_bound`` is max over the visited states, questions, phases and seeds of
+|V^π(s)| / bound_q, with bound_q = max|cumulant| / (1 − γ) (the cumulant's largest value over
+the stream's visits; 1 for a level indicator) and, for a time question, the longest time the
+stream's truths measured.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from experiments.common.files import command_line
+from experiments.common.selection import selection_record, selection_seeds
+from experiments.common.stream import Phase, StreamStep
+from experiments.many_questions.analysis import interval, score, summarise
+from experiments.many_questions.questions import (
+    SPEED_SCALE,
+    QuestionSpec,
+    WheelObservation,
+    build_questions,
+)
+from experiments.many_questions.run import HordeObserver, Learner, learn
+from experiments.many_questions.settings import ManyQuestionsSettings
+from experiments.many_questions.truths import Visits, ground_truths
+from experiments.paths import RUNS_DIR
+from horde.learners.autostep import AutostepGQLambda
+from horde.learners.bounded import RetraceGQ, TreeBackupGQ
+from horde.learners.gq import GQLambda
+from horde.learners.true_online import TrueOnlineGQLambda
+from horde.provenance import atomic_write_json, run_metadata
+from horde.robot.wheel import ROTATE, STOP
+from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
+
+FloatArray = NDArray[np.float64]
+
+#: name → (learner class, whether it takes the settings' η; else η = 0)
+LEARNERS: dict[str, tuple[type, bool]] = {
+    "gq": (GQLambda, False),
+    "gq_eta": (GQLambda, True),
+    "true_online": (TrueOnlineGQLambda, True),
+    "tree_backup": (TreeBackupGQ, True),
+    "retrace": (RetraceGQ, True),
+    "autostep": (AutostepGQLambda, True),
+}
+#: the issue's bars: at ε = 0.01 at least 90% within 10% (no seed diverged and
+#: max_abs_theta_over_bound ≤ 2), at ε = 0.002 at least 80%
+BARS = {"0.01": {"fraction": 0.9, "max_over_bound": 2.0}, "0.002": {"fraction": 0.8}}
+
+
+def epsilon_key(epsilon: float) -> str:
+    """ε as results.json's key: ``"0.01"``."""
+    return f"{epsilon:g}"
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """One run: a stream at ``questions.epsilon`` feeding a horde per (learner, α_total)."""
+
+    questions: ManyQuestionsSettings
+    candidates: tuple[tuple[str, float], ...]
+    lam: float
+    eta: float
+
+
+@dataclass(frozen=True)
+class BehaviourRegimesSettings:
+    """The study's settings (flat; the questions, their features and the wheel are many
+    questions' defaults)."""
+
+    seed: int = 0
+    """the first reported seed; seeds ``seed`` … ``seed + n_seeds − 1`` are reported"""
+    n_seeds: int = 10
+    """reported streams per ε"""
+    epsilons: tuple[float, ...] = (0.2, 0.05, 0.01, 0.002)
+    """the task behaviour's exploration ε (ρ ≤ 2/ε for a deterministic target)"""
+    learners: tuple[str, ...] = tuple(LEARNERS)
+    """the learners compared (names of LEARNERS)"""
+    alpha_total_grid: tuple[float, ...] = (0.03, 0.1, 0.3)
+    """α times the active features: the values the selection tries per (learner, ε)"""
+    lam: float = 0.9
+    """every demon's λ (many questions' value, not tuned)"""
+    eta: float = 0.1
+    """η of the learners that take one (the soak horde's value, not tuned)"""
+    wood_steps: int = 7_500
+    """reported steps on wood"""
+    suspended_steps: int = 7_500
+    """reported steps suspended, after wood"""
+    selection_wood_steps: int = 5_000
+    """the selection run's steps on wood"""
+    selection_suspended_steps: int = 5_000
+    """the selection run's steps suspended"""
+    executor: str = "local"
+    """local (parallel processes), serial, submitit-local or slurm (:mod:`horde.sweep`)"""
+    max_workers: int | None = None
+    """processes for the local executor (default: the cores)"""
+    out_dir: Path = RUNS_DIR / "behaviour_regimes"
+    """where runs/, results.json and metadata.json are written"""
+
+    def __post_init__(self) -> None:
+        if not self.epsilons or any(not 0.0 < e < 1.0 for e in self.epsilons):
+            raise ValueError(f"epsilons must be values in (0, 1); got {self.epsilons!r}")
+        unknown = [n for n in self.learners if n not in LEARNERS]
+        if not self.learners or unknown:
+            raise ValueError(f"learners must be names of {sorted(LEARNERS)}; got {self.learners!r}")
+        if not isinstance(self.n_seeds, int) or self.n_seeds < 2:
+            raise ValueError(f"n_seeds must be an int >= 2 (an interval); got {self.n_seeds!r}")
+        if not self.alpha_total_grid or any(not 0 < a < 1 for a in self.alpha_total_grid):
+            raise ValueError(f"alpha_total_grid must be in (0, 1); got {self.alpha_total_grid!r}")
+        if not 0.0 <= self.lam <= 1.0:
+            raise ValueError(f"lam must be in [0, 1]; got {self.lam!r}")
+        if not self.eta >= 0.0:
+            raise ValueError(f"eta must be >= 0; got {self.eta!r}")
+        if self.executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}; got {self.executor!r}")
+        self.questions(self.epsilons[0], selection=False)  # many questions checks the rest
+
+    @property
+    def reported_seeds(self) -> list[int]:
+        return list(range(self.seed, self.seed + self.n_seeds))
+
+    def questions(self, epsilon: float, selection: bool) -> ManyQuestionsSettings:
+        """Many questions' settings of one run (its phases in ``wood_steps``)."""
+        wood, suspended = (
+            (self.selection_wood_steps, self.selection_suspended_steps)
+            if selection
+            else (self.wood_steps, self.suspended_steps)
+        )
+        return ManyQuestionsSettings(
+            seed=0, n_reported_seeds=1, wood_steps=wood, suspended_steps=suspended,
+            epsilon=epsilon, out_dir=self.out_dir,
+        )  # fmt: skip
+
+    def run_settings(self, epsilon: float, candidates: Sequence[tuple[str, float]],
+                     selection: bool) -> RunSettings:  # fmt: skip
+        return RunSettings(self.questions(epsilon, selection), tuple(candidates), self.lam,
+                           self.eta)  # fmt: skip
+
+
+class GuardedObserver(HordeObserver):
+    """Many questions' observer, but a candidate whose horde diverges (FloatingPointError)
+    stops learning and answers NaN from then on, while the others go on."""
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self.diverged_at: dict[int, int] = {}  # candidate → the step it diverged at
+        self._t = 0
+
+    def answers(self, observation: WheelObservation) -> FloatArray:
+        pi = np.array([policy.probabilities(observation) for policy in self.policies])
+        out = np.full(len(self.policies), np.nan)
+        for h, (horde, cols) in enumerate(zip(self.hordes, self.columns, strict=True)):
+            if h // 2 not in self.diverged_at:
+                q = np.stack([horde.predict(observation, a) for a in (STOP, ROTATE)], axis=1)
+                out[cols] = pi[cols, STOP] * q[:, 0] + pi[cols, ROTATE] * q[:, 1]
+        return out
+
+    def step_hordes(
+        self,
+        observation: WheelObservation,
+        action: int,
+        b: float,
+        next_observation: WheelObservation,
+    ) -> None:
+        for h, horde in enumerate(self.hordes):
+            if h // 2 in self.diverged_at:
+                continue
+            try:
+                horde.step(observation, action, b, next_observation)
+            except FloatingPointError:  # the learner left every weight as it was
+                self.diverged_at[h // 2] = self._t
+
+    def on_step(self, step: StreamStep) -> None:
+        self._t = int(step.t)
+        super().on_step(step)
+
+
+def bounds(specs: Sequence[QuestionSpec], visits: Visits, truth: FloatArray) -> FloatArray:
+    """Each question's bound (module docstring), (D,)."""
+    largest = {
+        "speed": float(np.max(np.abs(visits.reading))) / SPEED_SCALE,
+        "current": float(np.max(np.abs(visits.current))),
+        "level": 1.0,
+    }
+    out = np.empty(len(specs))
+    for d, s in enumerate(specs):
+        if s.kind == "discounted":
+            out[d] = largest[s.signal] / (1.0 - s.gamma)
+        else:
+            out[d] = float(np.max(truth[:, d]))
+    if not np.all(out > 0):
+        raise ValueError(f"a question's bound is not positive: {out[out <= 0]}")
+    return out
+
+
+def run_one(settings: RunSettings, seed: int) -> dict[str, Any]:
+    """One stream and every candidate's scores (a sweep's run)."""
+    mq = settings.questions
+    _, specs = build_questions(mq)
+    phases = [Phase("wood", mq.wood_steps), Phase("suspended", mq.suspended_steps)]
+    learners = []
+    for name, alpha_total in settings.candidates:
+        kind, takes_eta = LEARNERS[name]
+        learners.append(Learner(alpha_total, settings.lam, kind,
+                                settings.eta if takes_eta else 0.0))  # fmt: skip
+    observers: list[GuardedObserver] = []
+
+    def observer(*args: Any) -> GuardedObserver:
+        observers.append(GuardedObserver(*args))
+        return observers[-1]
+
+    learned = learn(mq, seed, phases, learners, observer_class=observer)
+    truth, standard_error = ground_truths(learned.visits, specs, mq, seed)
+    bound = bounds(specs, learned.visits, truth)
+    n = len(specs)
+    out = []
+    for k, (name, alpha_total) in enumerate(settings.candidates):
+        prediction = learned.visits.prediction[:, k * n : (k + 1) * n]
+        scores = score(learned.visits.t, prediction, truth, standard_error, phases, mq)
+        summary = summarise(scores, specs, phases, mq)
+        with np.errstate(invalid="ignore"):
+            over = np.abs(prediction) / bound
+        largest = float(np.nanmax(over)) if np.isfinite(over).any() else None
+        out.append({
+            "learner": name, "alpha_total": alpha_total,
+            "diverged_at": observers[0].diverged_at.get(k),
+            "fraction_within_10pct": summary["fraction_within_10pct"],
+            "median_nrmse": summary["median_nrmse"],
+            "by_phase": {p: v["fraction_within_10pct"] for p, v in summary["by_phase"].items()},
+            "max_abs_prediction_over_bound": largest,
+        })  # fmt: skip
+    return {"epsilon": mq.epsilon, "candidates": out, "n_questions": n}
+
+
+SELECTION_CRITERION = (
+    "per (learner, epsilon), on the selection seed's stream (selection_wood_steps on wood, then "
+    "selection_suspended_steps suspended) a horde per alpha_total of the grid; the score is the "
+    "larger of the two phases' median NRMSE over all questions in the phase's last window "
+    "(infinite when it diverged or more than half the questions have no finite error); the "
+    "lowest score wins, exact ties broken by the grid's order (alpha_total ascending)"
+)
+
+FIXED = {
+    "lam": "0.9, many questions' value, not tuned",
+    "eta": "0.1 for gq_eta, true_online, tree_backup and retrace (the soak horde's value), 0 for "
+    "gq; not tuned",
+    "wood_steps, suspended_steps": (
+        "the run's budget: 7500 steps per phase (many questions runs 20000), so that 6 learners "
+        "x 4 epsilons x 10 seeds fit in about 50 minutes on 2 cores"
+    ),
+    "autostep": (
+        "Autostep GQ(lambda) (the adaptive step sizes) at its defaults mu = 0.01, tau = 10^4, "
+        "alpha_total its initial step size; the only learner with adaptive step sizes here, "
+        "since the others' kernels have none"
+    ),
+    "questions, features, truths": "many questions' defaults (what is asked and how it is scored)",
+}
+
+
+def choose(selected: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """Per learner, the α_total of ``SELECTION_CRITERION`` from one selection run."""
+    chosen: dict[str, float] = {}
+    best: dict[str, float] = {}
+    for c in selected:
+        m = c["median_nrmse"]
+        value = math.inf if (m is None or c["diverged_at"] is not None) else float(m)
+        if c["learner"] not in best or value < best[c["learner"]]:
+            best[c["learner"]], chosen[c["learner"]] = value, c["alpha_total"]
+    return chosen
+
+
+def aggregate(runs: Sequence[dict[str, Any]], name: str) -> dict[str, Any]:
+    """One (learner, ε)'s figures over its reported runs."""
+    rows = [next(c for c in r["candidates"] if c["learner"] == name) for r in runs]
+    worse = interval([c["fraction_within_10pct"] for c in rows], share=True)
+    phases = {
+        p: interval([c["by_phase"][p] for c in rows], share=True) for p in rows[0]["by_phase"]
+    }
+    over = [c["max_abs_prediction_over_bound"] for c in rows]
+    return {
+        "alpha_total": rows[0]["alpha_total"],
+        "fraction_within_10pct_mean": worse["mean"],
+        "fraction_within_10pct_ci95": worse["ci95"],
+        "fraction_within_10pct_by_seed": worse["by_seed"],
+        "by_phase": {p: {"mean": v["mean"], "ci95": v["ci95"]} for p, v in phases.items()},
+        "n_seeds": len(rows),
+        "n_diverged": sum(c["diverged_at"] is not None for c in rows),
+        "max_abs_theta_over_bound": None if None in over else max(over),
+    }
+
+
+def verdicts(learners: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The best learner per ε (highest mean share) and whether it meets the issue's bars."""
+    out: dict[str, Any] = {}
+    for key in next(iter(learners.values())):
+        best = max(learners, key=lambda n: (learners[n][key]["fraction_within_10pct_mean"], n))
+        cell = learners[best][key]
+        bar = BARS.get(key)
+        met = None
+        if bar is not None:
+            met = cell["fraction_within_10pct_mean"] >= bar["fraction"]
+            if "max_over_bound" in bar:
+                over = cell["max_abs_theta_over_bound"]
+                met = met and cell["n_diverged"] == 0 and over is not None
+                met = met and over <= bar["max_over_bound"]
+        out[key] = {"best": best, "bar": bar, "bar_met": met}
+    return out
+
+
+def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
+    """Select, run every reported stream, aggregate and write results.json and metadata.json."""
+    out = settings.out_dir
+    [selection_seed] = selection_seeds(1)
+
+    def sweep(specs: list[RunSpec], description: str) -> list[dict[str, Any]]:
+        paths = run_sweep(run_one, specs, out / "runs", executor=settings.executor,
+                          max_workers=settings.max_workers, description=description)  # fmt: skip
+        return load_results(paths)
+
+    grid = [(n, a) for n in settings.learners for a in settings.alpha_total_grid]
+    specs = [
+        RunSpec(f"select.eps{epsilon_key(e)}", settings.run_settings(e, grid, True), selection_seed)
+        for e in settings.epsilons
+    ]
+    chosen = {epsilon_key(r["epsilon"]): choose(r["candidates"])
+              for r in sweep(specs, "selection")}  # fmt: skip
+    reported = []
+    for e in settings.epsilons:
+        mine = chosen[epsilon_key(e)]
+        candidates = [(n, mine[n]) for n in settings.learners]
+        reported += [
+            RunSpec(f"eps{epsilon_key(e)}.seed{s}", settings.run_settings(e, candidates, False), s)
+            for s in settings.reported_seeds
+        ]
+    results = sweep(reported, "reported")
+    by_epsilon: dict[str, list[dict[str, Any]]] = {}
+    for r in results:
+        by_epsilon.setdefault(epsilon_key(r["epsilon"]), []).append(r)
+    learners = {
+        n: {key: aggregate(runs, n) for key, runs in by_epsilon.items()} for n in settings.learners
+    }
+    content = {
+        "behaviour_regimes": {
+            "learners": learners,
+            "epsilons": [epsilon_key(e) for e in settings.epsilons],
+            "selection_seed": selection_seed,
+            "reported_seeds": settings.reported_seeds,
+            "n_questions": results[0]["n_questions"],
+            "verdicts": verdicts(learners),
+            "selection": selection_record(
+                [selection_seed],
+                {
+                    f"alpha_total.{n}.{k}": list(settings.alpha_total_grid)
+                    for k in chosen
+                    for n in settings.learners
+                },
+                SELECTION_CRITERION,
+                {f"alpha_total.{n}.{k}": a for k, c in chosen.items() for n, a in c.items()},
+                FIXED,
+                reported_seeds=settings.reported_seeds,
+            ),
+            "phases": {"wood": settings.wood_steps, "suspended": settings.suspended_steps},
+            "lam": settings.lam,
+            "eta": settings.eta,
+        }
+    }
+    atomic_write_json(out / "metadata.json", run_metadata(settings, settings.reported_seeds))
+    atomic_write_json(out / "results.json", content)
+    return content
+
+
+def console(args: list[str] | None = None) -> None:
+    """``python -m experiments.behaviour_regimes``: parse the command line and run."""
+    settings = command_line(BehaviourRegimesSettings, "python -m experiments.behaviour_regimes",
+                            args)  # fmt: skip
+    r = main(settings)["behaviour_regimes"]
+    for key, v in r["verdicts"].items():
+        cell = r["learners"][v["best"]][key]
+        gq = r["learners"]["gq"][key] if "gq" in r["learners"] else None
+        beside = "" if gq is None else f"; gq {gq['fraction_within_10pct_mean']:.1%}"
+        share = cell["fraction_within_10pct_mean"]
+        print(f"behaviour_regimes: epsilon {key}: best {v['best']} {share:.1%} within 10%{beside}")
