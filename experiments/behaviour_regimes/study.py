@@ -243,6 +243,7 @@ def run_one(settings: RunSettings, seed: int) -> dict[str, Any]:
         with np.errstate(invalid="ignore"):
             over = np.abs(prediction) / bound
         largest = float(np.nanmax(over)) if np.isfinite(over).any() else None
+        last = {p.surface: int(np.flatnonzero(scores.phase == i)[-1]) for i, p in enumerate(phases)}
         out.append({
             "learner": name, "alpha_total": alpha_total,
             "diverged_at": observers[0].diverged_at.get(k),
@@ -250,8 +251,17 @@ def run_one(settings: RunSettings, seed: int) -> dict[str, Any]:
             "median_nrmse": summary["median_nrmse"],
             "by_phase": {p: v["fraction_within_10pct"] for p, v in summary["by_phase"].items()},
             "max_abs_prediction_over_bound": largest,
+            # per question, for analyses beyond the headline: its NRMSE at each phase's end
+            # (None where not finite) and its largest |answer| / bound
+            "end_nrmse": {p: [_finite(x) for x in scores.nrmse[j]] for p, j in last.items()},
+            "max_over_bound_by_question": [_finite(x) for x in np.nanmax(
+                np.where(np.isfinite(over), over, np.nan), axis=0, initial=-np.inf)],
         })  # fmt: skip
     return {"epsilon": mq.epsilon, "candidates": out, "n_questions": n}
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
 
 
 SELECTION_CRITERION = (
