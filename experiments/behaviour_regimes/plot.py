@@ -21,7 +21,7 @@ LABELS = {
     "true_online": "true online GQ(λ)",
     "tree_backup": "GTB(λ), tree backup",
     "retrace": "gradient Retrace(λ)",
-    "autostep": "Autostep GQ(λ)",
+    "autostep_capped": "Autostep GQ(λ), capped",
 }
 MARKERS = dict(zip(LABELS, "osD^vP", strict=True))
 

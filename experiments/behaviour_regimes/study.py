@@ -24,7 +24,7 @@ stream's truths measured.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,14 +56,26 @@ from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
 
 FloatArray = NDArray[np.float64]
 
-#: name → (learner class, whether it takes the settings' η; else η = 0)
-LEARNERS: dict[str, tuple[type, bool]] = {
+
+def capped_autostep(
+    n_demons: int, n_features: int, alpha: Any, eta: Any, lam: Any, backend: str = "numba"
+) -> AutostepGQLambda:
+    """Autostep GQ(λ) (Mahmood et al. 2012's adaptive step sizes; μ = 0.01, τ = 10⁴) whose
+    step sizes never exceed their initial α (``alpha_max``) and whose trace truncates the ratio
+    at 1 (``rho_max``, Retrace's c = λ min(1, ρ)): adaptive step sizes that cannot grow past
+    the fixed-α learner's, on a trace that cannot grow with ρ."""
+    return AutostepGQLambda(n_demons, n_features, alpha, eta, lam, alpha_max=alpha,
+                            rho_max=1.0, backend=backend)  # fmt: skip
+
+
+#: name → (learner class or factory, whether it takes the settings' η; else η = 0)
+LEARNERS: dict[str, tuple[Callable[..., Any], bool]] = {
     "gq": (GQLambda, False),
     "gq_eta": (GQLambda, True),
     "true_online": (TrueOnlineGQLambda, True),
     "tree_backup": (TreeBackupGQ, True),
     "retrace": (RetraceGQ, True),
-    "autostep": (AutostepGQLambda, True),
+    "autostep_capped": (capped_autostep, True),
 }
 #: the issue's bars: at ε = 0.01 at least 90% within 10% (no seed diverged and
 #: max_abs_theta_over_bound ≤ 2), at ε = 0.002 at least 80%
@@ -98,7 +110,7 @@ class BehaviourRegimesSettings:
     """the task behaviour's exploration ε (ρ ≤ 2/ε for a deterministic target)"""
     learners: tuple[str, ...] = tuple(LEARNERS)
     """the learners compared (names of LEARNERS)"""
-    alpha_total_grid: tuple[float, ...] = (0.03, 0.1, 0.3)
+    alpha_total_grid: tuple[float, ...] = (0.03, 0.1, 0.3, 0.9)
     """α times the active features: the values the selection tries per (learner, ε)"""
     lam: float = 0.9
     """every demon's λ (many questions' value, not tuned)"""
@@ -278,12 +290,14 @@ FIXED = {
     "gq; not tuned",
     "wood_steps, suspended_steps": (
         "the run's budget: 7500 steps per phase (many questions runs 20000), so that 6 learners "
-        "x 4 epsilons x 10 seeds fit in about 50 minutes on 2 cores"
+        "x 4 epsilons x 10 seeds, and 4 values of alpha_total on a selection seed, fit in about "
+        "an hour on 2 cores"
     ),
-    "autostep": (
-        "Autostep GQ(lambda) (the adaptive step sizes) at its defaults mu = 0.01, tau = 10^4, "
-        "alpha_total its initial step size; the only learner with adaptive step sizes here, "
-        "since the others' kernels have none"
+    "autostep_capped": (
+        "Autostep GQ(lambda) at the published mu = 0.01, tau = 10^4, alpha_total its initial "
+        "step size and its ceiling, the ratio in its trace truncated at 1 (the adaptation "
+        "study found that the published Autostep needs a ceiling; issue 19 asks for adaptive "
+        "step sizes that cannot blow up); the only learner with adaptive step sizes here"
     ),
     "questions, features, truths": "many questions' defaults (what is asked and how it is scored)",
 }
