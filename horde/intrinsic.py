@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from horde._checks import check_number, check_positive_int, describe
 from horde._state import FlatState, restore_array
+from horde.portable_math import log as portable_log
 
 Array = NDArray[np.float64]
 
@@ -320,7 +321,7 @@ class StepSizeChange(IntrinsicReward):
         """The (B,) reward for the step sizes ``step_size`` (B, D, n), all > 0, after a step."""
         shape = (self.n_robots, self.n_demons, self.n_features)
         alpha = self._array("step_size", step_size, shape, low=0.0, strict=True)
-        log_alpha = np.log(alpha)
+        log_alpha = portable_log(alpha)  # the same bits on every CPU
         if self.n_steps == 0:
             change = np.zeros(shape)
         else:
@@ -401,7 +402,7 @@ class BayesianSurprise(IntrinsicReward):
         )
         shift = mean - old_mean
         kl = 0.5 * (
-            np.log(old_variance / variance) + (variance + shift * shift) / old_variance - 1.0
+            portable_log(old_variance / variance) + (variance + shift * shift) / old_variance - 1.0
         )
         kl = np.maximum(kl, 0.0)  # KL ≥ 0; rounding can leave −1e−17
         self.mean, self.variance = mean, variance

@@ -1,7 +1,8 @@
 """``python -m experiments.common.kernels``: run every numba kernel whose results reach a data
-file (the three learners, dense and sparse, λ = 0 and λ > 0, with their θ-change norms; a horde
-step; the wheel) and print their SHA-256 fingerprint. ``make figures`` runs it first, to fill
-numba's on-disk cache; ``tests/test_cpu_independence.py`` runs it as if on another CPU."""
+file (the five learners, dense and sparse, λ = 0 and λ > 0, with their θ-change norms; a horde
+step; the wheel; the portable exp and log) and print their SHA-256 fingerprint. ``make
+figures`` runs it first, to fill numba's on-disk cache; ``tests/test_cpu_independence.py``
+runs it as if on another CPU."""
 
 import hashlib
 import json
@@ -10,6 +11,9 @@ from typing import Any
 import numpy as np
 
 import horde
+from horde.learners.bounded import RetraceGQ, TreeBackupGQ
+from horde.portable_math import exp as portable_exp
+from horde.portable_math import log as portable_log
 
 
 def fingerprint() -> dict[str, str]:
@@ -26,16 +30,27 @@ def fingerprint() -> dict[str, str]:
         if t == 1000:
             wheels.set_surface("suspended")
     digests["wheel"] = out.hexdigest()
+    digests["portable_math"] = _portable_math_digest(rng)
     return digests
 
 
+def _portable_math_digest(rng: np.random.Generator) -> str:
+    """The gradient bandit's softmax (exp) and the introspective rewards' log."""
+    x = rng.uniform(-50.0, 50.0, 4096)
+    out = hashlib.sha256(portable_exp(x).tobytes() + portable_log(np.abs(x)).tobytes())
+    return out.hexdigest()
+
+
 def _learner_digests(rng: np.random.Generator) -> dict[str, str]:
-    """Each learner, dense (64 features) and sparse (8 of 600 active), at λ = 0 and 0.9."""
+    """Each learner (the bounded-trace ones too), dense (64 features) and sparse (8 of 600
+    active), at λ = 0 and 0.9."""
     n_demons = 3
     learners = {
         "gq": horde.GQLambda,
         "true_online": horde.TrueOnlineGQLambda,
         "autostep": horde.AutostepGQLambda,
+        "tree_backup": TreeBackupGQ,
+        "retrace": RetraceGQ,
     }
     digests = {}
     for name, cls in learners.items():
@@ -47,7 +62,9 @@ def _learner_digests(rng: np.random.Generator) -> dict[str, str]:
                     phi, phi_bar = _features(rng, kind, n), _features(rng, kind, n)
                     rho = rng.random(n_demons) * 1.5
                     r = rng.standard_normal(n_demons)
-                    out.update(learner.update(phi, rho, r, 0.0, 0.9, phi_bar).tobytes())
+                    pi = {"pi": rng.random(n_demons)} if name == "tree_backup" else {}
+                    delta = learner.update(phi, rho, r, 0.0, 0.9, phi_bar, **pi)
+                    out.update(delta.tobytes())
                     for order in (1, 2, np.inf):
                         out.update(learner.last_theta_change_norm(order).tobytes())
                 out.update(np.ascontiguousarray(learner.theta).tobytes())

@@ -33,6 +33,7 @@ from horde._state import (
     set_rng_state,
 )
 from horde._types import FloatArray, IntArray
+from horde.portable_math import exp as portable_exp
 from horde.robot.encoding import N_SEED_STATES
 
 
@@ -275,7 +276,7 @@ class GradientBandit(Behaviour):
     def arm_probabilities(self) -> FloatArray:
         """softmax(H) per robot, (B, n_arms)."""
         h = self.preferences - self.preferences.max(axis=1, keepdims=True)
-        p = np.exp(h)
+        p = portable_exp(h)  # the same bits on every CPU, as np.exp's are not
         return p / p.sum(axis=1, keepdims=True)
 
     def _choose(self) -> None:
