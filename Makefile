@@ -61,9 +61,9 @@ bench: $(STAMP)  ## speed benchmarks (pytest-benchmark); writes data/bench/ and 
 # Only what `make figures` regenerates. Never data/raw/ (the real robot log, an input) and
 # never replay outputs (horde-replay/, data/replay/): those are users' own results.
 # Each experiment target <name> writes data/<name>/ (experiments/experiments.mk), but not the
-# long studies' data (curiosity, curiosity_introspective and experiments.mk's LONG_STUDIES),
-# which make <name>_study makes (make figures only draws from it).
-STUDIES := curiosity curiosity_introspective $(LONG_STUDIES)
+# long studies' data (curiosity, curiosity_introspective, behaviour_regimes and experiments.mk's
+# LONG_STUDIES), which make <name>_study makes (make figures only draws from it).
+STUDIES := curiosity curiosity_introspective behaviour_regimes $(LONG_STUDIES)
 GENERATED := $(addprefix $(ROOT)/data/,$(filter-out $(STUDIES),$(FIGURE_TARGETS))) \
   $(ROOT)/data/results.json $(addprefix $(ROOT)/data/,$(addsuffix /figures.done,$(STUDIES)))
 clean:  ## remove what make figures regenerates (keeps .venv, data/raw/, the long studies' data and replay outputs)

@@ -3,7 +3,7 @@
 # with `python -m experiments.NAME` writing data/NAME/results.json last, and, if it draws,
 # `python -m experiments.NAME.plot` drawing its figures from that data) is one word below.
 EXPERIMENTS := fig1 adaptation many_questions fig1_full_speed stopping_curve nexting critterbot curiosity \
-  curiosity_introspective aliasing
+  curiosity_introspective aliasing behaviour_regimes
 # The experiments whose data are drawn by experiments/NAME/plot.py.
 PLOTTED := $(filter-out critterbot,$(EXPERIMENTS))
 FIGURE_TARGETS := $(EXPERIMENTS)
@@ -42,6 +42,7 @@ adaptation:  ## the adaptation study's figures from data/adaptation/ (make adapt
 many_questions:  ## many questions' figures from data/many_questions/ (make many_questions_study reruns it)
 nexting:  ## nexting demons on the real Critterbot log (data/nexting/, figures/nexting_critterbot.*)
 critterbot:  ## the time-to-stop demon replayed on each wheel of the real Critterbot log
+behaviour_regimes:  ## the many questions at behaviour epsilon 0.2 to 0.002, every learner: its figure from data/behaviour_regimes/ (make behaviour_regimes_study reruns it)
 aliasing:  ## why a bounded-trace demon drifts on the seed's 16 states: its figure from data/aliasing/ (make aliasing_study reruns it)
 
 adaptation-rerun-check: $(STAMP)  ## rerun the adaptation study on another seed, 10 robots
@@ -94,6 +95,21 @@ curiosity_introspective_study: $(STAMP)  ## rerun introspective curiosity from s
 	cd $(ROOT) && $(PY) -m experiments.curiosity_introspective
 	cd $(ROOT) && $(PY) -m experiments.curiosity_introspective.plot
 	touch $(ROOT)/data/curiosity_introspective/figures.done
+
+# The behaviour regimes (issue 19: the many questions at four behaviour ε, six learners, ten
+# reported seeds and a selection seed each, about 50 minutes on 2 cores) are a long study that CI
+# does not rerun, as the introspective study: `make figures` draws its figure from the committed
+# data/behaviour_regimes/ (which `make clean` keeps, run files and all), and `make
+# behaviour_regimes_study` reruns it from scratch. Its metadata records the commit it ran at.
+$(ROOT)/data/behaviour_regimes/results.json:
+	@test -f $@ || { echo "$@ is missing: make behaviour_regimes_study reruns it"; exit 1; }
+
+.PHONY: behaviour_regimes_study
+behaviour_regimes_study: $(STAMP)  ## rerun the behaviour regimes from scratch (about 50 minutes on 2 cores), then its figure
+	rm -rf $(ROOT)/data/behaviour_regimes/runs
+	cd $(ROOT) && $(PY) -m experiments.behaviour_regimes
+	cd $(ROOT) && $(PY) -m experiments.behaviour_regimes.plot
+	touch $(ROOT)/data/behaviour_regimes/figures.done
 
 # The adaptation study, many questions, Fig. 1 from full speed, the stopping-time curves and the
 # aliasing study are long studies too (minutes of CPU each: most choose their settings on

@@ -32,6 +32,8 @@ COMMANDS = [
     "experiments.soak",
     "experiments.aliasing",
     "experiments.aliasing.plot",
+    "experiments.behaviour_regimes",
+    "experiments.behaviour_regimes.plot",
 ]
 
 

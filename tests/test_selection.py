@@ -14,6 +14,7 @@ RESULTS = REPO_ROOT / "data" / "results.json"
 EXPERIMENTS: tuple[str, ...] = (
     "fig1", "fig1_full_speed", "stopping_curve", "critterbot", "nexting", "adaptation",
     "many_questions", "curiosity_study", "curiosity_introspective", "aliasing",
+    "behaviour_regimes",
 )  # fmt: skip
 
 

@@ -214,17 +214,17 @@ def test_predictions_frame_keeps_every_robot_at_the_sampled_steps_and_the_last()
     assert frame["predicted_steps"].tolist() == [0.0, 1.0, 8.0, 9.0, 10.0, 11.0]
 
 
-def test_introspective_curiosity_is_drawn_from_its_committed_data_and_left_out_of_ci() -> None:
-    # about 40 minutes on two cores: like the soak, its own target reruns it and CI does not
-    assert _prerequisites("data/curiosity_introspective/results.json") == set()
+@pytest.mark.parametrize("name", ["curiosity_introspective", "behaviour_regimes"])
+def test_a_study_too_long_for_ci_is_drawn_from_its_committed_data_and_left_out(name: str) -> None:
+    # about 40 and 50 minutes on two cores: like the soak, its own target reruns it, CI does not
+    assert _prerequisites(f"data/{name}/results.json") == set()
     mk = (REPO_ROOT / "experiments" / "experiments.mk").read_text()
-    assert "\ncuriosity_introspective_study: " in mk
-    drawn = _prerequisites("data/curiosity_introspective/figures.done")
-    assert {"data/curiosity_introspective/results.json",
-            "experiments/curiosity_introspective/plot.py"} <= drawn  # fmt: skip
+    assert f"\n{name}_study: " in mk
+    drawn = _prerequisites(f"data/{name}/figures.done")
+    assert {f"data/{name}/results.json", f"experiments/{name}/plot.py"} <= drawn
     long_studies = subprocess.run(
         ["make", "-s", "--no-print-directory", "-C", str(REPO_ROOT), "print-long-studies"],
         capture_output=True, text=True, check=True,
     ).stdout.split()  # fmt: skip
-    assert "curiosity_introspective" not in long_studies
-    assert "make curiosity_introspective_study" in (REPO_ROOT / "README.md").read_text()
+    assert name not in long_studies
+    assert f"make {name}_study" in (REPO_ROOT / "README.md").read_text()

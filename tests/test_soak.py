@@ -341,7 +341,7 @@ def test_the_gq_soak_horde_shares_one_trace_per_policy_and_gamma() -> None:
 )
 def test_the_learner_setting_reaches_both_runs_learners(name: str, cls: type) -> None:
     settings = soak_settings(SMALL | {"learner": name})
-    stream = soak_run._Fig1Stream(settings).demons.learner
+    stream = soak_run.Fig1Stream(settings).demons.learner
     horde = soak_run._HordeRun(settings).horde.learner
     for learner in (stream, horde):
         assert isinstance(learner, cls)
@@ -353,7 +353,7 @@ def test_the_learner_setting_reaches_both_runs_learners(name: str, cls: type) ->
 
 
 def _stream_theta(learner: str, steps: int = 3000) -> np.ndarray:
-    run = soak_run._Fig1Stream(soak_settings(SMALL | {"learner": learner}))
+    run = soak_run.Fig1Stream(soak_settings(SMALL | {"learner": learner}))
     uniforms = run.action_rng.random((steps, 1))
     for t in range(steps):
         run.step(t, uniforms[t])

@@ -48,7 +48,7 @@ from experiments.common.stream import (
     settings_record,
 )
 from experiments.paths import RUNS_DIR
-from experiments.soak.run import MODES, _Fig1Stream, largest_stream_answer, learner_class
+from experiments.soak.run import MODES, Fig1Stream, largest_stream_answer, learner_class
 from experiments.soak.settings import MemoryCheckSettings, SoakSettings
 from horde.progress import progress
 from horde.robot.encoding import N_SEED_STATES, ROTATE, STOP, state_level
@@ -134,7 +134,7 @@ def record_stream(
     velocity level (:data:`DEMON_STATES`); each surface's transitions, both demons' learned
     Q(s, STOP) at each surface's end, and their learned Q at the focus (and Fig. 1) state
     every ``record_every`` steps."""
-    run = _Fig1Stream(settings.soak())
+    run = Fig1Stream(settings.soak())
     demon = settings.demon
     levels = StoppingDemons(
         1, demon.alpha, demon.eta, demon.lam, n_states=N_LEVELS,

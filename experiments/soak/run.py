@@ -93,7 +93,7 @@ class _SoakRun:
         set_rng_state(self.action_rng, state.get("action_rng"), "action_rng")
 
 
-class _Fig1Stream(_SoakRun):
+class Fig1Stream(_SoakRun):
     """The time-to-stop demon on one robot's Fig. 1 stream."""
 
     name = "fig1_stream"
@@ -223,7 +223,7 @@ def checkpoint_path(settings: SoakSettings, name: str) -> Path:
     return settings.out_dir / f"soak_checkpoint_{name}.npz"
 
 
-def _soak(run: _Fig1Stream | _HordeRun, settings: SoakSettings, total: int) -> dict[str, Any]:
+def _soak(run: Fig1Stream | _HordeRun, settings: SoakSettings, total: int) -> dict[str, Any]:
     """Drive ``run`` for ``total`` steps in chunks of ``memory.sample_every`` (one block of
     action uniforms, one memory and θ sample each), saving a checkpoint every
     ``checkpoint_every`` steps; resume from the run's checkpoint if there is one (valid for
@@ -274,7 +274,7 @@ def _soak(run: _Fig1Stream | _HordeRun, settings: SoakSettings, total: int) -> d
 
 def run_fig1_stream(settings: SoakSettings) -> dict[str, Any]:
     """The time-to-stop demon on one robot's Fig. 1 stream for ``stream_steps`` steps."""
-    return _soak(_Fig1Stream(settings), settings, settings.stream_steps)
+    return _soak(Fig1Stream(settings), settings, settings.stream_steps)
 
 
 def run_horde(settings: SoakSettings) -> dict[str, Any]:

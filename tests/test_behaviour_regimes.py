@@ -1,0 +1,181 @@
+"""The behaviour-regimes study (issue 19): its settings, its divergence guard, its bounds, its
+selection rule, its aggregation and verdicts, and the committed data against its run files."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from experiments.behaviour_regimes import plot, tables
+from experiments.behaviour_regimes.study import (
+    BARS,
+    BehaviourRegimesSettings,
+    GuardedObserver,
+    aggregate,
+    bounds,
+    choose,
+    main,
+    verdicts,
+)
+from experiments.common.stream import Phase
+from experiments.many_questions.questions import QuestionSpec
+from experiments.many_questions.run import Learner, learn
+from experiments.many_questions.settings import ManyQuestionsSettings
+from experiments.many_questions.truths import Visits
+from experiments.paths import REPO_ROOT
+from horde.sweep import load_results
+
+DATA = REPO_ROOT / "data" / "behaviour_regimes"
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"epsilons": ()}, "epsilons must be values in"),
+        ({"epsilons": (0.0,)}, "epsilons must be values in"),
+        ({"learners": ("sarsa",)}, "learners must be names of"),
+        ({"n_seeds": 1}, "n_seeds must be an int >= 2"),
+        ({"alpha_total_grid": (1.5,)}, "alpha_total_grid must be in"),
+        ({"lam": 1.5}, "lam must be in"),
+        ({"eta": -0.1}, "eta must be >= 0"),
+        ({"executor": "cloud"}, "executor must be one of"),
+        ({"wood_steps": 1000}, "wood_steps must be a multiple of window_steps"),
+    ],
+)
+def test_bad_settings_are_errors_that_name_them(changes: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        BehaviourRegimesSettings(**changes)
+
+
+def test_a_diverging_candidate_stops_and_answers_nan_while_the_others_go_on() -> None:
+    settings = ManyQuestionsSettings(epsilon=0.2)
+    observers: list[GuardedObserver] = []
+
+    def observer(*args: Any) -> GuardedObserver:
+        observers.append(GuardedObserver(*args))
+        return observers[-1]
+
+    learners = [Learner(1e6, 0.9), Learner(0.1, 0.9)]  # the first must diverge
+    learned = learn(settings, 3, [Phase("wood", 300)], learners, observer_class=observer)
+    [guard] = observers
+    assert set(guard.diverged_at) == {0}
+    n = learned.visits.prediction.shape[1] // 2
+    after = learned.visits.t > guard.diverged_at[0]
+    assert after.any()
+    assert np.isnan(learned.visits.prediction[after, :n]).all()
+    assert np.isfinite(learned.visits.prediction[:, n:]).all()
+
+
+def test_the_bounds_are_the_largest_cumulant_over_one_minus_gamma_or_the_longest_time() -> None:
+    specs = [
+        QuestionSpec("s", "speed|STOP", "STOP", "discounted", "speed", 0.5),
+        QuestionSpec("c", "current|STOP", "STOP", "discounted", "current", 0.0),
+        QuestionSpec("l", "level|STOP", "STOP", "discounted", "level", 0.9, 3),
+        QuestionSpec("t", "time_to_stop", "STOP", "stop"),
+    ]
+    zeros = np.zeros(3)
+    visits = Visits(
+        t=np.arange(3), surface=["wood"] * 3, wheel_speed=zeros, current=np.array([0.5, -2.0, 1.0]),
+        encoder_residual=zeros, reading=np.array([100, 800, 400]), level=np.zeros(3, np.int64),
+        behaviour_q=np.zeros((3, 16, 2)), behaviour=np.zeros((3, 2)), prediction=np.zeros((3, 4)),
+    )  # fmt: skip
+    truth = np.array([[0, 0, 0, 3.0], [0, 0, 0, 7.0], [0, 0, 0, 1.0]])
+    np.testing.assert_allclose(bounds(specs, visits, truth), [1.6, 2.0, 10.0, 7.0])
+    with pytest.raises(ValueError, match="bound is not positive"):
+        bounds(specs, visits, np.zeros((3, 4)))
+
+
+def _candidate(name: str, alpha: float, median: float | None, diverged: int | None = None) -> dict:
+    return {"learner": name, "alpha_total": alpha, "median_nrmse": median, "diverged_at": diverged}
+
+
+def test_the_selection_takes_the_least_median_and_never_a_diverged_or_undefined_one() -> None:
+    chosen = choose([
+        _candidate("gq", 0.03, 0.4), _candidate("gq", 0.1, 0.2), _candidate("gq", 0.3, 0.1, 50),
+        _candidate("retrace", 0.03, None), _candidate("retrace", 0.1, 0.5),
+        _candidate("retrace", 0.3, 0.5),
+    ])  # fmt: skip
+    assert chosen == {"gq": 0.1, "retrace": 0.1}  # a tie goes to the grid's first
+
+
+def _run(epsilon: float, share: float, diverged: int | None, over: float) -> dict[str, Any]:
+    cell = {
+        "learner": "gq", "alpha_total": 0.1, "diverged_at": diverged,
+        "fraction_within_10pct": share, "by_phase": {"wood": share + 0.05, "suspended": share},
+        "max_abs_prediction_over_bound": over,
+    }  # fmt: skip
+    return {"epsilon": epsilon, "candidates": [cell]}
+
+
+def test_the_aggregate_counts_divergences_and_takes_the_largest_ratio_over_seeds() -> None:
+    runs = [_run(0.01, 0.9, None, 1.5), _run(0.01, 1.0, 40, 3.0), _run(0.01, 0.95, None, 1.0)]
+    cell = aggregate(runs, "gq")
+    assert cell["n_seeds"] == 3 and cell["n_diverged"] == 1
+    assert cell["max_abs_theta_over_bound"] == 3.0
+    assert cell["fraction_within_10pct_mean"] == pytest.approx(0.95)
+    assert cell["fraction_within_10pct_ci95"][1] == 1.0  # clipped to a share's range
+    assert cell["by_phase"]["wood"]["mean"] == pytest.approx(1.0)
+
+
+def test_the_verdict_meets_a_bar_only_with_the_share_no_divergence_and_a_bounded_answer() -> None:
+    def cell(share: float, diverged: int, over: float) -> dict[str, Any]:
+        return {"fraction_within_10pct_mean": share, "n_diverged": diverged,
+                "max_abs_theta_over_bound": over}  # fmt: skip
+
+    learners = {
+        "gq": {"0.01": cell(0.95, 1, 1.0), "0.002": cell(0.5, 0, 1.0), "0.2": cell(0.99, 0, 1)},
+        "retrace": {
+            "0.01": cell(0.91, 0, 1.9),
+            "0.002": cell(0.79, 0, 9.0),
+            "0.2": cell(0.5, 0, 1),
+        },
+    }
+    v = verdicts(learners)
+    assert v["0.01"] == {"best": "gq", "bar": BARS["0.01"], "bar_met": False}  # it diverged
+    assert v["0.002"]["best"] == "retrace" and v["0.002"]["bar_met"] is False  # 79% < 80%
+    assert v["0.2"]["bar_met"] is None  # no bar at ε = 0.2
+    learners["gq"]["0.01"] = cell(0.9, 0, 2.0)
+    assert verdicts(learners)["0.01"]["bar_met"] is True
+    learners["gq"]["0.01"] = cell(0.95, 0, 2.01)
+    assert verdicts(learners)["0.01"]["bar_met"] is False
+
+
+@pytest.mark.slow
+def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
+    settings = BehaviourRegimesSettings(
+        epsilons=(0.05,), n_seeds=2, learners=("gq", "retrace"), alpha_total_grid=(0.1, 0.3),
+        wood_steps=2500, suspended_steps=2500, selection_wood_steps=2500,
+        selection_suspended_steps=2500, executor="serial", out_dir=tmp_path,
+    )  # fmt: skip
+    first = main(settings)
+    text = (tmp_path / "results.json").read_text()
+    assert main(settings) == first  # every run is reused
+    assert (tmp_path / "results.json").read_text() == text
+    r = first["behaviour_regimes"]
+    assert set(r["learners"]) == {"gq", "retrace"} and r["epsilons"] == ["0.05"]
+    assert r["learners"]["gq"]["0.05"]["n_seeds"] == 2
+    plot.main(plot.PlotSettings(data_dir=tmp_path, output=tmp_path / "f.pdf"))
+    assert (tmp_path / "f.png").stat().st_size > 0
+
+
+@pytest.mark.skipif(not (DATA / "results.json").exists(), reason="no committed study")
+def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() -> None:
+    committed = json.loads((DATA / "results.json").read_text())["behaviour_regimes"]
+    metadata = json.loads((DATA / "metadata.json").read_text())["settings"]
+    runs = load_results(sorted((DATA / "runs").glob("eps*.seed*.json")))
+    assert len(runs) == len(metadata["epsilons"]) * metadata["n_seeds"]
+    assert metadata["n_seeds"] >= 10  # the issue's "at least 10 seeds"
+    for name, cells in committed["learners"].items():
+        for key, cell in cells.items():
+            mine = [r for r in runs if f"{r['epsilon']:g}" == key]
+            assert aggregate(mine, name) == cell
+            assert set(cell) >= {"fraction_within_10pct_mean", "fraction_within_10pct_ci95",
+                                 "n_seeds", "n_diverged", "max_abs_theta_over_bound"}  # fmt: skip
+    assert committed["verdicts"] == verdicts(committed["learners"])
+    assert committed["selection_seed"] not in committed["reported_seeds"]
+    for frame in (tables.shares({"behaviour_regimes": committed}),
+                  tables.stability({"behaviour_regimes": committed})):  # fmt: skip
+        assert len(frame) == len(committed["learners"])
