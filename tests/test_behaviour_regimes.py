@@ -88,17 +88,26 @@ def test_the_bounds_are_the_largest_cumulant_over_one_minus_gamma_or_the_longest
         bounds(specs, visits, np.zeros((3, 4)))
 
 
-def _candidate(name: str, alpha: float, median: float | None, diverged: int | None = None) -> dict:
-    return {"learner": name, "alpha_total": alpha, "median_nrmse": median, "diverged_at": diverged}
+def _candidate(
+    name: str, alpha: float, median: float | None, over: float | None = 1.0,
+    diverged: int | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    return {"learner": name, "alpha_total": alpha, "median_nrmse": median, "diverged_at": diverged,
+            "max_abs_prediction_over_bound": over}  # fmt: skip
 
 
-def test_the_selection_takes_the_least_median_and_never_a_diverged_or_undefined_one() -> None:
+def test_the_selection_takes_the_least_median_of_the_stable_values() -> None:
     chosen = choose([
-        _candidate("gq", 0.03, 0.4), _candidate("gq", 0.1, 0.2), _candidate("gq", 0.3, 0.1, 50),
-        _candidate("retrace", 0.03, None), _candidate("retrace", 0.1, 0.5),
+        _candidate("gq", 0.03, 0.4), _candidate("gq", 0.1, 0.2),
+        _candidate("gq", 0.3, 0.1, diverged=50),  # diverged: not stable
+        _candidate("gq", 0.9, 0.05, over=2.5),  # past the bound: not stable
+        _candidate("retrace", 0.03, None), _candidate("retrace", 0.1, 0.5, over=2.0),
         _candidate("retrace", 0.3, 0.5),
+        _candidate("tb", 0.1, 0.1, over=9.0), _candidate("tb", 0.3, 0.05, over=3.0),
+        _candidate("tb", 0.9, 0.01, over=None),
     ])  # fmt: skip
-    assert chosen == {"gq": 0.1, "retrace": 0.1}  # a tie goes to the grid's first
+    # a tie goes to the grid's first; with no stable value, the least |answer| over its bound
+    assert chosen == {"gq": 0.1, "retrace": 0.1, "tb": 0.3}
 
 
 def _run(epsilon: float, share: float, diverged: int | None, over: float) -> dict[str, Any]:

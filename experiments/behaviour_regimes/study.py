@@ -276,12 +276,18 @@ def _finite(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
+#: the largest |answer| over its bound a selected α may reach on the selection stream
+STABLE_OVER_BOUND = 2.0
+
 SELECTION_CRITERION = (
     "per (learner, epsilon), on the selection seed's stream (selection_wood_steps on wood, then "
-    "selection_suspended_steps suspended) a horde per alpha_total of the grid; the score is the "
-    "larger of the two phases' median NRMSE over all questions in the phase's last window "
-    "(infinite when it diverged or more than half the questions have no finite error); the "
-    "lowest score wins, exact ties broken by the grid's order (alpha_total ascending)"
+    "selection_suspended_steps suspended) a horde per alpha_total of the grid; a value is "
+    "stable when its horde did not diverge and its largest |answer| over its question's bound "
+    "is at most 2 (issue 19's bar); among the stable values the least score wins, the score "
+    "being the larger of the two phases' median NRMSE over all questions in the phase's last "
+    "window (infinite when more than half the questions have no finite error); with no stable "
+    "value, the least largest |answer| over its bound; exact ties broken by the grid's order "
+    "(alpha_total ascending)"
 )
 
 FIXED = {
@@ -305,14 +311,16 @@ FIXED = {
 
 def choose(selected: Sequence[dict[str, Any]]) -> dict[str, float]:
     """Per learner, the α_total of ``SELECTION_CRITERION`` from one selection run."""
-    chosen: dict[str, float] = {}
-    best: dict[str, float] = {}
+    best: dict[str, tuple[Any, float]] = {}
     for c in selected:
-        m = c["median_nrmse"]
-        value = math.inf if (m is None or c["diverged_at"] is not None) else float(m)
-        if c["learner"] not in best or value < best[c["learner"]]:
-            best[c["learner"]], chosen[c["learner"]] = value, c["alpha_total"]
-    return chosen
+        over = c["max_abs_prediction_over_bound"]
+        over = math.inf if over is None else float(over)
+        stable = c["diverged_at"] is None and over <= STABLE_OVER_BOUND
+        median = math.inf if c["median_nrmse"] is None else float(c["median_nrmse"])
+        key = (0, median) if stable else (1, over)  # any stable value before any other
+        if c["learner"] not in best or key < best[c["learner"]][0]:
+            best[c["learner"]] = (key, c["alpha_total"])
+    return {name: alpha for name, (_, alpha) in best.items()}
 
 
 def aggregate(runs: Sequence[dict[str, Any]], name: str) -> dict[str, Any]:
