@@ -116,9 +116,9 @@ class BehaviourRegimesSettings:
     """every demon's λ (many questions' value, not tuned)"""
     eta: float = 0.1
     """η of the learners that take one (the soak horde's value, not tuned)"""
-    wood_steps: int = 7_500
-    """reported steps on wood"""
-    suspended_steps: int = 7_500
+    wood_steps: int = 5_000
+    """reported steps on wood (as the selection's)"""
+    suspended_steps: int = 5_000
     """reported steps suspended, after wood"""
     selection_wood_steps: int = 5_000
     """the selection run's steps on wood"""
@@ -295,9 +295,9 @@ FIXED = {
     "eta": "0.1 for gq_eta, true_online, tree_backup and retrace (the soak horde's value), 0 for "
     "gq; not tuned",
     "wood_steps, suspended_steps": (
-        "the run's budget: 7500 steps per phase (many questions runs 20000), so that 6 learners "
-        "x 4 epsilons x 10 seeds, and 4 values of alpha_total on a selection seed, fit in about "
-        "an hour on 2 cores"
+        "the run's budget: 5000 steps per phase, as the selection's (many questions runs "
+        "20000), so that 6 learners x 4 epsilons x 10 seeds, and 4 values of alpha_total on a "
+        "selection seed, fit in about an hour on 2 cores"
     ),
     "autostep_capped": (
         "Autostep GQ(lambda) at the published mu = 0.01, tau = 10^4, alpha_total its initial "
