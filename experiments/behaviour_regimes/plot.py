@@ -37,7 +37,7 @@ class PlotSettings(plotting.FigureSettings):
 def main(settings: PlotSettings) -> None:
     result = plotting.read_results(settings.data_dir, "behaviour_regimes")
     epsilons = [float(e) for e in result["epsilons"]]
-    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.8), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 5.4), sharey=True)
     for ax, phase in zip(axes, ("wood", "suspended"), strict=True):
         for k, (name, cells) in enumerate(result["learners"].items()):
             rows = [cells[e]["by_phase"][phase] for e in result["epsilons"]]
@@ -47,6 +47,11 @@ def main(settings: PlotSettings) -> None:
             x = np.array(epsilons) * 1.07 ** (k - 2.5)
             ax.errorbar(x, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], marker=MARKERS[name],
                         color=f"C{k}", capsize=3, lw=1.6, label=LABELS.get(name, name))  # fmt: skip
+        bars = [(float(e), v["bar"]["fraction"]) for e, v in result["verdicts"].items()
+                if v["bar"] is not None]  # fmt: skip
+        for j, (e, fraction) in enumerate(bars):
+            ax.hlines(fraction, e * 1.3, e / 1.3, colors="k", lw=2.5, zorder=3,
+                      label="issue 19's bar for the best learner" if j == 0 else "_")  # fmt: skip
         ax.set_xscale("log")
         ax.set_xticks(epsilons, [f"{e:g}\n(ρ ≤ {2 / e:g})" for e in epsilons])
         ax.minorticks_off()
@@ -61,9 +66,9 @@ def main(settings: PlotSettings) -> None:
         f"(mean and 95% interval over {len(result['reported_seeds'])} seeds)",
         fontsize=11,
     )
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=8,
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=8,
                frameon=False)  # fmt: skip
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     plotting.write_figure(fig, settings.output)
 
 
