@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from horde.progress import progress
-from horde.provenance import atomic_write_json, run_metadata, to_jsonable
+from horde.provenance import REPO_ROOT, atomic_write_json, run_metadata, to_jsonable
 
 EXECUTORS = ("local", "serial", "submitit-local", "slurm")
 
@@ -55,9 +55,11 @@ def _is_done(spec: RunSpec, path: Path) -> bool:
         return False  # missing, unreadable, cut short or foreign: redo it
     if not (isinstance(result, dict) and isinstance(metadata, dict)):
         return False
-    # compared as JSON text, where 1, 1.0 and True differ (as Python values they are equal)
+    # compared as JSON text, where 1, 1.0 and True differ (as Python values they are equal),
+    # and with paths as run_metadata wrote them (relative to the repository when under it)
     recorded = json.dumps([metadata.get("seed"), metadata.get("settings")], sort_keys=True)
-    return recorded == json.dumps([spec.seed, to_jsonable(spec.settings)], sort_keys=True)
+    wanted = [spec.seed, to_jsonable(spec.settings, REPO_ROOT)]
+    return recorded == json.dumps(wanted, sort_keys=True)
 
 
 def run_sweep(

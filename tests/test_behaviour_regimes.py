@@ -161,7 +161,10 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
     )  # fmt: skip
     first = main(settings)
     text = (tmp_path / "results.json").read_text()
-    assert main(settings) == first  # every run is reused
+    runs = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*.json")}
+    assert len(runs) == 1 + 2
+    assert main(settings) == first
+    assert {p: p.stat().st_mtime_ns for p in runs} == runs  # every run is reused, none redone
     assert (tmp_path / "results.json").read_text() == text
     r = first["behaviour_regimes"]
     assert set(r["learners"]) == {"gq", "retrace"} and r["epsilons"] == ["0.05"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from horde.provenance import atomic_write_json
+from horde.provenance import REPO_ROOT, atomic_write_json
 from horde.sweep import RunSpec, load_results, run_sweep
 
 
@@ -63,6 +63,19 @@ def test_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path: Path)
     paths = run_sweep(failing_run, specs, tmp_path, executor="serial")
     assert (tmp_path / "run-seed=0.json").stat().st_mtime_ns == mtime
     assert [r["seed"] for r in load_results(paths)] == [0, 1, 2, 3]
+
+
+def test_a_finished_run_whose_settings_hold_a_path_in_the_repository_is_reused(
+    tmp_path: Path,
+) -> None:
+    # run_metadata writes such a path relative to the repository; the check must compare it so
+    specs = _specs(1, scale=2, out_dir=REPO_ROOT / "data" / "a_study")
+    (path,) = run_sweep(square_run, specs, tmp_path, executor="serial")
+    assert json.loads(path.read_text())["metadata"]["settings"]["out_dir"] == "data/a_study"
+    mtime = path.stat().st_mtime_ns
+    time.sleep(0.01)
+    run_sweep(square_run, specs, tmp_path, executor="serial")
+    assert path.stat().st_mtime_ns == mtime
 
 
 def test_a_result_from_other_settings_or_seed_is_redone_not_reused(tmp_path: Path) -> None:
