@@ -32,10 +32,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from experiments.behaviour_regimes.ceiling import SIGNIFICANT, CeilingRunSettings, ceiling_one
 from experiments.common.files import command_line
 from experiments.common.selection import selection_record, selection_seeds
 from experiments.common.stream import Phase, StreamStep
-from experiments.many_questions.analysis import interval, score, summarise
+from experiments.many_questions.analysis import finite_or_none, interval, score, summarise
 from experiments.many_questions.questions import (
     SPEED_SCALE,
     QuestionSpec,
@@ -124,6 +125,9 @@ class BehaviourRegimesSettings:
     """the selection run's steps on wood"""
     selection_suspended_steps: int = 5_000
     """the selection run's steps suspended"""
+    ceiling_fit_every: int = 3
+    """the features' ceiling (:mod:`.ceiling`) fits on every this-th step of each phase's last
+    window (3 is prime to the task's 100-step period)"""
     executor: str = "local"
     """local (parallel processes), serial, submitit-local or slurm (:mod:`horde.sweep`)"""
     max_workers: int | None = None
@@ -148,6 +152,7 @@ class BehaviourRegimesSettings:
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}; got {self.executor!r}")
         self.questions(self.epsilons[0], selection=False)  # many questions checks the rest
+        CeilingRunSettings(self.questions(self.epsilons[0], False), self.ceiling_fit_every)
 
     @property
     def reported_seeds(self) -> list[int]:
@@ -265,19 +270,15 @@ def run_one(settings: RunSettings, seed: int) -> dict[str, Any]:
             "max_abs_prediction_over_bound": largest,
             # per question, for analyses beyond the headline: its NRMSE at each phase's end
             # (None where not finite) and its largest |answer| / bound
-            "end_nrmse": {p: [_finite(x) for x in scores.nrmse[j]] for p, j in last.items()},
-            "max_over_bound_by_question": [_finite(x) for x in np.nanmax(
+            "end_nrmse": {p: [finite_or_none(x) for x in scores.nrmse[j]] for p, j in last.items()},
+            "max_over_bound_by_question": [finite_or_none(x) for x in np.nanmax(
                 np.where(np.isfinite(over), over, np.nan), axis=0, initial=-np.inf)],
         })  # fmt: skip
     return {"epsilon": mq.epsilon, "candidates": out, "n_questions": n}
 
 
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
-
-#: the largest |answer| over its bound a selected α may reach on the selection stream
-STABLE_OVER_BOUND = 2.0
+#: the largest |answer| over its bound a selected α may reach on the selection stream (the bar's)
+STABLE_OVER_BOUND = BARS["0.01"]["max_over_bound"]
 
 SELECTION_CRITERION = (
     "per (learner, epsilon), on the selection seed's stream (selection_wood_steps on wood, then "
@@ -343,6 +344,21 @@ def aggregate(runs: Sequence[dict[str, Any]], name: str) -> dict[str, Any]:
     }
 
 
+def aggregate_ceiling(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One ε's features' ceiling (:mod:`.ceiling`) over its reported streams."""
+    worse = interval([r["fraction_within_10pct"] for r in runs], share=True)
+    phases = {
+        p: interval([r["by_phase"][p] for r in runs], share=True) for p in runs[0]["by_phase"]
+    }
+    return {
+        "fraction_within_10pct_mean": worse["mean"],
+        "fraction_within_10pct_ci95": worse["ci95"],
+        "fraction_within_10pct_by_seed": worse["by_seed"],
+        "by_phase": {p: {"mean": v["mean"], "ci95": v["ci95"]} for p, v in phases.items()},
+        "n_seeds": len(runs),
+    }
+
+
 def verdicts(learners: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The best learner per ε (highest mean share) and whether it meets the issue's bars."""
     out: dict[str, Any] = {}
@@ -366,8 +382,10 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     out = settings.out_dir
     [selection_seed] = selection_seeds(1)
 
-    def sweep(specs: list[RunSpec], description: str) -> list[dict[str, Any]]:
-        paths = run_sweep(run_one, specs, out / "runs", executor=settings.executor,
+    def sweep(
+        specs: list[RunSpec], description: str, run: Callable[[Any, int], dict[str, Any]] = run_one
+    ) -> list[dict[str, Any]]:
+        paths = run_sweep(run, specs, out / "runs", executor=settings.executor,
                           max_workers=settings.max_workers, description=description)  # fmt: skip
         return load_results(paths)
 
@@ -393,6 +411,15 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     learners = {
         n: {key: aggregate(runs, n) for key, runs in by_epsilon.items()} for n in settings.learners
     }
+    ceiling_specs = [
+        RunSpec(f"ceiling.eps{epsilon_key(e)}.seed{s}",
+                CeilingRunSettings(settings.questions(e, False), settings.ceiling_fit_every), s)
+        for e in settings.epsilons
+        for s in settings.reported_seeds
+    ]  # fmt: skip
+    ceilings: dict[str, list[dict[str, Any]]] = {}
+    for r in sweep(ceiling_specs, "features' ceiling", ceiling_one):
+        ceilings.setdefault(epsilon_key(r["epsilon"]), []).append(r)
     content = {
         "behaviour_regimes": {
             "learners": learners,
@@ -401,6 +428,11 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             "reported_seeds": settings.reported_seeds,
             "n_questions": results[0]["n_questions"],
             "verdicts": verdicts(learners),
+            "feature_ceiling": {
+                "epsilons": {key: aggregate_ceiling(runs) for key, runs in ceilings.items()},
+                "fit_every": settings.ceiling_fit_every,
+                "significant_digits": SIGNIFICANT,
+            },
             "selection": selection_record(
                 [selection_seed],
                 {

@@ -170,7 +170,8 @@ def steps_to_within(relative: FloatArray, tolerance: float, width: int) -> Float
     return np.where(stays.any(axis=0), steps, np.inf)
 
 
-def _finite(value: float) -> float | None:
+def finite_or_none(value: float) -> float | None:
+    """``value`` as a float, or None (JSON's null) where it is not finite."""
     return float(value) if np.isfinite(value) else None
 
 
@@ -183,7 +184,7 @@ def _phase_figures(errors: FloatArray, tolerances: Sequence[float]) -> dict[str,
     """The fractions within each tolerance and the median of one phase's end errors."""
     return {
         **{_within_key(p): float(np.mean(errors <= p)) for p in tolerances},
-        "median_error": _finite(np.median(errors)),
+        "median_error": finite_or_none(np.median(errors)),
     }
 
 
@@ -217,7 +218,9 @@ def summarise(
                 **{k: v for k, v in primary[i].items() if k != "median_error"},
                 "median_nrmse": primary[i]["median_error"],
                 "n_constant_truth": int(scores.constant[last[i], columns].sum()),
-                "max_truth_standard_error": _finite(np.max(scores.truth_error[last[i], columns])),
+                "max_truth_standard_error": finite_or_none(
+                    np.max(scores.truth_error[last[i], columns])
+                ),
                 "mean_abs_truth": lenient[i],
             }
             for i, name in enumerate(phase_names)
@@ -233,8 +236,8 @@ def summarise(
             **{_within_key(p): overall[_within_key(p)] for p in tolerances},
             "median_nrmse": overall["median_error"],
             "mean_abs_truth": worst(lenient),
-            "convergence_steps": _finite(np.median(convergence)),
-            "reconvergence_steps": _finite(np.median(reconvergence)),
+            "convergence_steps": finite_or_none(np.median(convergence)),
+            "reconvergence_steps": finite_or_none(np.median(reconvergence)),
             "fraction_reconverged": float(np.mean(np.isfinite(reconvergence))),
             "by_phase": by_phase,
         }

@@ -22,7 +22,13 @@ from numpy.typing import NDArray
 from experiments.common.files import command_line, write_csv
 from experiments.common.selection import selection_record, selection_seeds
 from experiments.common.stream import DemonSettings, Phase, StreamObserver, StreamStep, run_stream
-from experiments.many_questions.analysis import Scores, across_seeds, score, summarise
+from experiments.many_questions.analysis import (
+    Scores,
+    across_seeds,
+    finite_or_none,
+    score,
+    summarise,
+)
 from experiments.many_questions.questions import (
     QuestionSpec,
     WheelObservation,
@@ -58,10 +64,15 @@ class HordeObserver(StreamObserver):
         self.visits: Visits | None = None
         self.learn_seconds = 0.0
 
+    def is_visit(self, t: int) -> bool:
+        """Whether step t is a visit (its state kept for the truths): every
+        ``truth_every``-th step."""
+        return t % self.truth_every == 0
+
     def on_start(self, total_steps: int, batch_size: int, n_states: int) -> None:
         if batch_size != 1:
             raise ValueError(f"HordeObserver follows one robot; got batch_size {batch_size}")
-        n = -(-total_steps // self.truth_every)
+        n = sum(self.is_visit(t) for t in range(total_steps))
         self.visits = Visits(
             t=np.zeros(n, np.int64), surface=[], wheel_speed=np.zeros(n), current=np.zeros(n),
             encoder_residual=np.zeros(n), reading=np.zeros(n, np.int64),
@@ -107,7 +118,7 @@ class HordeObserver(StreamObserver):
         if self._pending is not None:
             self.step_hordes(*self._pending, observation)
         self.learn_seconds += time.perf_counter() - start
-        if step.t % self.truth_every == 0:
+        if self.is_visit(int(step.t)):
             v, i = self.visits, self._n
             assert v is not None, "on_start was not called"
             v.t[i] = step.t
@@ -267,7 +278,7 @@ def select(settings: ManyQuestionsSettings) -> tuple[Learner, dict[str, Any]]:
         {
             "alpha_total": learner.alpha_total,
             "lam": learner.lam,
-            "median_nrmse": _finite(score_median[k]),
+            "median_nrmse": finite_or_none(score_median[k]),
             "fraction_within_10pct": float(score_within[k]),
             "by_seed": by_phase[k],
         }
@@ -275,10 +286,6 @@ def select(settings: ManyQuestionsSettings) -> tuple[Learner, dict[str, Any]]:
     ]
     return learners[best], {"seeds": seeds, "phases": {p.surface: p.steps for p in phases},
                             "candidates": candidates}  # fmt: skip
-
-
-def _finite(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
 
 
 FIXED = {
