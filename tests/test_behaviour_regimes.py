@@ -10,11 +10,19 @@ import numpy as np
 import pytest
 
 from experiments.behaviour_regimes import plot, tables
+from experiments.behaviour_regimes.ceiling import (
+    CeilingObserver,
+    CeilingRunSettings,
+    ceiling_one,
+    fitted_nrmse,
+    phase_windows,
+)
 from experiments.behaviour_regimes.study import (
     BARS,
     BehaviourRegimesSettings,
     GuardedObserver,
     aggregate,
+    aggregate_ceiling,
     bounds,
     choose,
     main,
@@ -43,6 +51,7 @@ DATA = REPO_ROOT / "data" / "behaviour_regimes"
         ({"eta": -0.1}, "eta must be >= 0"),
         ({"executor": "cloud"}, "executor must be one of"),
         ({"wood_steps": 1000}, "wood_steps must be a multiple of window_steps"),
+        ({"ceiling_fit_every": 0}, "fit_every must be an int >= 1; got 0"),
     ],
 )
 def test_bad_settings_are_errors_that_name_them(changes: dict[str, Any], message: str) -> None:
@@ -162,13 +171,14 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
     first = main(settings)
     text = (tmp_path / "results.json").read_text()
     runs = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*.json")}
-    assert len(runs) == 1 + 2
+    assert len(runs) == 1 + 2 + 2  # a selection, two reported streams and their ceilings
     assert main(settings) == first
     assert {p: p.stat().st_mtime_ns for p in runs} == runs  # every run is reused, none redone
     assert (tmp_path / "results.json").read_text() == text
     r = first["behaviour_regimes"]
     assert set(r["learners"]) == {"gq", "retrace"} and r["epsilons"] == ["0.05"]
     assert r["learners"]["gq"]["0.05"]["n_seeds"] == 2
+    assert r["feature_ceiling"]["epsilons"]["0.05"]["n_seeds"] == 2
     plot.main(plot.PlotSettings(data_dir=tmp_path, output=tmp_path / "f.pdf"))
     assert (tmp_path / "f.png").stat().st_size > 0
 
@@ -179,6 +189,10 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
     metadata = json.loads((DATA / "metadata.json").read_text())["settings"]
     runs = load_results(sorted((DATA / "runs").glob("eps*.seed*.json")))
     assert len(runs) == len(metadata["epsilons"]) * metadata["n_seeds"]
+    ceilings = load_results(sorted((DATA / "runs").glob("ceiling.eps*.seed*.json")))
+    assert len(ceilings) == len(runs)
+    for key, cell in committed["feature_ceiling"]["epsilons"].items():
+        assert aggregate_ceiling([r for r in ceilings if f"{r['epsilon']:g}" == key]) == cell
     assert metadata["n_seeds"] >= 10  # the "at least 10 seeds"
     for name, cells in committed["learners"].items():
         for key, cell in cells.items():
@@ -191,3 +205,50 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
     for frame in (tables.shares({"behaviour_regimes": committed}),
                   tables.stability({"behaviour_regimes": committed})):  # fmt: skip
         assert len(frame) == len(committed["learners"])
+
+
+def test_the_ceiling_fits_on_the_fitting_rows_and_scores_on_the_scored_ones() -> None:
+    one_hot = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    truths = np.array([[1.0], [3.0], [5.0], [7.0]])  # the least-squares answer: 2, then 6
+    spread, size = np.array([1.0]), np.array([4.0])
+    exact = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[2.0], [6.0]]), spread, size)
+    assert exact.tolist() == [0.0]
+    off = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[3.0], [6.0]]), spread, size)
+    assert off.tolist() == [0.707107]  # sqrt((1² + 0²) / 2) over σ = 1, to 6 digits
+    halved = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[3.0], [6.0]]),
+                          2 * spread, size)  # fmt: skip
+    assert halved.tolist() == [0.353553]
+    with pytest.raises(ValueError, match="one row per visit"):
+        fitted_nrmse(one_hot, truths[:3], one_hot, truths, spread, size)
+
+
+def test_the_ceiling_keeps_the_studys_visits_and_denser_ones_in_each_last_window() -> None:
+    windows = phase_windows([Phase("wood", 600), Phase("suspended", 400)], 200)
+    assert windows == [(400, 600), (800, 1000)]
+    observer = CeilingObserver([], [], None, 29, [], windows=windows, fit_every=3)
+    visits = [t for t in range(1000) if observer.is_visit(t)]
+    assert [t for t in visits if t < 400] == list(range(0, 400, 29))
+    assert {t for t in visits if 400 <= t < 600} == set(range(402, 600, 3)) | set(
+        range(406, 600, 29)
+    )
+    with pytest.raises(ValueError, match="fit_every must be an int >= 1"):
+        CeilingRunSettings(ManyQuestionsSettings(), 0)
+
+
+def test_a_tiny_ceiling_scores_every_question_on_the_studys_own_visits() -> None:
+    questions = ManyQuestionsSettings(
+        wood_steps=300, suspended_steps=300, window_steps=150, truth_every=29, epsilon=0.05
+    )
+    r = ceiling_one(CeilingRunSettings(questions, 3), seed=4)
+    n = len(r["end_nrmse"]["wood"])
+    assert n == len(r["end_nrmse"]["suspended"]) > 100
+    # the scored visits are the study's: t mod 29 = 0 in the last 150 steps of each phase
+    assert r["visits"]["wood"]["scored"] == len([t for t in range(150, 300) if t % 29 == 0])
+    assert r["visits"]["suspended"]["scored"] == len([t for t in range(450, 600) if t % 29 == 0])
+    assert r["visits"]["wood"]["fitting"] == len(
+        [t for t in range(150, 300) if t % 3 == 0 and t % 29]
+    )
+    for phase, share in r["by_phase"].items():
+        errors = np.array([np.inf if e is None else e for e in r["end_nrmse"][phase]])
+        assert share == np.mean(errors <= 0.1)
+    assert r["fraction_within_10pct"] == min(r["by_phase"].values())

@@ -20,8 +20,9 @@ features can reach it. The fitted answer has seen truths that no learner sees, a
 over the window where a learner's moves: it is a yardstick, not a learner.
 
 Least squares goes through LAPACK and BLAS, whose last bits depend on the CPU: each NRMSE is
-stored to :data:`SIGNIFICANT` significant digits (the precision the computation guarantees,
-with room to spare), and the shares are counted from the stored values.
+stored rounded to :data:`DECIMALS` decimal places (the precision the computation guarantees,
+with room to spare; an exact fit's 1e-16 becomes 0), and the shares are counted from the
+stored values.
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.many_questions.truths import ground_truths
 
 FloatArray = NDArray[np.float64]
-#: significant digits of each stored NRMSE (least squares' last bits depend on the CPU)
-SIGNIFICANT = 6
+#: decimal places of each stored NRMSE (least squares' last bits depend on the CPU)
+DECIMALS = 6
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,7 @@ def fitted_nrmse(
     size: FloatArray,
 ) -> FloatArray:
     """Per column of the (V, D) truths ``y_*``: the NRMSE on the scored rows of the least-squares
-    answer fit on the fitting rows (module docstring), to :data:`SIGNIFICANT` digits."""
+    answer fit on the fitting rows (module docstring), rounded to :data:`DECIMALS` places."""
     if x_fit.shape[0] != y_fit.shape[0] or x_scored.shape[0] != y_scored.shape[0]:
         raise ValueError(
             f"features and truths must have one row per visit; got {x_fit.shape}, "
@@ -113,7 +114,7 @@ def fitted_nrmse(
         raise ValueError(f"no fitting or scored visit: {x_fit.shape[0]}, {x_scored.shape[0]}")
     theta = np.linalg.lstsq(x_fit, y_fit, rcond=None)[0]
     nrmse = window_errors(x_scored @ theta, y_scored, spread, size)[0]
-    return np.array([float(f"{v:.{SIGNIFICANT}g}") for v in nrmse])
+    return np.array([round(float(v), DECIMALS) for v in nrmse])
 
 
 def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:

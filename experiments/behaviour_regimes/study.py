@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from experiments.behaviour_regimes.ceiling import SIGNIFICANT, CeilingRunSettings, ceiling_one
+from experiments.behaviour_regimes.ceiling import DECIMALS, CeilingRunSettings, ceiling_one
 from experiments.common.files import command_line
 from experiments.common.selection import selection_record, selection_seeds
 from experiments.common.stream import Phase, StreamStep
@@ -431,7 +431,7 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             "feature_ceiling": {
                 "epsilons": {key: aggregate_ceiling(runs) for key, runs in ceilings.items()},
                 "fit_every": settings.ceiling_fit_every,
-                "significant_digits": SIGNIFICANT,
+                "decimals": DECIMALS,
             },
             "selection": selection_record(
                 [selection_seed],
