@@ -78,3 +78,18 @@ def test_many_questions_discounted_truths_give_the_same_bits_on_another_cpu() ->
         "print(hashlib.sha256(out).hexdigest())\n"
     )
     assert _digest_in_a_process(code, {}) == _digest_in_a_process(code, FOREIGN_CPU)
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 switches")
+def test_the_behaviour_regimes_ceiling_gives_the_same_bits_on_another_cpu() -> None:
+    # least squares goes through LAPACK and BLAS; the ceiling stores its NRMSEs rounded
+    code = (
+        "import hashlib, json\n"
+        "from experiments.behaviour_regimes.ceiling import CeilingRunSettings, ceiling_one\n"
+        "from experiments.many_questions.settings import ManyQuestionsSettings\n"
+        "q = ManyQuestionsSettings(wood_steps=300, suspended_steps=300, window_steps=150,\n"
+        "                          truth_every=29, epsilon=0.05)\n"
+        "r = ceiling_one(CeilingRunSettings(q, 3), seed=4)\n"
+        "print(hashlib.sha256(json.dumps(r, sort_keys=True).encode()).hexdigest())\n"
+    )
+    assert _digest_in_a_process(code, {}) == _digest_in_a_process(code, FOREIGN_CPU)

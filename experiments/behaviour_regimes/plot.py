@@ -1,7 +1,8 @@
 """The behaviour-regimes figure from its data file alone (``python -m
 experiments.behaviour_regimes.plot``): the share of the many questions within 10% at the end of
 each phase (wood, then suspended) against the behaviour's ε on a log axis, one line per learner
-with its 95% t-interval over the reported seeds."""
+with its 95% t-interval over the reported seeds, and the features' ceiling (:mod:`.ceiling`), a
+dashed line in its grey band."""
 
 from __future__ import annotations
 
@@ -47,6 +48,13 @@ def main(settings: PlotSettings) -> None:
             x = np.array(epsilons) * 1.07 ** (k - 2.5)
             ax.errorbar(x, mean, yerr=[mean - ci[:, 0], ci[:, 1] - mean], marker=MARKERS[name],
                         color=f"C{k}", capsize=3, lw=1.6, label=LABELS.get(name, name))  # fmt: skip
+        ceiling = [result["feature_ceiling"]["epsilons"][e]["by_phase"][phase]
+                   for e in result["epsilons"]]  # fmt: skip
+        top = np.array([c["mean"] for c in ceiling], dtype=float)
+        band = np.array([c["ci95"] for c in ceiling], dtype=float)
+        ax.fill_between(epsilons, band[:, 0], band[:, 1], color="0.6", alpha=0.3, lw=0)
+        ax.plot(epsilons, top, color="0.35", ls="--", lw=2,
+                label="features' ceiling: least squares fit to the truths")  # fmt: skip
         bars = [(float(e), v["bar"]["fraction"]) for e, v in result["verdicts"].items()
                 if v["bar"] is not None]  # fmt: skip
         for j, (e, fraction) in enumerate(bars):

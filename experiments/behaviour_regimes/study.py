@@ -52,7 +52,6 @@ from horde.learners.bounded import RetraceGQ, TreeBackupGQ
 from horde.learners.gq import GQLambda
 from horde.learners.true_online import TrueOnlineGQLambda
 from horde.provenance import atomic_write_json, run_metadata
-from horde.robot.wheel import ROTATE, STOP
 from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
 
 FloatArray = NDArray[np.float64]
@@ -185,14 +184,8 @@ class GuardedObserver(HordeObserver):
         self.diverged_at: dict[int, int] = {}  # candidate → the step it diverged at
         self._t = 0
 
-    def answers(self, observation: WheelObservation) -> FloatArray:
-        pi = np.array([policy.probabilities(observation) for policy in self.policies])
-        out = np.full(len(self.policies), np.nan)
-        for h, (horde, cols) in enumerate(zip(self.hordes, self.columns, strict=True)):
-            if h // 2 not in self.diverged_at:
-                q = np.stack([horde.predict(observation, a) for a in (STOP, ROTATE)], axis=1)
-                out[cols] = pi[cols, STOP] * q[:, 0] + pi[cols, ROTATE] * q[:, 1]
-        return out
+    def answering(self, h: int) -> bool:
+        return h // 2 not in self.diverged_at  # hordes 2k and 2k + 1 are candidate k's
 
     def step_hordes(
         self,

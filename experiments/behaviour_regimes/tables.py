@@ -2,36 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import pandas as pd
 
 __all__ = ["shares", "stability"]
 
+#: the features' ceiling's row label in the shares table
+CEILING_LABEL = "features' ceiling (a least-squares answer fit to the truths)"
+
 
 def _share(cell: dict[str, Any]) -> str:
-    mean, ci = cell["mean"], cell["ci95"]
+    mean, ci = cell["fraction_within_10pct_mean"], cell["fraction_within_10pct_ci95"]
     if mean is None:
         return "–"
     return f"{mean:.0%}" if ci is None else f"{mean:.0%} ({ci[0]:.0%}–{ci[1]:.0%})"
-
-
-def shares(results: dict[str, Any]) -> pd.DataFrame:
-    """Per learner and ε: the share of questions within 10% at the end of the worse phase, mean
-    over the seeds with its 95% interval, and the α_total the selection chose."""
-    study = results["behaviour_regimes"]
-    rows = []
-    for name, cells in study["learners"].items():
-        row = {"learner": f"`{name}`"}
-        for e in study["epsilons"]:
-            c = cells[e]
-            share = {
-                "mean": c["fraction_within_10pct_mean"],
-                "ci95": c["fraction_within_10pct_ci95"],
-            }
-            row[f"ε = {e}"] = f"{_share(share)}, α {c['alpha_total']:g}"
-        rows.append(row)
-    return pd.DataFrame(rows)
 
 
 def _over(x: float | None) -> str:
@@ -40,16 +26,36 @@ def _over(x: float | None) -> str:
     return f"{x:.2f}" if x < 100 else f"{x:.1e}"
 
 
+def _by_learner(
+    study: dict[str, Any], text: Callable[[dict[str, Any]], str]
+) -> list[dict[str, str]]:
+    """One row per learner, one column per ε: ``text`` of that (learner, ε)'s cell."""
+    return [
+        {"learner": f"`{name}`", **{f"ε = {e}": text(cells[e]) for e in study["epsilons"]}}
+        for name, cells in study["learners"].items()
+    ]
+
+
+def shares(results: dict[str, Any]) -> pd.DataFrame:
+    """Per learner and ε: the share of questions within 10% at the end of the worse phase, mean
+    over the seeds with its 95% interval, and the α_total the selection chose; below them, the
+    features' ceiling's share (:mod:`.ceiling`)."""
+    study = results["behaviour_regimes"]
+    rows = _by_learner(study, lambda c: f"{_share(c)}, α {c['alpha_total']:g}")
+    ceiling = study["feature_ceiling"]["epsilons"]
+    rows.append(
+        {"learner": CEILING_LABEL, **{f"ε = {e}": _share(ceiling[e]) for e in study["epsilons"]}}
+    )
+    return pd.DataFrame(rows)
+
+
 def stability(results: dict[str, Any]) -> pd.DataFrame:
     """Per learner and ε: the seeds whose horde diverged, and the largest |answer| over its
     question's bound (over demons, phases and seeds)."""
     study = results["behaviour_regimes"]
-    rows = []
-    for name, cells in study["learners"].items():
-        row = {"learner": f"`{name}`"}
-        for e in study["epsilons"]:
-            c = cells[e]
-            largest = _over(c["max_abs_theta_over_bound"])
-            row[f"ε = {e}"] = f"{c['n_diverged']}/{c['n_seeds']} diverged, max {largest}"
-        rows.append(row)
-    return pd.DataFrame(rows)
+
+    def text(c: dict[str, Any]) -> str:
+        largest = _over(c["max_abs_theta_over_bound"])
+        return f"{c['n_diverged']}/{c['n_seeds']} diverged, max {largest}"
+
+    return pd.DataFrame(_by_learner(study, text))

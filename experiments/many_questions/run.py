@@ -85,14 +85,20 @@ class HordeObserver(StreamObserver):
         self._q = self.behaviour.q[0].copy()
         self._n = 0
 
+    def answering(self, h: int) -> bool:
+        """Whether horde h answers (every horde here; a subclass may silence one)."""
+        return True
+
     def answers(self, observation: WheelObservation) -> FloatArray:
-        """V^π(s) = Σ_a π(a|s) Q(s, a) for every question, (D,)."""
+        """V^π(s) = Σ_a π(a|s) Q(s, a) for every question, (D,); NaN for the questions of a
+        horde that is not :meth:`answering`."""
         pi = np.array([policy.probabilities(observation) for policy in self.policies])
-        q_stop = np.empty(pi.shape[0])
-        q_rotate = np.empty(pi.shape[0])
-        for horde, cols in zip(self.hordes, self.columns, strict=True):
-            q_stop[cols] = horde.predict(observation, STOP)
-            q_rotate[cols] = horde.predict(observation, ROTATE)
+        q_stop = np.full(pi.shape[0], np.nan)
+        q_rotate = np.full(pi.shape[0], np.nan)
+        for h, (horde, cols) in enumerate(zip(self.hordes, self.columns, strict=True)):
+            if self.answering(h):
+                q_stop[cols] = horde.predict(observation, STOP)
+                q_rotate[cols] = horde.predict(observation, ROTATE)
         return np.asarray(pi[:, STOP] * q_stop + pi[:, ROTATE] * q_rotate, dtype=np.float64)
 
     def step_hordes(
