@@ -52,6 +52,10 @@ DATA = REPO_ROOT / "data" / "behaviour_regimes"
         ({"executor": "cloud"}, "executor must be one of"),
         ({"wood_steps": 1000}, "wood_steps must be a multiple of window_steps"),
         ({"ceiling_fit_every": 0}, "fit_every must be an int >= 1; got 0"),
+        ({"longer_epsilon": 0.3}, "longer_epsilon must be one of epsilons"),
+        ({"longer_learners": ("gq", "sarsa")}, "longer_learners must be some of learners"),
+        ({"longer_learners": ()}, "longer_learners must be some of learners"),
+        ({"longer_steps": 3000}, "wood_steps must be a multiple of window_steps"),
     ],
 )
 def test_bad_settings_are_errors_that_name_them(changes: dict[str, Any], message: str) -> None:
@@ -166,12 +170,14 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
     settings = BehaviourRegimesSettings(
         epsilons=(0.05,), n_seeds=2, learners=("gq", "retrace"), alpha_total_grid=(0.1, 0.3),
         wood_steps=2500, suspended_steps=2500, selection_wood_steps=2500,
-        selection_suspended_steps=2500, executor="serial", out_dir=tmp_path,
+        selection_suspended_steps=2500, longer_epsilon=0.05, longer_steps=5000,
+        longer_learners=("retrace",), executor="serial", out_dir=tmp_path,
     )  # fmt: skip
     first = main(settings)
     text = (tmp_path / "results.json").read_text()
     runs = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*.json")}
-    assert len(runs) == 1 + 2 + 2  # a selection, two reported streams and their ceilings
+    # a selection, two reported streams and their ceilings, and the longer arm's two and theirs
+    assert len(runs) == 1 + 2 + 2 + 2 + 2
     assert main(settings) == first
     assert {p: p.stat().st_mtime_ns for p in runs} == runs  # every run is reused, none redone
     assert (tmp_path / "results.json").read_text() == text
@@ -179,6 +185,13 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
     assert set(r["learners"]) == {"gq", "retrace"} and r["epsilons"] == ["0.05"]
     assert r["learners"]["gq"]["0.05"]["n_seeds"] == 2
     assert r["feature_ceiling"]["epsilons"]["0.05"]["n_seeds"] == 2
+    longer = r["longer_phases"]
+    assert set(longer["learners"]) == {"retrace"} and longer["steps"] == 5000
+    assert (
+        longer["learners"]["retrace"]["alpha_total"]
+        == r["learners"]["retrace"]["0.05"]["alpha_total"]
+    )
+    assert longer["feature_ceiling"]["n_seeds"] == 2
     plot.main(plot.PlotSettings(data_dir=tmp_path, output=tmp_path / "f.pdf"))
     assert (tmp_path / "f.png").stat().st_size > 0
 
@@ -193,6 +206,14 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
     assert len(ceilings) == len(runs)
     for key, cell in committed["feature_ceiling"]["epsilons"].items():
         assert aggregate_ceiling([r for r in ceilings if f"{r['epsilon']:g}" == key]) == cell
+    longer = committed["longer_phases"]
+    longer_runs = load_results(sorted((DATA / "runs").glob("longer.eps*.seed*.json")))
+    assert len(longer_runs) == metadata["n_seeds"]
+    for name, cell in longer["learners"].items():
+        assert aggregate(longer_runs, name) == cell
+        assert cell["alpha_total"] == committed["learners"][name][longer["epsilon"]]["alpha_total"]
+    longer_ceilings = load_results(sorted((DATA / "runs").glob("ceiling.longer.*.json")))
+    assert aggregate_ceiling(longer_ceilings) == longer["feature_ceiling"]
     assert metadata["n_seeds"] >= 10  # the "at least 10 seeds"
     for name, cells in committed["learners"].items():
         for key, cell in cells.items():

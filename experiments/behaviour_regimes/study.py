@@ -13,7 +13,12 @@ truth rollouts exactly as many questions scores it (its
 :func:`~experiments.many_questions.analysis.summarise`).
 
 Each (learner, ε)'s α is chosen on a selection seed that is never reported (:func:`choose`).
-Every run is one file of ``runs/`` (:mod:`horde.sweep`): a stopped study resumes.
+Beside the learners, each reported stream gets the features' ceiling (:mod:`.ceiling`): one
+least-squares answer per question in the same features, fit to the truths, which tells a
+shortfall of the features from one of the learners. The longer arm runs the same seeds at one
+ε (``longer_epsilon``) with ``longer_steps`` per phase, for a few learners at their chosen α,
+and its ceiling: does more time to learn close the gap? Every run is one file of ``runs/``
+(:mod:`horde.sweep`): a stopped study resumes.
 
 ``max_abs_theta_over_bound`` is max over the visited states, questions, phases and seeds of
 |V^π(s)| / bound_q, with bound_q = max|cumulant| / (1 − γ) (the cumulant's largest value over
@@ -124,6 +129,13 @@ class BehaviourRegimesSettings:
     """the selection run's steps on wood"""
     selection_suspended_steps: int = 5_000
     """the selection run's steps suspended"""
+    longer_epsilon: float = 0.002
+    """the longer arm's ε: the reported seeds again, with ``longer_steps`` per phase, to tell a
+    shortfall of learning time from one of the learners"""
+    longer_steps: int = 20_000
+    """the longer arm's steps per phase (many questions' length)"""
+    longer_learners: tuple[str, ...] = ("gq", "tree_backup")
+    """the longer arm's learners, each at the α the selection chose for its ε"""
     ceiling_fit_every: int = 3
     """the features' ceiling (:mod:`.ceiling`) fits on every this-th step of each phase's last
     window (3 is prime to the task's 100-step period)"""
@@ -150,18 +162,34 @@ class BehaviourRegimesSettings:
             raise ValueError(f"eta must be >= 0; got {self.eta!r}")
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}; got {self.executor!r}")
+        if self.longer_epsilon not in self.epsilons:
+            raise ValueError(
+                f"longer_epsilon must be one of epsilons {self.epsilons}; got "
+                f"{self.longer_epsilon!r}"
+            )
+        if not self.longer_learners or not set(self.longer_learners) <= set(self.learners):
+            raise ValueError(
+                f"longer_learners must be some of learners {self.learners}; got "
+                f"{self.longer_learners!r}"
+            )
         self.questions(self.epsilons[0], selection=False)  # many questions checks the rest
+        self.questions(self.longer_epsilon, selection=False, longer=True)
         CeilingRunSettings(self.questions(self.epsilons[0], False), self.ceiling_fit_every)
 
     @property
     def reported_seeds(self) -> list[int]:
         return list(range(self.seed, self.seed + self.n_seeds))
 
-    def questions(self, epsilon: float, selection: bool) -> ManyQuestionsSettings:
-        """Many questions' settings of one run (its phases in ``wood_steps``)."""
+    def questions(
+        self, epsilon: float, selection: bool, longer: bool = False
+    ) -> ManyQuestionsSettings:
+        """Many questions' settings of one run (its phases in ``wood_steps``): a selection run,
+        a reported one, or one of the longer arm."""
         wood, suspended = (
             (self.selection_wood_steps, self.selection_suspended_steps)
             if selection
+            else (self.longer_steps, self.longer_steps)
+            if longer
             else (self.wood_steps, self.suspended_steps)
         )
         return ManyQuestionsSettings(
@@ -300,6 +328,15 @@ FIXED = {
         "step sizes that cannot blow up); the only learner with adaptive step sizes here"
     ),
     "questions, features, truths": "many questions' defaults (what is asked and how it is scored)",
+    "longer_epsilon, longer_steps, longer_learners": (
+        "0.002, the smallest epsilon (the real robot's regime); 20000 steps per phase, many "
+        "questions' length; gq and tree_backup, GQ(lambda) and a bounded-trace learner; each "
+        "at the alpha_total chosen for its epsilon on 5000-step phases, not chosen again"
+    ),
+    "ceiling_fit_every": (
+        "3, prime to the task's 100-step period; the ceiling is a yardstick read on the "
+        "reported streams, and nothing is chosen from it"
+    ),
 }
 
 
@@ -413,6 +450,22 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     ceilings: dict[str, list[dict[str, Any]]] = {}
     for r in sweep(ceiling_specs, "features' ceiling", ceiling_one):
         ceilings.setdefault(epsilon_key(r["epsilon"]), []).append(r)
+    # the longer arm: the same seeds at one ε, with longer phases and the α chosen for that ε
+    key = epsilon_key(settings.longer_epsilon)
+    longer = settings.questions(settings.longer_epsilon, selection=False, longer=True)
+    longer_candidates = tuple((n, chosen[key][n]) for n in settings.longer_learners)
+    longer_runs = sweep(
+        [RunSpec(f"longer.eps{key}.seed{s}",
+                 RunSettings(longer, longer_candidates, settings.lam, settings.eta), s)
+         for s in settings.reported_seeds],
+        "longer phases",
+    )  # fmt: skip
+    longer_ceilings = sweep(
+        [RunSpec(f"ceiling.longer.eps{key}.seed{s}",
+                 CeilingRunSettings(longer, settings.ceiling_fit_every), s)
+         for s in settings.reported_seeds],
+        "longer phases' ceiling", ceiling_one,
+    )  # fmt: skip
     content = {
         "behaviour_regimes": {
             "learners": learners,
@@ -439,6 +492,12 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
                 reported_seeds=settings.reported_seeds,
             ),
             "phases": {"wood": settings.wood_steps, "suspended": settings.suspended_steps},
+            "longer_phases": {
+                "epsilon": key,
+                "steps": settings.longer_steps,
+                "learners": {n: aggregate(longer_runs, n) for n in settings.longer_learners},
+                "feature_ceiling": aggregate_ceiling(longer_ceilings),
+            },
             "lam": settings.lam,
             "eta": settings.eta,
         }

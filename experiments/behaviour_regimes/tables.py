@@ -7,7 +7,7 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["shares", "stability"]
+__all__ = ["longer", "shares", "stability"]
 
 #: the features' ceiling's row label in the shares table
 CEILING_LABEL = "features' ceiling (a least-squares answer fit to the truths)"
@@ -59,3 +59,19 @@ def stability(results: dict[str, Any]) -> pd.DataFrame:
         return f"{c['n_diverged']}/{c['n_seeds']} diverged, max {largest}"
 
     return pd.DataFrame(_by_learner(study, text))
+
+
+def longer(results: dict[str, Any]) -> pd.DataFrame:
+    """The longer arm: per learner, the share within 10% at the end of the worse phase with the
+    study's phases and with the longer ones (same seeds, ε and α), and the features' ceiling."""
+    study = results["behaviour_regimes"]
+    arm = study["longer_phases"]
+    key = arm["epsilon"]
+    short, long = f"{study['phases']['wood']} steps a phase", f"{arm['steps']} steps a phase"
+    rows = [
+        {"learner": f"`{name}`", short: _share(study["learners"][name][key]), long: _share(cell)}
+        for name, cell in arm["learners"].items()
+    ]
+    rows.append({"learner": CEILING_LABEL, short: _share(study["feature_ceiling"]["epsilons"][key]),
+                 long: _share(arm["feature_ceiling"])})  # fmt: skip
+    return pd.DataFrame(rows)
