@@ -32,7 +32,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +60,8 @@ from horde.provenance import atomic_write_json, run_metadata
 from horde.sweep import EXECUTORS, RunSpec, load_results, run_sweep
 
 FloatArray = NDArray[np.float64]
+#: a run's kind: a selection run, a reported one, or one of the longer arm
+RunKind = Literal["selection", "reported", "longer"]
 
 
 def capped_autostep(
@@ -172,34 +174,29 @@ class BehaviourRegimesSettings:
                 f"longer_learners must be some of learners {self.learners}; got "
                 f"{self.longer_learners!r}"
             )
-        self.questions(self.epsilons[0], selection=False)  # many questions checks the rest
-        self.questions(self.longer_epsilon, selection=False, longer=True)
-        CeilingRunSettings(self.questions(self.epsilons[0], False), self.ceiling_fit_every)
+        for run in ("selection", "reported", "longer"):  # many questions checks the rest
+            self.questions(self.longer_epsilon, run)
+        CeilingRunSettings(self.questions(self.epsilons[0], "reported"), self.ceiling_fit_every)
 
     @property
     def reported_seeds(self) -> list[int]:
         return list(range(self.seed, self.seed + self.n_seeds))
 
-    def questions(
-        self, epsilon: float, selection: bool, longer: bool = False
-    ) -> ManyQuestionsSettings:
-        """Many questions' settings of one run (its phases in ``wood_steps``): a selection run,
-        a reported one, or one of the longer arm."""
-        wood, suspended = (
-            (self.selection_wood_steps, self.selection_suspended_steps)
-            if selection
-            else (self.longer_steps, self.longer_steps)
-            if longer
-            else (self.wood_steps, self.suspended_steps)
-        )
+    def questions(self, epsilon: float, run: RunKind) -> ManyQuestionsSettings:
+        """Many questions' settings of one run of this kind (its phases in ``wood_steps``)."""
+        wood, suspended = {
+            "selection": (self.selection_wood_steps, self.selection_suspended_steps),
+            "reported": (self.wood_steps, self.suspended_steps),
+            "longer": (self.longer_steps, self.longer_steps),
+        }[run]
         return ManyQuestionsSettings(
             seed=0, n_reported_seeds=1, wood_steps=wood, suspended_steps=suspended,
             epsilon=epsilon, out_dir=self.out_dir,
         )  # fmt: skip
 
     def run_settings(self, epsilon: float, candidates: Sequence[tuple[str, float]],
-                     selection: bool) -> RunSettings:  # fmt: skip
-        return RunSettings(self.questions(epsilon, selection), tuple(candidates), self.lam,
+                     run: RunKind) -> RunSettings:  # fmt: skip
+        return RunSettings(self.questions(epsilon, run), tuple(candidates), self.lam,
                            self.eta)  # fmt: skip
 
 
@@ -421,7 +418,11 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
 
     grid = [(n, a) for n in settings.learners for a in settings.alpha_total_grid]
     specs = [
-        RunSpec(f"select.eps{epsilon_key(e)}", settings.run_settings(e, grid, True), selection_seed)
+        RunSpec(
+            f"select.eps{epsilon_key(e)}",
+            settings.run_settings(e, grid, "selection"),
+            selection_seed,
+        )
         for e in settings.epsilons
     ]
     chosen = {epsilon_key(r["epsilon"]): choose(r["candidates"])
@@ -431,7 +432,9 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
         mine = chosen[epsilon_key(e)]
         candidates = [(n, mine[n]) for n in settings.learners]
         reported += [
-            RunSpec(f"eps{epsilon_key(e)}.seed{s}", settings.run_settings(e, candidates, False), s)
+            RunSpec(
+                f"eps{epsilon_key(e)}.seed{s}", settings.run_settings(e, candidates, "reported"), s
+            )
             for s in settings.reported_seeds
         ]
     results = sweep(reported, "reported")
@@ -441,9 +444,10 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     learners = {
         n: {key: aggregate(runs, n) for key, runs in by_epsilon.items()} for n in settings.learners
     }
+    fit_every = settings.ceiling_fit_every
     ceiling_specs = [
         RunSpec(f"ceiling.eps{epsilon_key(e)}.seed{s}",
-                CeilingRunSettings(settings.questions(e, False), settings.ceiling_fit_every), s)
+                CeilingRunSettings(settings.questions(e, "reported"), fit_every), s)
         for e in settings.epsilons
         for s in settings.reported_seeds
     ]  # fmt: skip
@@ -452,7 +456,7 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
         ceilings.setdefault(epsilon_key(r["epsilon"]), []).append(r)
     # the longer arm: the same seeds at one ε, with longer phases and the α chosen for that ε
     key = epsilon_key(settings.longer_epsilon)
-    longer = settings.questions(settings.longer_epsilon, selection=False, longer=True)
+    longer = settings.questions(settings.longer_epsilon, "longer")
     longer_candidates = tuple((n, chosen[key][n]) for n in settings.longer_learners)
     longer_runs = sweep(
         [RunSpec(f"longer.eps{key}.seed{s}",
@@ -462,7 +466,7 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     )  # fmt: skip
     longer_ceilings = sweep(
         [RunSpec(f"ceiling.longer.eps{key}.seed{s}",
-                 CeilingRunSettings(longer, settings.ceiling_fit_every), s)
+                 CeilingRunSettings(longer, fit_every), s)
          for s in settings.reported_seeds],
         "longer phases' ceiling", ceiling_one,
     )  # fmt: skip
