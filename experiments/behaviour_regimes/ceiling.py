@@ -134,6 +134,14 @@ def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:
     truth = ground_truths(visits, specs, mq, seed)[0]
     mode_steps = max(mq.task.rotate_steps, mq.task.stop_steps)
     features = {clock: WheelTiles(mq.tiles, mode_steps, clock=clock) for clock in (False, True)}
+    # one fit per (π, features): its questions differ only in their truths
+    groups: dict[str, tuple[bool, list[int]]] = {}
+    for d, spec in enumerate(specs):
+        groups.setdefault(spec.policy, (spec.policy in ("task", "b"), []))[1].append(d)
+    answer_rows = [
+        answer_features(observations, features[clock], questions[members[0]].policy)
+        for clock, members in groups.values()
+    ]
     scored = visits.t % mq.truth_every == 0
     ends = np.cumsum([p.steps for p in phases])
     end_nrmse, by_phase, counts = {}, {}, {}
@@ -143,14 +151,8 @@ def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:
         window = (visits.t >= lo) & (visits.t < hi)
         fit_rows, scored_rows = np.flatnonzero(window & ~scored), np.flatnonzero(window & scored)
         nrmse = np.empty(len(specs))
-        # one fit per (π, features): its questions differ only in their truths
-        groups: dict[tuple[str, bool], list[int]] = {}
-        for d, s in enumerate(specs):
-            groups.setdefault((s.policy, s.policy in ("task", "b")), []).append(d)
-        for (_, clock), members in groups.items():
+        for (_, members), x in zip(groups.values(), answer_rows, strict=True):
             cols = np.array(members, dtype=np.intp)
-            policy = questions[members[0]].policy
-            x = answer_features(observations, features[clock], policy)
             nrmse[cols] = fitted_nrmse(
                 x[fit_rows], truth[np.ix_(fit_rows, cols)], x[scored_rows],
                 truth[np.ix_(scored_rows, cols)], spread[cols], size[cols],
