@@ -223,9 +223,11 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
                                  "n_seeds", "n_diverged", "max_abs_theta_over_bound"}  # fmt: skip
     assert committed["verdicts"] == verdicts(committed["learners"])
     assert committed["selection_seed"] not in committed["reported_seeds"]
-    for frame in (tables.shares({"behaviour_regimes": committed}),
-                  tables.stability({"behaviour_regimes": committed})):  # fmt: skip
-        assert len(frame) == len(committed["learners"])
+    shares = tables.shares({"behaviour_regimes": committed})
+    assert len(shares) == len(committed["learners"]) + 1  # and the features' ceiling
+    assert shares["learner"].iloc[-1] == tables.CEILING_LABEL
+    assert len(tables.stability({"behaviour_regimes": committed})) == len(committed["learners"])
+    assert len(tables.longer({"behaviour_regimes": committed})) == len(longer["learners"]) + 1
 
 
 def test_the_ceiling_fits_on_the_fitting_rows_and_scores_on_the_scored_ones() -> None:
