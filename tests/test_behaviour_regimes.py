@@ -26,10 +26,11 @@ from experiments.behaviour_regimes.study import (
     bounds,
     choose,
     main,
+    policy_shares,
     verdicts,
 )
 from experiments.common.stream import Phase
-from experiments.many_questions.questions import QuestionSpec
+from experiments.many_questions.questions import QuestionSpec, build_questions
 from experiments.many_questions.run import Learner, learn
 from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.many_questions.truths import Visits
@@ -128,18 +129,27 @@ def _run(epsilon: float, share: float, diverged: int | None, over: float) -> dic
         "learner": "gq", "alpha_total": 0.1, "diverged_at": diverged,
         "fraction_within_10pct": share, "by_phase": {"wood": share + 0.05, "suspended": share},
         "max_abs_prediction_over_bound": over,
+        "end_nrmse": {"wood": [0.05, 0.2], "suspended": [0.05, None]},
     }  # fmt: skip
     return {"epsilon": epsilon, "candidates": [cell]}
 
 
 def test_the_aggregate_counts_divergences_and_takes_the_largest_ratio_over_seeds() -> None:
     runs = [_run(0.01, 0.9, None, 1.5), _run(0.01, 1.0, 40, 3.0), _run(0.01, 0.95, None, 1.0)]
-    cell = aggregate(runs, "gq")
+    cell = aggregate(runs, "gq", ["STOP", "b"])
     assert cell["n_seeds"] == 3 and cell["n_diverged"] == 1
     assert cell["max_abs_theta_over_bound"] == 3.0
     assert cell["fraction_within_10pct_mean"] == pytest.approx(0.95)
     assert cell["fraction_within_10pct_ci95"][1] == 1.0  # clipped to a share's range
     assert cell["by_phase"]["wood"]["mean"] == pytest.approx(1.0)
+    assert cell["fraction_within_10pct_by_policy"] == {"STOP": 1.0, "b": 0.0}
+
+
+def test_a_policys_share_is_its_questions_within_10pct_in_the_worse_phase() -> None:
+    end = {"wood": [0.05, 0.2, 0.01], "suspended": [0.05, 0.1, None]}
+    shares = policy_shares(end, ["STOP", "STOP", "b"])
+    assert shares == {"STOP": 0.5, "b": 0.0}  # STOP: 1/2 on wood, 2/2 suspended; b: None fails
+    assert policy_shares(end, ["STOP", "STOP", "b"], tolerance=0.25) == {"STOP": 1.0, "b": 0.0}
 
 
 def test_the_verdict_meets_a_bar_only_with_the_share_no_divergence_and_a_bounded_answer() -> None:
@@ -200,25 +210,29 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
 def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() -> None:
     committed = json.loads((DATA / "results.json").read_text())["behaviour_regimes"]
     metadata = json.loads((DATA / "metadata.json").read_text())["settings"]
+    _, questions = build_questions(BehaviourRegimesSettings().questions(0.2, "reported"))
+    policies = [q.policy for q in questions]
     runs = load_results(sorted((DATA / "runs").glob("eps*.seed*.json")))
     assert len(runs) == len(metadata["epsilons"]) * metadata["n_seeds"]
     ceilings = load_results(sorted((DATA / "runs").glob("ceiling.eps*.seed*.json")))
     assert len(ceilings) == len(runs)
     for key, cell in committed["feature_ceiling"]["epsilons"].items():
-        assert aggregate_ceiling([r for r in ceilings if f"{r['epsilon']:g}" == key]) == cell
+        assert (
+            aggregate_ceiling([r for r in ceilings if f"{r['epsilon']:g}" == key], policies) == cell
+        )
     longer = committed["longer_phases"]
     longer_runs = load_results(sorted((DATA / "runs").glob("longer.eps*.seed*.json")))
     assert len(longer_runs) == metadata["n_seeds"]
     for name, cell in longer["learners"].items():
-        assert aggregate(longer_runs, name) == cell
+        assert aggregate(longer_runs, name, policies) == cell
         assert cell["alpha_total"] == committed["learners"][name][longer["epsilon"]]["alpha_total"]
     longer_ceilings = load_results(sorted((DATA / "runs").glob("ceiling.longer.*.json")))
-    assert aggregate_ceiling(longer_ceilings) == longer["feature_ceiling"]
+    assert aggregate_ceiling(longer_ceilings, policies) == longer["feature_ceiling"]
     assert metadata["n_seeds"] >= 10  # the "at least 10 seeds"
     for name, cells in committed["learners"].items():
         for key, cell in cells.items():
             mine = [r for r in runs if f"{r['epsilon']:g}" == key]
-            assert aggregate(mine, name) == cell
+            assert aggregate(mine, name, policies) == cell
             assert set(cell) >= {"fraction_within_10pct_mean", "fraction_within_10pct_ci95",
                                  "n_seeds", "n_diverged", "max_abs_theta_over_bound"}  # fmt: skip
     assert committed["verdicts"] == verdicts(committed["learners"])

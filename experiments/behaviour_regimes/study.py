@@ -351,39 +351,58 @@ def choose(selected: Sequence[dict[str, Any]]) -> dict[str, float]:
     return {name: alpha for name, (_, alpha) in best.items()}
 
 
-def aggregate(runs: Sequence[dict[str, Any]], name: str) -> dict[str, Any]:
-    """One (learner, ε)'s figures over its reported runs."""
-    rows = [next(c for c in r["candidates"] if c["learner"] == name) for r in runs]
+def policy_shares(
+    end_nrmse: dict[str, Sequence[float | None]], policies: Sequence[str], tolerance: float = 0.1
+) -> dict[str, float]:
+    """Per target policy: the share of its questions within ``tolerance`` at the end of the
+    worse phase (the smaller of the phases' shares), from one run's per-question NRMSEs at each
+    phase's end (None where not finite, which counts as not within)."""
+    out = {}
+    for policy in dict.fromkeys(policies):
+        cols = [d for d, p in enumerate(policies) if p == policy]
+        shares = []
+        for errors in end_nrmse.values():
+            within = [errors[d] for d in cols]
+            shares.append(sum(e is not None and e <= tolerance for e in within) / len(cols))
+        out[policy] = min(shares)
+    return out
+
+
+def _shares(rows: Sequence[dict[str, Any]], policies: Sequence[str]) -> dict[str, Any]:
+    """The shares within 10% over the seeds' ``rows`` (learners' or ceilings'): at the end of
+    the worse phase, of each phase, and per target policy (:func:`policy_shares`)."""
     worse = interval([c["fraction_within_10pct"] for c in rows], share=True)
     phases = {
         p: interval([c["by_phase"][p] for c in rows], share=True) for p in rows[0]["by_phase"]
     }
-    over = [c["max_abs_prediction_over_bound"] for c in rows]
+    by_policy = [policy_shares(c["end_nrmse"], policies) for c in rows]
     return {
-        "alpha_total": rows[0]["alpha_total"],
         "fraction_within_10pct_mean": worse["mean"],
         "fraction_within_10pct_ci95": worse["ci95"],
         "fraction_within_10pct_by_seed": worse["by_seed"],
         "by_phase": {p: {"mean": v["mean"], "ci95": v["ci95"]} for p, v in phases.items()},
+        "fraction_within_10pct_by_policy": {
+            p: interval([b[p] for b in by_policy], share=True)["mean"] for p in by_policy[0]
+        },
         "n_seeds": len(rows),
+    }
+
+
+def aggregate(runs: Sequence[dict[str, Any]], name: str, policies: Sequence[str]) -> dict[str, Any]:
+    """One (learner, ε)'s figures over its reported runs; ``policies`` is each question's π."""
+    rows = [next(c for c in r["candidates"] if c["learner"] == name) for r in runs]
+    over = [c["max_abs_prediction_over_bound"] for c in rows]
+    return {
+        "alpha_total": rows[0]["alpha_total"],
+        **_shares(rows, policies),
         "n_diverged": sum(c["diverged_at"] is not None for c in rows),
         "max_abs_theta_over_bound": None if None in over else max(over),
     }
 
 
-def aggregate_ceiling(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def aggregate_ceiling(runs: Sequence[dict[str, Any]], policies: Sequence[str]) -> dict[str, Any]:
     """One ε's features' ceiling (:mod:`.ceiling`) over its reported streams."""
-    worse = interval([r["fraction_within_10pct"] for r in runs], share=True)
-    phases = {
-        p: interval([r["by_phase"][p] for r in runs], share=True) for p in runs[0]["by_phase"]
-    }
-    return {
-        "fraction_within_10pct_mean": worse["mean"],
-        "fraction_within_10pct_ci95": worse["ci95"],
-        "fraction_within_10pct_by_seed": worse["by_seed"],
-        "by_phase": {p: {"mean": v["mean"], "ci95": v["ci95"]} for p, v in phases.items()},
-        "n_seeds": len(runs),
-    }
+    return _shares(runs, policies)
 
 
 def verdicts(learners: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -441,8 +460,12 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     by_epsilon: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         by_epsilon.setdefault(epsilon_key(r["epsilon"]), []).append(r)
+    # each question's target policy (the questions do not depend on ε)
+    _, questions = build_questions(settings.questions(settings.epsilons[0], "reported"))
+    policies = [q.policy for q in questions]
     learners = {
-        n: {key: aggregate(runs, n) for key, runs in by_epsilon.items()} for n in settings.learners
+        n: {key: aggregate(runs, n, policies) for key, runs in by_epsilon.items()}
+        for n in settings.learners
     }
     fit_every = settings.ceiling_fit_every
     ceiling_specs = [
@@ -477,9 +500,12 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             "selection_seed": selection_seed,
             "reported_seeds": settings.reported_seeds,
             "n_questions": results[0]["n_questions"],
+            "questions_by_policy": {p: policies.count(p) for p in dict.fromkeys(policies)},
             "verdicts": verdicts(learners),
             "feature_ceiling": {
-                "epsilons": {key: aggregate_ceiling(runs) for key, runs in ceilings.items()},
+                "epsilons": {
+                    key: aggregate_ceiling(runs, policies) for key, runs in ceilings.items()
+                },
                 "fit_every": settings.ceiling_fit_every,
                 "decimals": DECIMALS,
             },
@@ -499,8 +525,10 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             "longer_phases": {
                 "epsilon": key,
                 "steps": settings.longer_steps,
-                "learners": {n: aggregate(longer_runs, n) for n in settings.longer_learners},
-                "feature_ceiling": aggregate_ceiling(longer_ceilings),
+                "learners": {
+                    n: aggregate(longer_runs, n, policies) for n in settings.longer_learners
+                },
+                "feature_ceiling": aggregate_ceiling(longer_ceilings, policies),
             },
             "lam": settings.lam,
             "eta": settings.eta,

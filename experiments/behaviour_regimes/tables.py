@@ -7,7 +7,7 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["longer", "shares", "stability"]
+__all__ = ["by_policy", "longer", "shares", "stability"]
 
 #: the features' ceiling's row label in the shares table
 CEILING_LABEL = "features' ceiling (a least-squares answer fit to the truths)"
@@ -74,4 +74,41 @@ def longer(results: dict[str, Any]) -> pd.DataFrame:
     ]
     rows.append({"learner": CEILING_LABEL, short: _share(study["feature_ceiling"]["epsilons"][key]),
                  long: _share(arm["feature_ceiling"])})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+#: the target policies' names in the by-policy table
+POLICY_LABELS = {
+    "STOP": "π = STOP (always stop)",
+    "ROTATE": "π = ROTATE (always rotate)",
+    "task": "π = the task's square wave",
+    "b": "π = b (the behaviour's own)",
+}
+
+
+def by_policy(results: dict[str, Any]) -> pd.DataFrame:
+    """Per target policy: the best learner's share within 10% at the end of the worse phase at
+    ε = 0.01 and 0.002 and in the longer arm, each beside the features' ceiling's (means over
+    the seeds)."""
+    study = results["behaviour_regimes"]
+    arm = study["longer_phases"]
+    columns = []
+    for key in ("0.01", "0.002"):
+        best = study["verdicts"][key]["best"]
+        columns.append((f"`{best}`, ε = {key}", study["learners"][best][key]))
+        columns.append((f"ceiling, ε = {key}", study["feature_ceiling"]["epsilons"][key]))
+    best_longer = max(
+        arm["learners"], key=lambda n: arm["learners"][n]["fraction_within_10pct_mean"]
+    )
+    steps = f"{arm['steps']}-step phases"
+    columns.append(
+        (f"`{best_longer}`, ε = {arm['epsilon']}, {steps}", arm["learners"][best_longer])
+    )
+    columns.append((f"ceiling, {steps}", arm["feature_ceiling"]))
+    policies = columns[0][1]["fraction_within_10pct_by_policy"]
+    rows = [
+        {"target policy": POLICY_LABELS.get(p, p),
+         **{name: f"{cell['fraction_within_10pct_by_policy'][p]:.0%}" for name, cell in columns}}
+        for p in policies
+    ]  # fmt: skip
     return pd.DataFrame(rows)
