@@ -149,7 +149,8 @@ def test_a_policys_share_is_its_questions_within_10pct_in_the_worse_phase() -> N
     end = {"wood": [0.05, 0.2, 0.01], "suspended": [0.05, 0.1, None]}
     shares = policy_shares(end, ["STOP", "STOP", "b"])
     assert shares == {"STOP": 0.5, "b": 0.0}  # STOP: 1/2 on wood, 2/2 suspended; b: None fails
-    assert policy_shares(end, ["STOP", "STOP", "b"], tolerance=0.25) == {"STOP": 1.0, "b": 0.0}
+    # at the edge: an NRMSE equal to the tolerance is within
+    assert policy_shares(end, ["STOP", "STOP", "b"], tolerance=0.2) == {"STOP": 1.0, "b": 0.0}
 
 
 def test_the_verdict_meets_a_bar_only_with_the_share_no_divergence_and_a_bounded_answer() -> None:
