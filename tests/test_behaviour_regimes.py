@@ -10,6 +10,13 @@ import numpy as np
 import pytest
 
 from experiments.behaviour_regimes import plot, tables
+from experiments.behaviour_regimes.analysis import (
+    BARS,
+    aggregate,
+    aggregate_ceiling,
+    policy_shares,
+    verdicts,
+)
 from experiments.behaviour_regimes.ceiling import (
     CeilingObserver,
     CeilingRunSettings,
@@ -18,16 +25,11 @@ from experiments.behaviour_regimes.ceiling import (
     phase_windows,
 )
 from experiments.behaviour_regimes.study import (
-    BARS,
     BehaviourRegimesSettings,
     GuardedObserver,
-    aggregate,
-    aggregate_ceiling,
     bounds,
     choose,
     main,
-    policy_shares,
-    verdicts,
 )
 from experiments.common.stream import Phase
 from experiments.many_questions.questions import QuestionSpec, build_questions
