@@ -138,7 +138,7 @@ def _run(epsilon: float, share: float, diverged: int | None, over: float) -> dic
 
 def test_the_aggregate_counts_divergences_and_takes_the_largest_ratio_over_seeds() -> None:
     runs = [_run(0.01, 0.9, None, 1.5), _run(0.01, 1.0, 40, 3.0), _run(0.01, 0.95, None, 1.0)]
-    cell = aggregate(runs, "gq", ["STOP", "b"])
+    cell = aggregate(runs, "gq", ["STOP", "b"], 0.1)
     assert cell["n_seeds"] == 3 and cell["n_diverged"] == 1
     assert cell["max_abs_theta_over_bound"] == 3.0
     assert cell["fraction_within_10pct_mean"] == pytest.approx(0.95)
@@ -149,10 +149,10 @@ def test_the_aggregate_counts_divergences_and_takes_the_largest_ratio_over_seeds
 
 def test_a_policys_share_is_its_questions_within_10pct_in_the_worse_phase() -> None:
     end = {"wood": [0.05, 0.2, 0.01], "suspended": [0.05, 0.1, None]}
-    shares = policy_shares(end, ["STOP", "STOP", "b"])
+    shares = policy_shares(end, ["STOP", "STOP", "b"], 0.1)
     assert shares == {"STOP": 0.5, "b": 0.0}  # STOP: 1/2 on wood, 2/2 suspended; b: None fails
     # at the edge: an NRMSE equal to the tolerance is within
-    assert policy_shares(end, ["STOP", "STOP", "b"], tolerance=0.2) == {"STOP": 1.0, "b": 0.0}
+    assert policy_shares(end, ["STOP", "STOP", "b"], 0.2) == {"STOP": 1.0, "b": 0.0}
 
 
 def test_the_verdict_meets_a_bar_only_with_the_share_no_divergence_and_a_bounded_answer() -> None:
@@ -215,27 +215,27 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
     metadata = json.loads((DATA / "metadata.json").read_text())["settings"]
     _, questions = build_questions(BehaviourRegimesSettings().questions(0.2, "reported"))
     policies = [q.policy for q in questions]
+    tolerance = BehaviourRegimesSettings().questions(0.2, "reported").tolerance
     runs = load_results(sorted((DATA / "runs").glob("eps*.seed*.json")))
     assert len(runs) == len(metadata["epsilons"]) * metadata["n_seeds"]
     ceilings = load_results(sorted((DATA / "runs").glob("ceiling.eps*.seed*.json")))
     assert len(ceilings) == len(runs)
     for key, cell in committed["feature_ceiling"]["epsilons"].items():
-        assert (
-            aggregate_ceiling([r for r in ceilings if f"{r['epsilon']:g}" == key], policies) == cell
-        )
+        mine = [r for r in ceilings if f"{r['epsilon']:g}" == key]
+        assert aggregate_ceiling(mine, policies, tolerance) == cell
     longer = committed["longer_phases"]
     longer_runs = load_results(sorted((DATA / "runs").glob("longer.eps*.seed*.json")))
     assert len(longer_runs) == metadata["n_seeds"]
     for name, cell in longer["learners"].items():
-        assert aggregate(longer_runs, name, policies) == cell
+        assert aggregate(longer_runs, name, policies, tolerance) == cell
         assert cell["alpha_total"] == committed["learners"][name][longer["epsilon"]]["alpha_total"]
     longer_ceilings = load_results(sorted((DATA / "runs").glob("ceiling.longer.*.json")))
-    assert aggregate_ceiling(longer_ceilings, policies) == longer["feature_ceiling"]
+    assert aggregate_ceiling(longer_ceilings, policies, tolerance) == longer["feature_ceiling"]
     assert metadata["n_seeds"] >= 10  # the "at least 10 seeds"
     for name, cells in committed["learners"].items():
         for key, cell in cells.items():
             mine = [r for r in runs if f"{r['epsilon']:g}" == key]
-            assert aggregate(mine, name, policies) == cell
+            assert aggregate(mine, name, policies, tolerance) == cell
             assert set(cell) >= {"fraction_within_10pct_mean", "fraction_within_10pct_ci95",
                                  "n_seeds", "n_diverged", "max_abs_theta_over_bound"}  # fmt: skip
     assert committed["verdicts"] == verdicts(committed["learners"])
@@ -272,14 +272,43 @@ def test_the_ceiling_keeps_the_studys_visits_and_denser_ones_in_each_last_window
         range(406, 600, 29)
     )
     with pytest.raises(ValueError, match="fit_every must be an int >= 1"):
-        CeilingRunSettings(ManyQuestionsSettings(), 0)
+        CeilingRunSettings(ManyQuestionsSettings(), 0, 50)
+    with pytest.raises(ValueError, match="off_task_steps must be an int >= 1; got 0"):
+        CeilingRunSettings(ManyQuestionsSettings(), 3, 0)
+
+
+def test_the_ceiling_counts_the_steps_since_the_last_off_task_action() -> None:
+    questions = ManyQuestionsSettings(
+        wood_steps=300, suspended_steps=300, window_steps=150, truth_every=29, epsilon=0.3
+    )
+    phases = [Phase("wood", 300), Phase("suspended", 300)]
+    steps: list[tuple[int, int, int]] = []
+
+    class Recording(CeilingObserver):
+        def on_step(self, step: Any) -> None:
+            steps.append((int(step.t), int(step.action[0]), int(step.mode[0])))
+            super().on_step(step)
+
+    observers: list[Recording] = []
+
+    def observer(*args: Any) -> Recording:
+        windows = phase_windows(phases, 150)
+        observers.append(Recording(*args, windows=windows, fit_every=3))
+        return observers[-1]
+
+    visits = learn(questions, 4, phases, [], observer_class=observer).visits
+    off_task = [t for t, action, mode in steps if action != mode]
+    # t − the last s < t with a_s ≠ m_s (the state at t is made by a_{t−1} and before)
+    expected = [int(t) - max([s for s in off_task if s < t], default=-1) for t in visits.t]
+    assert observers[0].since_off_task == expected
+    assert 1 in expected and min(expected) == 1  # some visit follows an off-task action at once
 
 
 def test_a_tiny_ceiling_scores_every_question_on_the_studys_own_visits() -> None:
     questions = ManyQuestionsSettings(
         wood_steps=300, suspended_steps=300, window_steps=150, truth_every=29, epsilon=0.05
     )
-    r = ceiling_one(CeilingRunSettings(questions, 3), seed=4)
+    r = ceiling_one(CeilingRunSettings(questions, 3, 20), seed=4)
     n = len(r["end_nrmse"]["wood"])
     assert n == len(r["end_nrmse"]["suspended"]) > 100
     # the scored visits are the study's: t mod 29 = 0 in the last 150 steps of each phase
@@ -292,3 +321,12 @@ def test_a_tiny_ceiling_scores_every_question_on_the_studys_own_visits() -> None
         errors = np.array([np.inf if e is None else e for e in r["end_nrmse"][phase]])
         assert share == np.mean(errors <= 0.1)
     assert r["fraction_within_10pct"] == min(r["by_phase"].values())
+    # the same fit scored on the task's path alone: fewer visits, its own shares
+    path = r["on_task_path"]
+    for phase, share in path["by_phase"].items():
+        errors = np.array([np.inf if e is None else e for e in path["end_nrmse"][phase]])
+        assert share == np.mean(errors <= 0.1)
+        assert 0 < r["visits"][phase]["scored_off_task_path"] < r["visits"][phase]["scored"]
+    assert path["end_nrmse"] != r["end_nrmse"]
+    # when every scored visit follows an off-task action within the window, there is no path
+    assert ceiling_one(CeilingRunSettings(questions, 3, 10**6), seed=4)["on_task_path"] is None

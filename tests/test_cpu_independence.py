@@ -89,7 +89,7 @@ def test_the_behaviour_regimes_ceiling_gives_the_same_bits_on_another_cpu() -> N
         "from experiments.many_questions.settings import ManyQuestionsSettings\n"
         "q = ManyQuestionsSettings(wood_steps=300, suspended_steps=300, window_steps=150,\n"
         "                          truth_every=29, epsilon=0.05)\n"
-        "r = ceiling_one(CeilingRunSettings(q, 3), seed=4)\n"
+        "r = ceiling_one(CeilingRunSettings(q, 3, 5), seed=4)\n"
         "print(hashlib.sha256(json.dumps(r, sort_keys=True).encode()).hexdigest())\n"
     )
     assert _digest_in_a_process(code, {}) == _digest_in_a_process(code, FOREIGN_CPU)

@@ -15,7 +15,7 @@ BARS = {"0.01": {"fraction": 0.9, "max_over_bound": 2.0}, "0.002": {"fraction": 
 
 
 def policy_shares(
-    end_nrmse: dict[str, Sequence[float | None]], policies: Sequence[str], tolerance: float = 0.1
+    end_nrmse: dict[str, Sequence[float | None]], policies: Sequence[str], tolerance: float
 ) -> dict[str, float]:
     """Per target policy: the share of its questions within ``tolerance`` at the end of the
     worse phase (the smaller of the phases' shares), from one run's per-question NRMSEs at each
@@ -31,14 +31,17 @@ def policy_shares(
     return out
 
 
-def _shares(rows: Sequence[dict[str, Any]], policies: Sequence[str]) -> dict[str, Any]:
+def _shares(
+    rows: Sequence[dict[str, Any]], policies: Sequence[str], tolerance: float
+) -> dict[str, Any]:
     """The shares within 10% over the seeds' ``rows`` (learners' or ceilings'): at the end of
-    the worse phase, of each phase, and per target policy (:func:`policy_shares`)."""
+    the worse phase, of each phase, and per target policy (:func:`policy_shares`, within
+    ``tolerance``, the runs' own)."""
     worse = interval([c["fraction_within_10pct"] for c in rows], share=True)
     phases = {
         p: interval([c["by_phase"][p] for c in rows], share=True) for p in rows[0]["by_phase"]
     }
-    by_policy = [policy_shares(c["end_nrmse"], policies) for c in rows]
+    by_policy = [policy_shares(c["end_nrmse"], policies, tolerance) for c in rows]
     return {
         "fraction_within_10pct_mean": worse["mean"],
         "fraction_within_10pct_ci95": worse["ci95"],
@@ -51,21 +54,39 @@ def _shares(rows: Sequence[dict[str, Any]], policies: Sequence[str]) -> dict[str
     }
 
 
-def aggregate(runs: Sequence[dict[str, Any]], name: str, policies: Sequence[str]) -> dict[str, Any]:
-    """One (learner, ε)'s figures over its reported runs; ``policies`` is each question's π."""
+def aggregate(
+    runs: Sequence[dict[str, Any]], name: str, policies: Sequence[str], tolerance: float
+) -> dict[str, Any]:
+    """One (learner, ε)'s figures over its reported runs; ``policies`` is each question's π,
+    ``tolerance`` the runs' NRMSE tolerance."""
     rows = [next(c for c in r["candidates"] if c["learner"] == name) for r in runs]
     over = [c["max_abs_prediction_over_bound"] for c in rows]
     return {
         "alpha_total": rows[0]["alpha_total"],
-        **_shares(rows, policies),
+        **_shares(rows, policies, tolerance),
         "n_diverged": sum(c["diverged_at"] is not None for c in rows),
         "max_abs_theta_over_bound": None if None in over else max(over),
     }
 
 
-def aggregate_ceiling(runs: Sequence[dict[str, Any]], policies: Sequence[str]) -> dict[str, Any]:
-    """One ε's features' ceiling (:mod:`.ceiling`) over its reported streams."""
-    return _shares(runs, policies)
+def aggregate_ceiling(
+    runs: Sequence[dict[str, Any]], policies: Sequence[str], tolerance: float
+) -> dict[str, Any]:
+    """One ε's features' ceiling (:mod:`.ceiling`) over its reported streams, on every scored
+    visit and on the task's path alone, with the scored visits off that path per phase."""
+    off_path = {
+        p: interval([r["visits"][p]["scored_off_task_path"] for r in runs])["mean"]
+        for p in runs[0]["visits"]
+    }
+    return {
+        **_shares(runs, policies, tolerance),
+        # None when a stream has a phase with no scored visit on the path (a large ε)
+        "on_task_path": None
+        if any(r["on_task_path"] is None for r in runs)
+        else _shares([r["on_task_path"] for r in runs], policies, tolerance),
+        "scored_off_task_path_mean": off_path,
+        "scored_per_phase": {p: runs[0]["visits"][p]["scored"] for p in runs[0]["visits"]},
+    }
 
 
 def verdicts(learners: dict[str, dict[str, Any]]) -> dict[str, Any]:

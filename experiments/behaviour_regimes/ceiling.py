@@ -19,6 +19,13 @@ its learning; a ceiling share far below the bar would say that no linear learner
 features can reach it. The fitted answer has seen truths that no learner sees, and it is fixed
 over the window where a learner's moves: it is a yardstick, not a learner.
 
+The same fit is scored a second time on the task's path alone: the scored visits with no
+off-task action (a_s ≠ m_s, the command was not the desired mode's) in the last
+``off_task_steps`` steps. The states that an exploratory action makes (the wheel spinning in
+STOP mode, a STOP at full speed in ROTATE mode) are a few of the visits, but the fit has few
+rows like them and their answers differ most; the two scores say how much of a shortfall lies
+there.
+
 Least squares goes through LAPACK and BLAS, whose last bits depend on the CPU: each NRMSE is
 stored rounded to :data:`DECIMALS` decimal places (the precision the computation guarantees,
 with room to spare; an exact fit's 1e-16 becomes 0), and the shares are counted from the
@@ -34,9 +41,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from experiments.common.stream import Phase
+from experiments.common.stream import Phase, StreamStep
 from experiments.many_questions.analysis import truth_spread, window_errors
-from experiments.many_questions.questions import WheelObservation, WheelTiles, build_questions
+from experiments.many_questions.questions import (
+    WheelObservation,
+    WheelTiles,
+    build_questions,
+    uses_clock,
+    wheel_features,
+)
 from experiments.many_questions.run import HordeObserver, learn
 from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.many_questions.truths import ground_truths
@@ -48,14 +61,18 @@ DECIMALS = 6
 
 @dataclass(frozen=True)
 class CeilingRunSettings:
-    """One stream's ceiling: many questions' ``questions`` at one ε, and the fitting steps."""
+    """One stream's ceiling: many questions' ``questions`` at one ε, the fitting steps, and how
+    long the wheel's state counts as off the task's path after an off-task action."""
 
     questions: ManyQuestionsSettings
     fit_every: int
+    off_task_steps: int
 
     def __post_init__(self) -> None:
-        if not isinstance(self.fit_every, int) or self.fit_every < 1:
-            raise ValueError(f"fit_every must be an int >= 1; got {self.fit_every!r}")
+        for name in ("fit_every", "off_task_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an int >= 1; got {value!r}")
 
 
 def phase_windows(phases: Sequence[Phase], width: int) -> list[tuple[int, int]]:
@@ -66,20 +83,31 @@ def phase_windows(phases: Sequence[Phase], width: int) -> list[tuple[int, int]]:
 
 class CeilingObserver(HordeObserver):
     """Keeps the study's visits (t mod ``truth_every`` = 0), every ``fit_every``-th step of each
-    phase's last window beside them, and every visit's observation."""
+    phase's last window beside them, every visit's observation, and at each visit t the steps
+    since the last off-task action: t − max{s < t : a_s ≠ m_s} (the behaviour's command was not
+    the desired mode's, an exploratory action as a rule), or t + 1 when there was none."""
 
     def __init__(self, *args: Any, windows: Sequence[tuple[int, int]], fit_every: int) -> None:
         super().__init__(*args)
         self.windows, self.fit_every = list(windows), fit_every
         self.observations: list[WheelObservation] = []
+        self.since_off_task: list[int] = []
+        self._t, self._last_off_task = 0, -1
 
     def is_visit(self, t: int) -> bool:
         in_window = any(lo <= t < hi for lo, hi in self.windows)
         return super().is_visit(t) or (in_window and t % self.fit_every == 0)
 
+    def on_step(self, step: StreamStep) -> None:
+        self._t = int(step.t)
+        super().on_step(step)  # a visit at t is answered here, before a_t is known
+        if int(step.action[0]) != int(step.mode[0]):
+            self._last_off_task = self._t
+
     def answers(self, observation: WheelObservation) -> FloatArray:
         self.observations.append(observation)
-        return super().answers(observation) if self.hordes else np.zeros(0)
+        self.since_off_task.append(self._t - self._last_off_task)
+        return super().answers(observation)
 
 
 def answer_features(
@@ -95,6 +123,34 @@ def answer_features(
     return out
 
 
+def least_squares(x_fit: FloatArray, y_fit: FloatArray) -> FloatArray:
+    """θ* = argmin_θ ‖x_fit θ − y_fit‖² per column of ``y_fit`` (the minimum-norm solution)."""
+    if x_fit.shape[0] != y_fit.shape[0]:
+        raise ValueError(
+            f"features and truths must have one row per visit; got {x_fit.shape}, {y_fit.shape}"
+        )
+    if x_fit.shape[0] < 1:
+        raise ValueError("no fitting visit")
+    return np.asarray(np.linalg.lstsq(x_fit, y_fit, rcond=None)[0], dtype=np.float64)
+
+
+def scored_nrmse(
+    x_scored: FloatArray, theta: FloatArray, y_scored: FloatArray, spread: FloatArray,
+    size: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """Per column: the NRMSE of the answer x_scored θ on the scored rows (module docstring),
+    rounded to :data:`DECIMALS` places."""
+    if x_scored.shape[0] != y_scored.shape[0]:
+        raise ValueError(
+            f"features and truths must have one row per visit; got {x_scored.shape}, "
+            f"{y_scored.shape}"
+        )
+    if x_scored.shape[0] < 1:
+        raise ValueError("no scored visit")
+    nrmse = window_errors(x_scored @ theta, y_scored, spread, size)[0]
+    return np.array([round(float(v), DECIMALS) for v in nrmse])
+
+
 def fitted_nrmse(
     x_fit: FloatArray,
     y_fit: FloatArray,
@@ -105,16 +161,7 @@ def fitted_nrmse(
 ) -> FloatArray:
     """Per column of the (V, D) truths ``y_*``: the NRMSE on the scored rows of the least-squares
     answer fit on the fitting rows (module docstring), rounded to :data:`DECIMALS` places."""
-    if x_fit.shape[0] != y_fit.shape[0] or x_scored.shape[0] != y_scored.shape[0]:
-        raise ValueError(
-            f"features and truths must have one row per visit; got {x_fit.shape}, "
-            f"{y_fit.shape}, {x_scored.shape}, {y_scored.shape}"
-        )
-    if x_fit.shape[0] < 1 or x_scored.shape[0] < 1:
-        raise ValueError(f"no fitting or scored visit: {x_fit.shape[0]}, {x_scored.shape[0]}")
-    theta = np.linalg.lstsq(x_fit, y_fit, rcond=None)[0]
-    nrmse = window_errors(x_scored @ theta, y_scored, spread, size)[0]
-    return np.array([round(float(v), DECIMALS) for v in nrmse])
+    return scored_nrmse(x_scored, least_squares(x_fit, y_fit), y_scored, spread, size)
 
 
 def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:
@@ -131,39 +178,63 @@ def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:
 
     visits = learn(mq, seed, phases, [], observer_class=observer).visits
     observations = observers[0].observations
+    off_path = np.array(observers[0].since_off_task) <= settings.off_task_steps
     truth = ground_truths(visits, specs, mq, seed)[0]
-    mode_steps = max(mq.task.rotate_steps, mq.task.stop_steps)
-    features = {clock: WheelTiles(mq.tiles, mode_steps, clock=clock) for clock in (False, True)}
+    features = {clock: wheel_features(mq, clock) for clock in (False, True)}
     # one fit per (π, features): its questions differ only in their truths
     groups: dict[str, tuple[bool, list[int]]] = {}
     for d, spec in enumerate(specs):
-        groups.setdefault(spec.policy, (spec.policy in ("task", "b"), []))[1].append(d)
+        groups.setdefault(spec.policy, (uses_clock(spec.policy), []))[1].append(d)
     answer_rows = [
         answer_features(observations, features[clock], questions[members[0]].policy)
         for clock, members in groups.values()
     ]
     scored = visits.t % mq.truth_every == 0
     ends = np.cumsum([p.steps for p in phases])
-    end_nrmse, by_phase, counts = {}, {}, {}
+    end_nrmse: dict[str, Any] = {}
+    on_path_nrmse: dict[str, Any] = {}
+    by_phase, on_path, counts = {}, {}, {}
     for i, (phase, (lo, hi)) in enumerate(zip(phases, windows, strict=True)):
         in_phase = scored & (visits.t >= ends[i] - phase.steps) & (visits.t < ends[i])
         spread, size = truth_spread(truth[in_phase])
         window = (visits.t >= lo) & (visits.t < hi)
         fit_rows, scored_rows = np.flatnonzero(window & ~scored), np.flatnonzero(window & scored)
-        nrmse = np.empty(len(specs))
+        path_rows = np.flatnonzero(window & scored & ~off_path)
+        nrmse, path_nrmse = np.empty(len(specs)), np.full(len(specs), np.nan)
         for (_, members), x in zip(groups.values(), answer_rows, strict=True):
             cols = np.array(members, dtype=np.intp)
-            nrmse[cols] = fitted_nrmse(
-                x[fit_rows], truth[np.ix_(fit_rows, cols)], x[scored_rows],
-                truth[np.ix_(scored_rows, cols)], spread[cols], size[cols],
-            )  # fmt: skip
+            theta = least_squares(x[fit_rows], truth[np.ix_(fit_rows, cols)])
+            nrmse[cols] = scored_nrmse(
+                x[scored_rows], theta, truth[np.ix_(scored_rows, cols)], spread[cols], size[cols]
+            )
+            if path_rows.size:
+                path_nrmse[cols] = scored_nrmse(
+                    x[path_rows], theta, truth[np.ix_(path_rows, cols)], spread[cols], size[cols]
+                )
         end_nrmse[phase.surface] = [v if np.isfinite(v) else None for v in nrmse.tolist()]
+        on_path_nrmse[phase.surface] = [v if np.isfinite(v) else None for v in path_nrmse.tolist()]
         by_phase[phase.surface] = float(np.mean(nrmse <= mq.tolerance))
-        counts[phase.surface] = {"fitting": int(fit_rows.size), "scored": int(scored_rows.size)}
+        # no visit on the path (at a large ε every visit follows an exploratory action soon)
+        on_path[phase.surface] = (
+            float(np.mean(path_nrmse <= mq.tolerance)) if path_rows.size else None
+        )
+        counts[phase.surface] = {
+            "fitting": int(fit_rows.size),
+            "scored": int(scored_rows.size),
+            "scored_off_task_path": int(scored_rows.size - path_rows.size),
+        }
+    shares_on_path = [v for v in on_path.values() if v is not None]
     return {
         "epsilon": mq.epsilon,
         "fraction_within_10pct": min(by_phase.values()),
         "by_phase": by_phase,
         "visits": counts,
         "end_nrmse": end_nrmse,
+        "on_task_path": None
+        if len(shares_on_path) < len(on_path)
+        else {
+            "fraction_within_10pct": min(shares_on_path),
+            "by_phase": on_path,
+            "end_nrmse": on_path_nrmse,
+        },
     }

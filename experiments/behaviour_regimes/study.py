@@ -174,7 +174,7 @@ class BehaviourRegimesSettings:
             )
         for run in ("selection", "reported", "longer"):  # many questions checks the rest
             self.questions(self.longer_epsilon, run)
-        CeilingRunSettings(self.questions(self.epsilons[0], "reported"), self.ceiling_fit_every)
+        self.ceiling_settings(self.epsilons[0], "reported")
 
     @property
     def reported_seeds(self) -> list[int]:
@@ -191,6 +191,13 @@ class BehaviourRegimesSettings:
             seed=0, n_reported_seeds=1, wood_steps=wood, suspended_steps=suspended,
             epsilon=epsilon, out_dir=self.out_dir,
         )  # fmt: skip
+
+    def ceiling_settings(self, epsilon: float, run: RunKind) -> CeilingRunSettings:
+        """The features' ceiling of one run of this kind: the state counts as off the task's
+        path for one mode's length after an off-task action."""
+        questions = self.questions(epsilon, run)
+        mode_steps = max(questions.task.rotate_steps, questions.task.stop_steps)
+        return CeilingRunSettings(questions, self.ceiling_fit_every, mode_steps)
 
     def run_settings(self, epsilon: float, candidates: Sequence[tuple[str, float]],
                      run: RunKind) -> RunSettings:  # fmt: skip
@@ -389,14 +396,14 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     # each question's target policy (the questions do not depend on ε)
     _, questions = build_questions(settings.questions(settings.epsilons[0], "reported"))
     policies = [q.policy for q in questions]
+    tolerance = settings.questions(settings.epsilons[0], "reported").tolerance
     learners = {
-        n: {key: aggregate(runs, n, policies) for key, runs in by_epsilon.items()}
+        n: {key: aggregate(runs, n, policies, tolerance) for key, runs in by_epsilon.items()}
         for n in settings.learners
     }
-    fit_every = settings.ceiling_fit_every
     ceiling_specs = [
         RunSpec(f"ceiling.eps{epsilon_key(e)}.seed{s}",
-                CeilingRunSettings(settings.questions(e, "reported"), fit_every), s)
+                settings.ceiling_settings(e, "reported"), s)
         for e in settings.epsilons
         for s in settings.reported_seeds
     ]  # fmt: skip
@@ -415,7 +422,7 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
     )  # fmt: skip
     longer_ceilings = sweep(
         [RunSpec(f"ceiling.longer.eps{key}.seed{s}",
-                 CeilingRunSettings(longer, fit_every), s)
+                 settings.ceiling_settings(settings.longer_epsilon, "longer"), s)
          for s in settings.reported_seeds],
         "longer phases' ceiling", ceiling_one,
     )  # fmt: skip
@@ -430,9 +437,13 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             "verdicts": verdicts(learners),
             "feature_ceiling": {
                 "epsilons": {
-                    key: aggregate_ceiling(runs, policies) for key, runs in ceilings.items()
+                    key: aggregate_ceiling(runs, policies, tolerance)
+                    for key, runs in ceilings.items()
                 },
                 "fit_every": settings.ceiling_fit_every,
+                "off_task_steps": settings.ceiling_settings(
+                    settings.epsilons[0], "reported"
+                ).off_task_steps,
                 "decimals": DECIMALS,
             },
             "selection": selection_record(
@@ -452,9 +463,10 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
                 "epsilon": key,
                 "steps": settings.longer_steps,
                 "learners": {
-                    n: aggregate(longer_runs, n, policies) for n in settings.longer_learners
+                    n: aggregate(longer_runs, n, policies, tolerance)
+                    for n in settings.longer_learners
                 },
-                "feature_ceiling": aggregate_ceiling(longer_ceilings, policies),
+                "feature_ceiling": aggregate_ceiling(longer_ceilings, policies, tolerance),
             },
             "lam": settings.lam,
             "eta": settings.eta,

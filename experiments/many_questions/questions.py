@@ -105,6 +105,18 @@ class WheelTiles(FeatureFunction):
         return self._offsets + self.state_indices(observation)
 
 
+def wheel_features(settings: ManyQuestionsSettings, clock: bool) -> WheelTiles:
+    """The horde's tile features with the task's clock (``clock``) or without."""
+    task = settings.task
+    return WheelTiles(settings.tiles, max(task.rotate_steps, task.stop_steps), clock=clock)
+
+
+def uses_clock(policy: str) -> bool:
+    """Whether a question about π = ``policy`` gets the task's clock in its features: π follows
+    the task (task, b); under STOP or ROTATE the wheel's future depends on its speed alone."""
+    return policy in ("task", "b")
+
+
 class TaskPolicy(Policy):
     """π = task: the desired mode's action, always (π(a|s) = 1{a = m})."""
 

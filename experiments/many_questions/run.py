@@ -32,8 +32,9 @@ from experiments.many_questions.analysis import (
 from experiments.many_questions.questions import (
     QuestionSpec,
     WheelObservation,
-    WheelTiles,
     build_questions,
+    uses_clock,
+    wheel_features,
 )
 from experiments.many_questions.settings import ManyQuestionsSettings
 from experiments.many_questions.truths import Visits, ground_truths, task_behaviour
@@ -93,6 +94,7 @@ class HordeObserver(StreamObserver):
         """V^π(s) = Σ_a π(a|s) Q(s, a) for every question, (D,); NaN for the questions of a
         horde that is not :meth:`answering`."""
         pi = np.array([policy.probabilities(observation) for policy in self.policies])
+        pi = pi.reshape(len(self.policies), 2)  # (D, 2), also for no question
         q_stop = np.full(pi.shape[0], np.nan)
         q_rotate = np.full(pi.shape[0], np.nan)
         for h, (horde, cols) in enumerate(zip(self.hordes, self.columns, strict=True)):
@@ -178,16 +180,13 @@ def learn(
     started = time.perf_counter()
     questions, specs = build_questions(settings)
     task = settings.task
-    mode_steps = max(task.rotate_steps, task.stop_steps)
     hordes, columns = [], []
     n_features = {}
-    # questions whose π follows the task need its clock; under STOP or ROTATE the wheel's
-    # future depends on its speed alone
     for k, learner in enumerate(learners):
         for clock in (False, True):
-            features = WheelTiles(settings.tiles, mode_steps, clock=clock)
+            features = wheel_features(settings, clock)
             cols = np.array(
-                [d for d, s in enumerate(specs) if (s.policy in ("task", "b")) == clock], np.intp
+                [d for d, s in enumerate(specs) if uses_clock(s.policy) == clock], np.intp
             )
             columns.append(cols + k * len(specs))
             alpha = learner.alpha_total / features.n_active
