@@ -245,6 +245,12 @@ def test_the_committed_results_are_the_aggregate_of_the_committed_run_files() ->
     assert shares["learner"].iloc[-1] == tables.CEILING_LABEL
     assert len(tables.stability({"behaviour_regimes": committed})) == len(committed["learners"])
     assert len(tables.longer({"behaviour_regimes": committed})) == len(longer["learners"]) + 1
+    off_path = tables.off_path({"behaviour_regimes": committed})
+    assert len(off_path) == len(committed["epsilons"]) + 1  # and the longer arm
+    cells = [committed["feature_ceiling"]["epsilons"][e] for e in committed["epsilons"]]
+    cells.append(longer["feature_ceiling"])
+    no_path = [c["on_task_path"] is None for c in cells]
+    assert (off_path["ceiling, on the task's path"] == "–").tolist() == no_path
 
 
 def test_the_ceiling_fits_on_the_fitting_rows_and_scores_on_the_scored_ones() -> None:

@@ -7,7 +7,7 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["by_policy", "longer", "shares", "stability"]
+__all__ = ["by_policy", "longer", "off_path", "shares", "stability"]
 
 #: the features' ceiling's row label in the shares table
 CEILING_LABEL = "features' ceiling (a least-squares answer fit to the truths)"
@@ -111,4 +111,30 @@ def by_policy(results: dict[str, Any]) -> pd.DataFrame:
          **{name: f"{cell['fraction_within_10pct_by_policy'][p]:.0%}" for name, cell in columns}}
         for p in policies
     ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def off_path(results: dict[str, Any]) -> pd.DataFrame:
+    """Per ε (and the longer arm): the scored visits that lie off the task's path (an off-task
+    action in the last ``off_task_steps`` steps), mean per phase over the seeds, and the
+    features' ceiling's share within 10% at the end of the worse phase on every scored visit
+    and on the task's path alone."""
+    study = results["behaviour_regimes"]
+    ceiling = study["feature_ceiling"]
+    arm = study["longer_phases"]
+    cells = [(f"{e}", ceiling["epsilons"][e]) for e in study["epsilons"]]
+    cells.append((f"{arm['epsilon']}, {arm['steps']}-step phases", arm["feature_ceiling"]))
+    rows = []
+    for label, cell in cells:
+        off = cell["scored_off_task_path_mean"]
+        scored = cell["scored_per_phase"]
+        path = cell["on_task_path"]
+        rows.append({
+            "ε": label,
+            "scored visits off the path: wood, suspended": ", ".join(
+                f"{off[p]:.1f} of {scored[p]}" for p in off
+            ),
+            "ceiling, every scored visit": _share(cell),
+            "ceiling, on the task's path": "–" if path is None else _share(path),
+        })  # fmt: skip
     return pd.DataFrame(rows)
