@@ -136,9 +136,9 @@ class BehaviourRegimesSettings:
     """the longer arm's steps per phase (many questions' length)"""
     longer_learners: tuple[str, ...] = ("gq", "tree_backup")
     """the longer arm's learners, each at the α the selection chose for its ε"""
-    ceiling_fit_every: int = 3
+    ceiling_fit_every: int = 1
     """the features' ceiling (:mod:`.ceiling`) fits on every this-th step of each phase's last
-    window (3 is prime to the task's 100-step period)"""
+    window (1: every step that is not scored, the most the window offers)"""
     executor: str = "local"
     """local (parallel processes), serial, submitit-local or slurm (:mod:`horde.sweep`)"""
     max_workers: int | None = None
@@ -336,8 +336,10 @@ FIXED = {
         "at the alpha_total chosen for its epsilon on 5000-step phases, not chosen again"
     ),
     "ceiling_fit_every": (
-        "3, prime to the task's 100-step period; the ceiling is a yardstick read on the "
-        "reported streams, and nothing is chosen from it"
+        "1, every step of the window that is not scored: the most the window offers the fit "
+        "(every third step, the first choice, left the states an exploratory action makes "
+        "short of rows and so understated the features); the ceiling is a yardstick read on "
+        "the reported streams, and nothing is chosen from it"
     ),
 }
 
