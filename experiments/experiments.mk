@@ -97,7 +97,7 @@ curiosity_introspective_study: $(STAMP)  ## rerun introspective curiosity from s
 	touch $(ROOT)/data/curiosity_introspective/figures.done
 
 # The behaviour regimes (issue 19: the many questions at four behaviour ε, six learners, ten
-# reported seeds and a selection seed each, their ceilings and a longer arm, about 75 minutes on
+# reported seeds and a selection seed each, their ceilings and a longer arm, about 90 minutes on
 # 2 cores) are a long study that CI does not rerun, as the introspective study: `make figures`
 # draws its figure from the committed data/behaviour_regimes/ (which `make clean` keeps, run
 # files and all), and `make behaviour_regimes_study` reruns it from scratch. Its metadata
@@ -106,7 +106,7 @@ $(ROOT)/data/behaviour_regimes/results.json:
 	@test -f $@ || { echo "$@ is missing: make behaviour_regimes_study reruns it"; exit 1; }
 
 .PHONY: behaviour_regimes_study
-behaviour_regimes_study: $(STAMP)  ## rerun the behaviour regimes from scratch (about 75 minutes on 2 cores), then its figure
+behaviour_regimes_study: $(STAMP)  ## rerun the behaviour regimes from scratch (about 90 minutes on 2 cores), then its figure
 	rm -rf $(ROOT)/data/behaviour_regimes/runs
 	cd $(ROOT) && $(PY) -m experiments.behaviour_regimes
 	cd $(ROOT) && $(PY) -m experiments.behaviour_regimes.plot

@@ -184,7 +184,7 @@ def test_a_tiny_study_runs_resumes_and_draws(tmp_path: Any) -> None:
         epsilons=(0.05,), n_seeds=2, learners=("gq", "retrace"), alpha_total_grid=(0.1, 0.3),
         wood_steps=2500, suspended_steps=2500, selection_wood_steps=2500,
         selection_suspended_steps=2500, longer_epsilon=0.05, longer_steps=5000,
-        longer_learners=("retrace",), executor="serial", out_dir=tmp_path,
+        longer_learners=("retrace",), ceiling_fit_every=3, executor="serial", out_dir=tmp_path,
     )  # fmt: skip
     first = main(settings)
     text = (tmp_path / "results.json").read_text()
