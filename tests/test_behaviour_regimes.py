@@ -21,8 +21,9 @@ from experiments.behaviour_regimes.ceiling import (
     CeilingObserver,
     CeilingRunSettings,
     ceiling_one,
-    fitted_nrmse,
+    least_squares,
     phase_windows,
+    scored_nrmse,
 )
 from experiments.behaviour_regimes.study import (
     BehaviourRegimesSettings,
@@ -257,15 +258,17 @@ def test_the_ceiling_fits_on_the_fitting_rows_and_scores_on_the_scored_ones() ->
     one_hot = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
     truths = np.array([[1.0], [3.0], [5.0], [7.0]])  # the least-squares answer: 2, then 6
     spread, size = np.array([1.0]), np.array([4.0])
-    exact = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[2.0], [6.0]]), spread, size)
+    theta = least_squares(one_hot, truths)
+    exact = scored_nrmse(one_hot[[0, 2]], theta, np.array([[2.0], [6.0]]), spread, size)
     assert exact.tolist() == [0.0]
-    off = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[3.0], [6.0]]), spread, size)
+    off = scored_nrmse(one_hot[[0, 2]], theta, np.array([[3.0], [6.0]]), spread, size)
     assert off.tolist() == [0.707107]  # sqrt((1² + 0²) / 2) over σ = 1, to 6 digits
-    halved = fitted_nrmse(one_hot, truths, one_hot[[0, 2]], np.array([[3.0], [6.0]]),
-                          2 * spread, size)  # fmt: skip
+    halved = scored_nrmse(one_hot[[0, 2]], theta, np.array([[3.0], [6.0]]), 2 * spread, size)
     assert halved.tolist() == [0.353553]
     with pytest.raises(ValueError, match="one row per visit"):
-        fitted_nrmse(one_hot, truths[:3], one_hot, truths, spread, size)
+        least_squares(one_hot, truths[:3])
+    with pytest.raises(ValueError, match="one row per visit"):
+        scored_nrmse(one_hot, theta, truths[:3], spread, size)
 
 
 def test_the_ceiling_keeps_the_studys_visits_and_denser_ones_in_each_last_window() -> None:

@@ -151,19 +151,6 @@ def scored_nrmse(
     return np.array([round(float(v), DECIMALS) for v in nrmse])
 
 
-def fitted_nrmse(
-    x_fit: FloatArray,
-    y_fit: FloatArray,
-    x_scored: FloatArray,
-    y_scored: FloatArray,
-    spread: FloatArray,
-    size: FloatArray,
-) -> FloatArray:
-    """Per column of the (V, D) truths ``y_*``: the NRMSE on the scored rows of the least-squares
-    answer fit on the fitting rows (module docstring), rounded to :data:`DECIMALS` places."""
-    return scored_nrmse(x_scored, least_squares(x_fit, y_fit), y_scored, spread, size)
-
-
 def ceiling_one(settings: CeilingRunSettings, seed: int) -> dict[str, Any]:
     """One stream's ceiling per question and phase (a sweep's run)."""
     mq = settings.questions

@@ -358,20 +358,29 @@ def choose(selected: Sequence[dict[str, Any]]) -> dict[str, float]:
     return {name: alpha for name, (_, alpha) in best.items()}
 
 
+def run_any(settings: RunSettings | CeilingRunSettings, seed: int) -> dict[str, Any]:
+    """A sweep's run of either kind: a stream's learners (:func:`run_one`) or its features'
+    ceiling (:func:`~.ceiling.ceiling_one`), so that one sweep keeps every core busy."""
+    if isinstance(settings, CeilingRunSettings):
+        return ceiling_one(settings, seed)
+    return run_one(settings, seed)
+
+
 def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
-    """Select, run every reported stream, aggregate and write results.json and metadata.json."""
+    """Select, run every reported stream, aggregate and write results.json and metadata.json.
+
+    Two sweeps: the selection with every ceiling (which needs no α), then the longer arm with
+    the reported runs (which need the chosen α), the longest runs first in each."""
     out = settings.out_dir
     [selection_seed] = selection_seeds(1)
 
-    def sweep(
-        specs: list[RunSpec], description: str, run: Callable[[Any, int], dict[str, Any]] = run_one
-    ) -> list[dict[str, Any]]:
-        paths = run_sweep(run, specs, out / "runs", executor=settings.executor,
+    def sweep(specs: list[RunSpec], description: str) -> list[dict[str, Any]]:
+        paths = run_sweep(run_any, specs, out / "runs", executor=settings.executor,
                           max_workers=settings.max_workers, description=description)  # fmt: skip
         return load_results(paths)
 
     grid = [(n, a) for n in settings.learners for a in settings.alpha_total_grid]
-    specs = [
+    selection = [
         RunSpec(
             f"select.eps{epsilon_key(e)}",
             settings.run_settings(e, grid, "selection"),
@@ -379,8 +388,34 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
         )
         for e in settings.epsilons
     ]
+    key = epsilon_key(settings.longer_epsilon)
+    ceiling_specs = [
+        RunSpec(f"ceiling.eps{epsilon_key(e)}.seed{s}",
+                settings.ceiling_settings(e, "reported"), s)
+        for e in settings.epsilons
+        for s in settings.reported_seeds
+    ] + [
+        RunSpec(f"ceiling.longer.eps{key}.seed{s}",
+                settings.ceiling_settings(settings.longer_epsilon, "longer"), s)
+        for s in settings.reported_seeds
+    ]  # fmt: skip
+    first = sweep(selection + ceiling_specs, "selection and features' ceilings")
     chosen = {epsilon_key(r["epsilon"]): choose(r["candidates"])
-              for r in sweep(specs, "selection")}  # fmt: skip
+              for r in first[: len(selection)]}  # fmt: skip
+    ceiling_runs = first[len(selection) :]
+    n_ceilings = len(settings.epsilons) * len(settings.reported_seeds)
+    ceilings: dict[str, list[dict[str, Any]]] = {}
+    for r in ceiling_runs[:n_ceilings]:
+        ceilings.setdefault(epsilon_key(r["epsilon"]), []).append(r)
+    longer_ceilings = ceiling_runs[n_ceilings:]
+    # the longer arm: the same seeds at one ε, with longer phases and the α chosen for that ε
+    longer = settings.questions(settings.longer_epsilon, "longer")
+    longer_candidates = tuple((n, chosen[key][n]) for n in settings.longer_learners)
+    longer_specs = [
+        RunSpec(f"longer.eps{key}.seed{s}",
+                RunSettings(longer, longer_candidates, settings.lam, settings.eta), s)
+        for s in settings.reported_seeds
+    ]  # fmt: skip
     reported = []
     for e in settings.epsilons:
         mine = chosen[epsilon_key(e)]
@@ -391,7 +426,8 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
             )
             for s in settings.reported_seeds
         ]
-    results = sweep(reported, "reported")
+    second = sweep(longer_specs + reported, "longer phases and reported runs")
+    longer_runs, results = second[: len(longer_specs)], second[len(longer_specs) :]
     by_epsilon: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         by_epsilon.setdefault(epsilon_key(r["epsilon"]), []).append(r)
@@ -403,31 +439,6 @@ def main(settings: BehaviourRegimesSettings) -> dict[str, Any]:
         n: {key: aggregate(runs, n, policies, tolerance) for key, runs in by_epsilon.items()}
         for n in settings.learners
     }
-    ceiling_specs = [
-        RunSpec(f"ceiling.eps{epsilon_key(e)}.seed{s}",
-                settings.ceiling_settings(e, "reported"), s)
-        for e in settings.epsilons
-        for s in settings.reported_seeds
-    ]  # fmt: skip
-    ceilings: dict[str, list[dict[str, Any]]] = {}
-    for r in sweep(ceiling_specs, "features' ceiling", ceiling_one):
-        ceilings.setdefault(epsilon_key(r["epsilon"]), []).append(r)
-    # the longer arm: the same seeds at one ε, with longer phases and the α chosen for that ε
-    key = epsilon_key(settings.longer_epsilon)
-    longer = settings.questions(settings.longer_epsilon, "longer")
-    longer_candidates = tuple((n, chosen[key][n]) for n in settings.longer_learners)
-    longer_runs = sweep(
-        [RunSpec(f"longer.eps{key}.seed{s}",
-                 RunSettings(longer, longer_candidates, settings.lam, settings.eta), s)
-         for s in settings.reported_seeds],
-        "longer phases",
-    )  # fmt: skip
-    longer_ceilings = sweep(
-        [RunSpec(f"ceiling.longer.eps{key}.seed{s}",
-                 settings.ceiling_settings(settings.longer_epsilon, "longer"), s)
-         for s in settings.reported_seeds],
-        "longer phases' ceiling", ceiling_one,
-    )  # fmt: skip
     content = {
         "behaviour_regimes": {
             "learners": learners,
